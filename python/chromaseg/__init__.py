@@ -1,0 +1,88 @@
+"""chromaseg: colour-image segmentation for robot vision under hard lighting.
+
+Submodules
+----------
+color
+    Purity, saturation, luminance, high-intensity mask, the 21 colorimetric
+    invariants and the exponential transform.
+io
+    PNG / JPEG / TIFF reading and PNG writing.
+
+Threads
+-------
+Kernels run in chromaseg's own thread pool with the interpreter released.
+Its size is ``RAYON_NUM_THREADS`` if set, else one thread per core, and
+:func:`set_num_threads` changes it. Results do not depend on it.
+"""
+
+from __future__ import annotations
+
+import os as _os
+
+from . import _core
+from .errors import (
+    ChromasegError,
+    DecodeError,
+    EncodeError,
+    InternalError,
+    InvalidDtypeError,
+    InvalidInputError,
+)
+
+__version__: str = _core.__version__
+
+__all__ = [
+    "__version__",
+    "set_num_threads",
+    "get_num_threads",
+    "ChromasegError",
+    "InvalidInputError",
+    "InvalidDtypeError",
+    "DecodeError",
+    "EncodeError",
+    "InternalError",
+    "color",
+    "io",
+]
+
+
+def set_num_threads(n: int | None) -> None:
+    """Set the number of threads chromaseg's kernels use.
+
+    Parameters
+    ----------
+    n : int or None
+        Number of worker threads (>= 1), or None to restore the default
+        (``RAYON_NUM_THREADS`` if set, else one per logical core).
+
+    Raises
+    ------
+    InvalidInputError
+        ``n`` is not None or a positive int.
+
+    Examples
+    --------
+    >>> import chromaseg
+    >>> chromaseg.set_num_threads(1); chromaseg.get_num_threads()
+    1
+    >>> chromaseg.set_num_threads(None)
+    """
+    if n is None:
+        _core.set_num_threads(0)
+        return
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InvalidInputError(f"n: expected a positive int or None, got {n!r}")
+    _core.set_num_threads(n)
+
+
+def get_num_threads() -> int:
+    """Number of threads chromaseg's kernels use."""
+    return int(_core.get_num_threads())
+
+
+# A fork()ed child has none of the parent's pool threads: rebuild the pool
+# there instead of waiting on threads that do not exist.
+if hasattr(_os, "register_at_fork"):
+    _os.register_at_fork(after_in_child=_core._after_fork_child)
+
+from . import color, io  # noqa: E402  (after the fork hook)

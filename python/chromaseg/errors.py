@@ -1,0 +1,41 @@
+"""Exceptions raised by chromaseg.
+
+Every error chromaseg raises on purpose is a :class:`ChromasegError`, and also
+an instance of the built-in exception a caller would expect, so both
+``except chromaseg.ChromasegError`` and ``except ValueError`` work.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ChromasegError",
+    "InvalidInputError",
+    "InvalidDtypeError",
+    "DecodeError",
+    "EncodeError",
+    "InternalError",
+]
+
+
+class ChromasegError(Exception):
+    """Base class of every chromaseg exception."""
+
+
+class InvalidInputError(ChromasegError, ValueError):
+    """An argument has the wrong shape, channel count, range or value."""
+
+
+class InvalidDtypeError(ChromasegError, TypeError):
+    """An array has a dtype the function does not accept."""
+
+
+class DecodeError(ChromasegError, ValueError):
+    """A file is not a decodable image (unknown format, corrupt or truncated)."""
+
+
+class EncodeError(ChromasegError, OSError):
+    """An image could not be encoded or written."""
+
+
+class InternalError(ChromasegError, RuntimeError):
+    """A bug in chromaseg's native core (a caught Rust panic). Please report it."""

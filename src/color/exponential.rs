@@ -1,0 +1,230 @@
+//! The exponential transform (El Merabet et al. 2017, eq. 1; sheet C).
+
+use super::purity::with_slice_mut;
+use super::{check_dst, mask_input};
+use crate::error::{fmt_shape, Error, Result};
+use crate::parallel::{for_each_row_chunk, reduce_rows};
+use crate::sample::Real;
+use ndarray::{Array3, ArrayView2, ArrayView3, ArrayViewMut3};
+use rayon::prelude::*;
+
+/// Parameters of [`exponential_transform`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExpTransformParams {
+    /// Lowest output value I'_min (default 0).
+    pub out_min: f64,
+    /// Highest output value I'_max (default 255, so that SRM sees g = 256
+    /// levels).
+    pub out_max: f64,
+    /// Robust variant: take I_min and I_max as these percentiles (in percent,
+    /// numpy's linear interpolation) of each channel's valid values and clip
+    /// to them. `None` (default) uses the plain minimum and maximum.
+    pub percentiles: Option<(f64, f64)>,
+}
+
+impl Default for ExpTransformParams {
+    fn default() -> Self {
+        ExpTransformParams {
+            out_min: 0.0,
+            out_max: 255.0,
+            percentiles: None,
+        }
+    }
+}
+
+/// Percentile with numpy's default (linear) interpolation of a sorted slice.
+fn percentile_sorted(v: &[f64], q: f64) -> f64 {
+    let pos = q / 100.0 * (v.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = (lo + 1).min(v.len() - 1);
+    let t = pos - lo as f64;
+    v[lo] + (v[hi] - v[lo]) * t
+}
+
+/// Apply the exponential transform per channel:
+/// `I' = exp(χ/ξ) − 1 + I'_min` with `χ = I − I_min` and
+/// `ξ = (I_max − I_min) / ln(I'_max − I'_min + 1)`, where I_min and I_max are
+/// the channel's extremes (or percentiles) over the valid pixels.
+///
+/// The map is convex and increasing: it compresses dark values and stretches
+/// bright ones (the sky). A flat channel maps to I'_min. Pixels outside the
+/// mask, and values beyond the percentiles, are clipped to the output range.
+///
+/// # Arguments
+/// * `src` — `(M, N, C)` real-valued image (any C ≥ 1, any finite values).
+/// * `mask` — optional `(M, N)` valid-pixel mask.
+/// * `dst` — `(M, N, C)` output in `[I'_min, I'_max]`.
+///
+/// # Errors
+/// [`Error::Parameter`] when `out_max ≤ out_min` or the percentiles are not
+/// `0 ≤ lo < hi ≤ 100`; [`Error::NonFinite`] for NaN or infinite samples;
+/// [`Error::Empty`], [`Error::Shape`], [`Error::EmptyMask`] as usual.
+pub fn exponential_transform_into<T, O>(
+    src: ArrayView3<'_, T>,
+    mask: Option<ArrayView2<'_, bool>>,
+    params: &ExpTransformParams,
+    mut dst: ArrayViewMut3<'_, O>,
+) -> Result<()>
+where
+    T: Copy + Send + Sync + Into<f64>,
+    O: Real,
+{
+    let (lo_out, hi_out) = (params.out_min, params.out_max);
+    if !(lo_out.is_finite() && hi_out.is_finite() && hi_out > lo_out) {
+        return Err(Error::param(
+            "out_range",
+            format!("must be finite with max > min, got ({lo_out}, {hi_out})"),
+        ));
+    }
+    if let Some((a, b)) = params.percentiles {
+        if !(0.0..=100.0).contains(&a) || !(0.0..=100.0).contains(&b) || a >= b {
+            return Err(Error::param(
+                "percentiles",
+                format!("must satisfy 0 <= low < high <= 100, got ({a}, {b})"),
+            ));
+        }
+    }
+    let (h, w, c) = src.dim();
+    if h == 0 || w == 0 || c == 0 {
+        return Err(Error::Empty {
+            what: "image",
+            shape: fmt_shape(src.shape()),
+        });
+    }
+    check_dst("dst", dst.shape(), &[h, w, c])?;
+    let img = src.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    if let Some(index) = s.par_iter().position_first(|v| !Into::<f64>::into(*v).is_finite()) {
+        return Err(Error::NonFinite {
+            what: "image",
+            value: s[index].into(),
+            index,
+        });
+    }
+    let mask_cow = mask_input(mask.as_ref(), h, w)?;
+    let m = mask_cow.as_ref().map(|c| c.as_slice().expect("standard layout"));
+    let valid = |i: usize| m.is_none_or(|m| m[i]);
+
+    let (mins, maxs): (Vec<f64>, Vec<f64>) = match params.percentiles {
+        None => reduce_rows(
+            h,
+            w,
+            (vec![f64::INFINITY; c], vec![f64::NEG_INFINITY; c]),
+            |rows| {
+                let mut mn = vec![f64::INFINITY; c];
+                let mut mx = vec![f64::NEG_INFINITY; c];
+                for i in rows.start * w..rows.end * w {
+                    if valid(i) {
+                        for ch in 0..c {
+                            let v: f64 = s[i * c + ch].into();
+                            mn[ch] = mn[ch].min(v);
+                            mx[ch] = mx[ch].max(v);
+                        }
+                    }
+                }
+                (mn, mx)
+            },
+            |(a0, a1), (b0, b1)| {
+                (
+                    a0.iter().zip(&b0).map(|(x, y)| x.min(*y)).collect(),
+                    a1.iter().zip(&b1).map(|(x, y)| x.max(*y)).collect(),
+                )
+            },
+        ),
+        Some((qa, qb)) => (0..c)
+            .into_par_iter()
+            .map(|ch| {
+                let mut v: Vec<f64> = (0..h * w).filter(|&i| valid(i)).map(|i| s[i * c + ch].into()).collect();
+                v.sort_unstable_by(f64::total_cmp);
+                (percentile_sorted(&v, qa), percentile_sorted(&v, qb))
+            })
+            .unzip(),
+    };
+    let log_range = (hi_out - lo_out + 1.0).ln();
+    let slopes: Vec<f64> = mins
+        .iter()
+        .zip(&maxs)
+        .map(|(mn, mx)| if mx > mn { log_range / (mx - mn) } else { 0.0 })
+        .collect();
+    with_slice_mut(&mut dst, |d| {
+        for_each_row_chunk(s, c * w, d, c * w, w, |_, sc, dc| {
+            for (p, o) in sc.chunks_exact(c).zip(dc.chunks_exact_mut(c)) {
+                for ch in 0..c {
+                    let v = if slopes[ch] > 0.0 {
+                        let x: f64 = p[ch].into();
+                        let chi = x.clamp(mins[ch], maxs[ch]) - mins[ch];
+                        ((chi * slopes[ch]).exp() - 1.0 + lo_out).clamp(lo_out, hi_out)
+                    } else {
+                        lo_out
+                    };
+                    o[ch] = O::from_f64(v);
+                }
+            }
+        })
+    });
+    Ok(())
+}
+
+/// Allocating form of [`exponential_transform_into`].
+///
+/// ```
+/// use ndarray::array;
+/// use chromaseg::color::{exponential_transform, ExpTransformParams};
+/// let ramp = array![[[0.0f64], [0.5], [1.0]]];
+/// let out: ndarray::Array3<f64> =
+///     exponential_transform(ramp.view(), None, &ExpTransformParams::default()).unwrap();
+/// assert_eq!(out[[0, 0, 0]], 0.0);
+/// assert!((out[[0, 2, 0]] - 255.0).abs() < 1e-9);
+/// assert!((out[[0, 1, 0]] - 15.0).abs() < 1e-9); // sqrt(256) - 1: convex
+/// ```
+///
+/// # Errors
+/// As [`exponential_transform_into`].
+pub fn exponential_transform<T, O>(
+    src: ArrayView3<'_, T>,
+    mask: Option<ArrayView2<'_, bool>>,
+    params: &ExpTransformParams,
+) -> Result<Array3<O>>
+where
+    T: Copy + Send + Sync + Into<f64>,
+    O: Real,
+{
+    let mut out = Array3::default(src.raw_dim());
+    exponential_transform_into(src, mask, params, out.view_mut())?;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_channel_gives_out_min() {
+        let img = Array3::<f32>::from_elem((3, 3, 2), 0.25);
+        let p = ExpTransformParams { out_min: 10.0, out_max: 20.0, percentiles: None };
+        let out: Array3<f64> = exponential_transform(img.view(), None, &p).unwrap();
+        assert!(out.iter().all(|&v| v == 10.0));
+    }
+
+    #[test]
+    fn rejects_bad_ranges() {
+        let img = Array3::<f32>::zeros((2, 2, 1));
+        let p = ExpTransformParams { out_min: 5.0, out_max: 5.0, percentiles: None };
+        assert!(exponential_transform::<f32, f64>(img.view(), None, &p).is_err());
+        let p = ExpTransformParams { percentiles: Some((60.0, 40.0)), ..Default::default() };
+        assert!(exponential_transform::<f32, f64>(img.view(), None, &p).is_err());
+    }
+
+    #[test]
+    fn monotone() {
+        let img = Array3::from_shape_fn((1, 50, 1), |(_, x, _)| (x as f64 * 0.37).sin());
+        let out: Array3<f64> = exponential_transform(img.view(), None, &ExpTransformParams::default()).unwrap();
+        for a in 0..50 {
+            for b in 0..50 {
+                if img[[0, a, 0]] < img[[0, b, 0]] {
+                    assert!(out[[0, a, 0]] <= out[[0, b, 0]]);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,918 @@
+//! The 21 colorimetric invariants of El Merabet et al. (2017), Table 1.
+//!
+//! Definitions, fallbacks and scopes follow the algorithm sheet (section B).
+//! All invariants are computed on the 8-bit scale (R, G, B in `[0, 255]`),
+//! whatever the sample type, so a `u8` image and its float equivalent give
+//! the same values. Per-image statistics (means, deviations, maxima, ranks)
+//! are taken over the valid pixels of an optional mask; pixels outside the
+//! mask are transformed with the statistics of the valid ones.
+
+use super::purity::with_slice_mut;
+use super::{check_dst, mask_input, rgb_input};
+use crate::error::{Error, Result};
+use crate::parallel::{for_each_dst_chunk, for_each_row_chunk, reduce_rows};
+use crate::sample::{Real, Sample};
+use ndarray::{Array3, ArrayView2, ArrayView3, ArrayViewMut3};
+use rayon::prelude::*;
+
+/// One of the 21 colorimetric invariants, named by its Table 1 acronym.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Invariant {
+    /// Affine normalisation (C − μ)/σ per channel, per image or local window.
+    Affine,
+    /// Greyworld normalisation C / μ(C).
+    Greyworld,
+    /// RGB-rank: the per-channel empirical CDF #{q : C(q) ≤ C(p)} / N.
+    RgbRank,
+    /// Colour constant colour indexing: 4-neighbour Laplacian of ln(C + offset).
+    Ccci,
+    /// MaxRGB (white patch) C / max(C).
+    MaxRgb,
+    /// Chromaticity (intensity normalisation) C / (R + G + B).
+    Chromaticity,
+    /// Comprehensive colour normalisation (Finlayson, Schiele, Crowley 1998).
+    Comprehensive,
+    /// c1c2c3 angles (Gevers & Smeulders).
+    C1C2C3,
+    /// m1m2m3: gradient magnitude of the log channel ratios.
+    M1M2M3,
+    /// l1l2l3 (Gevers & Smeulders).
+    L1L2L3,
+    /// l4l5l6: the L1 analogue of l1l2l3 (provisional candidate).
+    L4L5L6,
+    /// c4c5c6: c1c2c3 of the greyworld-normalised image (chromaseg's definition).
+    C4C5C6,
+    /// CrCgCb: colour differences from BT.601 luma (provisional candidate).
+    CrCgCb,
+    /// m4m5m6: signed horizontal log cross-ratios (chromaseg's definition).
+    M4M5M6,
+    /// A1A2A3: 2-D chromaticity angles of the affine-normalised image
+    /// (chromaseg's definition).
+    A1A2A3,
+    /// Standard L2 normalisation C / ‖(R, G, B)‖.
+    L2,
+    /// Maximum-intensity normalisation C / max(R, G, B).
+    MIntensity,
+    /// HSL (double hexcone), channels (H, S, L) in `[0, 1]`.
+    Hsl,
+    /// CrCb of full-range BT.601 YCbCr (JPEG), two channels (Cr, Cb).
+    CrCb,
+    /// Opponent colours o1 = (R − G)/√2, o2 = (R + G − 2B)/√6, two channels.
+    O1O2,
+    /// Reduced coordinates: global per-channel z-score (provisional candidate).
+    RedCoord,
+}
+
+impl Invariant {
+    /// All 21 invariants in the order of the paper's Table 1.
+    pub const ALL: [Invariant; 21] = [
+        Invariant::Affine,
+        Invariant::Greyworld,
+        Invariant::RgbRank,
+        Invariant::Ccci,
+        Invariant::MaxRgb,
+        Invariant::Chromaticity,
+        Invariant::Comprehensive,
+        Invariant::C1C2C3,
+        Invariant::M1M2M3,
+        Invariant::L1L2L3,
+        Invariant::L4L5L6,
+        Invariant::C4C5C6,
+        Invariant::CrCgCb,
+        Invariant::M4M5M6,
+        Invariant::A1A2A3,
+        Invariant::L2,
+        Invariant::MIntensity,
+        Invariant::Hsl,
+        Invariant::CrCb,
+        Invariant::O1O2,
+        Invariant::RedCoord,
+    ];
+
+    /// The invariant's name (lower-case Table 1 acronym).
+    pub fn name(self) -> &'static str {
+        match self {
+            Invariant::Affine => "affine",
+            Invariant::Greyworld => "greyworld",
+            Invariant::RgbRank => "rgb_rank",
+            Invariant::Ccci => "ccci",
+            Invariant::MaxRgb => "maxrgb",
+            Invariant::Chromaticity => "chromaticity",
+            Invariant::Comprehensive => "comprehensive",
+            Invariant::C1C2C3 => "c1c2c3",
+            Invariant::M1M2M3 => "m1m2m3",
+            Invariant::L1L2L3 => "l1l2l3",
+            Invariant::L4L5L6 => "l4l5l6",
+            Invariant::C4C5C6 => "c4c5c6",
+            Invariant::CrCgCb => "crcgcb",
+            Invariant::M4M5M6 => "m4m5m6",
+            Invariant::A1A2A3 => "a1a2a3",
+            Invariant::L2 => "l2",
+            Invariant::MIntensity => "mintensity",
+            Invariant::Hsl => "hsl",
+            Invariant::CrCb => "crcb",
+            Invariant::O1O2 => "o1o2",
+            Invariant::RedCoord => "redcoord",
+        }
+    }
+
+    /// Look an invariant up by [`name`](Invariant::name) (case-insensitive).
+    ///
+    /// # Errors
+    /// [`Error::Parameter`] naming the valid choices for an unknown name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        let lower = name.to_ascii_lowercase();
+        Invariant::ALL.iter().copied().find(|i| i.name() == lower).ok_or_else(|| {
+            let names: Vec<&str> = Invariant::ALL.iter().map(|i| i.name()).collect();
+            Error::param("name", format!("unknown invariant {name:?}; expected one of {}", names.join(", ")))
+        })
+    }
+
+    /// Number of output channels (2 for CrCb and o1o2, 3 otherwise).
+    pub fn channels(self) -> usize {
+        match self {
+            Invariant::CrCb | Invariant::O1O2 => 2,
+            _ => 3,
+        }
+    }
+}
+
+/// Which comprehensive colour normalisation to compute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ComprehensiveMethod {
+    /// The iterative form of Finlayson, Schiele and Crowley (1998): alternate
+    /// per-pixel and per-channel normalisation until convergence (default).
+    #[default]
+    Iterative,
+    /// The non-iterative log-domain form (Finlayson & Xu 2002) as in
+    /// Kovesi's `logcolournormalization.m`, on the unit scale.
+    Log,
+}
+
+/// Parameters of [`invariant`]; `Default` gives the sheet's defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InvariantParams {
+    /// Affine normalisation (and A1A2A3) window: `None` for per-image
+    /// statistics (default), `Some(2r + 1)` for a local odd-sized window,
+    /// clipped at the image border and restricted to valid pixels.
+    pub window: Option<usize>,
+    /// Offset added before logarithms (CCCI, m1m2m3, m4m5m6), on the 8-bit
+    /// scale; must be > 0. Default 1.
+    pub offset: f64,
+    /// Comprehensive normalisation: stop when the largest change of any value
+    /// is below this (default 1e-7).
+    pub tolerance: f64,
+    /// Comprehensive normalisation: maximum iterations (default 50).
+    pub max_iter: usize,
+    /// Comprehensive normalisation method (default iterative).
+    pub comprehensive: ComprehensiveMethod,
+}
+
+impl Default for InvariantParams {
+    fn default() -> Self {
+        InvariantParams {
+            window: None,
+            offset: 1.0,
+            tolerance: 1e-7,
+            max_iter: 50,
+            comprehensive: ComprehensiveMethod::Iterative,
+        }
+    }
+}
+
+impl InvariantParams {
+    fn validate(&self) -> Result<()> {
+        if let Some(w) = self.window {
+            if w == 0 || w % 2 == 0 {
+                return Err(Error::param("window", format!("must be a positive odd size (2r + 1), got {w}")));
+            }
+        }
+        if !(self.offset.is_finite() && self.offset > 0.0) {
+            return Err(Error::param("offset", format!("must be a finite number > 0, got {}", self.offset)));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(Error::param("tolerance", format!("must be a finite number > 0, got {}", self.tolerance)));
+        }
+        if self.max_iter == 0 {
+            return Err(Error::param("max_iter", "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
+
+/// Per-channel statistics over the valid pixels.
+#[derive(Debug, Clone, Copy)]
+struct Stats {
+    mean: [f64; 3],
+    std: [f64; 3],
+    max: [f64; 3],
+}
+
+/// Per-channel mean, population standard deviation and maximum over the
+/// valid pixels of an `(h, w, 3)` 8-bit-scale source given by `get`.
+fn channel_stats<F>(h: usize, w: usize, mask: Option<&[bool]>, get: F) -> Stats
+where
+    F: Fn(usize) -> [f64; 3] + Sync,
+{
+    let valid = |i: usize| mask.is_none_or(|m| m[i]);
+    let (n, sum, max) = reduce_rows(
+        h,
+        w,
+        (0usize, [0.0f64; 3], [f64::NEG_INFINITY; 3]),
+        |rows| {
+            let mut acc = (0usize, [0.0f64; 3], [f64::NEG_INFINITY; 3]);
+            for i in rows.start * w..rows.end * w {
+                if valid(i) {
+                    let v = get(i);
+                    acc.0 += 1;
+                    for c in 0..3 {
+                        acc.1[c] += v[c];
+                        acc.2[c] = acc.2[c].max(v[c]);
+                    }
+                }
+            }
+            acc
+        },
+        |a, b| {
+            (a.0 + b.0, [a.1[0] + b.1[0], a.1[1] + b.1[1], a.1[2] + b.1[2]], [
+                a.2[0].max(b.2[0]),
+                a.2[1].max(b.2[1]),
+                a.2[2].max(b.2[2]),
+            ])
+        },
+    );
+    let nf = n.max(1) as f64;
+    let mean = [sum[0] / nf, sum[1] / nf, sum[2] / nf];
+    let ss = reduce_rows(
+        h,
+        w,
+        [0.0f64; 3],
+        |rows| {
+            let mut acc = [0.0f64; 3];
+            for i in rows.start * w..rows.end * w {
+                if valid(i) {
+                    let v = get(i);
+                    for c in 0..3 {
+                        let d = v[c] - mean[c];
+                        acc[c] += d * d;
+                    }
+                }
+            }
+            acc
+        },
+        |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]],
+    );
+    let std = [(ss[0] / nf).sqrt(), (ss[1] / nf).sqrt(), (ss[2] / nf).sqrt()];
+    Stats { mean, std, max }
+}
+
+#[inline(always)]
+fn ratio(num: f64, den: f64, fallback: f64) -> f64 {
+    if den != 0.0 {
+        num / den
+    } else {
+        fallback
+    }
+}
+
+/// atan2 with the sheet's conventions: atan2(0, 0) = 0 and no negative zero.
+#[inline(always)]
+fn angle(y: f64, x: f64) -> f64 {
+    (y + 0.0).atan2(x + 0.0)
+}
+
+#[inline(always)]
+fn c1c2c3(r: f64, g: f64, b: f64) -> [f64; 3] {
+    [angle(r, g.max(b)), angle(g, r.max(b)), angle(b, r.max(g))]
+}
+
+/// HSL as Python's `colorsys.rgb_to_hls`, on unit-scale inputs, returned in
+/// the order (H, S, L).
+#[inline(always)]
+fn hsl(r: f64, g: f64, b: f64) -> [f64; 3] {
+    let mx = r.max(g).max(b);
+    let mn = r.min(g).min(b);
+    let l = (mx + mn) / 2.0;
+    if mx == mn {
+        return [0.0, 0.0, l];
+    }
+    let d = mx - mn;
+    let s = if l <= 0.5 { d / (mx + mn) } else { d / (2.0 - mx - mn) };
+    let rc = (mx - r) / d;
+    let gc = (mx - g) / d;
+    let bc = (mx - b) / d;
+    let h = if r == mx {
+        bc - gc
+    } else if g == mx {
+        2.0 + rc - bc
+    } else {
+        4.0 + gc - rc
+    };
+    let h = (h / 6.0).rem_euclid(1.0);
+    // rem_euclid can return 1.0 for tiny negative inputs; keep H in [0, 1).
+    let h = if h >= 1.0 { 0.0 } else { h };
+    [h, s, l]
+}
+
+/// Compute `inv` of an `(M, N, 3)` image into `dst` of shape
+/// `(M, N, inv.channels())`.
+///
+/// # Arguments
+/// * `src` — RGB image of any [`Sample`] type.
+/// * `mask` — optional `(M, N)` valid-pixel mask for per-image statistics.
+/// * `inv`, `params` — which invariant and its parameters.
+///
+/// # Errors
+/// [`Error::Channels`], [`Error::Empty`], [`Error::OutOfRange`],
+/// [`Error::NonFinite`] for bad images; [`Error::Shape`] for a mismatched
+/// mask or destination; [`Error::EmptyMask`] for an all-False mask;
+/// [`Error::Parameter`] for invalid parameters.
+pub fn invariant_into<T: Sample, O: Real>(
+    src: ArrayView3<'_, T>,
+    mask: Option<ArrayView2<'_, bool>>,
+    inv: Invariant,
+    params: &InvariantParams,
+    mut dst: ArrayViewMut3<'_, O>,
+) -> Result<()> {
+    params.validate()?;
+    let img = rgb_input(&src, "image", 3)?;
+    let (h, w, _) = img.dim();
+    let k = inv.channels();
+    check_dst("dst", dst.shape(), &[h, w, k])?;
+    let mask_cow = mask_input(mask.as_ref(), h, w)?;
+    let m = mask_cow.as_ref().map(|c| c.as_slice().expect("standard layout"));
+    let s = img.as_slice().expect("standard layout");
+    let px = |i: usize| [s[3 * i].to_8bit(), s[3 * i + 1].to_8bit(), s[3 * i + 2].to_8bit()];
+    with_slice_mut(&mut dst, |d| compute(inv, params, s, m, h, w, &px, d));
+    Ok(())
+}
+
+/// Allocating form of [`invariant_into`].
+///
+/// ```
+/// use ndarray::array;
+/// use chromaseg::color::{invariant, Invariant, InvariantParams};
+/// let img = array![[[200u8, 100, 0], [0, 0, 0]]];
+/// let c: ndarray::Array3<f64> =
+///     invariant(img.view(), None, Invariant::Chromaticity, &InvariantParams::default()).unwrap();
+/// assert!((c[[0, 0, 0]] - 2.0 / 3.0).abs() < 1e-12);
+/// assert!((c[[0, 1, 2]] - 1.0 / 3.0).abs() < 1e-12); // black: the 1/3 fallback
+/// ```
+///
+/// # Errors
+/// As [`invariant_into`].
+pub fn invariant<T: Sample, O: Real>(
+    src: ArrayView3<'_, T>,
+    mask: Option<ArrayView2<'_, bool>>,
+    inv: Invariant,
+    params: &InvariantParams,
+) -> Result<Array3<O>> {
+    let (h, w, _) = src.dim();
+    let mut out = Array3::default((h, w, inv.channels()));
+    invariant_into(src, mask, inv, params, out.view_mut())?;
+    Ok(out)
+}
+
+/// Write a per-pixel function of the 8-bit-scale pixel into `d`.
+fn per_pixel<O: Real>(
+    n_px: usize,
+    w: usize,
+    k: usize,
+    d: &mut [O],
+    f: impl Fn(usize) -> [f64; 3] + Sync,
+) {
+    debug_assert_eq!(d.len(), n_px * k);
+    for_each_dst_chunk(d, w * k, w, |rows, dc| {
+        for (j, o) in dc.chunks_exact_mut(k).enumerate() {
+            let v = f(rows.start * w + j);
+            for c in 0..k {
+                o[c] = O::from_f64(v[c]);
+            }
+        }
+    });
+}
+
+/// A `(h, w, 3)` f64 plane computed per pixel, in parallel.
+fn plane(n_px: usize, w: usize, f: impl Fn(usize) -> [f64; 3] + Sync) -> Vec<f64> {
+    let mut p = vec![0.0f64; n_px * 3];
+    for_each_dst_chunk(&mut p, 3 * w, w, |rows, dc| {
+        for (j, o) in dc.chunks_exact_mut(3).enumerate() {
+            o.copy_from_slice(&f(rows.start * w + j));
+        }
+    });
+    p
+}
+
+#[allow(clippy::too_many_arguments)]
+fn compute<T: Sample, O: Real>(
+    inv: Invariant,
+    params: &InvariantParams,
+    s: &[T],
+    m: Option<&[bool]>,
+    h: usize,
+    w: usize,
+    px: &(impl Fn(usize) -> [f64; 3] + Sync),
+    d: &mut [O],
+) {
+    let n = h * w;
+    let k = inv.channels();
+    match inv {
+        Invariant::Chromaticity => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            let sum = r + g + b;
+            if sum > 0.0 {
+                [r / sum, g / sum, b / sum]
+            } else {
+                [1.0 / 3.0; 3]
+            }
+        }),
+        Invariant::C1C2C3 => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            c1c2c3(r, g, b)
+        }),
+        Invariant::L1L2L3 => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            let (a, bb, c) = ((r - g) * (r - g), (r - b) * (r - b), (g - b) * (g - b));
+            let den = a + bb + c;
+            if den > 0.0 {
+                [a / den, bb / den, c / den]
+            } else {
+                [1.0 / 3.0; 3]
+            }
+        }),
+        Invariant::L4L5L6 => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            let (a, bb, c) = ((r - g).abs(), (r - b).abs(), (g - b).abs());
+            let den = a + bb + c;
+            if den > 0.0 {
+                [a / den, bb / den, c / den]
+            } else {
+                [1.0 / 3.0; 3]
+            }
+        }),
+        Invariant::CrCgCb => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            let y = 0.299 * r + 0.587 * g + 0.114 * b;
+            [r - y, g - y, b - y]
+        }),
+        Invariant::L2 => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            let norm = (r * r + g * g + b * b).sqrt();
+            if norm > 0.0 {
+                [r / norm, g / norm, b / norm]
+            } else {
+                [FRAC_1_SQRT_3; 3]
+            }
+        }),
+        Invariant::MIntensity => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            let mx = r.max(g).max(b);
+            if mx > 0.0 {
+                [r / mx, g / mx, b / mx]
+            } else {
+                [0.0; 3]
+            }
+        }),
+        Invariant::Hsl => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            hsl(r / 255.0, g / 255.0, b / 255.0)
+        }),
+        Invariant::CrCb => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            [
+                128.0 + 0.5 * r - 0.418688 * g - 0.081312 * b,
+                128.0 - 0.168736 * r - 0.331264 * g + 0.5 * b,
+                0.0,
+            ]
+        }),
+        Invariant::O1O2 => per_pixel(n, w, k, d, |i| {
+            let [r, g, b] = px(i);
+            [(r - g) / std::f64::consts::SQRT_2, (r + g - 2.0 * b) / 6.0f64.sqrt(), 0.0]
+        }),
+        Invariant::Greyworld => {
+            let st = channel_stats(h, w, m, px);
+            per_pixel(n, w, k, d, |i| {
+                let v = px(i);
+                [ratio(v[0], st.mean[0], 0.0), ratio(v[1], st.mean[1], 0.0), ratio(v[2], st.mean[2], 0.0)]
+            })
+        }
+        Invariant::C4C5C6 => {
+            let st = channel_stats(h, w, m, px);
+            per_pixel(n, w, k, d, |i| {
+                let v = px(i);
+                c1c2c3(ratio(v[0], st.mean[0], 0.0), ratio(v[1], st.mean[1], 0.0), ratio(v[2], st.mean[2], 0.0))
+            })
+        }
+        Invariant::MaxRgb => {
+            let st = channel_stats(h, w, m, px);
+            per_pixel(n, w, k, d, |i| {
+                let v = px(i);
+                [ratio(v[0], st.max[0], 0.0), ratio(v[1], st.max[1], 0.0), ratio(v[2], st.max[2], 0.0)]
+            })
+        }
+        Invariant::RedCoord => {
+            let st = channel_stats(h, w, m, px);
+            per_pixel(n, w, k, d, |i| zscore(px(i), &st))
+        }
+        Invariant::Affine | Invariant::A1A2A3 => {
+            let an: Box<dyn Fn(usize) -> [f64; 3] + Sync> = match params.window {
+                None => {
+                    let st = channel_stats(h, w, m, px);
+                    Box::new(move |i| zscore(px(i), &st))
+                }
+                Some(win) => {
+                    let local = LocalStats::new(h, w, m, px);
+                    Box::new(move |i| local.zscore(i, win / 2, px(i)))
+                }
+            };
+            if inv == Invariant::Affine {
+                per_pixel(n, w, k, d, an)
+            } else {
+                per_pixel(n, w, k, d, |i| {
+                    let [r, g, b] = an(i);
+                    [angle(g, r), angle(b, g), angle(r, b)]
+                })
+            }
+        }
+        Invariant::RgbRank => rgb_rank(s, m, w, d),
+        Invariant::Comprehensive => match params.comprehensive {
+            ComprehensiveMethod::Iterative => comprehensive(n, w, m, px, params, d),
+            ComprehensiveMethod::Log => comprehensive_log(h, w, m, px, d),
+        },
+        Invariant::Ccci => {
+            let o = params.offset;
+            let p = plane(n, w, |i| px(i).map(|v| (v + o).ln()));
+            stencil(&p, h, w, d, |at, y, x, c| {
+                at(y - 1, x, c) + at(y + 1, x, c) + at(y, x - 1, c) + at(y, x + 1, c) - 4.0 * at(y, x, c)
+            })
+        }
+        Invariant::M1M2M3 | Invariant::M4M5M6 => {
+            let o = params.offset;
+            let p = plane(n, w, |i| {
+                let [r, g, b] = px(i).map(|v| (v + o).ln());
+                [r - g, r - b, g - b]
+            });
+            if inv == Invariant::M1M2M3 {
+                stencil(&p, h, w, d, |at, y, x, c| {
+                    let dx = (at(y, x + 1, c) - at(y, x - 1, c)) / 2.0;
+                    let dy = (at(y + 1, x, c) - at(y - 1, x, c)) / 2.0;
+                    (dx * dx + dy * dy).sqrt()
+                })
+            } else {
+                stencil(&p, h, w, d, |at, y, x, c| (at(y, x + 1, c) - at(y, x - 1, c)) / 2.0)
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn zscore(v: [f64; 3], st: &Stats) -> [f64; 3] {
+    let mut o = [0.0; 3];
+    for c in 0..3 {
+        o[c] = if st.std[c] > 0.0 { (v[c] - st.mean[c]) / st.std[c] } else { 0.0 };
+    }
+    o
+}
+
+/// A 3×3 stencil over an `(h, w, 3)` plane with replicated borders.
+/// `f(at, y, x, c)` reads neighbours through `at(y, x, c)` with signed
+/// coordinates that are clamped to the image.
+fn stencil<O: Real>(
+    p: &[f64],
+    h: usize,
+    w: usize,
+    d: &mut [O],
+    f: impl Fn(&dyn Fn(isize, isize, usize) -> f64, isize, isize, usize) -> f64 + Sync,
+) {
+    let at = |y: isize, x: isize, c: usize| {
+        let yy = y.clamp(0, h as isize - 1) as usize;
+        let xx = x.clamp(0, w as isize - 1) as usize;
+        p[(yy * w + xx) * 3 + c]
+    };
+    for_each_dst_chunk(d, 3 * w, w, |rows, dc| {
+        for (ry, row) in rows.clone().zip(dc.chunks_exact_mut(3 * w)) {
+            for x in 0..w {
+                for c in 0..3 {
+                    row[3 * x + c] = O::from_f64(f(&at, ry as isize, x as isize, c));
+                }
+            }
+        }
+    });
+}
+
+/// Summed-area tables for local affine normalisation: counts, sums and sums
+/// of squares of valid pixels, each channel shifted by its global mean for
+/// numerical stability.
+struct LocalStats {
+    h: usize,
+    w: usize,
+    shift: [f64; 3],
+    count: Vec<f64>,
+    sum: Vec<[f64; 3]>,
+    sq: Vec<[f64; 3]>,
+}
+
+impl LocalStats {
+    fn new(h: usize, w: usize, m: Option<&[bool]>, px: impl Fn(usize) -> [f64; 3] + Sync) -> Self {
+        let shift = channel_stats(h, w, m, &px).mean;
+        let stride = w + 1;
+        let mut count = vec![0.0f64; (h + 1) * stride];
+        let mut sum = vec![[0.0f64; 3]; (h + 1) * stride];
+        let mut sq = vec![[0.0f64; 3]; (h + 1) * stride];
+        for y in 0..h {
+            let mut rc = 0.0;
+            let mut rs = [0.0f64; 3];
+            let mut rq = [0.0f64; 3];
+            for x in 0..w {
+                let i = y * w + x;
+                if m.is_none_or(|m| m[i]) {
+                    let v = px(i);
+                    rc += 1.0;
+                    for c in 0..3 {
+                        let dv = v[c] - shift[c];
+                        rs[c] += dv;
+                        rq[c] += dv * dv;
+                    }
+                }
+                let a = (y + 1) * stride + x + 1;
+                let above = y * stride + x + 1;
+                count[a] = count[above] + rc;
+                for c in 0..3 {
+                    sum[a][c] = sum[above][c] + rs[c];
+                    sq[a][c] = sq[above][c] + rq[c];
+                }
+            }
+        }
+        LocalStats { h, w, shift, count, sum, sq }
+    }
+
+    fn zscore(&self, i: usize, r: usize, v: [f64; 3]) -> [f64; 3] {
+        let (y, x) = (i / self.w, i % self.w);
+        let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(self.h));
+        let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(self.w));
+        let s = self.w + 1;
+        let (a, b, c, d) = (y0 * s + x0, y0 * s + x1, y1 * s + x0, y1 * s + x1);
+        let n = self.count[d] - self.count[b] - self.count[c] + self.count[a];
+        let mut o = [0.0; 3];
+        if n < 0.5 {
+            return o;
+        }
+        for ch in 0..3 {
+            let sm = self.sum[d][ch] - self.sum[b][ch] - self.sum[c][ch] + self.sum[a][ch];
+            let sq = self.sq[d][ch] - self.sq[b][ch] - self.sq[c][ch] + self.sq[a][ch];
+            let mean = sm / n;
+            let var = sq / n - mean * mean;
+            // Summed-area tables leave rounding residue of order 1e-10 on flat
+            // windows (values ≤ 255²); anything below 1e-9 is a flat window.
+            if var > 1e-9 {
+                o[ch] = (v[ch] - self.shift[ch] - mean) / var.sqrt();
+            }
+        }
+        o
+    }
+}
+
+/// Per-channel empirical CDF over the valid pixels.
+fn rgb_rank<T: Sample, O: Real>(s: &[T], m: Option<&[bool]>, w: usize, d: &mut [O]) {
+    let n_px = s.len() / 3;
+    let valid = |i: usize| m.is_none_or(|m| m[i]);
+    if T::INTEGER {
+        let bins = T::FULL as usize + 1;
+        let h = n_px / w;
+        let hist = reduce_rows(
+            h,
+            w,
+            vec![0u64; 3 * bins],
+            |rows| {
+                let mut acc = vec![0u64; 3 * bins];
+                for i in rows.start * w..rows.end * w {
+                    if valid(i) {
+                        for c in 0..3 {
+                            acc[c * bins + s[3 * i + c].index()] += 1;
+                        }
+                    }
+                }
+                acc
+            },
+            |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+                a
+            },
+        );
+        let total = hist[..bins].iter().sum::<u64>() as f64;
+        let mut cdf = vec![0.0f64; 3 * bins];
+        for c in 0..3 {
+            let mut run = 0u64;
+            for v in 0..bins {
+                run += hist[c * bins + v];
+                cdf[c * bins + v] = run as f64 / total;
+            }
+        }
+        for_each_row_chunk(s, 3 * w, d, 3 * w, w, |_, sc, dc| {
+            for (p, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(3)) {
+                for c in 0..3 {
+                    o[c] = O::from_f64(cdf[c * bins + p[c].index()]);
+                }
+            }
+        });
+    } else {
+        let sorted: Vec<Vec<f64>> = (0..3)
+            .into_par_iter()
+            .map(|c| {
+                let mut v: Vec<f64> = (0..n_px).filter(|&i| valid(i)).map(|i| s[3 * i + c].to_f64()).collect();
+                v.sort_unstable_by(f64::total_cmp);
+                v
+            })
+            .collect();
+        let total = sorted[0].len() as f64;
+        for_each_row_chunk(s, 3 * w, d, 3 * w, w, |_, sc, dc| {
+            for (p, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(3)) {
+                for c in 0..3 {
+                    let v = p[c].to_f64();
+                    let rank = sorted[c].partition_point(|&q| q <= v);
+                    o[c] = O::from_f64(rank as f64 / total);
+                }
+            }
+        });
+    }
+}
+
+/// Iterative comprehensive colour normalisation (Finlayson, Schiele,
+/// Crowley 1998).
+fn comprehensive<O: Real>(
+    n_px: usize,
+    w: usize,
+    m: Option<&[bool]>,
+    px: &(impl Fn(usize) -> [f64; 3] + Sync),
+    params: &InvariantParams,
+    d: &mut [O],
+) {
+    let h = n_px / w;
+    let valid = |i: usize| m.is_none_or(|m| m[i]);
+    let mut x = plane(n_px, w, px);
+    let n_valid = reduce_rows(h, w, 0usize, |r| (r.start * w..r.end * w).filter(|&i| valid(i)).count(), |a, b| a + b)
+        as f64;
+    let mut next = vec![0.0f64; x.len()];
+    for _ in 0..params.max_iter {
+        // (i) per-pixel normalisation; black pixels keep 1/3.
+        let xs = &x;
+        for_each_dst_chunk(&mut next, 3 * w, w, |rows, dc| {
+            for (j, o) in dc.chunks_exact_mut(3).enumerate() {
+                let i = rows.start * w + j;
+                let v = &xs[3 * i..3 * i + 3];
+                let sum = v[0] + v[1] + v[2];
+                if sum > 0.0 {
+                    o.iter_mut().zip(v).for_each(|(o, v)| *o = v / sum);
+                } else {
+                    o.fill(1.0 / 3.0);
+                }
+            }
+        });
+        // (ii) per-channel normalisation over the valid pixels.
+        let nx = &next;
+        let sums = reduce_rows(
+            h,
+            w,
+            [0.0f64; 3],
+            |rows| {
+                let mut acc = [0.0f64; 3];
+                for i in rows.start * w..rows.end * w {
+                    if valid(i) {
+                        for c in 0..3 {
+                            acc[c] += nx[3 * i + c];
+                        }
+                    }
+                }
+                acc
+            },
+            |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]],
+        );
+        let gain = sums.map(|s| ratio(n_valid / 3.0, s, 0.0));
+        let change = {
+            let nx = &mut next;
+            let xs = &x;
+            nx.par_chunks_mut(3 * w * crate::parallel::rows_per_task(w))
+                .enumerate()
+                .map(|(ci, chunk)| {
+                    let base = ci * 3 * w * crate::parallel::rows_per_task(w);
+                    let mut mx = 0.0f64;
+                    for (j, v) in chunk.iter_mut().enumerate() {
+                        *v *= gain[j % 3];
+                        mx = mx.max((*v - xs[base + j]).abs());
+                    }
+                    mx
+                })
+                .reduce(|| 0.0, f64::max)
+        };
+        std::mem::swap(&mut x, &mut next);
+        if change < params.tolerance {
+            break;
+        }
+    }
+    d.par_iter_mut().zip(x.par_iter()).for_each(|(o, v)| *o = O::from_f64(*v));
+}
+
+/// Log-domain comprehensive normalisation (Finlayson & Xu 2002), as Kovesi's
+/// `logcolournormalization.m`: on unit-scale values, ln(C + 0.01) minus the
+/// per-pixel channel mean minus the per-channel image mean, exponentiated,
+/// less 0.01, divided by 3 and clipped to `[0, 1]`.
+fn comprehensive_log<O: Real>(
+    h: usize,
+    w: usize,
+    m: Option<&[bool]>,
+    px: &(impl Fn(usize) -> [f64; 3] + Sync),
+    d: &mut [O],
+) {
+    let n = h * w;
+    let l = plane(n, w, |i| {
+        let v = px(i).map(|v| (v / 255.0 + 0.01).ln());
+        let mean = (v[0] + v[1] + v[2]) / 3.0;
+        v.map(|x| x - mean)
+    });
+    let st = channel_stats(h, w, m, |i| [l[3 * i], l[3 * i + 1], l[3 * i + 2]]);
+    per_pixel(n, w, 3, d, |i| {
+        let mut o = [0.0; 3];
+        for c in 0..3 {
+            o[c] = (((l[3 * i + c] - st.mean[c]).exp() - 0.01) / 3.0).clamp(0.0, 1.0);
+        }
+        o
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{Array2, Array3};
+
+    fn random_image(h: usize, w: usize, seed: u64) -> Array3<u8> {
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        Array3::from_shape_fn((h, w, 3), |_| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 56) as u8
+        })
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for inv in Invariant::ALL {
+            assert_eq!(Invariant::from_name(inv.name()).unwrap(), inv);
+        }
+        assert!(Invariant::from_name("nope").is_err());
+    }
+
+    #[test]
+    fn all_finite_on_degenerate_images() {
+        let p = InvariantParams::default();
+        for img in [
+            Array3::<u8>::zeros((3, 4, 3)),
+            Array3::<u8>::from_elem((1, 1, 3), 255),
+            Array3::<u8>::from_elem((1, 5, 3), 128),
+            random_image(7, 1, 3),
+        ] {
+            for inv in Invariant::ALL {
+                let out: Array3<f64> = invariant(img.view(), None, inv, &p).unwrap();
+                assert!(out.iter().all(|v| v.is_finite()), "{}", inv.name());
+            }
+        }
+    }
+
+    #[test]
+    fn local_affine_with_full_window_equals_global() {
+        let img = random_image(9, 11, 5);
+        let p = InvariantParams::default();
+        let global: Array3<f64> = invariant(img.view(), None, Invariant::Affine, &p).unwrap();
+        let local_p = InvariantParams { window: Some(41), ..p };
+        let local: Array3<f64> = invariant(img.view(), None, Invariant::Affine, &local_p).unwrap();
+        for (a, b) in global.iter().zip(local.iter()) {
+            assert!((a - b).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn mask_restricts_statistics() {
+        let mut img = random_image(8, 8, 9);
+        let mask = Array2::from_shape_fn((8, 8), |(y, _)| y < 4);
+        let p = InvariantParams::default();
+        let a: Array3<f64> = invariant(img.view(), Some(mask.view()), Invariant::Greyworld, &p).unwrap();
+        img.slice_mut(ndarray::s![4.., .., ..]).fill(255);
+        let b: Array3<f64> = invariant(img.view(), Some(mask.view()), Invariant::Greyworld, &p).unwrap();
+        assert_eq!(a.slice(ndarray::s![..4, .., ..]), b.slice(ndarray::s![..4, .., ..]));
+        let none = Array2::from_elem((8, 8), false);
+        assert_eq!(
+            invariant::<u8, f64>(img.view(), Some(none.view()), Invariant::Greyworld, &p).unwrap_err(),
+            Error::EmptyMask
+        );
+    }
+
+    #[test]
+    fn rank_matches_for_int_and_float() {
+        let img = random_image(6, 5, 1);
+        let f = img.mapv(|v| v as f64 / 255.0);
+        let p = InvariantParams::default();
+        let a: Array3<f64> = invariant(img.view(), None, Invariant::RgbRank, &p).unwrap();
+        let b: Array3<f64> = invariant(f.view(), None, Invariant::RgbRank, &p).unwrap();
+        assert_eq!(a, b);
+    }
+}

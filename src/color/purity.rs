@@ -1,0 +1,357 @@
+//! Purity, saturation, luminance, the high-intensity mask and the HSI purity
+//! display (Doignon, Nageotte, de Mathelin, eqs. 1–2 and Fig. 2).
+
+use super::{check_dst, rgb_input};
+use crate::error::{Error, Result};
+use crate::parallel::for_each_row_chunk;
+use crate::sample::{Real, Sample};
+use ndarray::{Array2, Array3, ArrayView3, ArrayViewMut2, ArrayViewMut3, Dimension};
+
+/// Run `f` on a C-contiguous slice of `dst`, going through a temporary when
+/// `dst` is not contiguous.
+pub(crate) fn with_slice_mut<O: Copy + Default, D: Dimension>(
+    dst: &mut ndarray::ArrayViewMut<'_, O, D>,
+    f: impl FnOnce(&mut [O]),
+) {
+    if let Some(s) = dst.as_slice_mut() {
+        f(s);
+    } else {
+        let mut tmp = ndarray::Array::<O, D>::default(dst.raw_dim());
+        f(tmp.as_slice_mut().expect("fresh array is contiguous"));
+        dst.assign(&tmp);
+    }
+}
+
+/// Per-pixel map from an `(M, N, 3)` image to an `(M, N)` plane.
+fn map_rgb_plane<T: Sample, O: Copy + Default + Send>(
+    src: ArrayView3<'_, T>,
+    mut dst: ArrayViewMut2<'_, O>,
+    what: &'static str,
+    f: impl Fn(T, T, T) -> O + Sync,
+) -> Result<()> {
+    let img = rgb_input(&src, what, 3)?;
+    let (h, w, _) = img.dim();
+    check_dst("dst", dst.shape(), &[h, w])?;
+    let s = img.as_slice().expect("standard layout");
+    with_slice_mut(&mut dst, |d| {
+        for_each_row_chunk(s, 3 * w, d, w, w, |_, sc, dc| {
+            for (px, o) in sc.chunks_exact(3).zip(dc.iter_mut()) {
+                *o = f(px[0], px[1], px[2]);
+            }
+        })
+    });
+    Ok(())
+}
+
+#[inline(always)]
+fn min3<T: PartialOrd + Copy>(a: T, b: T, c: T) -> T {
+    let m = if b < a { b } else { a };
+    if c < m {
+        c
+    } else {
+        m
+    }
+}
+
+#[inline(always)]
+fn max3<T: PartialOrd + Copy>(a: T, b: T, c: T) -> T {
+    let m = if b > a { b } else { a };
+    if c > m {
+        c
+    } else {
+        m
+    }
+}
+
+/// Colour purity S' = 1 − min(R, G, B) / max(R, G, B) (the grey-regions
+/// paper's eq. 2), written into `dst` of shape `(M, N)`.
+///
+/// S' is 0 for achromatic pixels and 1 when a channel is zero; it is
+/// invariant to intensity scaling. Black pixels (max = 0) give 0.
+///
+/// # Arguments
+/// * `src` — `(M, N, 3)` RGB image.
+/// * `dst` — `(M, N)` output in `[0, 1]`.
+///
+/// # Errors
+/// [`Error::Channels`] unless `src` has 3 channels, [`Error::Empty`] for an
+/// empty image, [`Error::Shape`] for a mismatched `dst`,
+/// [`Error::OutOfRange`] / [`Error::NonFinite`] for bad float samples.
+pub fn purity_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
+    map_rgb_plane(src, dst, "image", |r, g, b| {
+        let mx = max3(r, g, b).to_f64();
+        if mx > 0.0 {
+            O::from_f64(1.0 - min3(r, g, b).to_f64() / mx)
+        } else {
+            O::from_f64(0.0)
+        }
+    })
+}
+
+/// Allocating form of [`purity_into`].
+///
+/// ```
+/// use ndarray::array;
+/// let img = array![[[3u8, 6, 3], [3, 4, 5]]];
+/// let p: ndarray::Array2<f64> = chromaseg::color::purity(img.view()).unwrap();
+/// assert_eq!(p[[0, 0]], 0.5); // the paper's example: S' = 1/2
+/// assert!((p[[0, 1]] - 0.4).abs() < 1e-12); // and 2/5
+/// ```
+///
+/// # Errors
+/// As [`purity_into`].
+pub fn purity<T: Sample, O: Real>(src: ArrayView3<'_, T>) -> Result<Array2<O>> {
+    let mut out = Array2::default((src.dim().0, src.dim().1));
+    purity_into(src, out.view_mut())?;
+    Ok(out)
+}
+
+/// HSI saturation S = 1 − 3·min(R, G, B) / (R + G + B) (the grey-regions
+/// paper's eq. 1), written into `dst` of shape `(M, N)`. Black pixels give 0.
+///
+/// # Errors
+/// As [`purity_into`].
+pub fn saturation_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
+    map_rgb_plane(src, dst, "image", |r, g, b| {
+        let sum = r.to_f64() + g.to_f64() + b.to_f64();
+        if sum > 0.0 {
+            O::from_f64(1.0 - 3.0 * min3(r, g, b).to_f64() / sum)
+        } else {
+            O::from_f64(0.0)
+        }
+    })
+}
+
+/// Allocating form of [`saturation_into`].
+///
+/// ```
+/// use ndarray::array;
+/// let img = array![[[3u8, 6, 3]]];
+/// let s: ndarray::Array2<f64> = chromaseg::color::saturation(img.view()).unwrap();
+/// assert!((s[[0, 0]] - 0.25).abs() < 1e-12); // the paper's example: S = 1/4
+/// ```
+///
+/// # Errors
+/// As [`purity_into`].
+pub fn saturation<T: Sample, O: Real>(src: ArrayView3<'_, T>) -> Result<Array2<O>> {
+    let mut out = Array2::default((src.dim().0, src.dim().1));
+    saturation_into(src, out.view_mut())?;
+    Ok(out)
+}
+
+/// Luma Y = 0.299 R + 0.587 G + 0.114 B (ITU-R BT.601) on the unit scale
+/// `[0, 1]`, written into `dst` of shape `(M, N)`.
+///
+/// # Errors
+/// As [`purity_into`].
+pub fn luminance_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
+    map_rgb_plane(src, dst, "image", |r, g, b| {
+        O::from_f64((0.299 * r.to_f64() + 0.587 * g.to_f64() + 0.114 * b.to_f64()) / T::FULL)
+    })
+}
+
+/// Allocating form of [`luminance_into`].
+///
+/// ```
+/// use ndarray::array;
+/// let img = array![[[255u8, 255, 255], [255, 0, 0]]];
+/// let y: ndarray::Array2<f64> = chromaseg::color::luminance(img.view()).unwrap();
+/// assert!((y[[0, 0]] - 1.0).abs() < 1e-12);
+/// assert!((y[[0, 1]] - 0.299).abs() < 1e-12);
+/// ```
+///
+/// # Errors
+/// As [`purity_into`].
+pub fn luminance<T: Sample, O: Real>(src: ArrayView3<'_, T>) -> Result<Array2<O>> {
+    let mut out = Array2::default((src.dim().0, src.dim().1));
+    luminance_into(src, out.view_mut())?;
+    Ok(out)
+}
+
+/// The brightness measure compared with the high-intensity threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IntensityMeasure {
+    /// HSI intensity (R + G + B) / 3, as in Ikonomakis et al., whom the
+    /// grey-regions paper follows (default).
+    #[default]
+    Intensity,
+    /// HSV value max(R, G, B): flags a pixel as soon as one channel clips.
+    Max,
+    /// BT.601 luma 0.299 R + 0.587 G + 0.114 B.
+    Luminance,
+}
+
+/// Pixels too bright for purity to mean anything: `measure > threshold ×
+/// full scale` (strictly). The grey-regions paper labels pixels above 90 %
+/// of full scale as meaningless (`threshold = 0.9`).
+///
+/// # Errors
+/// [`Error::Parameter`] unless `0 ≤ threshold ≤ 1`; otherwise as
+/// [`purity_into`].
+pub fn high_intensity_mask_into<T: Sample>(
+    src: ArrayView3<'_, T>,
+    threshold: f64,
+    measure: IntensityMeasure,
+    dst: ArrayViewMut2<'_, bool>,
+) -> Result<()> {
+    if !(0.0..=1.0).contains(&threshold) {
+        return Err(Error::param(
+            "threshold",
+            format!("must be a fraction of full scale in [0, 1], got {threshold}"),
+        ));
+    }
+    let t = threshold * T::FULL;
+    match measure {
+        IntensityMeasure::Intensity => map_rgb_plane(src, dst, "image", |r, g, b| {
+            (r.to_f64() + g.to_f64() + b.to_f64()) > 3.0 * t
+        }),
+        IntensityMeasure::Max => map_rgb_plane(src, dst, "image", |r, g, b| max3(r, g, b).to_f64() > t),
+        IntensityMeasure::Luminance => map_rgb_plane(src, dst, "image", |r, g, b| {
+            0.299 * r.to_f64() + 0.587 * g.to_f64() + 0.114 * b.to_f64() > t
+        }),
+    }
+}
+
+/// Allocating form of [`high_intensity_mask_into`].
+///
+/// ```
+/// use ndarray::array;
+/// use chromaseg::color::{high_intensity_mask, IntensityMeasure};
+/// let img = array![[[250u8, 240, 235], [250, 20, 20]]];
+/// let m = high_intensity_mask(img.view(), 0.9, IntensityMeasure::Intensity).unwrap();
+/// assert_eq!(m, array![[true, false]]);
+/// ```
+///
+/// # Errors
+/// As [`high_intensity_mask_into`].
+pub fn high_intensity_mask<T: Sample>(
+    src: ArrayView3<'_, T>,
+    threshold: f64,
+    measure: IntensityMeasure,
+) -> Result<Array2<bool>> {
+    let mut out = Array2::default((src.dim().0, src.dim().1));
+    high_intensity_mask_into(src, threshold, measure, out.view_mut())?;
+    Ok(out)
+}
+
+/// The grey-regions paper's Fig. 2 display: the image converted to HSI, its
+/// saturation S replaced by the purity S', and converted back to RGB.
+///
+/// For fixed hue H and intensity I the HSI inverse is affine in S
+/// (every channel equals I + S·I·d(H)), so the round trip is computed
+/// exactly as `C' = I + (S'/S)·(C − I)`; achromatic pixels (S = 0) are
+/// unchanged. Since S' ≥ S, some colours leave the RGB cube: each channel is
+/// clipped to `[0, full scale]` (which can shift the hue of those pixels).
+/// Integer outputs are rounded half up.
+///
+/// # Errors
+/// As [`purity_into`], and [`Error::Shape`] for a mismatched `dst`.
+pub fn purity_display_into<T: Sample>(src: ArrayView3<'_, T>, mut dst: ArrayViewMut3<'_, T>) -> Result<()>
+where
+    T: Default,
+{
+    let img = rgb_input(&src, "image", 3)?;
+    let (h, w, _) = img.dim();
+    check_dst("dst", dst.shape(), &[h, w, 3])?;
+    let s = img.as_slice().expect("standard layout");
+    with_slice_mut(&mut dst, |d| {
+        for_each_row_chunk(s, 3 * w, d, 3 * w, w, |_, sc, dc| {
+            for (px, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(3)) {
+                let (r, g, b) = (px[0].to_unit(), px[1].to_unit(), px[2].to_unit());
+                let sum = r + g + b;
+                let mn = r.min(g).min(b);
+                let mx = r.max(g).max(b);
+                if sum <= 0.0 || mx == mn {
+                    o.copy_from_slice(px);
+                    continue;
+                }
+                let i = sum / 3.0;
+                let sat = 1.0 - mn / i;
+                let pur = 1.0 - mn / mx;
+                let k = pur / sat;
+                o[0] = T::from_unit(i + k * (r - i));
+                o[1] = T::from_unit(i + k * (g - i));
+                o[2] = T::from_unit(i + k * (b - i));
+            }
+        })
+    });
+    Ok(())
+}
+
+/// Allocating form of [`purity_display_into`].
+///
+/// ```
+/// use ndarray::array;
+/// let img = array![[[128u8, 128, 128], [200, 100, 100]]];
+/// let d = chromaseg::color::purity_display(img.view()).unwrap();
+/// assert_eq!(d[[0, 0, 0]], 128); // grey stays grey
+/// assert!(d[[0, 1, 0]] > 200 && d[[0, 1, 1]] < 100); // colour is purified
+/// ```
+///
+/// # Errors
+/// As [`purity_display_into`].
+pub fn purity_display<T: Sample + Default>(src: ArrayView3<'_, T>) -> Result<Array3<T>> {
+    let mut out = Array3::default(src.raw_dim());
+    purity_display_into(src, out.view_mut())?;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{array, Array3};
+
+    #[test]
+    fn degenerate_pixels() {
+        let img = array![[[0u8, 0, 0], [255, 255, 255], [255, 0, 0], [7, 7, 7]]];
+        let p: Array2<f64> = purity(img.view()).unwrap();
+        assert_eq!(p, array![[0.0, 0.0, 1.0, 0.0]]);
+        let s: Array2<f64> = saturation(img.view()).unwrap();
+        assert_eq!(s, array![[0.0, 0.0, 1.0, 0.0]]);
+    }
+
+    #[test]
+    fn purity_dominates_saturation() {
+        let img = Array3::from_shape_fn((16, 16, 3), |(y, x, c)| ((y * 37 + x * 11 + c * 101) % 256) as u8);
+        let p: Array2<f64> = purity(img.view()).unwrap();
+        let s: Array2<f64> = saturation(img.view()).unwrap();
+        assert!(p.iter().zip(s.iter()).all(|(p, s)| p + 1e-12 >= *s));
+    }
+
+    #[test]
+    fn float_and_u8_agree() {
+        let img = Array3::from_shape_fn((5, 7, 3), |(y, x, c)| ((y * 53 + x * 29 + c * 71) % 256) as u8);
+        let f = img.mapv(|v| v as f64 / 255.0);
+        let a: Array2<f64> = purity(img.view()).unwrap();
+        let b: Array2<f64> = purity(f.view()).unwrap();
+        assert!(a.iter().zip(b.iter()).all(|(a, b)| (a - b).abs() < 1e-12));
+    }
+
+    #[test]
+    fn errors_instead_of_panics() {
+        let two = Array3::<u8>::zeros((4, 4, 2));
+        assert!(matches!(purity::<u8, f32>(two.view()), Err(Error::Channels { got: 2, .. })));
+        let empty = Array3::<u8>::zeros((0, 4, 3));
+        assert!(matches!(purity::<u8, f32>(empty.view()), Err(Error::Empty { .. })));
+        let bad = array![[[0.5f32, 1.5, 0.0]]];
+        assert!(matches!(purity::<f32, f32>(bad.view()), Err(Error::OutOfRange { index: 1, .. })));
+        let nan = array![[[0.5f64, f64::NAN, 0.0]]];
+        assert!(matches!(purity::<f64, f64>(nan.view()), Err(Error::NonFinite { .. })));
+        let img = Array3::<u8>::zeros((2, 2, 3));
+        let mut wrong = Array2::<f32>::zeros((3, 2));
+        assert!(matches!(purity_into(img.view(), wrong.view_mut()), Err(Error::Shape { .. })));
+        assert!(high_intensity_mask(img.view(), 1.5, IntensityMeasure::Max).is_err());
+    }
+
+    #[test]
+    fn non_contiguous_views() {
+        let img = Array3::from_shape_fn((6, 8, 3), |(y, x, c)| ((y * 13 + x * 7 + c * 91) % 256) as u8);
+        let flipped = img.slice(ndarray::s![..;-1, ..;2, ..]);
+        let a: Array2<f32> = purity(flipped).unwrap();
+        let b: Array2<f32> = purity(flipped.to_owned().view()).unwrap();
+        assert_eq!(a, b);
+        let mut dst = Array2::<f32>::zeros((4, 6));
+        purity_into(flipped, dst.view_mut().reversed_axes()).unwrap();
+        assert_eq!(dst.t(), a);
+    }
+}

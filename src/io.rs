@@ -1,0 +1,192 @@
+//! Image files: decoding (PNG, JPEG, TIFF) and PNG encoding through the
+//! `image` crate.
+
+use crate::error::{fmt_shape, Error, Result};
+use image::{DynamicImage, ImageDecoder, ImageReader};
+use ndarray::{Array3, ArrayView3};
+use std::path::Path;
+
+/// A decoded image: samples in row-major `(rows, cols, channels)` order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decoded {
+    /// 8-bit samples.
+    U8(Array3<u8>),
+    /// 16-bit samples.
+    U16(Array3<u16>),
+    /// 32-bit float samples (float TIFF), as stored.
+    F32(Array3<f32>),
+}
+
+impl Decoded {
+    /// `(rows, cols, channels)`.
+    pub fn dim(&self) -> (usize, usize, usize) {
+        match self {
+            Decoded::U8(a) => a.dim(),
+            Decoded::U16(a) => a.dim(),
+            Decoded::F32(a) => a.dim(),
+        }
+    }
+}
+
+fn io_error(path: &Path, e: std::io::Error) -> Error {
+    Error::Io {
+        path: path.display().to_string(),
+        kind: e.kind(),
+        message: e.to_string(),
+    }
+}
+
+fn decode_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Decode {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Decode an image file, keeping its channels (1 grey, 2 grey + alpha,
+/// 3 RGB, 4 RGBA) and its sample depth (8 or 16 bit, or 32-bit float).
+///
+/// The format is recognised from the file's content, not its name. The whole
+/// file is read and decoded; a truncated or corrupt file is an error, never a
+/// partial image.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be read, [`Error::Decode`] if it is not a
+/// PNG, JPEG or TIFF image or is damaged.
+pub fn read_image(path: &Path) -> Result<Decoded> {
+    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+    decode_bytes(&bytes, path)
+}
+
+/// Decode an image held in memory (see [`read_image`]); `path` names it in
+/// error messages.
+///
+/// # Errors
+/// [`Error::Decode`] as in [`read_image`].
+pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
+    let reader = ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| io_error(path, e))?;
+    if reader.format().is_none() {
+        return Err(decode_error(path, "unrecognised file format (expected PNG, JPEG or TIFF)"));
+    }
+    let mut decoder = reader.into_decoder().map_err(|e| decode_error(path, e))?;
+    // Orientation is applied by callers that want it; we return pixels as stored.
+    let _ = decoder.orientation();
+    let img = DynamicImage::from_decoder(decoder).map_err(|e| decode_error(path, e))?;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let shape = |c: usize| (h, w, c);
+    let arr = |v: Vec<u8>, c| Array3::from_shape_vec(shape(c), v).map(Decoded::U8);
+    let arr16 = |v: Vec<u16>, c| Array3::from_shape_vec(shape(c), v).map(Decoded::U16);
+    let arrf = |v: Vec<f32>, c| Array3::from_shape_vec(shape(c), v).map(Decoded::F32);
+    let out = match img {
+        DynamicImage::ImageLuma8(b) => arr(b.into_raw(), 1),
+        DynamicImage::ImageLumaA8(b) => arr(b.into_raw(), 2),
+        DynamicImage::ImageRgb8(b) => arr(b.into_raw(), 3),
+        DynamicImage::ImageRgba8(b) => arr(b.into_raw(), 4),
+        DynamicImage::ImageLuma16(b) => arr16(b.into_raw(), 1),
+        DynamicImage::ImageLumaA16(b) => arr16(b.into_raw(), 2),
+        DynamicImage::ImageRgb16(b) => arr16(b.into_raw(), 3),
+        DynamicImage::ImageRgba16(b) => arr16(b.into_raw(), 4),
+        DynamicImage::ImageRgb32F(b) => arrf(b.into_raw(), 3),
+        DynamicImage::ImageRgba32F(b) => arrf(b.into_raw(), 4),
+        other => arrf(other.into_rgb32f().into_raw(), 3),
+    };
+    out.map_err(|e| decode_error(path, e))
+}
+
+/// Encode an 8- or 16-bit image as PNG and write it to `path`.
+///
+/// `img` has 1 (grey), 2 (grey + alpha), 3 (RGB) or 4 (RGBA) channels.
+///
+/// # Errors
+/// [`Error::Channels`] for another channel count, [`Error::Empty`] for an
+/// empty image, [`Error::Encode`] / [`Error::Io`] if encoding or writing fails.
+pub fn write_png<T: PngSample>(path: &Path, img: ArrayView3<'_, T>) -> Result<()> {
+    let (h, w, c) = img.dim();
+    if h == 0 || w == 0 {
+        return Err(Error::Empty {
+            what: "image",
+            shape: fmt_shape(img.shape()),
+        });
+    }
+    let color = T::color_type(c).ok_or_else(|| Error::Channels {
+        what: "image",
+        expected: "1, 2, 3 or 4".into(),
+        got: c,
+    })?;
+    if w > u32::MAX as usize || h > u32::MAX as usize {
+        return Err(Error::Unsupported(format!("image too large for PNG: {}", fmt_shape(img.shape()))));
+    }
+    let std = img.as_standard_layout();
+    let bytes = T::to_bytes(std.as_slice().expect("standard layout"));
+    let file = std::fs::File::create(path).map_err(|e| io_error(path, e))?;
+    let writer = std::io::BufWriter::new(file);
+    let encoder = image::codecs::png::PngEncoder::new(writer);
+    image::ImageEncoder::write_image(encoder, &bytes, w as u32, h as u32, color).map_err(|e| Error::Encode {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Sample types that PNG can store.
+pub trait PngSample: Copy + 'static {
+    /// The PNG colour type for `channels` channels of this sample type.
+    fn color_type(channels: usize) -> Option<image::ExtendedColorType>;
+    /// Samples as bytes in the encoder's expected (native) order.
+    fn to_bytes(s: &[Self]) -> std::borrow::Cow<'_, [u8]>;
+}
+
+impl PngSample for u8 {
+    fn color_type(c: usize) -> Option<image::ExtendedColorType> {
+        use image::ExtendedColorType as E;
+        [E::L8, E::La8, E::Rgb8, E::Rgba8].get(c.wrapping_sub(1)).copied()
+    }
+    fn to_bytes(s: &[u8]) -> std::borrow::Cow<'_, [u8]> {
+        std::borrow::Cow::Borrowed(s)
+    }
+}
+
+impl PngSample for u16 {
+    fn color_type(c: usize) -> Option<image::ExtendedColorType> {
+        use image::ExtendedColorType as E;
+        [E::L16, E::La16, E::Rgb16, E::Rgba16].get(c.wrapping_sub(1)).copied()
+    }
+    fn to_bytes(s: &[u16]) -> std::borrow::Cow<'_, [u8]> {
+        std::borrow::Cow::Owned(s.iter().flat_map(|v| v.to_ne_bytes()).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn png_round_trip_8_and_16_bit() {
+        let dir = std::env::temp_dir().join(format!("chromaseg-io-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let a = Array3::from_shape_fn((5, 7, 3), |(y, x, c)| (y * 40 + x * 3 + c) as u8);
+        let p = dir.join("a.png");
+        write_png(&p, a.view()).unwrap();
+        assert_eq!(read_image(&p).unwrap(), Decoded::U8(a));
+        let b = Array3::from_shape_fn((4, 3, 1), |(y, x, _)| (y * 20000 + x * 7) as u16);
+        let q = dir.join("b.png");
+        write_png(&q, b.view()).unwrap();
+        assert_eq!(read_image(&q).unwrap(), Decoded::U16(b));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn garbage_and_truncation_are_errors() {
+        let p = Path::new("<memory>");
+        assert!(matches!(decode_bytes(b"not an image", p), Err(Error::Decode { .. })));
+        let a = Array3::from_shape_fn((32, 32, 3), |(y, x, c)| (y * 8 + x + c) as u8);
+        let dir = std::env::temp_dir().join(format!("chromaseg-trunc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("t.png");
+        write_png(&f, a.view()).unwrap();
+        let bytes = std::fs::read(&f).unwrap();
+        assert!(decode_bytes(&bytes[..bytes.len() / 2], p).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

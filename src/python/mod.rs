@@ -1,0 +1,27 @@
+//! The PyO3 binding layer: `chromaseg._core`.
+//!
+//! Thin by design. Each function extracts and validates its arguments while
+//! attached to the interpreter, runs the Rust kernel detached (inside
+//! chromaseg's own rayon pool, with panics caught), and hands the freshly
+//! allocated result to numpy without a copy. The Python package
+//! (`python/chromaseg/`) normalises dtypes, strides and `channel_axis` before
+//! calling in here, so this layer sees C-contiguous arrays of a few dtypes.
+
+use pyo3::prelude::*;
+
+mod color;
+mod convert;
+mod errors;
+mod io;
+mod runtime;
+
+/// The native core of chromaseg.
+#[pymodule(gil_used = false)]
+#[pyo3(name = "_core")]
+fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    color::register(m)?;
+    io::register(m)?;
+    runtime::register(m)?;
+    Ok(())
+}

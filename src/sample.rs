@@ -1,0 +1,127 @@
+//! Sample (input) and real (output) scalar types.
+
+/// A pixel sample type accepted by the colour kernels.
+///
+/// Integer samples use their full range (`u8`: 0–255, `u16`: 0–65535); float
+/// samples are expected in `[0, 1]`. [`Sample::to_unit`] maps a sample to
+/// `[0, 1]` and [`Sample::to_8bit`] to the 8-bit scale `[0, 255]`, on which the
+/// colour invariants are defined so that a `u8` image and its float
+/// equivalent give identical results.
+pub trait Sample: Copy + Send + Sync + PartialOrd + 'static {
+    /// Full-scale value as `f64` (255, 65535 or 1).
+    const FULL: f64;
+    /// Whether the type is an integer type (no range or finiteness checks).
+    const INTEGER: bool;
+    /// The raw value as `f64`.
+    fn to_f64(self) -> f64;
+    /// The value on the unit scale `[0, 1]`.
+    #[inline]
+    fn to_unit(self) -> f64 {
+        self.to_f64() / Self::FULL
+    }
+    /// The value on the 8-bit scale `[0, 255]`.
+    #[inline]
+    fn to_8bit(self) -> f64 {
+        self.to_f64() * (255.0 / Self::FULL)
+    }
+    /// Whether the sample is a valid colour value (always for integers;
+    /// finite and within `[0, 1]` for floats).
+    fn in_range(self) -> bool;
+    /// Whether the sample is finite (always for integers).
+    fn is_finite(self) -> bool;
+    /// Convert a unit-scale value (clamped to `[0, 1]`) back to this type,
+    /// rounding half up for integers.
+    fn from_unit(v: f64) -> Self;
+    /// The raw integer value as an index (histogram bin); 0 for floats.
+    fn index(self) -> usize;
+}
+
+macro_rules! impl_int_sample {
+    ($t:ty, $full:expr) => {
+        impl Sample for $t {
+            const FULL: f64 = $full;
+            const INTEGER: bool = true;
+            #[inline(always)]
+            fn to_f64(self) -> f64 {
+                self as f64
+            }
+            #[inline(always)]
+            fn in_range(self) -> bool {
+                true
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                true
+            }
+            #[inline(always)]
+            fn from_unit(v: f64) -> Self {
+                (v.clamp(0.0, 1.0) * $full + 0.5).floor() as $t
+            }
+            #[inline(always)]
+            fn index(self) -> usize {
+                self as usize
+            }
+        }
+    };
+}
+impl_int_sample!(u8, 255.0);
+impl_int_sample!(u16, 65535.0);
+
+macro_rules! impl_float_sample {
+    ($t:ty) => {
+        impl Sample for $t {
+            const FULL: f64 = 1.0;
+            const INTEGER: bool = false;
+            #[inline(always)]
+            fn to_f64(self) -> f64 {
+                self as f64
+            }
+            #[inline(always)]
+            fn in_range(self) -> bool {
+                (0.0..=1.0).contains(&self)
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            #[inline(always)]
+            fn from_unit(v: f64) -> Self {
+                v.clamp(0.0, 1.0) as $t
+            }
+            #[inline(always)]
+            fn index(self) -> usize {
+                0
+            }
+        }
+    };
+}
+impl_float_sample!(f32);
+impl_float_sample!(f64);
+
+/// A floating-point output type (`f32` or `f64`).
+pub trait Real: Copy + Send + Sync + Default + PartialOrd + 'static {
+    /// Convert from `f64` (rounding to nearest for `f32`).
+    fn from_f64(v: f64) -> Self;
+    /// Convert to `f64`.
+    fn to_f64(self) -> f64;
+}
+impl Real for f32 {
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+impl Real for f64 {
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
