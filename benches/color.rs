@@ -29,7 +29,7 @@ use chromaseg::color::{
     purity_into, saturation_into, ComprehensiveMethod, ExpTransformParams, IntensityMeasure, Invariant,
     InvariantParams,
 };
-use criterion::{criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, SamplingMode, Throughput};
 use ndarray::{Array2, Array3};
 
 /// (width, height) of the benchmarked images.
@@ -175,6 +175,11 @@ fn bench_invariants(c: &mut Criterion) {
             _ => {}
         }
         let mut g = group(c, &format!("invariant/{}", inv.name()));
+        if inv == Invariant::Comprehensive {
+            // ~15-200 ms per call: equal-sized samples instead of criterion's
+            // linear ramp, which would need ~200 calls.
+            g.sampling_mode(SamplingMode::Flat);
+        }
         for (size, img) in &imgs {
             g.throughput(Throughput::Elements(pixels(img)));
             let mut dst = Array3::<f32>::zeros((img.dim().0, img.dim().1, inv.channels()));

@@ -70,6 +70,11 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
     if reader.format().is_none() {
         return Err(decode_error(path, "unrecognised file format (expected PNG, JPEG or TIFF)"));
     }
+    if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
+        // The JPEG decoder pads a truncated entropy-coded stream with grey
+        // instead of failing; a partial image is never what a caller wants.
+        return Err(decode_error(path, "truncated JPEG (no end-of-image marker after the scan data)"));
+    }
     let mut decoder = reader.into_decoder().map_err(|e| decode_error(path, e))?;
     // Orientation is applied by callers that want it; we return pixels as stored.
     let _ = decoder.orientation();
@@ -93,6 +98,54 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
         other => arrf(other.into_rgb32f().into_raw(), 3),
     };
     out.map_err(|e| decode_error(path, e))
+}
+
+/// Whether a JPEG stream reaches its end-of-image marker: walk the marker
+/// segments from SOI, skip entropy-coded data after each SOS (where `FF 00`
+/// is a stuffed byte and `FF D0`–`FF D7` are restart markers), and stop at
+/// EOI. Bytes after EOI are allowed.
+fn jpeg_is_complete(b: &[u8]) -> bool {
+    if b.len() < 4 || b[0] != 0xFF || b[1] != 0xD8 {
+        return false;
+    }
+    let mut i = 2;
+    loop {
+        // Find the next marker (fill bytes FF may repeat).
+        while i < b.len() && b[i] != 0xFF {
+            i += 1;
+        }
+        while i < b.len() && b[i] == 0xFF {
+            i += 1;
+        }
+        let Some(&marker) = b.get(i) else { return false };
+        i += 1;
+        match marker {
+            0xD9 => return true,
+            0x01 | 0xD0..=0xD7 => continue,
+            _ => {}
+        }
+        let (Some(&hi), Some(&lo)) = (b.get(i), b.get(i + 1)) else { return false };
+        let len = ((hi as usize) << 8) | lo as usize;
+        if len < 2 || i + len > b.len() {
+            return false;
+        }
+        i += len;
+        if marker == 0xDA {
+            // Entropy-coded data runs to the next marker that is neither a
+            // stuffed zero nor a restart marker.
+            loop {
+                while i < b.len() && b[i] != 0xFF {
+                    i += 1;
+                }
+                let Some(&next) = b.get(i + 1) else { return false };
+                if next == 0x00 || (0xD0..=0xD7).contains(&next) || next == 0xFF {
+                    i += if next == 0xFF { 1 } else { 2 };
+                    continue;
+                }
+                break;
+            }
+        }
+    }
 }
 
 /// Encode an 8- or 16-bit image as PNG and write it to `path`.
@@ -187,6 +240,9 @@ mod tests {
         write_png(&f, a.view()).unwrap();
         let bytes = std::fs::read(&f).unwrap();
         assert!(decode_bytes(&bytes[..bytes.len() / 2], p).is_err());
+        assert!(!jpeg_is_complete(&[0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02, 0x12, 0x34]));
+        assert!(jpeg_is_complete(&[0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02, 0x12, 0xFF, 0x00, 0xFF, 0xD0, 0x56, 0xFF, 0xD9, 0x00]));
+        assert!(!jpeg_is_complete(b"GIF89a"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

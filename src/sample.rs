@@ -14,6 +14,8 @@ pub trait Sample: Copy + Send + Sync + PartialOrd + 'static {
     const INTEGER: bool;
     /// The raw value as `f64`.
     fn to_f64(self) -> f64;
+    /// The raw value as `f32` (exact for `u8` and `u16`).
+    fn to_f32(self) -> f32;
     /// The value on the unit scale `[0, 1]`.
     #[inline]
     fn to_unit(self) -> f64 {
@@ -44,6 +46,10 @@ macro_rules! impl_int_sample {
             #[inline(always)]
             fn to_f64(self) -> f64 {
                 self as f64
+            }
+            #[inline(always)]
+            fn to_f32(self) -> f32 {
+                self as f32
             }
             #[inline(always)]
             fn in_range(self) -> bool {
@@ -77,6 +83,10 @@ macro_rules! impl_float_sample {
                 self as f64
             }
             #[inline(always)]
+            fn to_f32(self) -> f32 {
+                self as f32
+            }
+            #[inline(always)]
             fn in_range(self) -> bool {
                 (0.0..=1.0).contains(&self)
             }
@@ -99,13 +109,48 @@ impl_float_sample!(f32);
 impl_float_sample!(f64);
 
 /// A floating-point output type (`f32` or `f64`).
-pub trait Real: Copy + Send + Sync + Default + PartialOrd + 'static {
+///
+/// Per-pixel kernels compute in their output precision, so that `f32`
+/// kernels vectorise with twice the lanes; the arithmetic operators are part
+/// of the bound for that reason.
+pub trait Real:
+    Copy
+    + Send
+    + Sync
+    + Default
+    + PartialOrd
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + 'static
+{
+    /// 0.
+    const ZERO: Self;
+    /// 1.
+    const ONE: Self;
+    /// The smallest positive normal value.
+    const MIN_POSITIVE: Self;
     /// Convert from `f64` (rounding to nearest for `f32`).
     fn from_f64(v: f64) -> Self;
     /// Convert to `f64`.
     fn to_f64(self) -> f64;
+    /// Convert a raw sample value (exact for 8- and 16-bit integers).
+    fn from_sample<T: Sample>(v: T) -> Self;
+    /// The larger of two values (the first if either is NaN-free and equal).
+    #[inline(always)]
+    fn max_of(self, other: Self) -> Self {
+        if other > self {
+            other
+        } else {
+            self
+        }
+    }
 }
 impl Real for f32 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    const MIN_POSITIVE: Self = f32::MIN_POSITIVE;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v as f32
@@ -114,8 +159,15 @@ impl Real for f32 {
     fn to_f64(self) -> f64 {
         self as f64
     }
+    #[inline(always)]
+    fn from_sample<T: Sample>(v: T) -> Self {
+        v.to_f32()
+    }
 }
 impl Real for f64 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    const MIN_POSITIVE: Self = f64::MIN_POSITIVE;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v
@@ -123,5 +175,9 @@ impl Real for f64 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self
+    }
+    #[inline(always)]
+    fn from_sample<T: Sample>(v: T) -> Self {
+        v.to_f64()
     }
 }

@@ -207,6 +207,28 @@ def purity_display(image) -> np.ndarray:
     return v.astype(image.dtype)
 
 
+def purity_display_exact_integer(image) -> np.ndarray:
+    """Exact rational purity_display for integer images (used only to decide exact ties
+    of the round-half-up rule).  Uses the affine form C' = I + (S'/S)(C - I), which the
+    literal round trip above reproduces to ~1e-12; every step here is a Fraction."""
+    from fractions import Fraction
+    image = np.asarray(image)
+    full = int(full_scale(image.dtype))
+    out = np.empty_like(image)
+    for idx in np.ndindex(*image.shape[:-1]):
+        p = [int(v) for v in image[idx]]
+        total, mn, mx = sum(p), min(p), max(p)
+        if mn == mx:
+            out[idx] = p
+            continue
+        i = Fraction(total, 3)
+        ratio = (1 - Fraction(mn, mx)) / (1 - Fraction(3 * mn, total))
+        for c in range(3):
+            v = min(max(i + ratio * (p[c] - i), Fraction(0)), Fraction(full))
+            out[idx + (c,)] = math.floor(v + Fraction(1, 2))
+    return out
+
+
 # --------------------------------------------------------------------------------------
 # The 21 invariants.  X is (M, N, 3) float64 on the 8-bit scale, mask (M, N) bool.
 # --------------------------------------------------------------------------------------

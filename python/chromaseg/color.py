@@ -224,8 +224,7 @@ def purity_display(image: Any, *, channel_axis: int = -1) -> np.ndarray:
     Returns
     -------
     ndarray
-        Same shape as ``image``; same dtype for uint8, uint16, float32 and
-        float64 input (float16 gives float32).
+        Same shape and dtype as ``image`` (float16 is computed in float32).
 
     Raises
     ------
@@ -240,7 +239,10 @@ def purity_display(image: Any, *, channel_axis: int = -1) -> np.ndarray:
     array([[[128, 128, 128],
             [233,  83,  83]]], dtype=uint8)
     """
-    out = _core.purity_display(color_image(image, channel_axis))
+    a = as_array(image, "image")
+    out = _core.purity_display(color_image(a, channel_axis))
+    if a.dtype == np.float16:
+        out = out.astype(np.float16)
     return restore_channel_axis(out, channel_axis)
 
 

@@ -310,8 +310,10 @@ fn hsl(r: f64, g: f64, b: f64) -> [f64; 3] {
     } else {
         4.0 + gc - rc
     };
-    let h = (h / 6.0).rem_euclid(1.0);
-    // rem_euclid can return 1.0 for tiny negative inputs; keep H in [0, 1).
+    // h / 6 lies in [-1/6, 5/6]: wrap the negative part (no fmod needed).
+    let h = h / 6.0;
+    let h = if h < 0.0 { h + 1.0 } else { h };
+    // A tiny negative h wraps to 1.0 in floating point; keep H in [0, 1).
     let h = if h >= 1.0 { 0.0 } else { h };
     [h, s, l]
 }

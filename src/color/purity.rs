@@ -22,12 +22,20 @@ pub(crate) fn with_slice_mut<O: Copy + Default, D: Dimension>(
     }
 }
 
-/// Per-pixel map from an `(M, N, 3)` image to an `(M, N)` plane.
-fn map_rgb_plane<T: Sample, O: Copy + Default + Send>(
+/// Pixels per block in [`map_rgb_plane`]: the block is de-interleaved into
+/// three channel arrays first, so that the per-pixel function runs on
+/// contiguous lanes and the compiler vectorises it (16 × u8 = one SSE
+/// register).
+const BLOCK: usize = 16;
+
+/// Per-pixel map from an `(M, N, 3)` image to an `(M, N)` plane; `f`
+/// receives the three samples converted (exactly, for integers) to the
+/// compute type `C`.
+fn map_rgb_plane<T: Sample, C: Real, O: Copy + Default + Send>(
     src: ArrayView3<'_, T>,
     mut dst: ArrayViewMut2<'_, O>,
     what: &'static str,
-    f: impl Fn(T, T, T) -> O + Sync,
+    f: impl Fn(C, C, C) -> O + Sync,
 ) -> Result<()> {
     let img = rgb_input(&src, what, 3)?;
     let (h, w, _) = img.dim();
@@ -35,8 +43,21 @@ fn map_rgb_plane<T: Sample, O: Copy + Default + Send>(
     let s = img.as_slice().expect("standard layout");
     with_slice_mut(&mut dst, |d| {
         for_each_row_chunk(s, 3 * w, d, w, w, |_, sc, dc| {
-            for (px, o) in sc.chunks_exact(3).zip(dc.iter_mut()) {
-                *o = f(px[0], px[1], px[2]);
+            let mut src_blocks = sc.chunks_exact(3 * BLOCK);
+            let mut dst_blocks = dc.chunks_exact_mut(BLOCK);
+            for (p, o) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {
+                let (mut r, mut g, mut b) = ([C::ZERO; BLOCK], [C::ZERO; BLOCK], [C::ZERO; BLOCK]);
+                for k in 0..BLOCK {
+                    r[k] = C::from_sample(p[3 * k]);
+                    g[k] = C::from_sample(p[3 * k + 1]);
+                    b[k] = C::from_sample(p[3 * k + 2]);
+                }
+                for k in 0..BLOCK {
+                    o[k] = f(r[k], g[k], b[k]);
+                }
+            }
+            for (px, o) in src_blocks.remainder().chunks_exact(3).zip(dst_blocks.into_remainder()) {
+                *o = f(C::from_sample(px[0]), C::from_sample(px[1]), C::from_sample(px[2]));
             }
         })
     });
@@ -67,7 +88,9 @@ fn max3<T: PartialOrd + Copy>(a: T, b: T, c: T) -> T {
 /// paper's eq. 2), written into `dst` of shape `(M, N)`.
 ///
 /// S' is 0 for achromatic pixels and 1 when a channel is zero; it is
-/// invariant to intensity scaling. Black pixels (max = 0) give 0.
+/// invariant to intensity scaling. Black pixels (max = 0) give 0. Computed
+/// as (max − min) / max in the output precision (within 1 ulp of the
+/// correctly rounded value).
 ///
 /// # Arguments
 /// * `src` — `(M, N, 3)` RGB image.
@@ -78,13 +101,11 @@ fn max3<T: PartialOrd + Copy>(a: T, b: T, c: T) -> T {
 /// empty image, [`Error::Shape`] for a mismatched `dst`,
 /// [`Error::OutOfRange`] / [`Error::NonFinite`] for bad float samples.
 pub fn purity_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
-    map_rgb_plane(src, dst, "image", |r, g, b| {
-        let mx = max3(r, g, b).to_f64();
-        if mx > 0.0 {
-            O::from_f64(1.0 - min3(r, g, b).to_f64() / mx)
-        } else {
-            O::from_f64(0.0)
-        }
+    // (max - min) / max, with max clamped away from 0 so that black gives
+    // 0 without a branch (the loop then vectorises).
+    map_rgb_plane(src, dst, "image", |r: O, g, b| {
+        let mx = max3(r, g, b);
+        (mx - min3(r, g, b)) / mx.max_of(O::MIN_POSITIVE)
     })
 }
 
@@ -112,13 +133,10 @@ pub fn purity<T: Sample, O: Real>(src: ArrayView3<'_, T>) -> Result<Array2<O>> {
 /// # Errors
 /// As [`purity_into`].
 pub fn saturation_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
-    map_rgb_plane(src, dst, "image", |r, g, b| {
-        let sum = r.to_f64() + g.to_f64() + b.to_f64();
-        if sum > 0.0 {
-            O::from_f64(1.0 - 3.0 * min3(r, g, b).to_f64() / sum)
-        } else {
-            O::from_f64(0.0)
-        }
+    let three = O::from_f64(3.0);
+    map_rgb_plane(src, dst, "image", |r: O, g, b| {
+        let sum = r + g + b;
+        (sum - three * min3(r, g, b)) / sum.max_of(O::MIN_POSITIVE)
     })
 }
 
@@ -145,9 +163,12 @@ pub fn saturation<T: Sample, O: Real>(src: ArrayView3<'_, T>) -> Result<Array2<O
 /// # Errors
 /// As [`purity_into`].
 pub fn luminance_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
-    map_rgb_plane(src, dst, "image", |r, g, b| {
-        O::from_f64((0.299 * r.to_f64() + 0.587 * g.to_f64() + 0.114 * b.to_f64()) / T::FULL)
-    })
+    let (wr, wg, wb) = (
+        O::from_f64(0.299 / T::FULL),
+        O::from_f64(0.587 / T::FULL),
+        O::from_f64(0.114 / T::FULL),
+    );
+    map_rgb_plane(src, dst, "image", |r: O, g, b| wr * r + wg * g + wb * b)
 }
 
 /// Allocating form of [`luminance_into`].
@@ -202,13 +223,17 @@ pub fn high_intensity_mask_into<T: Sample>(
     }
     let t = threshold * T::FULL;
     match measure {
-        IntensityMeasure::Intensity => map_rgb_plane(src, dst, "image", |r, g, b| {
-            (r.to_f64() + g.to_f64() + b.to_f64()) > 3.0 * t
-        }),
-        IntensityMeasure::Max => map_rgb_plane(src, dst, "image", |r, g, b| max3(r, g, b).to_f64() > t),
-        IntensityMeasure::Luminance => map_rgb_plane(src, dst, "image", |r, g, b| {
-            0.299 * r.to_f64() + 0.587 * g.to_f64() + 0.114 * b.to_f64() > t
-        }),
+        // Sums of up to three 16-bit samples are exact in f32, so integer
+        // images compare in f32 (twice the SIMD lanes); floats use f64.
+        IntensityMeasure::Intensity if T::INTEGER => {
+            let t3 = (3.0 * t).floor() as f32; // integer sums: s > 3t iff s > floor(3t)
+            map_rgb_plane(src, dst, "image", |r: f32, g, b| r + g + b > t3)
+        }
+        IntensityMeasure::Intensity => map_rgb_plane(src, dst, "image", |r: f64, g, b| r + g + b > 3.0 * t),
+        IntensityMeasure::Max => map_rgb_plane(src, dst, "image", |r: f64, g, b| max3(r, g, b) > t),
+        IntensityMeasure::Luminance => {
+            map_rgb_plane(src, dst, "image", |r: f64, g, b| 0.299 * r + 0.587 * g + 0.114 * b > t)
+        }
     }
 }
 
@@ -257,6 +282,10 @@ where
     with_slice_mut(&mut dst, |d| {
         for_each_row_chunk(s, 3 * w, d, 3 * w, w, |_, sc, dc| {
             for (px, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(3)) {
+                if T::INTEGER {
+                    display_exact(px, o);
+                    continue;
+                }
                 let (r, g, b) = (px[0].to_unit(), px[1].to_unit(), px[2].to_unit());
                 let sum = r + g + b;
                 let mn = r.min(g).min(b);
@@ -266,9 +295,7 @@ where
                     continue;
                 }
                 let i = sum / 3.0;
-                let sat = 1.0 - mn / i;
-                let pur = 1.0 - mn / mx;
-                let k = pur / sat;
+                let k = (1.0 - mn / mx) / (1.0 - mn / i);
                 o[0] = T::from_unit(i + k * (r - i));
                 o[1] = T::from_unit(i + k * (g - i));
                 o[2] = T::from_unit(i + k * (b - i));
@@ -276,6 +303,30 @@ where
         })
     });
     Ok(())
+}
+
+/// Exact integer form of the display for 8- and 16-bit samples, so that
+/// results that are exactly halves round up as documented:
+/// `C' = I + (S'/S)(C − I)` is `N / D` with `D = 3·max·(sum − 3·min)` and
+/// `N = sum·max·(sum − 3·min) + (max − min)·sum·(3C − sum)` (all integers;
+/// below 2⁶³ for 16-bit samples), rounded as `⌊(2N + D) / 2D⌋`.
+#[inline]
+fn display_exact<T: Sample>(px: &[T], o: &mut [T]) {
+    let c = [px[0].to_f64() as i64, px[1].to_f64() as i64, px[2].to_f64() as i64];
+    let sum = c[0] + c[1] + c[2];
+    let mn = c[0].min(c[1]).min(c[2]);
+    let mx = c[0].max(c[1]).max(c[2]);
+    if sum == 0 || mx == mn {
+        o.copy_from_slice(px);
+        return;
+    }
+    let full = T::FULL as i64;
+    let d = 3 * mx * (sum - 3 * mn);
+    for ch in 0..3 {
+        let n = sum * mx * (sum - 3 * mn) + (mx - mn) * sum * (3 * c[ch] - sum);
+        let v = (2 * n + d).div_euclid(2 * d).clamp(0, full);
+        o[ch] = T::from_unit(v as f64 / T::FULL);
+    }
 }
 
 /// Allocating form of [`purity_display_into`].

@@ -1,0 +1,61 @@
+# Type stubs for the native module chromaseg._core (src/python/).
+# Checked against the compiled module by `python -m mypy.stubtest chromaseg._core`.
+# The public, documented API is in chromaseg.color and chromaseg.io; these
+# functions expect arrays already validated and made C-contiguous there.
+
+import os
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "__version__",
+    "purity",
+    "saturation",
+    "luminance",
+    "high_intensity_mask",
+    "purity_display",
+    "invariant",
+    "exponential_transform",
+    "invariant_names",
+    "imread",
+    "imwrite_png",
+    "set_num_threads",
+    "get_num_threads",
+    "_after_fork_child",
+    "_debug_panic",
+]
+
+__version__: str
+
+def purity(image: npt.NDArray[np.generic]) -> npt.NDArray[np.floating]: ...
+def saturation(image: npt.NDArray[np.generic]) -> npt.NDArray[np.floating]: ...
+def luminance(image: npt.NDArray[np.generic]) -> npt.NDArray[np.floating]: ...
+def high_intensity_mask(
+    image: npt.NDArray[np.generic], threshold: float, measure: str
+) -> npt.NDArray[np.bool_]: ...
+def purity_display(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]: ...
+def invariant(
+    image: npt.NDArray[np.generic],
+    name: str,
+    mask: npt.NDArray[np.bool_] | None = None,
+    window: int | None = None,
+    offset: float = 1.0,
+    tolerance: float = 1e-07,
+    max_iter: int = 50,
+    method: str = "iterative",
+) -> npt.NDArray[np.floating]: ...
+def exponential_transform(
+    image: npt.NDArray[np.floating],
+    out_min: float = 0.0,
+    out_max: float = 255.0,
+    mask: npt.NDArray[np.bool_] | None = None,
+    percentiles: tuple[float, float] | None = None,
+) -> npt.NDArray[np.floating]: ...
+def invariant_names() -> list[tuple[str, int]]: ...
+def imread(path: str | os.PathLike[str]) -> npt.NDArray[np.generic]: ...
+def imwrite_png(path: str | os.PathLike[str], image: npt.NDArray[np.generic]) -> None: ...
+def set_num_threads(n: int) -> None: ...
+def get_num_threads() -> int: ...
+def _after_fork_child() -> None: ...
+def _debug_panic(in_worker: bool = False) -> None: ...

@@ -1,0 +1,102 @@
+"""The ``chromaseg`` command.
+
+``chromaseg demo`` runs the colour kernels on a real photo and writes PNG
+results; it grows with the pipelines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, color, get_num_threads, io, set_num_threads
+
+
+def _bundled_photo() -> Path:
+    """A real photograph shipped inside scikit-image's wheel (coffee.png)."""
+    try:
+        import skimage.data
+    except ImportError as e:
+        raise SystemExit(
+            "chromaseg demo: no --image given and scikit-image is not installed; "
+            "install the demo extra (pip install 'chromaseg[demo]') or pass --image PATH"
+        ) from e
+    return Path(os.path.dirname(skimage.data.__file__)) / "coffee.png"
+
+
+def _to_u8(x: np.ndarray, lo: float | None = None, hi: float | None = None) -> np.ndarray:
+    """Scale a real image linearly to uint8 for display."""
+    lo = float(x.min()) if lo is None else lo
+    hi = float(x.max()) if hi is None else hi
+    scaled = (x.astype(np.float64) - lo) / (hi - lo) if hi > lo else np.zeros(x.shape)
+    return np.floor(np.clip(scaled, 0, 1) * 255 + 0.5).astype(np.uint8)
+
+
+def demo(args: argparse.Namespace) -> int:
+    path = Path(args.image) if args.image else _bundled_photo()
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    img = io.imread(path)
+    timings: list[tuple[str, float]] = [("imread", time.perf_counter() - t0)]
+
+    def timed(name: str, f, *a, **k):  # type: ignore[no-untyped-def]
+        t = time.perf_counter()
+        r = f(*a, **k)
+        timings.append((name, time.perf_counter() - t))
+        return r
+
+    pur = timed("purity", color.purity, img)
+    sat = timed("saturation", color.saturation, img)
+    lum = timed("luminance", color.luminance, img)
+    high = timed("high_intensity_mask", color.high_intensity_mask, img)
+    disp = timed("purity_display", color.purity_display, img)
+    affine = timed("invariant affine", color.invariant, img, "affine")
+    simplified = timed("exponential_transform", color.exponential_transform, affine)
+    c1 = timed("invariant c1c2c3", color.invariant, img, "c1c2c3")
+
+    results = {
+        "input.png": img,
+        "purity.png": _to_u8(pur, 0, 1),
+        "saturation.png": _to_u8(sat, 0, 1),
+        "luminance.png": _to_u8(lum, 0, 1),
+        "high_intensity.png": high,
+        "purity_display.png": np.concatenate([img, disp], axis=1),
+        "affine_et.png": _to_u8(simplified, 0, 255),
+        "c1c2c3.png": _to_u8(c1, 0, np.pi / 2),
+    }
+    for name, arr in results.items():
+        io.imwrite(out / name, arr)
+
+    grey = pur < 0.2
+    print(f"chromaseg {__version__} demo on {path.name} {img.shape[1]}x{img.shape[0]}, {get_num_threads()} threads")
+    print(f"  purity: mean {pur.mean():.3f}; {100 * grey.mean():.1f} % of pixels nearly grey (S' < 0.2)")
+    print(f"  saturation: mean {sat.mean():.3f} (purity is higher: {100 * (pur >= sat - 1e-6).mean():.0f} % of pixels)")
+    print(f"  high-intensity pixels (> 90 % of full scale): {100 * high.mean():.2f} %")
+    print("  timings (ms): " + ", ".join(f"{n} {1e3 * t:.2f}" for n, t in timings))
+    print(f"  wrote {len(results)} PNG files to {out}/: " + ", ".join(results))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="chromaseg", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"chromaseg {__version__}")
+    parser.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("demo", help="run the colour kernels on a real photo and write PNG results")
+    d.add_argument("--image", help="input image (default: coffee.png shipped with scikit-image)")
+    d.add_argument("--output", default="chromaseg-demo", help="output folder (default: ./chromaseg-demo)")
+    d.set_defaults(func=demo)
+    args = parser.parse_args(argv)
+    if args.threads is not None:
+        set_num_threads(args.threads)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
