@@ -25,11 +25,13 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use chromaseg::color::{
-    exponential_transform_into, high_intensity_mask_into, invariant_into, luminance_into, purity_display_into,
-    purity_into, saturation_into, ComprehensiveMethod, ExpTransformParams, IntensityMeasure, Invariant,
-    InvariantParams,
+    exponential_transform_into, high_intensity_mask_into, invariant_into, luminance_into,
+    purity_display_into, purity_into, saturation_into, ComprehensiveMethod, ExpTransformParams,
+    IntensityMeasure, Invariant, InvariantParams,
 };
-use criterion::{criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, SamplingMode, Throughput};
+use criterion::{
+    criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, SamplingMode, Throughput,
+};
 use ndarray::{Array2, Array3};
 
 /// (width, height) of the benchmarked images.
@@ -40,7 +42,9 @@ const SIZES: [(usize, usize); 2] = [(640, 480), (1920, 1080)];
 fn lcg_image(h: usize, w: usize, seed: u64) -> Array3<u8> {
     let mut state = seed;
     Array3::from_shape_simple_fn((h, w, 3), || {
-        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
         (state >> 56) as u8
     })
 }

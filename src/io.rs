@@ -68,12 +68,18 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
         .with_guessed_format()
         .map_err(|e| io_error(path, e))?;
     if reader.format().is_none() {
-        return Err(decode_error(path, "unrecognised file format (expected PNG, JPEG or TIFF)"));
+        return Err(decode_error(
+            path,
+            "unrecognised file format (expected PNG, JPEG or TIFF)",
+        ));
     }
     if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
         // The JPEG decoder pads a truncated entropy-coded stream with grey
         // instead of failing; a partial image is never what a caller wants.
-        return Err(decode_error(path, "truncated JPEG (no end-of-image marker after the scan data)"));
+        return Err(decode_error(
+            path,
+            "truncated JPEG (no end-of-image marker after the scan data)",
+        ));
     }
     let mut decoder = reader.into_decoder().map_err(|e| decode_error(path, e))?;
     // Orientation is applied by callers that want it; we return pixels as stored.
@@ -124,7 +130,9 @@ fn jpeg_is_complete(b: &[u8]) -> bool {
             0x01 | 0xD0..=0xD7 => continue,
             _ => {}
         }
-        let (Some(&hi), Some(&lo)) = (b.get(i), b.get(i + 1)) else { return false };
+        let (Some(&hi), Some(&lo)) = (b.get(i), b.get(i + 1)) else {
+            return false;
+        };
         let len = ((hi as usize) << 8) | lo as usize;
         if len < 2 || i + len > b.len() {
             return false;
@@ -169,7 +177,10 @@ pub fn write_png<T: PngSample>(path: &Path, img: ArrayView3<'_, T>) -> Result<()
         got: c,
     })?;
     if w > u32::MAX as usize || h > u32::MAX as usize {
-        return Err(Error::Unsupported(format!("image too large for PNG: {}", fmt_shape(img.shape()))));
+        return Err(Error::Unsupported(format!(
+            "image too large for PNG: {}",
+            fmt_shape(img.shape())
+        )));
     }
     let std = img.as_standard_layout();
     let bytes = T::to_bytes(std.as_slice().expect("standard layout"));
@@ -203,7 +214,9 @@ impl PngSample for u8 {
 impl PngSample for u16 {
     fn color_type(c: usize) -> Option<image::ExtendedColorType> {
         use image::ExtendedColorType as E;
-        [E::L16, E::La16, E::Rgb16, E::Rgba16].get(c.wrapping_sub(1)).copied()
+        [E::L16, E::La16, E::Rgb16, E::Rgba16]
+            .get(c.wrapping_sub(1))
+            .copied()
     }
     fn to_bytes(s: &[u16]) -> std::borrow::Cow<'_, [u8]> {
         std::borrow::Cow::Owned(s.iter().flat_map(|v| v.to_ne_bytes()).collect())
@@ -232,7 +245,10 @@ mod tests {
     #[test]
     fn garbage_and_truncation_are_errors() {
         let p = Path::new("<memory>");
-        assert!(matches!(decode_bytes(b"not an image", p), Err(Error::Decode { .. })));
+        assert!(matches!(
+            decode_bytes(b"not an image", p),
+            Err(Error::Decode { .. })
+        ));
         let a = Array3::from_shape_fn((32, 32, 3), |(y, x, c)| (y * 8 + x + c) as u8);
         let dir = std::env::temp_dir().join(format!("chromaseg-trunc-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -240,8 +256,12 @@ mod tests {
         write_png(&f, a.view()).unwrap();
         let bytes = std::fs::read(&f).unwrap();
         assert!(decode_bytes(&bytes[..bytes.len() / 2], p).is_err());
-        assert!(!jpeg_is_complete(&[0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02, 0x12, 0x34]));
-        assert!(jpeg_is_complete(&[0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02, 0x12, 0xFF, 0x00, 0xFF, 0xD0, 0x56, 0xFF, 0xD9, 0x00]));
+        assert!(!jpeg_is_complete(&[
+            0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02, 0x12, 0x34
+        ]));
+        assert!(jpeg_is_complete(&[
+            0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02, 0x12, 0xFF, 0x00, 0xFF, 0xD0, 0x56, 0xFF, 0xD9, 0x00
+        ]));
         assert!(!jpeg_is_complete(b"GIF89a"));
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -32,6 +32,9 @@
 //! ```
 #![deny(missing_docs)]
 #![warn(clippy::all)]
+// Channel loops `for c in 0..3` index several parallel arrays at once;
+// iterator zips would hide the channel index that the formulas are written in.
+#![allow(clippy::needless_range_loop)]
 
 pub mod color;
 pub mod error;

@@ -59,12 +59,10 @@ where
         return;
     }
     let rows = rows_per_task(width);
-    dst.par_chunks_mut(rows * dst_row)
-        .enumerate()
-        .for_each(|(i, d)| {
-            let r0 = i * rows;
-            f(r0..r0 + d.len() / dst_row, d)
-        });
+    dst.par_chunks_mut(rows * dst_row).enumerate().for_each(|(i, d)| {
+        let r0 = i * rows;
+        f(r0..r0 + d.len() / dst_row, d)
+    });
 }
 
 /// Map every row chunk `0..height` to a partial result, then fold the
@@ -99,9 +97,18 @@ mod tests {
     fn reduce_is_independent_of_pool_size() {
         let data: Vec<f64> = (0..100_000).map(|i| ((i * 7919) % 1000) as f64 * 0.1).collect();
         let sum = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             pool.install(|| {
-                reduce_rows(1000, 100, 0.0f64, |r| data[r.start * 100..r.end * 100].iter().sum::<f64>(), |a, b| a + b)
+                reduce_rows(
+                    1000,
+                    100,
+                    0.0f64,
+                    |r| data[r.start * 100..r.end * 100].iter().sum::<f64>(),
+                    |a, b| a + b,
+                )
             })
         };
         let one = sum(1);

@@ -76,6 +76,7 @@ def real_image(image: Any, name: str = "image") -> tuple[np.ndarray, bool]:
     dt = a.dtype
     if dt.kind not in "uif" or dt == np.bool_:
         raise InvalidDtypeError(f"{name}: expected a real (integer or float) dtype, got {dt}")
+    target: type[np.floating]
     if dt == np.float64 or (dt.kind == "f" and dt.itemsize > 8):
         target = np.float64
     elif dt.kind == "f" or dt.itemsize <= 2:

@@ -237,7 +237,7 @@ def purity_display(image: Any, *, channel_axis: int = -1) -> np.ndarray:
     >>> from chromaseg.color import purity_display
     >>> purity_display(np.array([[[128, 128, 128], [200, 100, 100]]], dtype=np.uint8))
     array([[[128, 128, 128],
-            [233,  83,  83]]], dtype=uint8)
+            [255,  67,  67]]], dtype=uint8)
     """
     a = as_array(image, "image")
     out = _core.purity_display(color_image(a, channel_axis))

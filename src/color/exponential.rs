@@ -94,7 +94,10 @@ where
     check_dst("dst", dst.shape(), &[h, w, c])?;
     let img = src.as_standard_layout();
     let s = img.as_slice().expect("standard layout");
-    if let Some(index) = s.par_iter().position_first(|v| !Into::<f64>::into(*v).is_finite()) {
+    if let Some(index) = s
+        .par_iter()
+        .position_first(|v| !Into::<f64>::into(*v).is_finite())
+    {
         return Err(Error::NonFinite {
             what: "image",
             value: s[index].into(),
@@ -134,7 +137,10 @@ where
         Some((qa, qb)) => (0..c)
             .into_par_iter()
             .map(|ch| {
-                let mut v: Vec<f64> = (0..h * w).filter(|&i| valid(i)).map(|i| s[i * c + ch].into()).collect();
+                let mut v: Vec<f64> = (0..h * w)
+                    .filter(|&i| valid(i))
+                    .map(|i| s[i * c + ch].into())
+                    .collect();
                 v.sort_unstable_by(f64::total_cmp);
                 (percentile_sorted(&v, qa), percentile_sorted(&v, qb))
             })
@@ -201,7 +207,11 @@ mod tests {
     #[test]
     fn flat_channel_gives_out_min() {
         let img = Array3::<f32>::from_elem((3, 3, 2), 0.25);
-        let p = ExpTransformParams { out_min: 10.0, out_max: 20.0, percentiles: None };
+        let p = ExpTransformParams {
+            out_min: 10.0,
+            out_max: 20.0,
+            percentiles: None,
+        };
         let out: Array3<f64> = exponential_transform(img.view(), None, &p).unwrap();
         assert!(out.iter().all(|&v| v == 10.0));
     }
@@ -209,16 +219,24 @@ mod tests {
     #[test]
     fn rejects_bad_ranges() {
         let img = Array3::<f32>::zeros((2, 2, 1));
-        let p = ExpTransformParams { out_min: 5.0, out_max: 5.0, percentiles: None };
+        let p = ExpTransformParams {
+            out_min: 5.0,
+            out_max: 5.0,
+            percentiles: None,
+        };
         assert!(exponential_transform::<f32, f64>(img.view(), None, &p).is_err());
-        let p = ExpTransformParams { percentiles: Some((60.0, 40.0)), ..Default::default() };
+        let p = ExpTransformParams {
+            percentiles: Some((60.0, 40.0)),
+            ..Default::default()
+        };
         assert!(exponential_transform::<f32, f64>(img.view(), None, &p).is_err());
     }
 
     #[test]
     fn monotone() {
         let img = Array3::from_shape_fn((1, 50, 1), |(_, x, _)| (x as f64 * 0.37).sin());
-        let out: Array3<f64> = exponential_transform(img.view(), None, &ExpTransformParams::default()).unwrap();
+        let out: Array3<f64> =
+            exponential_transform(img.view(), None, &ExpTransformParams::default()).unwrap();
         for a in 0..50 {
             for b in 0..50 {
                 if img[[0, a, 0]] < img[[0, b, 0]] {

@@ -122,10 +122,17 @@ impl Invariant {
     /// [`Error::Parameter`] naming the valid choices for an unknown name.
     pub fn from_name(name: &str) -> Result<Self> {
         let lower = name.to_ascii_lowercase();
-        Invariant::ALL.iter().copied().find(|i| i.name() == lower).ok_or_else(|| {
-            let names: Vec<&str> = Invariant::ALL.iter().map(|i| i.name()).collect();
-            Error::param("name", format!("unknown invariant {name:?}; expected one of {}", names.join(", ")))
-        })
+        Invariant::ALL
+            .iter()
+            .copied()
+            .find(|i| i.name() == lower)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Invariant::ALL.iter().map(|i| i.name()).collect();
+                Error::param(
+                    "name",
+                    format!("unknown invariant {name:?}; expected one of {}", names.join(", ")),
+                )
+            })
     }
 
     /// Number of output channels (2 for CrCb and o1o2, 3 otherwise).
@@ -184,14 +191,23 @@ impl InvariantParams {
     fn validate(&self) -> Result<()> {
         if let Some(w) = self.window {
             if w == 0 || w % 2 == 0 {
-                return Err(Error::param("window", format!("must be a positive odd size (2r + 1), got {w}")));
+                return Err(Error::param(
+                    "window",
+                    format!("must be a positive odd size (2r + 1), got {w}"),
+                ));
             }
         }
         if !(self.offset.is_finite() && self.offset > 0.0) {
-            return Err(Error::param("offset", format!("must be a finite number > 0, got {}", self.offset)));
+            return Err(Error::param(
+                "offset",
+                format!("must be a finite number > 0, got {}", self.offset),
+            ));
         }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
-            return Err(Error::param("tolerance", format!("must be a finite number > 0, got {}", self.tolerance)));
+            return Err(Error::param(
+                "tolerance",
+                format!("must be a finite number > 0, got {}", self.tolerance),
+            ));
         }
         if self.max_iter == 0 {
             return Err(Error::param("max_iter", "must be at least 1"));
@@ -236,11 +252,11 @@ where
             acc
         },
         |a, b| {
-            (a.0 + b.0, [a.1[0] + b.1[0], a.1[1] + b.1[1], a.1[2] + b.1[2]], [
-                a.2[0].max(b.2[0]),
-                a.2[1].max(b.2[1]),
-                a.2[2].max(b.2[2]),
-            ])
+            (
+                a.0 + b.0,
+                [a.1[0] + b.1[0], a.1[1] + b.1[1], a.1[2] + b.1[2]],
+                [a.2[0].max(b.2[0]), a.2[1].max(b.2[1]), a.2[2].max(b.2[2])],
+            )
         },
     );
     let nf = n.max(1) as f64;
@@ -299,7 +315,11 @@ fn hsl(r: f64, g: f64, b: f64) -> [f64; 3] {
         return [0.0, 0.0, l];
     }
     let d = mx - mn;
-    let s = if l <= 0.5 { d / (mx + mn) } else { d / (2.0 - mx - mn) };
+    let s = if l <= 0.5 {
+        d / (mx + mn)
+    } else {
+        d / (2.0 - mx - mn)
+    };
     let rc = (mx - r) / d;
     let gc = (mx - g) / d;
     let bc = (mx - b) / d;
@@ -378,13 +398,7 @@ pub fn invariant<T: Sample, O: Real>(
 }
 
 /// Write a per-pixel function of the 8-bit-scale pixel into `d`.
-fn per_pixel<O: Real>(
-    n_px: usize,
-    w: usize,
-    k: usize,
-    d: &mut [O],
-    f: impl Fn(usize) -> [f64; 3] + Sync,
-) {
+fn per_pixel<O: Real>(n_px: usize, w: usize, k: usize, d: &mut [O], f: impl Fn(usize) -> [f64; 3] + Sync) {
     debug_assert_eq!(d.len(), n_px * k);
     for_each_dst_chunk(d, w * k, w, |rows, dc| {
         for (j, o) in dc.chunks_exact_mut(k).enumerate() {
@@ -491,27 +505,43 @@ fn compute<T: Sample, O: Real>(
         }),
         Invariant::O1O2 => per_pixel(n, w, k, d, |i| {
             let [r, g, b] = px(i);
-            [(r - g) / std::f64::consts::SQRT_2, (r + g - 2.0 * b) / 6.0f64.sqrt(), 0.0]
+            [
+                (r - g) / std::f64::consts::SQRT_2,
+                (r + g - 2.0 * b) / 6.0f64.sqrt(),
+                0.0,
+            ]
         }),
         Invariant::Greyworld => {
             let st = channel_stats(h, w, m, px);
             per_pixel(n, w, k, d, |i| {
                 let v = px(i);
-                [ratio(v[0], st.mean[0], 0.0), ratio(v[1], st.mean[1], 0.0), ratio(v[2], st.mean[2], 0.0)]
+                [
+                    ratio(v[0], st.mean[0], 0.0),
+                    ratio(v[1], st.mean[1], 0.0),
+                    ratio(v[2], st.mean[2], 0.0),
+                ]
             })
         }
         Invariant::C4C5C6 => {
             let st = channel_stats(h, w, m, px);
             per_pixel(n, w, k, d, |i| {
                 let v = px(i);
-                c1c2c3(ratio(v[0], st.mean[0], 0.0), ratio(v[1], st.mean[1], 0.0), ratio(v[2], st.mean[2], 0.0))
+                c1c2c3(
+                    ratio(v[0], st.mean[0], 0.0),
+                    ratio(v[1], st.mean[1], 0.0),
+                    ratio(v[2], st.mean[2], 0.0),
+                )
             })
         }
         Invariant::MaxRgb => {
             let st = channel_stats(h, w, m, px);
             per_pixel(n, w, k, d, |i| {
                 let v = px(i);
-                [ratio(v[0], st.max[0], 0.0), ratio(v[1], st.max[1], 0.0), ratio(v[2], st.max[2], 0.0)]
+                [
+                    ratio(v[0], st.max[0], 0.0),
+                    ratio(v[1], st.max[1], 0.0),
+                    ratio(v[2], st.max[2], 0.0),
+                ]
             })
         }
         Invariant::RedCoord => {
@@ -563,7 +593,9 @@ fn compute<T: Sample, O: Real>(
                     (dx * dx + dy * dy).sqrt()
                 })
             } else {
-                stencil(&p, h, w, d, |at, y, x, c| (at(y, x + 1, c) - at(y, x - 1, c)) / 2.0)
+                stencil(&p, h, w, d, |at, y, x, c| {
+                    (at(y, x + 1, c) - at(y, x - 1, c)) / 2.0
+                })
             }
         }
     }
@@ -573,7 +605,11 @@ fn compute<T: Sample, O: Real>(
 fn zscore(v: [f64; 3], st: &Stats) -> [f64; 3] {
     let mut o = [0.0; 3];
     for c in 0..3 {
-        o[c] = if st.std[c] > 0.0 { (v[c] - st.mean[c]) / st.std[c] } else { 0.0 };
+        o[c] = if st.std[c] > 0.0 {
+            (v[c] - st.mean[c]) / st.std[c]
+        } else {
+            0.0
+        };
     }
     o
 }
@@ -647,7 +683,14 @@ impl LocalStats {
                 }
             }
         }
-        LocalStats { h, w, shift, count, sum, sq }
+        LocalStats {
+            h,
+            w,
+            shift,
+            count,
+            sum,
+            sq,
+        }
     }
 
     fn zscore(&self, i: usize, r: usize, v: [f64; 3]) -> [f64; 3] {
@@ -723,7 +766,10 @@ fn rgb_rank<T: Sample, O: Real>(s: &[T], m: Option<&[bool]>, w: usize, d: &mut [
         let sorted: Vec<Vec<f64>> = (0..3)
             .into_par_iter()
             .map(|c| {
-                let mut v: Vec<f64> = (0..n_px).filter(|&i| valid(i)).map(|i| s[3 * i + c].to_f64()).collect();
+                let mut v: Vec<f64> = (0..n_px)
+                    .filter(|&i| valid(i))
+                    .map(|i| s[3 * i + c].to_f64())
+                    .collect();
                 v.sort_unstable_by(f64::total_cmp);
                 v
             })
@@ -754,8 +800,13 @@ fn comprehensive<O: Real>(
     let h = n_px / w;
     let valid = |i: usize| m.is_none_or(|m| m[i]);
     let mut x = plane(n_px, w, px);
-    let n_valid = reduce_rows(h, w, 0usize, |r| (r.start * w..r.end * w).filter(|&i| valid(i)).count(), |a, b| a + b)
-        as f64;
+    let n_valid = reduce_rows(
+        h,
+        w,
+        0usize,
+        |r| (r.start * w..r.end * w).filter(|&i| valid(i)).count(),
+        |a, b| a + b,
+    ) as f64;
     let mut next = vec![0.0f64; x.len()];
     for _ in 0..params.max_iter {
         // (i) per-pixel normalisation; black pixels keep 1/3.
@@ -813,7 +864,9 @@ fn comprehensive<O: Real>(
             break;
         }
     }
-    d.par_iter_mut().zip(x.par_iter()).for_each(|(o, v)| *o = O::from_f64(*v));
+    d.par_iter_mut()
+        .zip(x.par_iter())
+        .for_each(|(o, v)| *o = O::from_f64(*v));
 }
 
 /// Log-domain comprehensive normalisation (Finlayson & Xu 2002), as Kovesi's
@@ -849,9 +902,13 @@ mod tests {
     use ndarray::{Array2, Array3};
 
     fn random_image(h: usize, w: usize, seed: u64) -> Array3<u8> {
-        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         Array3::from_shape_fn((h, w, 3), |_| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 56) as u8
         })
     }
@@ -885,7 +942,10 @@ mod tests {
         let img = random_image(9, 11, 5);
         let p = InvariantParams::default();
         let global: Array3<f64> = invariant(img.view(), None, Invariant::Affine, &p).unwrap();
-        let local_p = InvariantParams { window: Some(41), ..p };
+        let local_p = InvariantParams {
+            window: Some(41),
+            ..p
+        };
         let local: Array3<f64> = invariant(img.view(), None, Invariant::Affine, &local_p).unwrap();
         for (a, b) in global.iter().zip(local.iter()) {
             assert!((a - b).abs() < 1e-9);
@@ -900,7 +960,10 @@ mod tests {
         let a: Array3<f64> = invariant(img.view(), Some(mask.view()), Invariant::Greyworld, &p).unwrap();
         img.slice_mut(ndarray::s![4.., .., ..]).fill(255);
         let b: Array3<f64> = invariant(img.view(), Some(mask.view()), Invariant::Greyworld, &p).unwrap();
-        assert_eq!(a.slice(ndarray::s![..4, .., ..]), b.slice(ndarray::s![..4, .., ..]));
+        assert_eq!(
+            a.slice(ndarray::s![..4, .., ..]),
+            b.slice(ndarray::s![..4, .., ..])
+        );
         let none = Array2::from_elem((8, 8), false);
         assert_eq!(
             invariant::<u8, f64>(img.view(), Some(none.view()), Invariant::Greyworld, &p).unwrap_err(),

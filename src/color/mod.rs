@@ -13,9 +13,8 @@ mod purity;
 pub use exponential::{exponential_transform, exponential_transform_into, ExpTransformParams};
 pub use invariants::{invariant, invariant_into, ComprehensiveMethod, Invariant, InvariantParams};
 pub use purity::{
-    high_intensity_mask, high_intensity_mask_into, luminance, luminance_into, purity,
-    purity_display, purity_display_into, purity_into, saturation, saturation_into,
-    IntensityMeasure,
+    high_intensity_mask, high_intensity_mask_into, luminance, luminance_into, purity, purity_display,
+    purity_display_into, purity_into, saturation, saturation_into, IntensityMeasure,
 };
 
 use crate::error::{fmt_shape, Error, Result};
@@ -55,13 +54,9 @@ pub(crate) fn check_samples<T: Sample>(data: &[T], what: &'static str, unit_rang
     if T::INTEGER {
         return Ok(());
     }
-    let bad = data.par_iter().position_first(|v| {
-        if unit_range {
-            !v.in_range()
-        } else {
-            !v.is_finite()
-        }
-    });
+    let bad = data
+        .par_iter()
+        .position_first(|v| if unit_range { !v.in_range() } else { !v.is_finite() });
     match bad {
         None => Ok(()),
         Some(index) => {

@@ -56,8 +56,16 @@ fn map_rgb_plane<T: Sample, C: Real, O: Copy + Default + Send>(
                     o[k] = f(r[k], g[k], b[k]);
                 }
             }
-            for (px, o) in src_blocks.remainder().chunks_exact(3).zip(dst_blocks.into_remainder()) {
-                *o = f(C::from_sample(px[0]), C::from_sample(px[1]), C::from_sample(px[2]));
+            for (px, o) in src_blocks
+                .remainder()
+                .chunks_exact(3)
+                .zip(dst_blocks.into_remainder())
+            {
+                *o = f(
+                    C::from_sample(px[0]),
+                    C::from_sample(px[1]),
+                    C::from_sample(px[2]),
+                );
             }
         })
     });
@@ -231,9 +239,9 @@ pub fn high_intensity_mask_into<T: Sample>(
         }
         IntensityMeasure::Intensity => map_rgb_plane(src, dst, "image", |r: f64, g, b| r + g + b > 3.0 * t),
         IntensityMeasure::Max => map_rgb_plane(src, dst, "image", |r: f64, g, b| max3(r, g, b) > t),
-        IntensityMeasure::Luminance => {
-            map_rgb_plane(src, dst, "image", |r: f64, g, b| 0.299 * r + 0.587 * g + 0.114 * b > t)
-        }
+        IntensityMeasure::Luminance => map_rgb_plane(src, dst, "image", |r: f64, g, b| {
+            0.299 * r + 0.587 * g + 0.114 * b > t
+        }),
     }
 }
 
@@ -271,10 +279,10 @@ pub fn high_intensity_mask<T: Sample>(
 ///
 /// # Errors
 /// As [`purity_into`], and [`Error::Shape`] for a mismatched `dst`.
-pub fn purity_display_into<T: Sample>(src: ArrayView3<'_, T>, mut dst: ArrayViewMut3<'_, T>) -> Result<()>
-where
-    T: Default,
-{
+pub fn purity_display_into<T: Sample + Default>(
+    src: ArrayView3<'_, T>,
+    mut dst: ArrayViewMut3<'_, T>,
+) -> Result<()> {
     let img = rgb_input(&src, "image", 3)?;
     let (h, w, _) = img.dim();
     check_dst("dst", dst.shape(), &[h, w, 3])?;
@@ -312,7 +320,11 @@ where
 /// below 2⁶³ for 16-bit samples), rounded as `⌊(2N + D) / 2D⌋`.
 #[inline]
 fn display_exact<T: Sample>(px: &[T], o: &mut [T]) {
-    let c = [px[0].to_f64() as i64, px[1].to_f64() as i64, px[2].to_f64() as i64];
+    let c = [
+        px[0].to_f64() as i64,
+        px[1].to_f64() as i64,
+        px[2].to_f64() as i64,
+    ];
     let sum = c[0] + c[1] + c[2];
     let mn = c[0].min(c[1]).min(c[2]);
     let mx = c[0].max(c[1]).max(c[2]);
@@ -381,16 +393,31 @@ mod tests {
     #[test]
     fn errors_instead_of_panics() {
         let two = Array3::<u8>::zeros((4, 4, 2));
-        assert!(matches!(purity::<u8, f32>(two.view()), Err(Error::Channels { got: 2, .. })));
+        assert!(matches!(
+            purity::<u8, f32>(two.view()),
+            Err(Error::Channels { got: 2, .. })
+        ));
         let empty = Array3::<u8>::zeros((0, 4, 3));
-        assert!(matches!(purity::<u8, f32>(empty.view()), Err(Error::Empty { .. })));
+        assert!(matches!(
+            purity::<u8, f32>(empty.view()),
+            Err(Error::Empty { .. })
+        ));
         let bad = array![[[0.5f32, 1.5, 0.0]]];
-        assert!(matches!(purity::<f32, f32>(bad.view()), Err(Error::OutOfRange { index: 1, .. })));
+        assert!(matches!(
+            purity::<f32, f32>(bad.view()),
+            Err(Error::OutOfRange { index: 1, .. })
+        ));
         let nan = array![[[0.5f64, f64::NAN, 0.0]]];
-        assert!(matches!(purity::<f64, f64>(nan.view()), Err(Error::NonFinite { .. })));
+        assert!(matches!(
+            purity::<f64, f64>(nan.view()),
+            Err(Error::NonFinite { .. })
+        ));
         let img = Array3::<u8>::zeros((2, 2, 3));
         let mut wrong = Array2::<f32>::zeros((3, 2));
-        assert!(matches!(purity_into(img.view(), wrong.view_mut()), Err(Error::Shape { .. })));
+        assert!(matches!(
+            purity_into(img.view(), wrong.view_mut()),
+            Err(Error::Shape { .. })
+        ));
         assert!(high_intensity_mask(img.view(), 1.5, IntensityMeasure::Max).is_err());
     }
 

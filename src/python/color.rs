@@ -2,7 +2,9 @@
 
 use super::convert::{Image3, Mask, Real3};
 use super::runtime::run;
-use crate::color::{self as core, ComprehensiveMethod, ExpTransformParams, IntensityMeasure, Invariant, InvariantParams};
+use crate::color::{
+    self as core, ComprehensiveMethod, ExpTransformParams, IntensityMeasure, Invariant, InvariantParams,
+};
 use crate::Error;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -16,19 +18,27 @@ macro_rules! plane_kernel {
             Ok(match image {
                 Image3::U8(a) => {
                     let v = a.as_array();
-                    run(py, || core::$core::<u8, f32>(v))?.into_pyarray(py).into_any()
+                    run(py, || core::$core::<u8, f32>(v))?
+                        .into_pyarray(py)
+                        .into_any()
                 }
                 Image3::U16(a) => {
                     let v = a.as_array();
-                    run(py, || core::$core::<u16, f32>(v))?.into_pyarray(py).into_any()
+                    run(py, || core::$core::<u16, f32>(v))?
+                        .into_pyarray(py)
+                        .into_any()
                 }
                 Image3::F32(a) => {
                     let v = a.as_array();
-                    run(py, || core::$core::<f32, f32>(v))?.into_pyarray(py).into_any()
+                    run(py, || core::$core::<f32, f32>(v))?
+                        .into_pyarray(py)
+                        .into_any()
                 }
                 Image3::F64(a) => {
                     let v = a.as_array();
-                    run(py, || core::$core::<f64, f64>(v))?.into_pyarray(py).into_any()
+                    run(py, || core::$core::<f64, f64>(v))?
+                        .into_pyarray(py)
+                        .into_any()
                 }
             })
         }
@@ -138,19 +148,27 @@ fn invariant<'py>(
     Ok(match image {
         Image3::U8(a) => {
             let v = a.as_array();
-            run(py, || core::invariant::<u8, f32>(v, mask_view, inv, &params))?.into_pyarray(py).into_any()
+            run(py, || core::invariant::<u8, f32>(v, mask_view, inv, &params))?
+                .into_pyarray(py)
+                .into_any()
         }
         Image3::U16(a) => {
             let v = a.as_array();
-            run(py, || core::invariant::<u16, f32>(v, mask_view, inv, &params))?.into_pyarray(py).into_any()
+            run(py, || core::invariant::<u16, f32>(v, mask_view, inv, &params))?
+                .into_pyarray(py)
+                .into_any()
         }
         Image3::F32(a) => {
             let v = a.as_array();
-            run(py, || core::invariant::<f32, f32>(v, mask_view, inv, &params))?.into_pyarray(py).into_any()
+            run(py, || core::invariant::<f32, f32>(v, mask_view, inv, &params))?
+                .into_pyarray(py)
+                .into_any()
         }
         Image3::F64(a) => {
             let v = a.as_array();
-            run(py, || core::invariant::<f64, f64>(v, mask_view, inv, &params))?.into_pyarray(py).into_any()
+            run(py, || core::invariant::<f64, f64>(v, mask_view, inv, &params))?
+                .into_pyarray(py)
+                .into_any()
         }
     })
 }
@@ -174,15 +192,19 @@ fn exponential_transform<'py>(
     Ok(match image {
         Real3::F32(a) => {
             let v = a.as_array();
-            run(py, || core::exponential_transform::<f32, f32>(v, mask_view, &params))?
-                .into_pyarray(py)
-                .into_any()
+            run(py, || {
+                core::exponential_transform::<f32, f32>(v, mask_view, &params)
+            })?
+            .into_pyarray(py)
+            .into_any()
         }
         Real3::F64(a) => {
             let v = a.as_array();
-            run(py, || core::exponential_transform::<f64, f64>(v, mask_view, &params))?
-                .into_pyarray(py)
-                .into_any()
+            run(py, || {
+                core::exponential_transform::<f64, f64>(v, mask_view, &params)
+            })?
+            .into_pyarray(py)
+            .into_any()
         }
     })
 }

@@ -1,0 +1,16 @@
+"""The examples in the public docstrings run and give what they show."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+
+import pytest
+
+
+@pytest.mark.parametrize("module", ["chromaseg", "chromaseg.color", "chromaseg.io"])
+def test_docstring_examples(module: str) -> None:
+    mod = importlib.import_module(module)
+    result = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
+    assert result.attempted > 0 or module == "chromaseg"
+    assert result.failed == 0
