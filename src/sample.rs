@@ -137,7 +137,7 @@ pub trait Real:
     fn to_f64(self) -> f64;
     /// Convert a raw sample value (exact for 8- and 16-bit integers).
     fn from_sample<T: Sample>(v: T) -> Self;
-    /// The larger of two values (the first if either is NaN-free and equal).
+    /// The larger of two values.
     #[inline(always)]
     fn max_of(self, other: Self) -> Self {
         if other > self {
@@ -146,6 +146,64 @@ pub trait Real:
             self
         }
     }
+    /// The smaller of two values.
+    #[inline(always)]
+    fn min_of(self, other: Self) -> Self {
+        if other < self {
+            other
+        } else {
+            self
+        }
+    }
+    /// Absolute value.
+    fn abs(self) -> Self;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// Natural logarithm.
+    fn ln(self) -> Self;
+    /// Four-quadrant arctangent of `self / x` in `(−π, π]`, with
+    /// `atan2(0, 0) = 0` and `atan2(±0, x < 0) = π` (no negative zero).
+    /// `f64` uses the C library; `f32` uses a branch-free minimax polynomial
+    /// (max error 7e-8 rad before the quadrant fix-up, within about one f32
+    /// ulp of the result, ≤ 3.1e-7 rad near ±π) so that it vectorises.
+    fn atan2(self, x: Self) -> Self;
+}
+
+/// Minimax coefficients of atan(t) / t as a polynomial in t² on [0, 1]
+/// (fitted for f32 evaluation; max error 7e-8 rad).
+const ATAN_F32: [f32; 8] = [
+    0.999_999_34,
+    -0.333_298_62,
+    0.199_465_68,
+    -0.139_086_37,
+    0.096_422_14,
+    -0.055_912_56,
+    0.021_863_12,
+    -0.004_054_612,
+];
+
+#[inline(always)]
+fn atan2_f32(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let mx = if ay > ax { ay } else { ax };
+    let mn = if ay > ax { ax } else { ay };
+    let t = mn / if mx > f32::MIN_POSITIVE { mx } else { f32::MIN_POSITIVE };
+    let s = t * t;
+    let mut p = ATAN_F32[7];
+    for k in (0..7).rev() {
+        p = p * s + ATAN_F32[k];
+    }
+    let mut a = t * p;
+    if ay > ax {
+        a = std::f32::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = std::f32::consts::PI - a;
+    }
+    if y < 0.0 {
+        a = -a;
+    }
+    a
 }
 impl Real for f32 {
     const ZERO: Self = 0.0;
@@ -163,6 +221,22 @@ impl Real for f32 {
     fn from_sample<T: Sample>(v: T) -> Self {
         v.to_f32()
     }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f32::sqrt(self)
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        f32::ln(self)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        atan2_f32(self, x)
+    }
 }
 impl Real for f64 {
     const ZERO: Self = 0.0;
@@ -179,5 +253,46 @@ impl Real for f64 {
     #[inline(always)]
     fn from_sample<T: Sample>(v: T) -> Self {
         v.to_f64()
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        f64::ln(self)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        (self + 0.0).atan2(x + 0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_atan2_matches_libm() {
+        let mut worst = 0.0f64;
+        let n = 400;
+        for i in 0..=n {
+            for j in 0..=n {
+                let y = (i as f32 - n as f32 / 2.0) * 0.37;
+                let x = (j as f32 - n as f32 / 2.0) * 0.53;
+                let got = Real::atan2(y, x) as f64;
+                let want = ((y as f64) + 0.0).atan2((x as f64) + 0.0);
+                worst = worst.max((got - want).abs());
+            }
+        }
+        // The polynomial is good to 7e-8 rad; near ±π one f32 ulp is 2.4e-7.
+        assert!(worst < 4e-7, "worst error {worst}");
+        assert_eq!(Real::atan2(0.0f32, 0.0), 0.0);
+        assert_eq!(Real::atan2(0.0f32, -1.0), std::f32::consts::PI);
+        assert_eq!(Real::atan2(1.0f32, 0.0), std::f32::consts::FRAC_PI_2);
     }
 }

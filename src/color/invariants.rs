@@ -299,45 +299,6 @@ fn angle(y: f64, x: f64) -> f64 {
     (y + 0.0).atan2(x + 0.0)
 }
 
-#[inline(always)]
-fn c1c2c3(r: f64, g: f64, b: f64) -> [f64; 3] {
-    [angle(r, g.max(b)), angle(g, r.max(b)), angle(b, r.max(g))]
-}
-
-/// HSL as Python's `colorsys.rgb_to_hls`, on unit-scale inputs, returned in
-/// the order (H, S, L).
-#[inline(always)]
-fn hsl(r: f64, g: f64, b: f64) -> [f64; 3] {
-    let mx = r.max(g).max(b);
-    let mn = r.min(g).min(b);
-    let l = (mx + mn) / 2.0;
-    if mx == mn {
-        return [0.0, 0.0, l];
-    }
-    let d = mx - mn;
-    let s = if l <= 0.5 {
-        d / (mx + mn)
-    } else {
-        d / (2.0 - mx - mn)
-    };
-    let rc = (mx - r) / d;
-    let gc = (mx - g) / d;
-    let bc = (mx - b) / d;
-    let h = if r == mx {
-        bc - gc
-    } else if g == mx {
-        2.0 + rc - bc
-    } else {
-        4.0 + gc - rc
-    };
-    // h / 6 lies in [-1/6, 5/6]: wrap the negative part (no fmod needed).
-    let h = h / 6.0;
-    let h = if h < 0.0 { h + 1.0 } else { h };
-    // A tiny negative h wraps to 1.0 in floating point; keep H in [0, 1).
-    let h = if h >= 1.0 { 0.0 } else { h };
-    [h, s, l]
-}
-
 /// Compute `inv` of an `(M, N, 3)` image into `dst` of shape
 /// `(M, N, inv.channels())`.
 ///
@@ -421,6 +382,93 @@ fn plane(n_px: usize, w: usize, f: impl Fn(usize) -> [f64; 3] + Sync) -> Vec<f64
     p
 }
 
+/// Pixels per block in [`map_pixels`]: the block is de-interleaved into
+/// channel arrays so that the per-pixel function runs on contiguous lanes
+/// and vectorises.
+const BLOCK: usize = 16;
+
+/// Per-pixel map from an `(M, N, 3)` image to `(M, N, K)`, computed in the
+/// output precision `O`. `f` receives R, G, B on the 8-bit scale.
+fn map_pixels<T: Sample, O: Real, const K: usize>(
+    s: &[T],
+    w: usize,
+    d: &mut [O],
+    f: impl Fn(O, O, O) -> [O; K] + Sync,
+) {
+    let scale = O::from_f64(255.0 / T::FULL);
+    let conv = |v: T| O::from_sample(v) * scale;
+    for_each_row_chunk(s, 3 * w, d, K * w, w, |_, sc, dc| {
+        let mut src_blocks = sc.chunks_exact(3 * BLOCK);
+        let mut dst_blocks = dc.chunks_exact_mut(K * BLOCK);
+        for (p, o) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {
+            let (mut r, mut g, mut b) = ([O::ZERO; BLOCK], [O::ZERO; BLOCK], [O::ZERO; BLOCK]);
+            for k in 0..BLOCK {
+                r[k] = conv(p[3 * k]);
+                g[k] = conv(p[3 * k + 1]);
+                b[k] = conv(p[3 * k + 2]);
+            }
+            let mut out = [[O::ZERO; BLOCK]; K];
+            for k in 0..BLOCK {
+                let v = f(r[k], g[k], b[k]);
+                for c in 0..K {
+                    out[c][k] = v[c];
+                }
+            }
+            for k in 0..BLOCK {
+                for c in 0..K {
+                    o[K * k + c] = out[c][k];
+                }
+            }
+        }
+        for (p, o) in src_blocks.remainder().chunks_exact(3).zip(dst_blocks.into_remainder().chunks_exact_mut(K)) {
+            o.copy_from_slice(&f(conv(p[0]), conv(p[1]), conv(p[2])));
+        }
+    });
+}
+
+/// `1 / v`, or 0 when `v` is 0 (the sheet's fallback for every per-image ratio).
+#[inline]
+fn recip_or_zero<O: Real>(v: f64) -> O {
+    O::from_f64(if v != 0.0 { 1.0 / v } else { 0.0 })
+}
+
+#[inline(always)]
+fn c1c2c3_r<O: Real>(r: O, g: O, b: O) -> [O; 3] {
+    [r.atan2(g.max_of(b)), g.atan2(r.max_of(b)), b.atan2(r.max_of(g))]
+}
+
+/// HSL as Python's `colorsys.rgb_to_hls` on unit-scale inputs, returned in
+/// the order (H, S, L), written with selects so that it vectorises.
+#[inline(always)]
+fn hsl_r<O: Real>(r: O, g: O, b: O) -> [O; 3] {
+    let (one, two, half) = (O::ONE, O::from_f64(2.0), O::from_f64(0.5));
+    let mx = r.max_of(g).max_of(b);
+    let mn = r.min_of(g).min_of(b);
+    let l = (mx + mn) * half;
+    let d = mx - mn;
+    if d == O::ZERO {
+        return [O::ZERO, O::ZERO, l];
+    }
+    let den = if l <= half { mx + mn } else { two - mx - mn };
+    let s = d / den;
+    let rc = (mx - r) / d;
+    let gc = (mx - g) / d;
+    let bc = (mx - b) / d;
+    let h = if r == mx {
+        bc - gc
+    } else if g == mx {
+        two + rc - bc
+    } else {
+        O::from_f64(4.0) + gc - rc
+    };
+    // h / 6 lies in [-1/6, 5/6]: wrap the negative part (no fmod needed).
+    let h = h * O::from_f64(1.0 / 6.0);
+    let h = if h < O::ZERO { h + one } else { h };
+    // A tiny negative h wraps to 1.0 in floating point; keep H in [0, 1).
+    let h = if h >= one { O::ZERO } else { h };
+    [h, s, l]
+}
+
 #[allow(clippy::too_many_arguments)]
 fn compute<T: Sample, O: Real>(
     inv: Invariant,
@@ -434,138 +482,110 @@ fn compute<T: Sample, O: Real>(
 ) {
     let n = h * w;
     let k = inv.channels();
+    let c = O::from_f64;
     match inv {
-        Invariant::Chromaticity => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
+        Invariant::Chromaticity => map_pixels(s, w, d, |r, g, b| {
             let sum = r + g + b;
-            if sum > 0.0 {
+            if sum > O::ZERO {
                 [r / sum, g / sum, b / sum]
             } else {
-                [1.0 / 3.0; 3]
+                [c(1.0 / 3.0); 3]
             }
         }),
-        Invariant::C1C2C3 => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            c1c2c3(r, g, b)
-        }),
-        Invariant::L1L2L3 => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            let (a, bb, c) = ((r - g) * (r - g), (r - b) * (r - b), (g - b) * (g - b));
-            let den = a + bb + c;
-            if den > 0.0 {
-                [a / den, bb / den, c / den]
+        Invariant::C1C2C3 => map_pixels(s, w, d, c1c2c3_r),
+        Invariant::L1L2L3 => map_pixels(s, w, d, |r, g, b| {
+            let (x, y, z) = ((r - g) * (r - g), (r - b) * (r - b), (g - b) * (g - b));
+            let den = x + y + z;
+            if den > O::ZERO {
+                [x / den, y / den, z / den]
             } else {
-                [1.0 / 3.0; 3]
+                [c(1.0 / 3.0); 3]
             }
         }),
-        Invariant::L4L5L6 => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            let (a, bb, c) = ((r - g).abs(), (r - b).abs(), (g - b).abs());
-            let den = a + bb + c;
-            if den > 0.0 {
-                [a / den, bb / den, c / den]
+        Invariant::L4L5L6 => map_pixels(s, w, d, |r, g, b| {
+            let (x, y, z) = ((r - g).abs(), (r - b).abs(), (g - b).abs());
+            let den = x + y + z;
+            if den > O::ZERO {
+                [x / den, y / den, z / den]
             } else {
-                [1.0 / 3.0; 3]
+                [c(1.0 / 3.0); 3]
             }
         }),
-        Invariant::CrCgCb => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            let y = 0.299 * r + 0.587 * g + 0.114 * b;
-            [r - y, g - y, b - y]
-        }),
-        Invariant::L2 => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
+        Invariant::CrCgCb => {
+            // Y = 0.299 R + 0.587 G + 0.114 B written as R + 0.587 (G − R) +
+            // 0.114 (B − R) (the weights sum to 1), so that grey pixels give
+            // exactly 0 in any precision.
+            let (wg, wb) = (c(0.587), c(0.114));
+            map_pixels(s, w, d, |r, g, b| {
+                let y = r + wg * (g - r) + wb * (b - r);
+                [r - y, g - y, b - y]
+            })
+        }
+        Invariant::L2 => map_pixels(s, w, d, |r, g, b| {
             let norm = (r * r + g * g + b * b).sqrt();
-            if norm > 0.0 {
+            if norm > O::ZERO {
                 [r / norm, g / norm, b / norm]
             } else {
-                [FRAC_1_SQRT_3; 3]
+                [c(FRAC_1_SQRT_3); 3]
             }
         }),
-        Invariant::MIntensity => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            let mx = r.max(g).max(b);
-            if mx > 0.0 {
+        Invariant::MIntensity => map_pixels(s, w, d, |r, g, b| {
+            let mx = r.max_of(g).max_of(b);
+            if mx > O::ZERO {
                 [r / mx, g / mx, b / mx]
             } else {
-                [0.0; 3]
+                [O::ZERO; 3]
             }
         }),
-        Invariant::Hsl => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            hsl(r / 255.0, g / 255.0, b / 255.0)
-        }),
-        Invariant::CrCb => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            [
-                128.0 + 0.5 * r - 0.418688 * g - 0.081312 * b,
-                128.0 - 0.168736 * r - 0.331264 * g + 0.5 * b,
-                0.0,
-            ]
-        }),
-        Invariant::O1O2 => per_pixel(n, w, k, d, |i| {
-            let [r, g, b] = px(i);
-            [
-                (r - g) / std::f64::consts::SQRT_2,
-                (r + g - 2.0 * b) / 6.0f64.sqrt(),
-                0.0,
-            ]
-        }),
-        Invariant::Greyworld => {
-            let st = channel_stats(h, w, m, px);
-            per_pixel(n, w, k, d, |i| {
-                let v = px(i);
-                [
-                    ratio(v[0], st.mean[0], 0.0),
-                    ratio(v[1], st.mean[1], 0.0),
-                    ratio(v[2], st.mean[2], 0.0),
-                ]
-            })
+        Invariant::Hsl => {
+            let u = c(1.0 / 255.0);
+            map_pixels(s, w, d, |r, g, b| hsl_r(r * u, g * u, b * u))
         }
-        Invariant::C4C5C6 => {
-            let st = channel_stats(h, w, m, px);
-            per_pixel(n, w, k, d, |i| {
-                let v = px(i);
-                c1c2c3(
-                    ratio(v[0], st.mean[0], 0.0),
-                    ratio(v[1], st.mean[1], 0.0),
-                    ratio(v[2], st.mean[2], 0.0),
-                )
-            })
+        Invariant::CrCb => {
+            let (k0, a, b0, c0) = (c(128.0), c(0.5), c(0.418688), c(0.081312));
+            let (d0, e0) = (c(0.168736), c(0.331264));
+            map_pixels(s, w, d, |r, g, b| [k0 + a * r - b0 * g - c0 * b, k0 - d0 * r - e0 * g + a * b])
         }
-        Invariant::MaxRgb => {
-            let st = channel_stats(h, w, m, px);
-            per_pixel(n, w, k, d, |i| {
-                let v = px(i);
-                [
-                    ratio(v[0], st.max[0], 0.0),
-                    ratio(v[1], st.max[1], 0.0),
-                    ratio(v[2], st.max[2], 0.0),
-                ]
-            })
+        Invariant::O1O2 => {
+            let (s2, s6) = (c(std::f64::consts::FRAC_1_SQRT_2), c(1.0 / 6.0f64.sqrt()));
+            let two = c(2.0);
+            map_pixels(s, w, d, |r, g, b| [(r - g) * s2, (r + g - two * b) * s6])
         }
-        Invariant::RedCoord => {
+        Invariant::Greyworld | Invariant::C4C5C6 | Invariant::MaxRgb => {
             let st = channel_stats(h, w, m, px);
-            per_pixel(n, w, k, d, |i| zscore(px(i), &st))
-        }
-        Invariant::Affine | Invariant::A1A2A3 => {
-            let an: Box<dyn Fn(usize) -> [f64; 3] + Sync> = match params.window {
-                None => {
-                    let st = channel_stats(h, w, m, px);
-                    Box::new(move |i| zscore(px(i), &st))
-                }
-                Some(win) => {
-                    let local = LocalStats::new(h, w, m, px);
-                    Box::new(move |i| local.zscore(i, win / 2, px(i)))
-                }
-            };
-            if inv == Invariant::Affine {
-                per_pixel(n, w, k, d, an)
+            let base = if inv == Invariant::MaxRgb { st.max } else { st.mean };
+            let f: [O; 3] = base.map(recip_or_zero);
+            if inv == Invariant::C4C5C6 {
+                map_pixels(s, w, d, |r, g, b| c1c2c3_r(r * f[0], g * f[1], b * f[2]))
             } else {
+                map_pixels(s, w, d, |r, g, b| [r * f[0], g * f[1], b * f[2]])
+            }
+        }
+        Invariant::RedCoord | Invariant::Affine | Invariant::A1A2A3
+            if inv == Invariant::RedCoord || params.window.is_none() =>
+        {
+            let st = channel_stats(h, w, m, px);
+            let mu: [O; 3] = st.mean.map(c);
+            let f: [O; 3] = st.std.map(recip_or_zero);
+            if inv == Invariant::A1A2A3 {
+                map_pixels(s, w, d, |r, g, b| {
+                    let (r, g, b) = ((r - mu[0]) * f[0], (g - mu[1]) * f[1], (b - mu[2]) * f[2]);
+                    [g.atan2(r), b.atan2(g), r.atan2(b)]
+                })
+            } else {
+                map_pixels(s, w, d, |r, g, b| [(r - mu[0]) * f[0], (g - mu[1]) * f[1], (b - mu[2]) * f[2]])
+            }
+        }
+        Invariant::Affine | Invariant::A1A2A3 | Invariant::RedCoord => {
+            let win = params.window.unwrap_or(1);
+            let local = LocalStats::new(h, w, m, px);
+            if inv == Invariant::A1A2A3 {
                 per_pixel(n, w, k, d, |i| {
-                    let [r, g, b] = an(i);
+                    let [r, g, b] = local.zscore(i, win / 2, px(i));
                     [angle(g, r), angle(b, g), angle(r, b)]
                 })
+            } else {
+                per_pixel(n, w, k, d, |i| local.zscore(i, win / 2, px(i)))
             }
         }
         Invariant::RgbRank => rgb_rank(s, m, w, d),
@@ -574,66 +594,72 @@ fn compute<T: Sample, O: Real>(
             ComprehensiveMethod::Log => comprehensive_log(h, w, m, px, d),
         },
         Invariant::Ccci => {
-            let o = params.offset;
-            let p = plane(n, w, |i| px(i).map(|v| (v + o).ln()));
-            stencil(&p, h, w, d, |at, y, x, c| {
-                at(y - 1, x, c) + at(y + 1, x, c) + at(y, x - 1, c) + at(y, x + 1, c) - 4.0 * at(y, x, c)
-            })
+            let p = log_plane::<T, O>(s, w, params.offset, |l| l);
+            stencil(&p, h, w, d, |up, mid, dn, l, r| up + dn + l + r - c(4.0) * mid)
         }
         Invariant::M1M2M3 | Invariant::M4M5M6 => {
-            let o = params.offset;
-            let p = plane(n, w, |i| {
-                let [r, g, b] = px(i).map(|v| (v + o).ln());
-                [r - g, r - b, g - b]
-            });
+            let p = log_plane::<T, O>(s, w, params.offset, |[r, g, b]| [r - g, r - b, g - b]);
+            let half = c(0.5);
             if inv == Invariant::M1M2M3 {
-                stencil(&p, h, w, d, |at, y, x, c| {
-                    let dx = (at(y, x + 1, c) - at(y, x - 1, c)) / 2.0;
-                    let dy = (at(y + 1, x, c) - at(y - 1, x, c)) / 2.0;
+                stencil(&p, h, w, d, |up, _, dn, l, r| {
+                    let dx = (r - l) * half;
+                    let dy = (dn - up) * half;
                     (dx * dx + dy * dy).sqrt()
                 })
             } else {
-                stencil(&p, h, w, d, |at, y, x, c| {
-                    (at(y, x + 1, c) - at(y, x - 1, c)) / 2.0
-                })
+                stencil(&p, h, w, d, |_, _, _, l, r| (r - l) * half)
             }
         }
     }
 }
 
-#[inline(always)]
-fn zscore(v: [f64; 3], st: &Stats) -> [f64; 3] {
-    let mut o = [0.0; 3];
-    for c in 0..3 {
-        o[c] = if st.std[c] > 0.0 {
-            (v[c] - st.mean[c]) / st.std[c]
+/// An `(h, w, 3)` plane of `f(ln(C + offset))` in the output precision.
+/// Integer samples read the logarithm from a table of all their values.
+fn log_plane<T: Sample, O: Real>(s: &[T], w: usize, offset: f64, f: impl Fn([O; 3]) -> [O; 3] + Sync) -> Vec<O> {
+    let mut p = vec![O::ZERO; s.len()];
+    let scale = 255.0 / T::FULL;
+    let lut: Vec<O> = if T::INTEGER {
+        (0..=T::FULL as usize).map(|v| O::from_f64((v as f64 * scale + offset).ln())).collect()
+    } else {
+        Vec::new()
+    };
+    let ln = |v: T| {
+        if T::INTEGER {
+            lut[v.index()]
         } else {
-            0.0
-        };
-    }
-    o
+            O::from_f64((v.to_f64() * scale + offset).ln())
+        }
+    };
+    for_each_row_chunk(s, 3 * w, &mut p, 3 * w, w, |_, sc, dc| {
+        for (px, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(3)) {
+            o.copy_from_slice(&f([ln(px[0]), ln(px[1]), ln(px[2])]));
+        }
+    });
+    p
 }
 
-/// A 3×3 stencil over an `(h, w, 3)` plane with replicated borders.
-/// `f(at, y, x, c)` reads neighbours through `at(y, x, c)` with signed
-/// coordinates that are clamped to the image.
-fn stencil<O: Real>(
-    p: &[f64],
-    h: usize,
-    w: usize,
-    d: &mut [O],
-    f: impl Fn(&dyn Fn(isize, isize, usize) -> f64, isize, isize, usize) -> f64 + Sync,
-) {
-    let at = |y: isize, x: isize, c: usize| {
-        let yy = y.clamp(0, h as isize - 1) as usize;
-        let xx = x.clamp(0, w as isize - 1) as usize;
-        p[(yy * w + xx) * 3 + c]
-    };
-    for_each_dst_chunk(d, 3 * w, w, |rows, dc| {
-        for (ry, row) in rows.clone().zip(dc.chunks_exact_mut(3 * w)) {
-            for x in 0..w {
-                for c in 0..3 {
-                    row[3 * x + c] = O::from_f64(f(&at, ry as isize, x as isize, c));
+/// A 3×3 stencil over an `(h, w, 3)` plane with replicated (edge) borders:
+/// `f(up, centre, down, left, right)` per sample.
+fn stencil<O: Real>(p: &[O], h: usize, w: usize, d: &mut [O], f: impl Fn(O, O, O, O, O) -> O + Sync) {
+    let row = 3 * w;
+    for_each_dst_chunk(d, row, w, |rows, dc| {
+        for (y, out) in rows.zip(dc.chunks_exact_mut(row)) {
+            let mid = &p[y * row..(y + 1) * row];
+            let up = &p[y.saturating_sub(1) * row..][..row];
+            let dn = &p[(y + 1).min(h - 1) * row..][..row];
+            // Border columns: the missing neighbour is the pixel itself.
+            let first = 3.min(row - 3);
+            for c in 0..3 {
+                let r = mid[first + c];
+                out[c] = f(up[c], mid[c], dn[c], mid[c], r);
+                let last = row - 3 + c;
+                let l = mid[last.saturating_sub(3).max(c)];
+                out[last] = f(up[last], mid[last], dn[last], l, mid[last]);
+            }
+            if w > 2 {
+                // Interior: neighbours are ±3 samples away; vectorises.
+                for i in 3..row - 3 {
+                    out[i] = f(up[i], mid[i], dn[i], mid[i - 3], mid[i + 3]);
                 }
             }
         }
