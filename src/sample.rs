@@ -7,7 +7,7 @@
 /// `[0, 1]` and [`Sample::to_8bit`] to the 8-bit scale `[0, 255]`, on which the
 /// colour invariants are defined so that a `u8` image and its float
 /// equivalent give identical results.
-pub trait Sample: Copy + Send + Sync + PartialOrd + 'static {
+pub trait Sample: Copy + Default + Send + Sync + PartialOrd + 'static {
     /// Full-scale value as `f64` (255, 65535 or 1).
     const FULL: f64;
     /// Whether the type is an integer type (no range or finiteness checks).
@@ -36,6 +36,8 @@ pub trait Sample: Copy + Send + Sync + PartialOrd + 'static {
     fn from_unit(v: f64) -> Self;
     /// The raw integer value as an index (histogram bin); 0 for floats.
     fn index(self) -> usize;
+    /// A raw value from an integer already within the type's range.
+    fn from_raw(v: u32) -> Self;
 }
 
 macro_rules! impl_int_sample {
@@ -66,6 +68,10 @@ macro_rules! impl_int_sample {
             #[inline(always)]
             fn index(self) -> usize {
                 self as usize
+            }
+            #[inline(always)]
+            fn from_raw(v: u32) -> Self {
+                v as $t
             }
         }
     };
@@ -101,6 +107,10 @@ macro_rules! impl_float_sample {
             #[inline(always)]
             fn index(self) -> usize {
                 0
+            }
+            #[inline(always)]
+            fn from_raw(v: u32) -> Self {
+                v as $t
             }
         }
     };
@@ -187,7 +197,12 @@ fn atan2_f32(y: f32, x: f32) -> f32 {
     let (ax, ay) = (x.abs(), y.abs());
     let mx = if ay > ax { ay } else { ax };
     let mn = if ay > ax { ax } else { ay };
-    let t = mn / if mx > f32::MIN_POSITIVE { mx } else { f32::MIN_POSITIVE };
+    let t = mn
+        / if mx > f32::MIN_POSITIVE {
+            mx
+        } else {
+            f32::MIN_POSITIVE
+        };
     let s = t * t;
     let mut p = ATAN_F32[7];
     for k in (0..7).rev() {

@@ -7,6 +7,7 @@
 //! are taken over the valid pixels of an optional mask; pixels outside the
 //! mask are transformed with the statistics of the valid ones.
 
+use super::pixelwise::map_rgb;
 use super::purity::with_slice_mut;
 use super::{check_dst, mask_input, rgb_input};
 use crate::error::{Error, Result};
@@ -382,11 +383,6 @@ fn plane(n_px: usize, w: usize, f: impl Fn(usize) -> [f64; 3] + Sync) -> Vec<f64
     p
 }
 
-/// Pixels per block in [`map_pixels`]: the block is de-interleaved into
-/// channel arrays so that the per-pixel function runs on contiguous lanes
-/// and vectorises.
-const BLOCK: usize = 16;
-
 /// Per-pixel map from an `(M, N, 3)` image to `(M, N, K)`, computed in the
 /// output precision `O`. `f` receives R, G, B on the 8-bit scale.
 fn map_pixels<T: Sample, O: Real, const K: usize>(
@@ -397,33 +393,7 @@ fn map_pixels<T: Sample, O: Real, const K: usize>(
 ) {
     let scale = O::from_f64(255.0 / T::FULL);
     let conv = |v: T| O::from_sample(v) * scale;
-    for_each_row_chunk(s, 3 * w, d, K * w, w, |_, sc, dc| {
-        let mut src_blocks = sc.chunks_exact(3 * BLOCK);
-        let mut dst_blocks = dc.chunks_exact_mut(K * BLOCK);
-        for (p, o) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {
-            let (mut r, mut g, mut b) = ([O::ZERO; BLOCK], [O::ZERO; BLOCK], [O::ZERO; BLOCK]);
-            for k in 0..BLOCK {
-                r[k] = conv(p[3 * k]);
-                g[k] = conv(p[3 * k + 1]);
-                b[k] = conv(p[3 * k + 2]);
-            }
-            let mut out = [[O::ZERO; BLOCK]; K];
-            for k in 0..BLOCK {
-                let v = f(r[k], g[k], b[k]);
-                for c in 0..K {
-                    out[c][k] = v[c];
-                }
-            }
-            for k in 0..BLOCK {
-                for c in 0..K {
-                    o[K * k + c] = out[c][k];
-                }
-            }
-        }
-        for (p, o) in src_blocks.remainder().chunks_exact(3).zip(dst_blocks.into_remainder().chunks_exact_mut(K)) {
-            o.copy_from_slice(&f(conv(p[0]), conv(p[1]), conv(p[2])));
-        }
-    });
+    map_rgb(s, w, d, |r, g, b| f(conv(r), conv(g), conv(b)))
 }
 
 /// `1 / v`, or 0 when `v` is 0 (the sheet's fallback for every per-image ratio).
@@ -487,7 +457,8 @@ fn compute<T: Sample, O: Real>(
         Invariant::Chromaticity => map_pixels(s, w, d, |r, g, b| {
             let sum = r + g + b;
             if sum > O::ZERO {
-                [r / sum, g / sum, b / sum]
+                let k = O::ONE / sum;
+                [r * k, g * k, b * k]
             } else {
                 [c(1.0 / 3.0); 3]
             }
@@ -497,7 +468,8 @@ fn compute<T: Sample, O: Real>(
             let (x, y, z) = ((r - g) * (r - g), (r - b) * (r - b), (g - b) * (g - b));
             let den = x + y + z;
             if den > O::ZERO {
-                [x / den, y / den, z / den]
+                let k = O::ONE / den;
+                [x * k, y * k, z * k]
             } else {
                 [c(1.0 / 3.0); 3]
             }
@@ -506,7 +478,8 @@ fn compute<T: Sample, O: Real>(
             let (x, y, z) = ((r - g).abs(), (r - b).abs(), (g - b).abs());
             let den = x + y + z;
             if den > O::ZERO {
-                [x / den, y / den, z / den]
+                let k = O::ONE / den;
+                [x * k, y * k, z * k]
             } else {
                 [c(1.0 / 3.0); 3]
             }
@@ -524,7 +497,8 @@ fn compute<T: Sample, O: Real>(
         Invariant::L2 => map_pixels(s, w, d, |r, g, b| {
             let norm = (r * r + g * g + b * b).sqrt();
             if norm > O::ZERO {
-                [r / norm, g / norm, b / norm]
+                let k = O::ONE / norm;
+                [r * k, g * k, b * k]
             } else {
                 [c(FRAC_1_SQRT_3); 3]
             }
@@ -532,7 +506,8 @@ fn compute<T: Sample, O: Real>(
         Invariant::MIntensity => map_pixels(s, w, d, |r, g, b| {
             let mx = r.max_of(g).max_of(b);
             if mx > O::ZERO {
-                [r / mx, g / mx, b / mx]
+                let k = O::ONE / mx;
+                [r * k, g * k, b * k]
             } else {
                 [O::ZERO; 3]
             }
@@ -544,7 +519,9 @@ fn compute<T: Sample, O: Real>(
         Invariant::CrCb => {
             let (k0, a, b0, c0) = (c(128.0), c(0.5), c(0.418688), c(0.081312));
             let (d0, e0) = (c(0.168736), c(0.331264));
-            map_pixels(s, w, d, |r, g, b| [k0 + a * r - b0 * g - c0 * b, k0 - d0 * r - e0 * g + a * b])
+            map_pixels(s, w, d, |r, g, b| {
+                [k0 + a * r - b0 * g - c0 * b, k0 - d0 * r - e0 * g + a * b]
+            })
         }
         Invariant::O1O2 => {
             let (s2, s6) = (c(std::f64::consts::FRAC_1_SQRT_2), c(1.0 / 6.0f64.sqrt()));
@@ -573,7 +550,9 @@ fn compute<T: Sample, O: Real>(
                     [g.atan2(r), b.atan2(g), r.atan2(b)]
                 })
             } else {
-                map_pixels(s, w, d, |r, g, b| [(r - mu[0]) * f[0], (g - mu[1]) * f[1], (b - mu[2]) * f[2]])
+                map_pixels(s, w, d, |r, g, b| {
+                    [(r - mu[0]) * f[0], (g - mu[1]) * f[1], (b - mu[2]) * f[2]]
+                })
             }
         }
         Invariant::Affine | Invariant::A1A2A3 | Invariant::RedCoord => {
@@ -615,11 +594,18 @@ fn compute<T: Sample, O: Real>(
 
 /// An `(h, w, 3)` plane of `f(ln(C + offset))` in the output precision.
 /// Integer samples read the logarithm from a table of all their values.
-fn log_plane<T: Sample, O: Real>(s: &[T], w: usize, offset: f64, f: impl Fn([O; 3]) -> [O; 3] + Sync) -> Vec<O> {
+fn log_plane<T: Sample, O: Real>(
+    s: &[T],
+    w: usize,
+    offset: f64,
+    f: impl Fn([O; 3]) -> [O; 3] + Sync,
+) -> Vec<O> {
     let mut p = vec![O::ZERO; s.len()];
     let scale = 255.0 / T::FULL;
     let lut: Vec<O> = if T::INTEGER {
-        (0..=T::FULL as usize).map(|v| O::from_f64((v as f64 * scale + offset).ln())).collect()
+        (0..=T::FULL as usize)
+            .map(|v| O::from_f64((v as f64 * scale + offset).ln()))
+            .collect()
     } else {
         Vec::new()
     };

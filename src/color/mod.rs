@@ -8,6 +8,7 @@
 
 mod exponential;
 mod invariants;
+mod pixelwise;
 mod purity;
 
 pub use exponential::{exponential_transform, exponential_transform_into, ExpTransformParams};

@@ -1,9 +1,9 @@
 //! Purity, saturation, luminance, the high-intensity mask and the HSI purity
 //! display (Doignon, Nageotte, de Mathelin, eqs. 1–2 and Fig. 2).
 
+use super::pixelwise::map_rgb;
 use super::{check_dst, rgb_input};
 use crate::error::{Error, Result};
-use crate::parallel::for_each_row_chunk;
 use crate::sample::{Real, Sample};
 use ndarray::{Array2, Array3, ArrayView3, ArrayViewMut2, ArrayViewMut3, Dimension};
 
@@ -22,53 +22,19 @@ pub(crate) fn with_slice_mut<O: Copy + Default, D: Dimension>(
     }
 }
 
-/// Pixels per block in [`map_rgb_plane`]: the block is de-interleaved into
-/// three channel arrays first, so that the per-pixel function runs on
-/// contiguous lanes and the compiler vectorises it (16 × u8 = one SSE
-/// register).
-const BLOCK: usize = 16;
-
 /// Per-pixel map from an `(M, N, 3)` image to an `(M, N)` plane; `f`
-/// receives the three samples converted (exactly, for integers) to the
-/// compute type `C`.
-fn map_rgb_plane<T: Sample, C: Real, O: Copy + Default + Send>(
+/// receives the raw samples.
+fn map_rgb_plane<T: Sample, O: Copy + Default + Send + Sync>(
     src: ArrayView3<'_, T>,
     mut dst: ArrayViewMut2<'_, O>,
     what: &'static str,
-    f: impl Fn(C, C, C) -> O + Sync,
+    f: impl Fn(T, T, T) -> O + Sync,
 ) -> Result<()> {
     let img = rgb_input(&src, what, 3)?;
     let (h, w, _) = img.dim();
     check_dst("dst", dst.shape(), &[h, w])?;
     let s = img.as_slice().expect("standard layout");
-    with_slice_mut(&mut dst, |d| {
-        for_each_row_chunk(s, 3 * w, d, w, w, |_, sc, dc| {
-            let mut src_blocks = sc.chunks_exact(3 * BLOCK);
-            let mut dst_blocks = dc.chunks_exact_mut(BLOCK);
-            for (p, o) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {
-                let (mut r, mut g, mut b) = ([C::ZERO; BLOCK], [C::ZERO; BLOCK], [C::ZERO; BLOCK]);
-                for k in 0..BLOCK {
-                    r[k] = C::from_sample(p[3 * k]);
-                    g[k] = C::from_sample(p[3 * k + 1]);
-                    b[k] = C::from_sample(p[3 * k + 2]);
-                }
-                for k in 0..BLOCK {
-                    o[k] = f(r[k], g[k], b[k]);
-                }
-            }
-            for (px, o) in src_blocks
-                .remainder()
-                .chunks_exact(3)
-                .zip(dst_blocks.into_remainder())
-            {
-                *o = f(
-                    C::from_sample(px[0]),
-                    C::from_sample(px[1]),
-                    C::from_sample(px[2]),
-                );
-            }
-        })
-    });
+    with_slice_mut(&mut dst, |d| map_rgb(s, w, d, |r, g, b| [f(r, g, b)]));
     Ok(())
 }
 
@@ -111,9 +77,10 @@ fn max3<T: PartialOrd + Copy>(a: T, b: T, c: T) -> T {
 pub fn purity_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
     // (max - min) / max, with max clamped away from 0 so that black gives
     // 0 without a branch (the loop then vectorises).
-    map_rgb_plane(src, dst, "image", |r: O, g, b| {
-        let mx = max3(r, g, b);
-        (mx - min3(r, g, b)) / mx.max_of(O::MIN_POSITIVE)
+    map_rgb_plane(src, dst, "image", |r, g, b| {
+        let mx = O::from_sample(max3(r, g, b));
+        let mn = O::from_sample(min3(r, g, b));
+        (mx - mn) / mx.max_of(O::MIN_POSITIVE)
     })
 }
 
@@ -142,9 +109,9 @@ pub fn purity<T: Sample, O: Real>(src: ArrayView3<'_, T>) -> Result<Array2<O>> {
 /// As [`purity_into`].
 pub fn saturation_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayViewMut2<'_, O>) -> Result<()> {
     let three = O::from_f64(3.0);
-    map_rgb_plane(src, dst, "image", |r: O, g, b| {
-        let sum = r + g + b;
-        (sum - three * min3(r, g, b)) / sum.max_of(O::MIN_POSITIVE)
+    map_rgb_plane(src, dst, "image", |r, g, b| {
+        let sum = O::from_sample(r) + O::from_sample(g) + O::from_sample(b);
+        (sum - three * O::from_sample(min3(r, g, b))) / sum.max_of(O::MIN_POSITIVE)
     })
 }
 
@@ -176,7 +143,9 @@ pub fn luminance_into<T: Sample, O: Real>(src: ArrayView3<'_, T>, dst: ArrayView
         O::from_f64(0.587 / T::FULL),
         O::from_f64(0.114 / T::FULL),
     );
-    map_rgb_plane(src, dst, "image", |r: O, g, b| wr * r + wg * g + wb * b)
+    map_rgb_plane(src, dst, "image", |r, g, b| {
+        wr * O::from_sample(r) + wg * O::from_sample(g) + wb * O::from_sample(b)
+    })
 }
 
 /// Allocating form of [`luminance_into`].
@@ -235,12 +204,16 @@ pub fn high_intensity_mask_into<T: Sample>(
         // images compare in f32 (twice the SIMD lanes); floats use f64.
         IntensityMeasure::Intensity if T::INTEGER => {
             let t3 = (3.0 * t).floor() as f32; // integer sums: s > 3t iff s > floor(3t)
-            map_rgb_plane(src, dst, "image", |r: f32, g, b| r + g + b > t3)
+            map_rgb_plane(src, dst, "image", |r, g, b| {
+                r.to_f32() + g.to_f32() + b.to_f32() > t3
+            })
         }
-        IntensityMeasure::Intensity => map_rgb_plane(src, dst, "image", |r: f64, g, b| r + g + b > 3.0 * t),
-        IntensityMeasure::Max => map_rgb_plane(src, dst, "image", |r: f64, g, b| max3(r, g, b) > t),
-        IntensityMeasure::Luminance => map_rgb_plane(src, dst, "image", |r: f64, g, b| {
-            0.299 * r + 0.587 * g + 0.114 * b > t
+        IntensityMeasure::Intensity => map_rgb_plane(src, dst, "image", |r, g, b| {
+            r.to_f64() + g.to_f64() + b.to_f64() > 3.0 * t
+        }),
+        IntensityMeasure::Max => map_rgb_plane(src, dst, "image", |r, g, b| max3(r, g, b).to_f64() > t),
+        IntensityMeasure::Luminance => map_rgb_plane(src, dst, "image", |r, g, b| {
+            0.299 * r.to_f64() + 0.587 * g.to_f64() + 0.114 * b.to_f64() > t
         }),
     }
 }
@@ -279,66 +252,67 @@ pub fn high_intensity_mask<T: Sample>(
 ///
 /// # Errors
 /// As [`purity_into`], and [`Error::Shape`] for a mismatched `dst`.
-pub fn purity_display_into<T: Sample + Default>(
-    src: ArrayView3<'_, T>,
-    mut dst: ArrayViewMut3<'_, T>,
-) -> Result<()> {
+pub fn purity_display_into<T: Sample>(src: ArrayView3<'_, T>, mut dst: ArrayViewMut3<'_, T>) -> Result<()> {
     let img = rgb_input(&src, "image", 3)?;
     let (h, w, _) = img.dim();
     check_dst("dst", dst.shape(), &[h, w, 3])?;
     let s = img.as_slice().expect("standard layout");
     with_slice_mut(&mut dst, |d| {
-        for_each_row_chunk(s, 3 * w, d, 3 * w, w, |_, sc, dc| {
-            for (px, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(3)) {
-                if T::INTEGER {
-                    display_exact(px, o);
-                    continue;
-                }
-                let (r, g, b) = (px[0].to_unit(), px[1].to_unit(), px[2].to_unit());
-                let sum = r + g + b;
-                let mn = r.min(g).min(b);
-                let mx = r.max(g).max(b);
-                if sum <= 0.0 || mx == mn {
-                    o.copy_from_slice(px);
-                    continue;
-                }
-                let i = sum / 3.0;
-                let k = (1.0 - mn / mx) / (1.0 - mn / i);
-                o[0] = T::from_unit(i + k * (r - i));
-                o[1] = T::from_unit(i + k * (g - i));
-                o[2] = T::from_unit(i + k * (b - i));
-            }
-        })
+        if T::INTEGER {
+            map_rgb(s, w, d, display_int)
+        } else {
+            map_rgb(s, w, d, display_float)
+        }
     });
     Ok(())
 }
 
-/// Exact integer form of the display for 8- and 16-bit samples, so that
-/// results that are exactly halves round up as documented:
+/// Exact form of the display for 8- and 16-bit samples, so that results
+/// that are exactly halves round up as documented:
 /// `C' = I + (S'/S)(C − I)` is `N / D` with `D = 3·max·(sum − 3·min)` and
-/// `N = sum·max·(sum − 3·min) + (max − min)·sum·(3C − sum)` (all integers;
-/// below 2⁶³ for 16-bit samples), rounded as `⌊(2N + D) / 2D⌋`.
-#[inline]
-fn display_exact<T: Sample>(px: &[T], o: &mut [T]) {
-    let c = [
-        px[0].to_f64() as i64,
-        px[1].to_f64() as i64,
-        px[2].to_f64() as i64,
-    ];
+/// `N = sum·max·(sum − 3·min) + (max − min)·sum·(3C − sum)`. Both are
+/// integers below 2⁵³ for 16-bit samples, hence exact in `f64`, and
+/// `⌊(2N + D) / 2D⌋` of a correctly rounded quotient of exact integers is
+/// exact too (the quotient is never within 2⁻⁵³ of an integer unless it is
+/// one). Written without branches so that it vectorises.
+#[inline(always)]
+fn display_int<T: Sample>(r: T, g: T, b: T) -> [T; 3] {
+    let c = [r.to_f64(), g.to_f64(), b.to_f64()];
     let sum = c[0] + c[1] + c[2];
     let mn = c[0].min(c[1]).min(c[2]);
     let mx = c[0].max(c[1]).max(c[2]);
-    if sum == 0 || mx == mn {
-        o.copy_from_slice(px);
-        return;
-    }
-    let full = T::FULL as i64;
-    let d = 3 * mx * (sum - 3 * mn);
+    let grey = mx == mn; // includes black
+    let span = sum - 3.0 * mn;
+    let d = 3.0 * mx * span;
+    let d2 = if grey { 1.0 } else { 2.0 * d };
+    let base = sum * mx * span;
+    let mut o = [r, g, b];
     for ch in 0..3 {
-        let n = sum * mx * (sum - 3 * mn) + (mx - mn) * sum * (3 * c[ch] - sum);
-        let v = (2 * n + d).div_euclid(2 * d).clamp(0, full);
-        o[ch] = T::from_unit(v as f64 / T::FULL);
+        let n = base + (mx - mn) * sum * (3.0 * c[ch] - sum);
+        // Clamp first; truncation is then the floor of a non-negative value.
+        let q = ((2.0 * n + d) / d2).clamp(0.0, T::FULL);
+        o[ch] = if grey { o[ch] } else { T::from_raw(q as u32) };
     }
+    o
+}
+
+/// The display for float samples (unit scale, clipped).
+#[inline(always)]
+fn display_float<T: Sample>(r: T, g: T, b: T) -> [T; 3] {
+    let (rf, gf, bf) = (r.to_unit(), g.to_unit(), b.to_unit());
+    let sum = rf + gf + bf;
+    let mn = rf.min(gf).min(bf);
+    let mx = rf.max(gf).max(bf);
+    if sum <= 0.0 || mx == mn {
+        return [r, g, b];
+    }
+    let i = sum / 3.0;
+    let k = (1.0 - mn / mx) / (1.0 - mn / i);
+    [
+        T::from_unit(i + k * (rf - i)),
+        T::from_unit(i + k * (gf - i)),
+        T::from_unit(i + k * (bf - i)),
+    ]
 }
 
 /// Allocating form of [`purity_display_into`].
@@ -353,7 +327,7 @@ fn display_exact<T: Sample>(px: &[T], o: &mut [T]) {
 ///
 /// # Errors
 /// As [`purity_display_into`].
-pub fn purity_display<T: Sample + Default>(src: ArrayView3<'_, T>) -> Result<Array3<T>> {
+pub fn purity_display<T: Sample>(src: ArrayView3<'_, T>) -> Result<Array3<T>> {
     let mut out = Array3::default(src.raw_dim());
     purity_display_into(src, out.view_mut())?;
     Ok(out)
