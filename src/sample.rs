@@ -171,6 +171,10 @@ pub trait Real:
     fn sqrt(self) -> Self;
     /// Natural logarithm.
     fn ln(self) -> Self;
+    /// Exponential. `f64` uses the C library; `f32` a branch-free
+    /// range reduction and degree-6 polynomial (within 2 ulp for
+    /// |x| ≤ 87) so that it vectorises.
+    fn exp(self) -> Self;
     /// Four-quadrant arctangent of `self / x` in `(−π, π]`, with
     /// `atan2(0, 0) = 0` and `atan2(±0, x < 0) = π` (no negative zero).
     /// `f64` uses the C library; `f32` uses a branch-free minimax polynomial
@@ -191,6 +195,23 @@ const ATAN_F32: [f32; 8] = [
     0.021_863_12,
     -0.004_054_612,
 ];
+
+/// e^x for f32: x = n ln 2 + r with |r| ≤ ln 2 / 2, e^r by its Taylor
+/// polynomial to degree 6 (truncation below 2⁻²⁴ relative), times 2^n built
+/// from the exponent bits. Inputs are clamped to [−87, 88].
+#[inline(always)]
+fn exp_f32(x: f32) -> f32 {
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // Round to nearest without a libm call: add and subtract 1.5 * 2^23.
+    const MAGIC: f32 = 12_582_912.0;
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * std::f32::consts::LOG2_E + MAGIC) - MAGIC;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    p * scale
+}
 
 #[inline(always)]
 fn atan2_f32(y: f32, x: f32) -> f32 {
@@ -252,6 +273,10 @@ impl Real for f32 {
     fn atan2(self, x: Self) -> Self {
         atan2_f32(self, x)
     }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        exp_f32(self)
+    }
 }
 impl Real for f64 {
     const ZERO: Self = 0.0;
@@ -285,11 +310,28 @@ impl Real for f64 {
     fn atan2(self, x: Self) -> Self {
         (self + 0.0).atan2(x + 0.0)
     }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        f64::exp(self)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_exp_matches_libm() {
+        let mut worst = 0.0f64;
+        for i in -8700..=8800 {
+            let x = i as f32 * 0.01;
+            let got = Real::exp(x) as f64;
+            let want = (x as f64).exp();
+            worst = worst.max((got - want).abs() / want);
+        }
+        assert!(worst < 2.5e-7, "worst relative error {worst}");
+        assert_eq!(Real::exp(0.0f32), 1.0);
+    }
 
     #[test]
     fn fast_atan2_matches_libm() {

@@ -310,6 +310,12 @@ def invariant(
     Hue (``hsl`` channel 0) is circular but is returned as a linear value:
     hues near 0 and near 1 are both red.
 
+    Precision: per-pixel arithmetic runs in the output precision (float32
+    for all but float64 input); per-image statistics are accumulated in
+    float64 (exact integer histograms for uint8). float32 angles (c1c2c3,
+    c4c5c6, a1a2a3) use a minimax arctangent within 3.1e-7 rad of the
+    correctly rounded value; float64 results use the C library.
+
     Parameters
     ----------
     image : (M, N, 3) array_like
@@ -440,7 +446,8 @@ def exponential_transform(
     ndarray
         Same shape as ``image``, values in ``out_range``; float64 for float64
         (or >16-bit integer) input, float32 otherwise. A flat channel maps to
-        I'_min.
+        I'_min. float32 results are computed in float32 with a vectorised
+        exponential (within 2.5e-7 relative of the exact value).
 
     Raises
     ------

@@ -152,19 +152,28 @@ where
         .zip(&maxs)
         .map(|(mn, mx)| if mx > mn { log_range / (mx - mn) } else { 0.0 })
         .collect();
+    // Per-channel parameters tiled over a block of BLOCK pixels, so that the
+    // inner loop runs over contiguous samples with no channel bookkeeping
+    // and vectorises. A flat channel has slope 0 and so maps to I'_min.
+    const BLOCK: usize = 16;
+    let tile = |v: &[f64]| -> Vec<O> { (0..c * BLOCK).map(|j| O::from_f64(v[j % c])).collect() };
+    let (mn_t, mx_t, sl_t) = (tile(&mins), tile(&maxs), tile(&slopes));
+    let (lo, hi, one) = (O::from_f64(lo_out), O::from_f64(hi_out), O::ONE);
+    let et = |x: T, j: usize| {
+        let x = O::from_f64(x.into()).max_of(mn_t[j]).min_of(mx_t[j]);
+        ((x - mn_t[j]) * sl_t[j]).exp() - one + lo
+    };
     with_slice_mut(&mut dst, |d| {
         for_each_row_chunk(s, c * w, d, c * w, w, |_, sc, dc| {
-            for (p, o) in sc.chunks_exact(c).zip(dc.chunks_exact_mut(c)) {
-                for ch in 0..c {
-                    let v = if slopes[ch] > 0.0 {
-                        let x: f64 = p[ch].into();
-                        let chi = x.clamp(mins[ch], maxs[ch]) - mins[ch];
-                        ((chi * slopes[ch]).exp() - 1.0 + lo_out).clamp(lo_out, hi_out)
-                    } else {
-                        lo_out
-                    };
-                    o[ch] = O::from_f64(v);
+            let mut src_blocks = sc.chunks_exact(c * BLOCK);
+            let mut dst_blocks = dc.chunks_exact_mut(c * BLOCK);
+            for (p, o) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {
+                for j in 0..c * BLOCK {
+                    o[j] = et(p[j], j).max_of(lo).min_of(hi);
                 }
+            }
+            for (j, (p, o)) in src_blocks.remainder().iter().zip(dst_blocks.into_remainder()).enumerate() {
+                *o = et(*p, j).max_of(lo).min_of(hi);
             }
         })
     });

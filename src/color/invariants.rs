@@ -285,6 +285,64 @@ where
     Stats { mean, std, max }
 }
 
+/// [`channel_stats`] of the image itself. 8-bit images take one pass of
+/// per-task 256-bin histograms and exact integer sums; other types the
+/// two-pass floating-point form.
+fn sample_stats<T: Sample>(
+    s: &[T],
+    h: usize,
+    w: usize,
+    m: Option<&[bool]>,
+    px: &(impl Fn(usize) -> [f64; 3] + Sync),
+) -> Stats {
+    if !(T::INTEGER && T::FULL == 255.0) {
+        return channel_stats(h, w, m, px);
+    }
+    let hist = reduce_rows(
+        h,
+        w,
+        vec![0u64; 3 * 256],
+        |rows| {
+            let mut acc = vec![0u64; 3 * 256];
+            let (a, z) = (rows.start * w, rows.end * w);
+            match m {
+                None => {
+                    for p in s[3 * a..3 * z].chunks_exact(3) {
+                        acc[p[0].index()] += 1;
+                        acc[256 + p[1].index()] += 1;
+                        acc[512 + p[2].index()] += 1;
+                    }
+                }
+                Some(m) => {
+                    for (p, _) in s[3 * a..3 * z].chunks_exact(3).zip(&m[a..z]).filter(|(_, &v)| v) {
+                        acc[p[0].index()] += 1;
+                        acc[256 + p[1].index()] += 1;
+                        acc[512 + p[2].index()] += 1;
+                    }
+                }
+            }
+            acc
+        },
+        |mut x, y| {
+            x.iter_mut().zip(y).for_each(|(a, b)| *a += b);
+            x
+        },
+    );
+    let mut st = Stats { mean: [0.0; 3], std: [0.0; 3], max: [0.0; 3] };
+    for c in 0..3 {
+        let hc = &hist[256 * c..256 * (c + 1)];
+        let n: u64 = hc.iter().sum();
+        let sum: u64 = hc.iter().enumerate().map(|(v, &k)| v as u64 * k).sum();
+        let nf = n.max(1) as f64;
+        let mean = sum as f64 / nf;
+        let ss: f64 = hc.iter().enumerate().map(|(v, &k)| k as f64 * (v as f64 - mean).powi(2)).sum();
+        st.mean[c] = mean;
+        st.std[c] = (ss / nf).sqrt();
+        st.max[c] = hc.iter().rposition(|&k| k > 0).unwrap_or(0) as f64;
+    }
+    st
+}
+
 #[inline(always)]
 fn ratio(num: f64, den: f64, fallback: f64) -> f64 {
     if den != 0.0 {
@@ -529,7 +587,7 @@ fn compute<T: Sample, O: Real>(
             map_pixels(s, w, d, |r, g, b| [(r - g) * s2, (r + g - two * b) * s6])
         }
         Invariant::Greyworld | Invariant::C4C5C6 | Invariant::MaxRgb => {
-            let st = channel_stats(h, w, m, px);
+            let st = sample_stats(s, h, w, m, px);
             let base = if inv == Invariant::MaxRgb { st.max } else { st.mean };
             let f: [O; 3] = base.map(recip_or_zero);
             if inv == Invariant::C4C5C6 {
@@ -541,7 +599,7 @@ fn compute<T: Sample, O: Real>(
         Invariant::RedCoord | Invariant::Affine | Invariant::A1A2A3
             if inv == Invariant::RedCoord || params.window.is_none() =>
         {
-            let st = channel_stats(h, w, m, px);
+            let st = sample_stats(s, h, w, m, px);
             let mu: [O; 3] = st.mean.map(c);
             let f: [O; 3] = st.std.map(recip_or_zero);
             if inv == Invariant::A1A2A3 {
