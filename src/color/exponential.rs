@@ -3,10 +3,9 @@
 use super::purity::with_slice_mut;
 use super::{check_dst, mask_input};
 use crate::error::{fmt_shape, Error, Result};
-use crate::parallel::{for_each_row_chunk, reduce_rows};
+use crate::parallel::{for_each_row_chunk, map_indices, position_first, reduce_rows};
 use crate::sample::Real;
 use ndarray::{Array3, ArrayView2, ArrayView3, ArrayViewMut3};
-use rayon::prelude::*;
 
 /// Parameters of [`exponential_transform`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,10 +93,7 @@ where
     check_dst("dst", dst.shape(), &[h, w, c])?;
     let img = src.as_standard_layout();
     let s = img.as_slice().expect("standard layout");
-    if let Some(index) = s
-        .par_iter()
-        .position_first(|v| !Into::<f64>::into(*v).is_finite())
-    {
+    if let Some(index) = position_first(s, |v| !Into::<f64>::into(*v).is_finite()) {
         return Err(Error::NonFinite {
             what: "image",
             value: s[index].into(),
@@ -134,17 +130,16 @@ where
                 )
             },
         ),
-        Some((qa, qb)) => (0..c)
-            .into_par_iter()
-            .map(|ch| {
-                let mut v: Vec<f64> = (0..h * w)
-                    .filter(|&i| valid(i))
-                    .map(|i| s[i * c + ch].into())
-                    .collect();
-                v.sort_unstable_by(f64::total_cmp);
-                (percentile_sorted(&v, qa), percentile_sorted(&v, qb))
-            })
-            .unzip(),
+        Some((qa, qb)) => map_indices(c, |ch| {
+            let mut v: Vec<f64> = (0..h * w)
+                .filter(|&i| valid(i))
+                .map(|i| s[i * c + ch].into())
+                .collect();
+            v.sort_unstable_by(f64::total_cmp);
+            (percentile_sorted(&v, qa), percentile_sorted(&v, qb))
+        })
+        .into_iter()
+        .unzip(),
     };
     let log_range = (hi_out - lo_out + 1.0).ln();
     let slopes: Vec<f64> = mins
@@ -172,7 +167,12 @@ where
                     o[j] = et(p[j], j).max_of(lo).min_of(hi);
                 }
             }
-            for (j, (p, o)) in src_blocks.remainder().iter().zip(dst_blocks.into_remainder()).enumerate() {
+            for (j, (p, o)) in src_blocks
+                .remainder()
+                .iter()
+                .zip(dst_blocks.into_remainder())
+                .enumerate()
+            {
                 *o = et(*p, j).max_of(lo).min_of(hi);
             }
         })

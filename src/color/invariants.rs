@@ -11,10 +11,12 @@ use super::pixelwise::map_rgb;
 use super::purity::with_slice_mut;
 use super::{check_dst, mask_input, rgb_input};
 use crate::error::{Error, Result};
-use crate::parallel::{for_each_dst_chunk, for_each_row_chunk, reduce_rows};
+use crate::parallel::{
+    for_each_chunk_mut, for_each_dst_chunk, for_each_row_chunk, map_chunks_mut, map_indices, reduce_rows,
+    rows_per_task,
+};
 use crate::sample::{Real, Sample};
 use ndarray::{Array3, ArrayView2, ArrayView3, ArrayViewMut3};
-use rayon::prelude::*;
 
 /// One of the 21 colorimetric invariants, named by its Table 1 acronym.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -328,14 +330,22 @@ fn sample_stats<T: Sample>(
             x
         },
     );
-    let mut st = Stats { mean: [0.0; 3], std: [0.0; 3], max: [0.0; 3] };
+    let mut st = Stats {
+        mean: [0.0; 3],
+        std: [0.0; 3],
+        max: [0.0; 3],
+    };
     for c in 0..3 {
         let hc = &hist[256 * c..256 * (c + 1)];
         let n: u64 = hc.iter().sum();
         let sum: u64 = hc.iter().enumerate().map(|(v, &k)| v as u64 * k).sum();
         let nf = n.max(1) as f64;
         let mean = sum as f64 / nf;
-        let ss: f64 = hc.iter().enumerate().map(|(v, &k)| k as f64 * (v as f64 - mean).powi(2)).sum();
+        let ss: f64 = hc
+            .iter()
+            .enumerate()
+            .map(|(v, &k)| k as f64 * (v as f64 - mean).powi(2))
+            .sum();
         st.mean[c] = mean;
         st.std[c] = (ss / nf).sqrt();
         st.max[c] = hc.iter().rposition(|&k| k > 0).unwrap_or(0) as f64;
@@ -833,17 +843,14 @@ fn rgb_rank<T: Sample, O: Real>(s: &[T], m: Option<&[bool]>, w: usize, d: &mut [
             }
         });
     } else {
-        let sorted: Vec<Vec<f64>> = (0..3)
-            .into_par_iter()
-            .map(|c| {
-                let mut v: Vec<f64> = (0..n_px)
-                    .filter(|&i| valid(i))
-                    .map(|i| s[3 * i + c].to_f64())
-                    .collect();
-                v.sort_unstable_by(f64::total_cmp);
-                v
-            })
-            .collect();
+        let sorted: Vec<Vec<f64>> = map_indices(3, |c| {
+            let mut v: Vec<f64> = (0..n_px)
+                .filter(|&i| valid(i))
+                .map(|i| s[3 * i + c].to_f64())
+                .collect();
+            v.sort_unstable_by(f64::total_cmp);
+            v
+        });
         let total = sorted[0].len() as f64;
         for_each_row_chunk(s, 3 * w, d, 3 * w, w, |_, sc, dc| {
             for (p, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(3)) {
@@ -913,30 +920,30 @@ fn comprehensive<O: Real>(
             |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]],
         );
         let gain = sums.map(|s| ratio(n_valid / 3.0, s, 0.0));
-        let change = {
-            let nx = &mut next;
-            let xs = &x;
-            nx.par_chunks_mut(3 * w * crate::parallel::rows_per_task(w))
-                .enumerate()
-                .map(|(ci, chunk)| {
-                    let base = ci * 3 * w * crate::parallel::rows_per_task(w);
-                    let mut mx = 0.0f64;
-                    for (j, v) in chunk.iter_mut().enumerate() {
-                        *v *= gain[j % 3];
-                        mx = mx.max((*v - xs[base + j]).abs());
-                    }
-                    mx
-                })
-                .reduce(|| 0.0, f64::max)
-        };
+        let xs = &x;
+        let len = 3 * w * rows_per_task(w);
+        let change = map_chunks_mut(&mut next, len, |ci, chunk| {
+            let base = ci * len;
+            let mut mx = 0.0f64;
+            for (j, v) in chunk.iter_mut().enumerate() {
+                *v *= gain[j % 3];
+                mx = mx.max((*v - xs[base + j]).abs());
+            }
+            mx
+        })
+        .into_iter()
+        .fold(0.0, f64::max);
         std::mem::swap(&mut x, &mut next);
         if change < params.tolerance {
             break;
         }
     }
-    d.par_iter_mut()
-        .zip(x.par_iter())
-        .for_each(|(o, v)| *o = O::from_f64(*v));
+    let len = 3 * w * rows_per_task(w);
+    for_each_chunk_mut(d, len, |ci, chunk| {
+        for (o, v) in chunk.iter_mut().zip(&x[ci * len..]) {
+            *o = O::from_f64(*v);
+        }
+    });
 }
 
 /// Log-domain comprehensive normalisation (Finlayson & Xu 2002), as Kovesi's

@@ -19,9 +19,9 @@ pub use purity::{
 };
 
 use crate::error::{fmt_shape, Error, Result};
+use crate::parallel::position_first;
 use crate::sample::Sample;
 use ndarray::{ArrayView2, ArrayView3, CowArray, Ix3};
-use rayon::prelude::*;
 
 /// Validate an RGB image: non-empty, `channels` channels, samples in range.
 /// Returns a C-contiguous view (borrowed when the input already is).
@@ -55,9 +55,7 @@ pub(crate) fn check_samples<T: Sample>(data: &[T], what: &'static str, unit_rang
     if T::INTEGER {
         return Ok(());
     }
-    let bad = data
-        .par_iter()
-        .position_first(|v| if unit_range { !v.in_range() } else { !v.is_finite() });
+    let bad = position_first(data, |v| if unit_range { !v.in_range() } else { !v.is_finite() });
     match bad {
         None => Ok(()),
         Some(index) => {
@@ -87,7 +85,7 @@ pub(crate) fn mask_input<'a>(
         });
     }
     let cow = m.as_standard_layout();
-    if !cow.as_slice().expect("standard layout").par_iter().any(|&v| v) {
+    if position_first(cow.as_slice().expect("standard layout"), |&v| v).is_none() {
         return Err(Error::EmptyMask);
     }
     Ok(Some(cow))

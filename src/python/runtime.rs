@@ -49,7 +49,9 @@ where
     R: Send,
 {
     let pool = pool().map_err(|m| chromaseg_error(py, "InternalError", m))?;
-    let outcome = py.detach(move || catch_unwind(AssertUnwindSafe(|| pool.install(f))));
+    // The calling thread works too (see `crate::parallel`): no wake-up of
+    // a sleeping worker stands between the call and the first result.
+    let outcome = py.detach(move || catch_unwind(AssertUnwindSafe(|| crate::parallel::with_pool(pool, f))));
     match outcome {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(to_py(py, e)),

@@ -1,0 +1,53 @@
+"""The colour kernels on the real evaluation frames (research data in
+../shared/data, never copied here; skipped when absent)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chromaseg import color
+from chromaseg.io import imread
+
+pytestmark = pytest.mark.realdata
+
+
+def _first(folder: Path, n: int) -> list[Path]:
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in {".png", ".jpg", ".jpeg"})
+    return files[:n]
+
+
+def test_fisheye_invariants_inside_the_lens(shared_data: Path) -> None:
+    root = shared_data / "sky" / "fisheye_gnss"
+    roi = imread(root / "roi_mask.png", mode="gray") > 127
+    for path in _first(root / "images", 3):
+        img = imread(path)
+        assert img.shape[:2] == roi.shape
+        for name in color.INVARIANTS:
+            out = color.invariant(img, name, roi)
+            assert np.isfinite(out).all(), name
+        # Per-image statistics come from the lens only: greyworld has mean 1
+        # and the affine normalisation mean 0 / deviation 1 inside it.
+        grey = color.invariant(img.astype(np.float64) / 255, "greyworld", roi)
+        np.testing.assert_allclose(grey[roi].mean(axis=0), 1.0, rtol=1e-9)
+        aff = color.invariant(img.astype(np.float64) / 255, "affine", roi)
+        np.testing.assert_allclose(aff[roi].mean(axis=0), 0.0, atol=1e-9)
+        np.testing.assert_allclose(aff[roi].std(axis=0), 1.0, rtol=1e-9)
+        simplified = color.exponential_transform(aff, mask=roi)
+        assert simplified[roi].min() == 0.0 and simplified[roi].max() == pytest.approx(255.0)
+
+
+def test_instrument_frames_purity(shared_data: Path) -> None:
+    root = shared_data / "instrument" / "endovis15_rigid"
+    for path in _first(root / "images", 3):
+        img = imread(path)
+        p = color.purity(img)
+        # Independent numpy form of S' on the real frame.
+        mx = img.max(axis=2).astype(np.float64)
+        mn = img.min(axis=2).astype(np.float64)
+        ref = np.where(mx > 0, (mx - mn) / np.maximum(mx, 1), 0.0)
+        np.testing.assert_allclose(p, ref, atol=1e-6)
+        high = color.high_intensity_mask(img)
+        np.testing.assert_array_equal(high, img.astype(np.int64).sum(axis=2) > 3 * 0.9 * 255)
