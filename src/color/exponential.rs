@@ -93,43 +93,57 @@ where
     check_dst("dst", dst.shape(), &[h, w, c])?;
     let img = src.as_standard_layout();
     let s = img.as_slice().expect("standard layout");
-    if let Some(index) = position_first(s, |v| !Into::<f64>::into(*v).is_finite()) {
+    let mask_cow = mask_input(mask.as_ref(), h, w)?;
+    let m = mask_cow.as_ref().map(|c| c.as_slice().expect("standard layout"));
+    let valid = |i: usize| m.is_none_or(|m| m[i]);
+
+    // One pass: per-channel extremes over the valid pixels, and whether any
+    // sample at all is non-finite (then located for the error message).
+    let (ext_min, ext_max, finite) = reduce_rows(
+        h,
+        w,
+        (vec![f64::INFINITY; c], vec![f64::NEG_INFINITY; c], true),
+        |rows| {
+            let mut mn = vec![f64::INFINITY; c];
+            let mut mx = vec![f64::NEG_INFINITY; c];
+            let mut finite = true;
+            let block = &s[rows.start * w * c..rows.end * w * c];
+            for (j, px) in block.chunks_exact(c).enumerate() {
+                let ok = valid(rows.start * w + j);
+                for ch in 0..c {
+                    let v: f64 = px[ch].into();
+                    finite &= v.is_finite();
+                    if ok {
+                        if v < mn[ch] {
+                            mn[ch] = v;
+                        }
+                        if v > mx[ch] {
+                            mx[ch] = v;
+                        }
+                    }
+                }
+            }
+            (mn, mx, finite)
+        },
+        |(a0, a1, af), (b0, b1, bf)| {
+            (
+                a0.iter().zip(&b0).map(|(x, y)| x.min(*y)).collect(),
+                a1.iter().zip(&b1).map(|(x, y)| x.max(*y)).collect(),
+                af && bf,
+            )
+        },
+    );
+    if !finite {
+        let index = position_first(s, |v| !Into::<f64>::into(*v).is_finite()).unwrap_or(0);
         return Err(Error::NonFinite {
             what: "image",
             value: s[index].into(),
             index,
         });
     }
-    let mask_cow = mask_input(mask.as_ref(), h, w)?;
-    let m = mask_cow.as_ref().map(|c| c.as_slice().expect("standard layout"));
-    let valid = |i: usize| m.is_none_or(|m| m[i]);
 
     let (mins, maxs): (Vec<f64>, Vec<f64>) = match params.percentiles {
-        None => reduce_rows(
-            h,
-            w,
-            (vec![f64::INFINITY; c], vec![f64::NEG_INFINITY; c]),
-            |rows| {
-                let mut mn = vec![f64::INFINITY; c];
-                let mut mx = vec![f64::NEG_INFINITY; c];
-                for i in rows.start * w..rows.end * w {
-                    if valid(i) {
-                        for ch in 0..c {
-                            let v: f64 = s[i * c + ch].into();
-                            mn[ch] = mn[ch].min(v);
-                            mx[ch] = mx[ch].max(v);
-                        }
-                    }
-                }
-                (mn, mx)
-            },
-            |(a0, a1), (b0, b1)| {
-                (
-                    a0.iter().zip(&b0).map(|(x, y)| x.min(*y)).collect(),
-                    a1.iter().zip(&b1).map(|(x, y)| x.max(*y)).collect(),
-                )
-            },
-        ),
+        None => (ext_min, ext_max),
         Some((qa, qb)) => map_indices(c, |ch| {
             let mut v: Vec<f64> = (0..h * w)
                 .filter(|&i| valid(i))
@@ -147,37 +161,79 @@ where
         .zip(&maxs)
         .map(|(mn, mx)| if mx > mn { log_range / (mx - mn) } else { 0.0 })
         .collect();
-    // Per-channel parameters tiled over a block of BLOCK pixels, so that the
-    // inner loop runs over contiguous samples with no channel bookkeeping
-    // and vectorises. A flat channel has slope 0 and so maps to I'_min.
-    const BLOCK: usize = 16;
-    let tile = |v: &[f64]| -> Vec<O> { (0..c * BLOCK).map(|j| O::from_f64(v[j % c])).collect() };
-    let (mn_t, mx_t, sl_t) = (tile(&mins), tile(&maxs), tile(&slopes));
-    let (lo, hi, one) = (O::from_f64(lo_out), O::from_f64(hi_out), O::ONE);
-    let et = |x: T, j: usize| {
-        let x = O::from_f64(x.into()).max_of(mn_t[j]).min_of(mx_t[j]);
-        ((x - mn_t[j]) * sl_t[j]).exp() - one + lo
-    };
+    // Blocks of BLOCK pixels are de-interleaved channel by channel into
+    // contiguous lanes, so that the transform (with its vectorisable f32
+    // exponential) runs SIMD-wide; a flat channel has slope 0 and so maps to
+    // I'_min.
+    let p: Vec<[O; 3]> = (0..c)
+        .map(|ch| {
+            [
+                O::from_f64(mins[ch]),
+                O::from_f64(maxs[ch]),
+                O::from_f64(slopes[ch]),
+            ]
+        })
+        .collect();
+    let (lo, hi) = (O::from_f64(lo_out), O::from_f64(hi_out));
     with_slice_mut(&mut dst, |d| {
         for_each_row_chunk(s, c * w, d, c * w, w, |_, sc, dc| {
-            let mut src_blocks = sc.chunks_exact(c * BLOCK);
-            let mut dst_blocks = dc.chunks_exact_mut(c * BLOCK);
-            for (p, o) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {
-                for j in 0..c * BLOCK {
-                    o[j] = et(p[j], j).max_of(lo).min_of(hi);
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked just above).
+                    unsafe { et_rows_avx2(sc, dc, &p, lo, hi) };
+                    return;
                 }
             }
-            for (j, (p, o)) in src_blocks
-                .remainder()
-                .iter()
-                .zip(dst_blocks.into_remainder())
-                .enumerate()
-            {
-                *o = et(*p, j).max_of(lo).min_of(hi);
-            }
+            et_rows(sc, dc, &p, lo, hi);
         })
     });
     Ok(())
+}
+
+const BLOCK: usize = 16;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn et_rows_avx2<T: Copy + Into<f64>, O: Real>(sc: &[T], dc: &mut [O], p: &[[O; 3]], lo: O, hi: O) {
+    et_rows(sc, dc, p, lo, hi)
+}
+
+/// The transform of whole rows; `p[ch] = [I_min, I_max, slope]`.
+#[inline(always)]
+fn et_rows<T: Copy + Into<f64>, O: Real>(sc: &[T], dc: &mut [O], p: &[[O; 3]], lo: O, hi: O) {
+    let c = p.len();
+    let one = O::ONE;
+    let et = |x: O, [mn, mx, sl]: [O; 3]| {
+        (((x.max_of(mn).min_of(mx) - mn) * sl).exp() - one + lo)
+            .max_of(lo)
+            .min_of(hi)
+    };
+    let mut src_blocks = sc.chunks_exact(c * BLOCK);
+    let mut dst_blocks = dc.chunks_exact_mut(c * BLOCK);
+    for (sb, db) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {
+        for (ch, &pc) in p.iter().enumerate() {
+            let mut lane = [O::ZERO; BLOCK];
+            for k in 0..BLOCK {
+                lane[k] = O::from_f64(sb[k * c + ch].into());
+            }
+            for v in lane.iter_mut() {
+                *v = et(*v, pc);
+            }
+            for k in 0..BLOCK {
+                db[k * c + ch] = lane[k];
+            }
+        }
+    }
+    let rest = src_blocks
+        .remainder()
+        .chunks_exact(c)
+        .zip(dst_blocks.into_remainder().chunks_exact_mut(c));
+    for (sp, dp) in rest {
+        for ch in 0..c {
+            dp[ch] = et(O::from_f64(sp[ch].into()), p[ch]);
+        }
+    }
 }
 
 /// Allocating form of [`exponential_transform_into`].
