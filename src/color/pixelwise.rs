@@ -1,7 +1,13 @@
 //! The per-pixel engine shared by the colour kernels: row chunks in
-//! parallel, 16-pixel blocks de-interleaved into channel arrays so that the
-//! per-pixel function vectorises, and a runtime switch to an AVX2 build of
-//! the same loop on CPUs that have it.
+//! parallel, and in each chunk one of two loops chosen at run time.
+//!
+//! * On CPUs with AVX2 a plain pixel loop compiled for AVX2: LLVM recognises
+//!   the stride-3 interleaved loads and de-interleaves them with byte
+//!   shuffles, then runs the per-pixel function 8 lanes wide (measured:
+//!   purity 56 µs at 640×480 on 2 cores, against 98 µs for the block loop).
+//! * Elsewhere (baseline x86-64 has no byte shuffle), 16-pixel blocks are
+//!   de-interleaved into channel arrays first so that the arithmetic still
+//!   vectorises (measured 2–5× faster than the plain loop without AVX2).
 //!
 //! The AVX2 build runs the same IEEE operations in the same order (Rust
 //! never contracts `a * b + c` into an FMA on its own), so results are
@@ -45,7 +51,10 @@ where
     O: Copy + Default,
     F: Fn(T, T, T) -> [O; K],
 {
-    rows(sc, dc, f)
+    // A plain loop on purpose: see the module documentation.
+    for (p, o) in sc.chunks_exact(3).zip(dc.chunks_exact_mut(K)) {
+        o.copy_from_slice(&f(p[0], p[1], p[2]));
+    }
 }
 
 #[inline(always)]
@@ -87,5 +96,43 @@ where
         .zip(dst_blocks.into_remainder().chunks_exact_mut(K))
     {
         o.copy_from_slice(&f(p[0], p[1], p[2]));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sample::Real;
+
+    /// The AVX2 loop and the baseline loop give bit-identical results.
+    #[test]
+    fn avx2_and_baseline_agree_bit_for_bit() {
+        let mut state = 12345u64;
+        let src: Vec<u8> = (0..3 * 1031)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 56) as u8
+            })
+            .collect();
+        let f = |r: u8, g: u8, b: u8| {
+            let (r, g, b) = (r as f32, g as f32, b as f32);
+            let s = r + g + b;
+            [
+                (s - 3.0 * r.min(g).min(b)) / s.max(f32::MIN_POSITIVE),
+                (r * r + g * g + b * b).sqrt(),
+                Real::atan2(r - g, b - 0.5 * (r + g)),
+            ]
+        };
+        let mut base = vec![0f32; 3 * 1031];
+        rows(&src, &mut base, &f);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut fast = vec![0f32; 3 * 1031];
+            // SAFETY: AVX2 is available (checked just above).
+            unsafe { rows_avx2(&src, &mut fast, &f) };
+            assert!(base.iter().zip(&fast).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
     }
 }
