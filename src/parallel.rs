@@ -8,15 +8,17 @@
 //! Chunks are claimed from a shared counter by the calling thread *and* by
 //! helpers spawned on the pool, so the caller starts working at once instead
 //! of blocking until a sleeping worker wakes up (tens of microseconds on a
-//! virtual machine, as long as a whole 640×480 per-pixel kernel). The pool is
-//! the one installed by [`with_pool`] on this thread, else rayon's current
-//! pool (the global one outside any pool).
+//! virtual machine, as long as a whole 640×480 per-pixel kernel), and never
+//! waits for a helper that arrives after the work is done. The pool is the
+//! one installed by [`with_pool`] on this thread, else rayon's current pool
+//! (the global one outside any pool).
 
 use rayon::ThreadPool;
 use std::cell::RefCell;
 use std::ops::Range;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 
 /// Pixels per chunk, the unit from which [`rows_per_task`] is derived.
 ///
@@ -55,38 +57,131 @@ pub fn with_pool<R>(pool: Arc<ThreadPool>, f: impl FnOnce() -> R) -> R {
 /// `threads − 1` helpers on the pool claim indices from a shared counter, so
 /// a pool of `n` threads runs `n`-wide. Each index is claimed exactly once;
 /// the order of the calls is unspecified.
+///
+/// The caller never waits for a helper that has not started: once every
+/// index is claimed it waits only for helpers still inside `f`, and a helper
+/// that wakes up later finds the work closed and leaves without touching it.
+/// A waking worker can take tens of microseconds on a virtual machine, as
+/// long as a whole 640×480 per-pixel kernel; with a scoped spawn the caller
+/// would pay that latency on every call.
 pub fn for_each_index(n: usize, f: impl Fn(usize) + Sync) {
-    if n <= 1 {
+    let pool = POOL.with(|p| p.borrow().clone());
+    let threads = pool
+        .as_ref()
+        .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
+    let helpers = threads.saturating_sub(1).min(n.saturating_sub(1));
+    if helpers == 0 {
         (0..n).for_each(f);
         return;
     }
-    let next = AtomicUsize::new(0);
-    let work = || loop {
-        let i = next.fetch_add(1, Ordering::Relaxed);
-        if i >= n {
-            break;
+    // Time the first chunk: when the rest would take less than waking a
+    // helper is worth, finish alone (results do not depend on this choice).
+    let t0 = std::time::Instant::now();
+    f(0);
+    let rest = t0.elapsed().saturating_mul((n - 1) as u32);
+    if rest < SPAWN_WORTH {
+        (1..n).for_each(f);
+        return;
+    }
+    let f_ref: &(dyn Fn(usize) + Sync) = &f;
+    // SAFETY: the lifetime of `f` is erased so that helpers spawned on the
+    // pool (which requires 'static jobs) can call it. A helper calls it only
+    // between registering as active and deregistering, both under the lock,
+    // and only while the work is not closed; `Work::close_and_wait` below
+    // closes the work and waits until no helper is active before this
+    // function returns (also when `f` panics), so `f` outlives every call.
+    let f_static: &'static (dyn Fn(usize) + Sync) = unsafe { std::mem::transmute(f_ref) };
+    let work = Arc::new(Work {
+        next: AtomicUsize::new(1),
+        n,
+        f: f_static,
+        state: Mutex::new(WorkState::default()),
+        idle: Condvar::new(),
+    });
+    for _ in 0..helpers {
+        let w = Arc::clone(&work);
+        match &pool {
+            Some(p) => p.spawn(move || w.help()),
+            None => rayon::spawn(move || w.help()),
         }
-        f(i);
-    };
-    let work: &(dyn Fn() + Sync) = &work;
-    let pool = POOL.with(|p| p.borrow().clone());
-    match pool {
-        Some(p) => {
-            let helpers = p.current_num_threads().saturating_sub(1).min(n - 1);
-            p.in_place_scope(|s| spawn_and_work(s, helpers, work))
-        }
-        None => {
-            let helpers = rayon::current_num_threads().saturating_sub(1).min(n - 1);
-            rayon::in_place_scope(|s| spawn_and_work(s, helpers, work))
-        }
+    }
+    let mine = catch_unwind(AssertUnwindSafe(|| work.claim_all()));
+    let theirs = work.close_and_wait();
+    if let Err(payload) = mine {
+        resume_unwind(payload);
+    }
+    if let Some(payload) = theirs {
+        resume_unwind(payload);
     }
 }
 
-fn spawn_and_work<'s>(s: &rayon::Scope<'s>, helpers: usize, work: &'s (dyn Fn() + Sync)) {
-    for _ in 0..helpers {
-        s.spawn(move |_| work());
+/// Remaining work below which [`for_each_index`] does not wake helpers.
+/// Spawning costs the caller 5–15 µs, and a worker idle for a millisecond
+/// takes a median 100 µs to wake on the virtual machines measured (up to
+/// 2 ms after 10 ms idle), so shorter work is done faster alone.
+const SPAWN_WORTH: std::time::Duration = std::time::Duration::from_micros(150);
+
+#[derive(Default)]
+struct WorkState {
+    closed: bool,
+    active: usize,
+    panic: Option<Box<dyn std::any::Any + Send>>,
+}
+
+/// Shared by the caller of [`for_each_index`] and its helpers.
+struct Work {
+    next: AtomicUsize,
+    n: usize,
+    f: &'static (dyn Fn(usize) + Sync),
+    state: Mutex<WorkState>,
+    idle: Condvar,
+}
+
+impl Work {
+    fn lock(&self) -> std::sync::MutexGuard<'_, WorkState> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
-    work();
+
+    fn claim_all(&self) {
+        loop {
+            let i = self.next.fetch_add(1, Ordering::Relaxed);
+            if i >= self.n {
+                break;
+            }
+            (self.f)(i);
+        }
+    }
+
+    /// A helper's job: join unless the caller has already closed the work.
+    fn help(&self) {
+        {
+            let mut st = self.lock();
+            if st.closed {
+                return;
+            }
+            st.active += 1;
+        }
+        let outcome = catch_unwind(AssertUnwindSafe(|| self.claim_all()));
+        let mut st = self.lock();
+        if let Err(payload) = outcome {
+            st.panic.get_or_insert(payload);
+        }
+        st.active -= 1;
+        if st.active == 0 {
+            self.idle.notify_all();
+        }
+    }
+
+    /// Close the work to late helpers and wait for the active ones; returns
+    /// a helper's panic, if any.
+    fn close_and_wait(&self) -> Option<Box<dyn std::any::Any + Send>> {
+        let mut st = self.lock();
+        st.closed = true;
+        while st.active > 0 {
+            st = self.idle.wait(st).unwrap_or_else(|e| e.into_inner());
+        }
+        st.panic.take()
+    }
 }
 
 /// Map every index `0..n` to a value, in parallel, returning them in index
@@ -256,6 +351,36 @@ mod tests {
         assert_eq!(position_first(&v, |&x| x == 7), Some(150_001));
         assert_eq!(position_first(&v, |&x| x == 9), None);
         assert_eq!(map_indices(5, |i| i * i), vec![0, 1, 4, 9, 16]);
+    }
+
+    #[test]
+    fn a_panic_in_any_chunk_reaches_the_caller() {
+        let pool = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap());
+        for target in [0usize, 5, 63] {
+            let p = pool.clone();
+            let r = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                with_pool(p, || {
+                    for_each_index(64, |i| {
+                        std::thread::sleep(std::time::Duration::from_micros(50));
+                        if i == target {
+                            panic!("chunk {i}");
+                        }
+                    })
+                })
+            }));
+            assert!(r.is_err());
+        }
+        // The pool still works afterwards, and many short calls in a row
+        // (late helpers arriving after the work is closed) are fine.
+        with_pool(pool, || {
+            for _ in 0..2000 {
+                let hits = AtomicUsize::new(0);
+                for_each_index(4, |_| {
+                    hits.fetch_add(1, Ordering::Relaxed);
+                });
+                assert_eq!(hits.load(Ordering::Relaxed), 4);
+            }
+        });
     }
 
     #[test]

@@ -109,8 +109,9 @@ fn _after_fork_child() {
 fn _debug_panic(py: Python<'_>, in_worker: bool) -> PyResult<()> {
     run(py, move || {
         if in_worker {
-            use rayon::prelude::*;
-            (0..64u32).into_par_iter().for_each(|i| {
+            // Through the chunk executor, so that the panic happens on a
+            // pool helper or on the caller, whichever claims index 37.
+            crate::parallel::for_each_index(64, |i| {
                 if i == 37 {
                     panic!("deliberate panic in a worker (test hook)");
                 }
