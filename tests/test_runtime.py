@@ -168,6 +168,21 @@ def test_error_messages_say_what_was_expected_and_what_came() -> None:
         color.purity([[1, 2], [3]])
 
 
+@pytest.mark.parametrize("dtype", [">u2", ">f4", ">f8", "<u2"])
+def test_non_native_byte_order(rng: np.random.Generator, dtype: str) -> None:
+    base = rng.integers(0, 65535, size=(5, 7, 3)).astype(np.uint16)
+    img = base.astype(dtype) if dtype.endswith("2") else (base / 65535).astype(dtype)
+    native = img.astype(img.dtype.newbyteorder("="))
+    np.testing.assert_array_equal(color.purity(img), color.purity(native))
+    np.testing.assert_array_equal(color.invariant(img, "hsl"), color.invariant(native, "hsl"))
+
+
+def test_read_only_and_broadcast_inputs() -> None:
+    img = np.broadcast_to(np.array([200, 100, 50], np.uint8), (4, 6, 3))
+    assert not img.flags.writeable
+    np.testing.assert_allclose(color.purity(img), 0.75)
+
+
 def test_huge_parameters_raise_instead_of_panicking() -> None:
     img = np.zeros((4, 4, 3), np.uint8)
     with pytest.raises((chromaseg.InvalidInputError, OverflowError)):

@@ -55,6 +55,9 @@ def color_image(image: Any, channel_axis: int, name: str = "image", channels: in
 
 def _color_dtype(a: np.ndarray, name: str) -> np.ndarray:
     dt = a.dtype
+    if not dt.isnative and dt.kind in "uif":  # e.g. big-endian data read from disk
+        a = a.astype(dt.newbyteorder("="))
+        dt = a.dtype
     if dt == np.uint8 or dt == np.uint16 or dt == np.float32 or dt == np.float64:
         return a
     if dt == np.float16:

@@ -264,27 +264,39 @@ where
     );
     let nf = n.max(1) as f64;
     let mean = [sum[0] / nf, sum[1] / nf, sum[2] / nf];
-    let ss = reduce_rows(
+    let ss = masked_sum3(h, w, mask, |i| {
+        let v = get(i);
+        [0, 1, 2].map(|c| (v[c] - mean[c]) * (v[c] - mean[c]))
+    });
+    let std = [(ss[0] / nf).sqrt(), (ss[1] / nf).sqrt(), (ss[2] / nf).sqrt()];
+    Stats { mean, std, max }
+}
+
+/// Per-channel sums of `get(i)` over the valid pixels, in a fixed order.
+fn masked_sum3(
+    h: usize,
+    w: usize,
+    mask: Option<&[bool]>,
+    get: impl Fn(usize) -> [f64; 3] + Sync,
+) -> [f64; 3] {
+    reduce_rows(
         h,
         w,
         [0.0f64; 3],
         |rows| {
             let mut acc = [0.0f64; 3];
             for i in rows.start * w..rows.end * w {
-                if valid(i) {
+                if mask.is_none_or(|m| m[i]) {
                     let v = get(i);
                     for c in 0..3 {
-                        let d = v[c] - mean[c];
-                        acc[c] += d * d;
+                        acc[c] += v[c];
                     }
                 }
             }
             acc
         },
         |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]],
-    );
-    let std = [(ss[0] / nf).sqrt(), (ss[1] / nf).sqrt(), (ss[2] / nf).sqrt()];
-    Stats { mean, std, max }
+    )
 }
 
 /// [`channel_stats`] of the image itself. 8-bit images take one pass of
@@ -902,23 +914,7 @@ fn comprehensive<O: Real>(
         });
         // (ii) per-channel normalisation over the valid pixels.
         let nx = &next;
-        let sums = reduce_rows(
-            h,
-            w,
-            [0.0f64; 3],
-            |rows| {
-                let mut acc = [0.0f64; 3];
-                for i in rows.start * w..rows.end * w {
-                    if valid(i) {
-                        for c in 0..3 {
-                            acc[c] += nx[3 * i + c];
-                        }
-                    }
-                }
-                acc
-            },
-            |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]],
-        );
+        let sums = masked_sum3(h, w, m, |i| [nx[3 * i], nx[3 * i + 1], nx[3 * i + 2]]);
         let gain = sums.map(|s| ratio(n_valid / 3.0, s, 0.0));
         let xs = &x;
         let len = 3 * w * rows_per_task(w);
