@@ -77,7 +77,7 @@ pub enum Error {
     /// A file could not be decoded as an image.
     #[error("cannot decode {path}: {message}")]
     Decode {
-        /// The file (or "<memory>").
+        /// The file (or `<memory>`).
         path: String,
         /// The decoder's message.
         message: String,

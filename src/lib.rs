@@ -7,7 +7,7 @@
 //!
 //! This crate is the pure-Rust core. Every kernel works on [`ndarray`] views,
 //! is parallelised with [`rayon`] over row chunks and returns a
-//! [`Result`](crate::Result) instead of panicking on caller-controlled input.
+//! [`Result`] instead of panicking on caller-controlled input.
 //! The Python package `chromaseg` wraps it through the optional `python`
 //! feature (the `python` module); nothing outside `src/python/` knows about
 //! Python, so `cargo test` and `cargo bench` need no interpreter.

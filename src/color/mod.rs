@@ -3,7 +3,7 @@
 //! invariants of the sky paper and the exponential transform.
 //!
 //! All kernels take `(rows, cols, channels)` views of any [`Sample`] type and
-//! write [`Real`] outputs; each has an allocating form (`purity`) and a form
+//! write [`Real`](crate::Real) outputs; each has an allocating form (`purity`) and a form
 //! that writes into a caller-allocated destination (`purity_into`).
 
 mod exponential;
