@@ -531,7 +531,6 @@ fn compute<T: Sample, O: Real>(
     d: &mut [O],
 ) {
     let n = h * w;
-    let k = inv.channels();
     let c = O::from_f64;
     match inv {
         Invariant::Chromaticity => map_pixels(s, w, d, |r, g, b| {
@@ -636,15 +635,13 @@ fn compute<T: Sample, O: Real>(
             }
         }
         Invariant::Affine | Invariant::A1A2A3 | Invariant::RedCoord => {
-            let win = params.window.unwrap_or(1);
-            let local = LocalStats::new(h, w, m, px);
+            let r = params.window.unwrap_or(1) / 2;
             if inv == Invariant::A1A2A3 {
-                per_pixel(n, w, k, d, |i| {
-                    let [r, g, b] = local.zscore(i, win / 2, px(i));
+                local_affine(h, w, m, px, r, d, |[r, g, b]| {
                     [angle(g, r), angle(b, g), angle(r, b)]
                 })
             } else {
-                per_pixel(n, w, k, d, |i| local.zscore(i, win / 2, px(i)))
+                local_affine(h, w, m, px, r, d, |z| z)
             }
         }
         Invariant::RgbRank => rgb_rank(s, m, w, d),
@@ -732,83 +729,90 @@ fn stencil<O: Real>(p: &[O], h: usize, w: usize, d: &mut [O], f: impl Fn(O, O, O
     });
 }
 
-/// Summed-area tables for local affine normalisation: counts, sums and sums
-/// of squares of valid pixels, each channel shifted by its global mean for
-/// numerical stability.
-struct LocalStats {
+/// Local affine normalisation over a `(2r + 1)²` window clipped at the
+/// border and restricted to valid pixels, then `post`, written into `d`.
+///
+/// Box sums of the count, the values and their squares (each channel shifted
+/// by its global mean for numerical stability) are computed separably: a
+/// sliding window along each row, then down each chunk of rows (a chunk
+/// first sums the `2r + 1` rows around its first row), both in parallel, so
+/// the cost is O(N) whatever `r`. A window whose variance is below 1e-9 (on
+/// the 8-bit scale, values ≤ 255²) counts as flat and gives 0.
+fn local_affine<O: Real>(
     h: usize,
     w: usize,
-    shift: [f64; 3],
-    count: Vec<f64>,
-    sum: Vec<[f64; 3]>,
-    sq: Vec<[f64; 3]>,
-}
-
-impl LocalStats {
-    fn new(h: usize, w: usize, m: Option<&[bool]>, px: impl Fn(usize) -> [f64; 3] + Sync) -> Self {
-        let shift = channel_stats(h, w, m, &px).mean;
-        let stride = w + 1;
-        let mut count = vec![0.0f64; (h + 1) * stride];
-        let mut sum = vec![[0.0f64; 3]; (h + 1) * stride];
-        let mut sq = vec![[0.0f64; 3]; (h + 1) * stride];
-        for y in 0..h {
-            let mut rc = 0.0;
-            let mut rs = [0.0f64; 3];
-            let mut rq = [0.0f64; 3];
+    m: Option<&[bool]>,
+    px: &(impl Fn(usize) -> [f64; 3] + Sync),
+    r: usize,
+    d: &mut [O],
+    post: impl Fn([f64; 3]) -> [f64; 3] + Sync,
+) {
+    const Q: usize = 7; // count, 3 sums, 3 sums of squares
+    let shift = channel_stats(h, w, m, px).mean;
+    let q = |i: usize| -> [f64; Q] {
+        if m.is_none_or(|m| m[i]) {
+            let v = px(i);
+            let (a, b, c) = (v[0] - shift[0], v[1] - shift[1], v[2] - shift[2]);
+            [1.0, a, b, c, a * a, b * b, c * c]
+        } else {
+            [0.0; Q]
+        }
+    };
+    let add = |acc: &mut [f64], v: &[f64]| acc.iter_mut().zip(v).for_each(|(a, v)| *a += v);
+    let sub = |acc: &mut [f64], v: &[f64]| acc.iter_mut().zip(v).for_each(|(a, v)| *a -= v);
+    // Horizontal box sums, row by row.
+    let mut hs = vec![0.0f64; h * w * Q];
+    for_each_dst_chunk(&mut hs, Q * w, w, |rows, chunk| {
+        for (y, row) in rows.zip(chunk.chunks_exact_mut(Q * w)) {
+            let mut acc = [0.0f64; Q];
+            for x in 0..=r.min(w - 1) {
+                add(&mut acc, &q(y * w + x));
+            }
             for x in 0..w {
-                let i = y * w + x;
-                if m.is_none_or(|m| m[i]) {
-                    let v = px(i);
-                    rc += 1.0;
+                row[Q * x..Q * x + Q].copy_from_slice(&acc);
+                if x + r + 1 < w {
+                    add(&mut acc, &q(y * w + x + r + 1));
+                }
+                if x >= r {
+                    sub(&mut acc, &q(y * w + x - r));
+                }
+            }
+        }
+    });
+    // Vertical box sums of those, then the z-score, chunk of rows by chunk.
+    let hrow = |y: usize| &hs[y * Q * w..(y + 1) * Q * w];
+    for_each_dst_chunk(d, 3 * w, w, |rows, chunk| {
+        let mut acc = vec![0.0f64; Q * w];
+        for y in rows.start.saturating_sub(r)..=(rows.start + r).min(h - 1) {
+            add(&mut acc, hrow(y));
+        }
+        for (y, out) in rows.zip(chunk.chunks_exact_mut(3 * w)) {
+            for x in 0..w {
+                let a = &acc[Q * x..Q * x + Q];
+                let mut z = [0.0f64; 3];
+                if a[0] >= 0.5 {
+                    let v = px(y * w + x);
                     for c in 0..3 {
-                        let dv = v[c] - shift[c];
-                        rs[c] += dv;
-                        rq[c] += dv * dv;
+                        let mean = a[1 + c] / a[0];
+                        let var = a[4 + c] / a[0] - mean * mean;
+                        if var > 1e-9 {
+                            z[c] = (v[c] - shift[c] - mean) / var.sqrt();
+                        }
                     }
                 }
-                let a = (y + 1) * stride + x + 1;
-                let above = y * stride + x + 1;
-                count[a] = count[above] + rc;
+                let o = post(z);
                 for c in 0..3 {
-                    sum[a][c] = sum[above][c] + rs[c];
-                    sq[a][c] = sq[above][c] + rq[c];
+                    out[3 * x + c] = O::from_f64(o[c]);
                 }
             }
-        }
-        LocalStats {
-            h,
-            w,
-            shift,
-            count,
-            sum,
-            sq,
-        }
-    }
-
-    fn zscore(&self, i: usize, r: usize, v: [f64; 3]) -> [f64; 3] {
-        let (y, x) = (i / self.w, i % self.w);
-        let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(self.h));
-        let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(self.w));
-        let s = self.w + 1;
-        let (a, b, c, d) = (y0 * s + x0, y0 * s + x1, y1 * s + x0, y1 * s + x1);
-        let n = self.count[d] - self.count[b] - self.count[c] + self.count[a];
-        let mut o = [0.0; 3];
-        if n < 0.5 {
-            return o;
-        }
-        for ch in 0..3 {
-            let sm = self.sum[d][ch] - self.sum[b][ch] - self.sum[c][ch] + self.sum[a][ch];
-            let sq = self.sq[d][ch] - self.sq[b][ch] - self.sq[c][ch] + self.sq[a][ch];
-            let mean = sm / n;
-            let var = sq / n - mean * mean;
-            // Summed-area tables leave rounding residue of order 1e-10 on flat
-            // windows (values ≤ 255²); anything below 1e-9 is a flat window.
-            if var > 1e-9 {
-                o[ch] = (v[ch] - self.shift[ch] - mean) / var.sqrt();
+            if y + r + 1 < h {
+                add(&mut acc, hrow(y + r + 1));
+            }
+            if y >= r {
+                sub(&mut acc, hrow(y - r));
             }
         }
-        o
-    }
+    });
 }
 
 /// Per-channel empirical CDF over the valid pixels.
