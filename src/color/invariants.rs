@@ -501,9 +501,10 @@ fn hsl_r<O: Real>(r: O, g: O, b: O) -> [O; 3] {
     }
     let den = if l <= half { mx + mn } else { two - mx - mn };
     let s = d / den;
-    let rc = (mx - r) / d;
-    let gc = (mx - g) / d;
-    let bc = (mx - b) / d;
+    let inv_d = one / d;
+    let rc = (mx - r) * inv_d;
+    let gc = (mx - g) * inv_d;
+    let bc = (mx - b) * inv_d;
     let h = if r == mx {
         bc - gc
     } else if g == mx {

@@ -289,8 +289,9 @@ fn display_int<T: Sample>(r: T, g: T, b: T) -> [T; 3] {
     let mut o = [r, g, b];
     for ch in 0..3 {
         let n = base + (mx - mn) * sum * (3.0 * c[ch] - sum);
+        let q = (2.0 * n + d) / d2;
         // Clamp first; truncation is then the floor of a non-negative value.
-        let q = ((2.0 * n + d) / d2).clamp(0.0, T::FULL);
+        let q = q.clamp(0.0, T::FULL);
         o[ch] = if grey { o[ch] } else { T::from_raw(q as u32) };
     }
     o
