@@ -721,13 +721,46 @@ fn stencil<O: Real>(p: &[O], h: usize, w: usize, d: &mut [O], f: impl Fn(O, O, O
                 out[last] = f(up[last], mid[last], dn[last], l, mid[last]);
             }
             if w > 2 {
-                // Interior: neighbours are ±3 samples away; vectorises.
-                for i in 3..row - 3 {
-                    out[i] = f(up[i], mid[i], dn[i], mid[i - 3], mid[i + 3]);
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        // SAFETY: the CPU supports AVX2 (checked just above).
+                        unsafe { stencil_interior_avx2(up, mid, dn, out, &f) };
+                        continue;
+                    }
                 }
+                stencil_interior(up, mid, dn, out, &f);
             }
         }
     });
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn stencil_interior_avx2<O: Real>(
+    up: &[O],
+    mid: &[O],
+    dn: &[O],
+    out: &mut [O],
+    f: &impl Fn(O, O, O, O, O) -> O,
+) {
+    stencil_interior(up, mid, dn, out, f)
+}
+
+/// The interior of one row: neighbours are ±3 samples away. Written as
+/// zipped slices (no bounds checks), so it vectorises.
+#[inline(always)]
+fn stencil_interior<O: Real>(up: &[O], mid: &[O], dn: &[O], out: &mut [O], f: &impl Fn(O, O, O, O, O) -> O) {
+    let row = mid.len();
+    let inner = 3..row - 3;
+    let centre = out[inner.clone()]
+        .iter_mut()
+        .zip(&up[inner.clone()])
+        .zip(&mid[inner.clone()])
+        .zip(&dn[inner]);
+    for ((((o, u), m), d), (l, r)) in centre.zip(mid[..row - 6].iter().zip(&mid[6..])) {
+        *o = f(*u, *m, *d, *l, *r);
+    }
 }
 
 /// Local affine normalisation over a `(2r + 1)²` window clipped at the
