@@ -2,7 +2,7 @@
 //! `image` crate.
 
 use crate::error::{fmt_shape, Error, Result};
-use image::{DynamicImage, ImageDecoder, ImageReader};
+use image::{DynamicImage, ImageReader};
 use ndarray::{Array3, ArrayView3};
 use std::path::Path;
 
@@ -81,9 +81,8 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
             "truncated JPEG (no end-of-image marker after the scan data)",
         ));
     }
-    let mut decoder = reader.into_decoder().map_err(|e| decode_error(path, e))?;
-    // Orientation is applied by callers that want it; we return pixels as stored.
-    let _ = decoder.orientation();
+    // Pixels are returned as stored: no EXIF orientation is applied.
+    let decoder = reader.into_decoder().map_err(|e| decode_error(path, e))?;
     let img = DynamicImage::from_decoder(decoder).map_err(|e| decode_error(path, e))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
     let shape = |c: usize| (h, w, c);
