@@ -40,6 +40,7 @@ pub mod color;
 pub mod error;
 pub mod io;
 pub mod parallel;
+pub mod region;
 mod sample;
 
 #[cfg(feature = "python")]

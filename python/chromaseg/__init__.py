@@ -7,6 +7,9 @@ color
     invariants and the exponential transform.
 io
     PNG / JPEG / TIFF reading and PNG writing.
+regions
+    Statistical Region Merging, the region adjacency graph and per-region
+    histograms.
 
 Threads
 -------
@@ -43,6 +46,7 @@ __all__ = [
     "InternalError",
     "color",
     "io",
+    "regions",
 ]
 
 
@@ -85,4 +89,4 @@ def get_num_threads() -> int:
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_core._after_fork_child)
 
-from . import color, io  # noqa: E402  (after the fork hook)
+from . import color, io, regions  # noqa: E402  (after the fork hook)

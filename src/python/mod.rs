@@ -13,6 +13,7 @@ mod color;
 mod convert;
 mod errors;
 mod io;
+mod region;
 mod runtime;
 
 /// The native core of chromaseg.
@@ -22,6 +23,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     color::register(m)?;
     io::register(m)?;
+    region::register(m)?;
     runtime::register(m)?;
     Ok(())
 }

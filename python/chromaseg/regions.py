@@ -1,0 +1,694 @@
+"""Region kernels: Statistical Region Merging, the region adjacency graph,
+merging on the graph, and per-region histograms.
+
+Label images are ``(M, N)`` integer arrays; every value ``0..R-1`` is a
+region (there is no background label: exclude pixels with ``mask``
+instead). Labels may have gaps: a label that does not occur is a region of
+area 0 with zero statistics and an all-zero histogram. Outputs are
+``uint32`` labels, ``int64``/``uint64`` counts and ``float64`` statistics;
+histogram matrices are ``float32``. The work runs in chromaseg's thread
+pool with the interpreter released.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from . import _core
+from ._validate import as_array, mask_array
+from .errors import InvalidDtypeError, InvalidInputError
+
+__all__ = [
+    "FIJI",
+    "NIELSEN",
+    "SRMResult",
+    "srm",
+    "quantize",
+    "RegionGraph",
+    "region_graph",
+    "merge_regions",
+    "color_histograms",
+    "code_histograms",
+]
+
+#: Parameters reproducing Fiji's ``SRM_`` plugin and ``dpm-srm`` (grey
+#: images): the bound relaxed by 0.1, the reference codes' ln(1/delta) =
+#: 2 ln(6n), strict comparison, raster tie order. ``srm(img, 25, **FIJI)``.
+FIJI: dict[str, Any] = {"factor": 0.1, "log_delta": "reference", "strict": True, "tie_order": "fiji"}
+
+#: Parameters reproducing Nielsen's ``srg.cpp`` (RGB, Q = 32): 2 ln(6n),
+#: strict comparison, its pair order, and its post-pass merging regions
+#: smaller than 0.1 % of the image with their left neighbour.
+NIELSEN: dict[str, Any] = {
+    "log_delta": "reference",
+    "strict": True,
+    "tie_order": "nielsen",
+    "min_size": 0.001,
+    "small_regions": "nielsen",
+}
+
+
+def _describe(a: np.ndarray) -> str:
+    return f"array of shape {a.shape} and dtype {a.dtype}"
+
+
+def _labels(labels: Any, name: str = "labels") -> np.ndarray:
+    """Validate a label image and return it as C-contiguous uint32."""
+    a = as_array(labels, name)
+    if a.ndim != 2:
+        raise InvalidInputError(f"{name}: expected an (M, N) label image, got {_describe(a)}")
+    if a.dtype == np.bool_ or a.dtype.kind not in "ui":
+        raise InvalidDtypeError(f"{name}: expected an integer dtype, got {a.dtype}")
+    if a.size == 0:
+        raise InvalidInputError(f"{name}: the label image is empty (shape {a.shape})")
+    if a.dtype == np.uint32:
+        return np.ascontiguousarray(a).astype(np.uint32, copy=False)
+    lo, hi = int(a.min()), int(a.max())
+    if lo < 0:
+        raise InvalidInputError(f"{name}: labels must be >= 0, found {lo}")
+    if hi > np.iinfo(np.uint32).max:
+        raise InvalidInputError(f"{name}: labels must fit uint32, found {hi}")
+    return np.ascontiguousarray(a, dtype=np.uint32)
+
+
+def _n_regions(n_regions: Any) -> int | None:
+    if n_regions is None:
+        return None
+    if isinstance(n_regions, bool) or not isinstance(n_regions, (int, np.integer)) or n_regions < 1:
+        raise InvalidInputError(f"n_regions: expected a positive int or None, got {n_regions!r}")
+    return int(n_regions)
+
+
+def _channels_last(image: Any, channel_axis: int | None, name: str = "image") -> np.ndarray:
+    """An (M, N) or (M, N, C) image as a C-contiguous (M, N, C) array."""
+    a = as_array(image, name)
+    if a.ndim == 2:
+        a = a[:, :, np.newaxis]
+    elif a.ndim == 3:
+        if channel_axis is None:
+            raise InvalidInputError(f"{name}: a 3-D image needs channel_axis, got None")
+        if isinstance(channel_axis, bool) or not isinstance(channel_axis, (int, np.integer)):
+            raise InvalidInputError(f"channel_axis: expected an int, got {channel_axis!r}")
+        if not -3 <= channel_axis <= 2:
+            raise InvalidInputError(f"channel_axis: must be in [-3, 2] for a 3-D image, got {channel_axis}")
+        a = np.moveaxis(a, channel_axis, -1)
+    else:
+        raise InvalidInputError(f"{name}: expected shape (M, N) or (M, N, C), got {_describe(a)}")
+    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"{name}: expected an integer or float dtype, got {a.dtype}")
+    if not a.dtype.isnative:
+        a = a.astype(a.dtype.newbyteorder("="))
+    return np.ascontiguousarray(a)
+
+
+def _sample_dtype(a: np.ndarray, name: str, *, unit_floats: bool) -> np.ndarray:
+    """uint8 / uint16 / float32 / float64 as they are; other integers as
+    float64 (raw values), float16 as float32."""
+    if a.dtype in (np.uint8, np.uint16, np.float32, np.float64):
+        return a
+    if a.dtype == np.float16:
+        return a.astype(np.float32)
+    if a.dtype.kind == "f":
+        return a.astype(np.float64)
+    if unit_floats:
+        raise InvalidDtypeError(f"{name}: expected uint8, uint16 or float (0-1), got {a.dtype}")
+    return a.astype(np.float64)
+
+
+# --------------------------------------------------------------------- SRM
+
+
+@dataclass(frozen=True)
+class SRMResult:
+    """The partition computed by :func:`srm`.
+
+    Attributes
+    ----------
+    labels : (M, N) ndarray of uint32
+        Region labels ``0..n_regions-1``, numbered in raster order of each
+        region's first pixel.
+    means : (n_regions, C) ndarray of float64
+        Mean of each channel over each region, on the scale of the levels
+        the image was segmented in (0..levels-1).
+    """
+
+    labels: np.ndarray
+    means: np.ndarray
+
+    @property
+    def n_regions(self) -> int:
+        """Number of regions."""
+        return int(self.means.shape[0])
+
+    def mean_image(self) -> np.ndarray:
+        """The ``(M, N, C)`` float64 image of region means (``means[labels]``)."""
+        return self.means[self.labels]
+
+
+def quantize(image: Any, levels: int = 256, *, data_range: tuple[float, float] | None = None,
+             channel_axis: int | None = -1) -> np.ndarray:
+    """Quantise an image to ``levels`` integer levels, as :func:`srm` does.
+
+    ``q = round((v - low) / (high - low) * (levels - 1))``, clipped to
+    ``0..levels-1``: ``low`` maps to 0 and ``high`` to ``levels - 1``, so an
+    integer-valued image on ``[0, levels - 1]`` is kept exactly.
+
+    Parameters
+    ----------
+    image : (M, N) or (M, N, C) array_like
+        Any real dtype.
+    levels : int
+        Number of levels, 2 to 65536.
+    data_range : (low, high), optional
+        Default: (0, 1) for floats, the dtype's full range for integers.
+    channel_axis : int or None, optional
+        Channel axis of a 3-D image (keyword-only).
+
+    Returns
+    -------
+    (M, N, C) ndarray of uint16
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import quantize
+    >>> quantize(np.array([[0.0, 127.6, 255.0]]), data_range=(0, 255))[..., 0]
+    array([[  0, 128, 255]], dtype=uint16)
+    """
+    a = _channels_last(image, channel_axis)
+    if data_range is None:
+        if a.dtype.kind == "f":
+            low, high = 0.0, 1.0
+        else:
+            info = np.iinfo(a.dtype)
+            low, high = float(info.min), float(info.max)
+    else:
+        try:
+            low, high = (float(v) for v in data_range)
+        except (TypeError, ValueError) as e:
+            raise InvalidInputError(f"data_range: expected (low, high), got {data_range!r}") from e
+    a = _sample_dtype(a, "image", unit_floats=False)
+    return _core.quantize(a, low, high, _levels(levels))
+
+
+def _levels(levels: Any) -> int:
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 65536:
+        raise InvalidInputError(f"levels: expected an int in [2, 65536], got {levels!r}")
+    return int(levels)
+
+
+def srm(
+    image: Any,
+    q: float = 32.0,
+    *,
+    levels: int | None = None,
+    data_range: tuple[float, float] | None = None,
+    log_delta: Literal["paper", "reference"] = "paper",
+    factor: float = 1.0,
+    strict: bool = False,
+    tie_order: Literal["fiji", "nielsen"] = "fiji",
+    min_size: int | float = 0,
+    small_regions: Literal["nielsen", "sorted"] = "nielsen",
+    channel_axis: int | None = -1,
+) -> SRMResult:
+    """Statistical Region Merging (Nock & Nielsen 2004).
+
+    Every 4-connected pixel pair is keyed by its largest channel difference;
+    the pairs are sorted by a stable counting sort (O(n + g)) and scanned in
+    that order with a union-find. Two regions R, R' merge when, for every
+    channel, the squared difference of their means is at most
+    ``b²(R) + b²(R')``, with
+    ``b²(R) = factor · g² / (2Q|R|) · (min(|R|, g) · ln(|R| + 1) + ln(1/δ))``.
+
+    Parameters
+    ----------
+    image : (M, N) or (M, N, C) array_like
+        Any number of channels. uint8 uses g = 256 levels, uint16 g = 65536;
+        float images are quantised to ``levels`` levels over ``data_range``
+        (see :func:`quantize`), other integer images must already lie in
+        ``0..levels-1``.
+    q : float
+        Coarseness Q > 0: small Q gives few large regions. Default 32
+        (Nielsen's value).
+    levels : int, optional
+        Number of levels g per channel (default 256; 65536 for uint16).
+    data_range : (low, high), optional
+        For float images: the range mapped onto the levels (default (0, 1);
+        use (0, 255) for an exponential transform's output).
+    log_delta : {"paper", "reference"}
+        ``"paper"``: δ = 1/(6n²), ln(1/δ) = ln(6n²). ``"reference"``: the
+        2 ln(6n) of every reference code (Nielsen, Fiji, dpm-srm).
+    factor : float
+        Factor on the bound (Fiji and dpm-srm use 0.1, i.e. 10·Q).
+    strict : bool
+        Use ``<`` as the reference codes do, instead of the paper's ``≤``.
+    tie_order : {"fiji", "nielsen"}
+        Order of equal keys, which changes the partition. ``"fiji"`` (and
+        dpm-srm): pixels in raster order, each pixel's right pair before its
+        down pair. ``"nielsen"`` (``srg.cpp``): interior pixels in raster
+        order, then the down pairs of the last column, then the right pairs
+        of the last row.
+    min_size : int or float
+        After the scan, merge regions smaller than this many pixels (a float
+        in (0, 1) is a fraction of the image: Nielsen uses 0.001). 0: off.
+    small_regions : {"nielsen", "sorted"}
+        How: ``"nielsen"`` merges a pixel's region with its left
+        neighbour's, row by row; ``"sorted"`` walks the sorted pairs again,
+        so a small region joins the neighbour most similar along their
+        boundary.
+    channel_axis : int or None, optional
+        Channel axis of a 3-D image (keyword-only).
+
+    Returns
+    -------
+    SRMResult
+        ``labels`` (uint32, raster order), ``n_regions`` and ``means``.
+
+    Raises
+    ------
+    InvalidInputError
+        A parameter is out of range or an integer sample is not below
+        ``levels``.
+    InvalidDtypeError
+        The image is not numeric.
+
+    Notes
+    -----
+    The union-find keeps the smallest pixel index of a set as its root, as
+    Fiji does; region sums are exact (integer levels), unlike Fiji's running
+    float means. The merge scan is sequential; keys and the sort run in
+    parallel. See ``FIJI`` and ``NIELSEN`` for the reference settings.
+
+    References
+    ----------
+    R. Nock, F. Nielsen, "Statistical region merging", IEEE TPAMI 26(11),
+    2004, 1452-1458.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import srm
+    >>> img = np.zeros((4, 6, 3), np.uint8); img[:, 3:] = 250
+    >>> seg = srm(img)
+    >>> seg.n_regions, seg.labels[0]
+    (2, array([0, 0, 0, 1, 1, 1], dtype=uint32))
+    >>> seg.means[1]
+    array([250., 250., 250.])
+    """
+    a = _channels_last(image, channel_axis)
+    if levels is None:
+        g = 65536 if a.dtype == np.uint16 else 256
+    else:
+        g = _levels(levels)
+    if a.dtype.kind == "f":
+        a = quantize(a, g, data_range=data_range, channel_axis=-1)
+    elif data_range is not None:
+        raise InvalidInputError("data_range: applies to float images only")
+    elif a.dtype not in (np.uint8, np.uint16):
+        lo, hi = int(a.min()), int(a.max())
+        if lo < 0 or hi >= g:
+            raise InvalidInputError(f"image: integer samples must lie in [0, {g - 1}], found [{lo}, {hi}]")
+        a = a.astype(np.uint16)
+    if isinstance(min_size, bool) or not isinstance(min_size, (int, float, np.integer, np.floating)):
+        raise InvalidInputError(f"min_size: expected an int or a fraction in (0, 1), got {min_size!r}")
+    if isinstance(min_size, (float, np.floating)) and not float(min_size).is_integer():
+        if not 0.0 < min_size < 1.0:
+            raise InvalidInputError(f"min_size: a float must be a fraction in (0, 1), got {min_size!r}")
+        min_pixels = int(np.floor(float(min_size) * a.shape[0] * a.shape[1]))
+    else:
+        if min_size < 0:
+            raise InvalidInputError(f"min_size: must be >= 0, got {min_size!r}")
+        min_pixels = int(min_size)
+    labels, means = _core.srm(
+        a, float(q), g, log_delta, float(factor), bool(strict), tie_order, min_pixels, small_regions
+    )
+    return SRMResult(labels=labels, means=means)
+
+
+# ----------------------------------------------------- region adjacency graph
+
+
+@dataclass(frozen=True)
+class RegionGraph:
+    """Per-region statistics and the adjacency of a label image.
+
+    Lengths are in pixel sides: ``perimeter`` counts the sides of a region's
+    pixels that face another region or the outside of the image,
+    ``border_length`` those on the image border, ``edge_length`` the sides
+    two regions share. Regions without pixels have zero statistics.
+
+    Attributes
+    ----------
+    labels : (M, N) ndarray of uint32
+        The label image the graph was built from.
+    area : (R,) ndarray of uint64
+    bbox : (R, 4) ndarray of uint32
+        ``(min_row, min_col, max_row + 1, max_col + 1)``, as scikit-image.
+    centroid : (R, 2) ndarray of float64
+        ``(row, col)``.
+    perimeter, border_length : (R,) ndarray of uint64
+    mean, var : (R, C) ndarray of float64
+        Per-channel mean and population variance of the image (C = 0 when
+        no image was given).
+    edges : (E, 2) ndarray of uint32
+        Adjacent pairs ``(a, b)`` with ``a < b``, sorted.
+    edge_length : (E,) ndarray of uint64
+    """
+
+    labels: np.ndarray
+    area: np.ndarray
+    bbox: np.ndarray
+    centroid: np.ndarray
+    perimeter: np.ndarray
+    border_length: np.ndarray
+    mean: np.ndarray
+    var: np.ndarray
+    edges: np.ndarray
+    edge_length: np.ndarray
+
+    @property
+    def n_regions(self) -> int:
+        """Number of regions R (labels ``0..R-1``)."""
+        return int(self.area.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        """Number of adjacent pairs."""
+        return int(self.edges.shape[0])
+
+    @property
+    def border_ratio(self) -> np.ndarray:
+        """``border_length / perimeter`` per region (the grey-regions paper's
+        ρ: how much of the contour lies on the image border); 0 for regions
+        without pixels."""
+        p = self.perimeter.astype(np.float64)
+        return np.divide(self.border_length, p, out=np.zeros_like(p), where=p > 0)
+
+    def neighbors(self, region: int) -> np.ndarray:
+        """Labels adjacent to ``region``, sorted."""
+        if not 0 <= int(region) < self.n_regions:
+            raise InvalidInputError(f"region: expected a label in [0, {self.n_regions - 1}], got {region}")
+        e = self.edges
+        r = np.uint32(region)
+        return np.sort(np.concatenate([e[e[:, 0] == r, 1], e[e[:, 1] == r, 0]]))
+
+    def merge(self, which: Any) -> np.ndarray:
+        """Merge the regions joined by the selected edges.
+
+        Parameters
+        ----------
+        which : (E,) array_like of bool
+            Which edges to merge, e.g. a predicate evaluated on the edge
+            arrays: ``g.merge(g.edge_length > 10)``.
+
+        Returns
+        -------
+        (M, N) ndarray of uint32
+            New labels in raster order (see :func:`merge_regions`).
+        """
+        w = as_array(which, "which")
+        if w.dtype != np.bool_ or w.shape != (self.n_edges,):
+            raise InvalidInputError(f"which: expected a boolean array of shape ({self.n_edges},), got {_describe(w)}")
+        return merge_regions(self.labels, self.edges[w], n_regions=self.n_regions)
+
+    def merge_similar(
+        self,
+        threshold: float,
+        *,
+        min_area: int = 0,
+        criterion: Literal["mean_distance", "max_channel_difference"] = "mean_distance",
+        return_mapping: bool = False,
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Merge adjacent regions with similar means, most similar first.
+
+        Greedy hierarchical merging: the adjacent pair with the smallest
+        dissimilarity is merged while it is at most ``threshold``, and the
+        means are updated (area-weighted) after each merge. Then every
+        region smaller than ``min_area`` pixels joins its most similar
+        neighbour, smallest region first. Ties go to the smaller labels.
+
+        Parameters
+        ----------
+        threshold : float
+            Largest dissimilarity merged (in the image's units; ``-inf`` or
+            any negative value skips this step).
+        min_area : int, optional
+            Regions smaller than this are merged afterwards (0: none).
+        criterion : {"mean_distance", "max_channel_difference"}
+            Euclidean distance of the means, or their largest channel
+            difference (SRM's key).
+        return_mapping : bool
+            Also return ``old label -> new label``.
+
+        Returns
+        -------
+        labels : (M, N) ndarray of uint32
+            New labels in raster order.
+        mapping : (R,) ndarray of uint32, if ``return_mapping``.
+
+        Raises
+        ------
+        InvalidInputError
+            The graph was built without an image (it has no means).
+        """
+        if self.mean.shape[1] == 0:
+            raise InvalidInputError("merge_similar: the graph has no region means; build it with an image")
+        if isinstance(min_area, bool) or not isinstance(min_area, (int, np.integer)) or min_area < 0:
+            raise InvalidInputError(f"min_area: expected an int >= 0, got {min_area!r}")
+        new, mapping = _core.merge_similar(
+            self.labels, self.area, self.mean, self.edges, float(threshold), int(min_area), criterion
+        )
+        return (new, mapping) if return_mapping else new
+
+
+def region_graph(
+    labels: Any, image: Any = None, *, n_regions: int | None = None, channel_axis: int | None = -1
+) -> RegionGraph:
+    """The region adjacency graph of a label image, in one pass.
+
+    Parameters
+    ----------
+    labels : (M, N) array_like of int
+        Labels ``>= 0``.
+    image : (M, N) or (M, N, C) array_like, optional
+        Values whose per-region mean and variance are computed, on their
+        own scale (uint8 0-255, floats as given; any number of channels).
+    n_regions : int, optional
+        Number of regions R (default: the largest label + 1).
+    channel_axis : int or None, optional
+        Channel axis of a 3-D image (keyword-only).
+
+    Returns
+    -------
+    RegionGraph
+
+    Notes
+    -----
+    Sums are exact for integer images; for floats the variance is
+    ``E[x²] - E[x]²`` in float64, clamped at 0. ``perimeter`` is the crack
+    length (pixel sides), not scikit-image's ``regionprops`` perimeter,
+    which follows pixel centres.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import region_graph
+    >>> g = region_graph(np.array([[0, 0, 1], [0, 0, 1]]))
+    >>> g.area, g.perimeter, g.border_length
+    (array([4, 2], dtype=uint64), array([8, 6], dtype=uint64), array([6, 4], dtype=uint64))
+    >>> g.edges, g.edge_length
+    (array([[0, 1]], dtype=uint32), array([2], dtype=uint64))
+    >>> g.border_ratio
+    array([0.75      , 0.66666667])
+    """
+    lab = _labels(labels)
+    img = None
+    if image is not None:
+        img = _sample_dtype(_channels_last(image, channel_axis), "image", unit_floats=False)
+        if img.shape[:2] != lab.shape:
+            raise InvalidInputError(f"image: expected {lab.shape} pixels to match the labels, got {img.shape[:2]}")
+    d = _core.region_graph(lab, img, _n_regions(n_regions))
+    return RegionGraph(labels=lab, **d)
+
+
+def merge_regions(
+    labels: Any, pairs: Any, *, n_regions: int | None = None, return_mapping: bool = False
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Merge the regions joined by ``pairs`` and relabel.
+
+    Parameters
+    ----------
+    labels : (M, N) array_like of int
+    pairs : (P, 2) array_like of int
+        Each row unites two labels (any order, repeats allowed).
+    n_regions : int, optional
+        Number of regions (default: the largest label + 1).
+    return_mapping : bool
+        Also return ``old label -> new label``.
+
+    Returns
+    -------
+    labels : (M, N) ndarray of uint32
+        New labels numbered in raster order of each merged region's first
+        pixel; labels without pixels are numbered last.
+    mapping : (R,) ndarray of uint32, if ``return_mapping``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import merge_regions
+    >>> merge_regions(np.array([[0, 1, 2], [3, 3, 2]]), [(1, 2)])
+    array([[0, 1, 1],
+           [2, 2, 1]], dtype=uint32)
+    """
+    lab = _labels(labels)
+    p = as_array(pairs, "pairs")
+    if p.size == 0:
+        p = np.zeros((0, 2), np.uint32)
+    if p.ndim != 2 or p.shape[1] != 2 or p.dtype == np.bool_ or p.dtype.kind not in "ui":
+        raise InvalidInputError(f"pairs: expected an integer array of shape (P, 2), got {_describe(p)}")
+    if p.size and (int(p.min()) < 0 or int(p.max()) > np.iinfo(np.uint32).max):
+        raise InvalidInputError("pairs: labels must be non-negative uint32 values")
+    new, mapping = _core.merge_labels(lab, np.ascontiguousarray(p, dtype=np.uint32), _n_regions(n_regions))
+    return (new, mapping) if return_mapping else new
+
+
+# ---------------------------------------------------------------- histograms
+
+
+def color_histograms(
+    labels: Any,
+    image: Any,
+    levels: int = 16,
+    *,
+    mask: Any = None,
+    n_regions: int | None = None,
+    normalize: bool = True,
+    sqrt: bool = False,
+    return_counts: bool = False,
+    channel_axis: int | None = -1,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Joint colour histogram of every region, in one pass.
+
+    ``levels`` bins per channel, ``levels**C`` in all (4096 for RGB at the
+    default 16), channel 0 most significant: bin ``(b0 * l + b1) * l + b2``
+    (numpy's ``ravel_multi_index``). A sample's bin is
+    ``floor(v * l / 2**bits)`` for uint8/uint16 and ``min(floor(v * l), l - 1)``
+    for floats in [0, 1].
+
+    Parameters
+    ----------
+    labels : (M, N) array_like of int
+    image : (M, N) or (M, N, C) array_like
+        uint8, uint16 or float in [0, 1].
+    levels : int
+        Bins per channel; ``levels**C <= 2**24``.
+    mask : (M, N) array_like of bool, optional
+        Valid pixels; others are not counted (e.g. outside a fisheye lens).
+    n_regions : int, optional
+        Rows of the output (default: the largest label + 1).
+    normalize : bool
+        Divide each row by its number of valid pixels (rows of regions
+        without valid pixels stay zero).
+    sqrt : bool
+        Square-root every bin after normalising: the Bhattacharyya
+        coefficient of two regions is then the dot product of their rows.
+    return_counts : bool
+        Also return the number of valid pixels of each region (0 flags a
+        region without a histogram).
+    channel_axis : int or None, optional
+        Channel axis of a 3-D image (keyword-only).
+
+    Returns
+    -------
+    hist : (R, levels**C) ndarray of float32
+    counts : (R,) ndarray of uint64, if ``return_counts``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import color_histograms
+    >>> img = np.array([[[0, 0, 0], [255, 0, 0], [255, 255, 255]]], np.uint8)
+    >>> color_histograms(np.array([[0, 0, 1]]), img, levels=2)
+    array([[0.5, 0. , 0. , 0. , 0.5, 0. , 0. , 0. ],
+           [0. , 0. , 0. , 0. , 0. , 0. , 0. , 1. ]], dtype=float32)
+    """
+    lab = _labels(labels)
+    img = _sample_dtype(_channels_last(image, channel_axis), "image", unit_floats=True)
+    if img.shape[:2] != lab.shape:
+        raise InvalidInputError(f"image: expected {lab.shape} pixels to match the labels, got {img.shape[:2]}")
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
+        raise InvalidInputError(f"levels: expected a positive int, got {levels!r}")
+    m = mask_array(mask, lab.shape)
+    hist, counts = _core.color_histograms(
+        lab, img, int(levels), m, _n_regions(n_regions), bool(normalize), bool(sqrt)
+    )
+    return (hist, counts) if return_counts else hist
+
+
+def code_histograms(
+    labels: Any,
+    codes: Any,
+    n_bins: int,
+    *,
+    mask: Any = None,
+    n_regions: int | None = None,
+    normalize: bool = True,
+    sqrt: bool = False,
+    return_counts: bool = False,
+    channel_axis: int | None = -1,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Per-channel histograms of an integer code image, per region.
+
+    For texture descriptors: channel k's histogram (e.g. the LBP codes of
+    colour channel k) fills columns ``k * n_bins .. (k + 1) * n_bins`` of each
+    region's row. With ``normalize``, the whole row sums to 1 (each of the K
+    blocks to 1/K), so that with ``sqrt`` the dot product of two rows is the
+    mean of the K per-block Bhattacharyya coefficients.
+
+    Parameters
+    ----------
+    labels : (M, N) array_like of int
+    codes : (M, N) or (M, N, K) array_like of int
+        Codes in ``0..n_bins-1``.
+    n_bins : int
+        Bins per channel (``K * n_bins <= 2**24``).
+    mask, n_regions, normalize, sqrt, return_counts, channel_axis
+        As in :func:`color_histograms`.
+
+    Returns
+    -------
+    hist : (R, K * n_bins) ndarray of float32
+    counts : (R,) ndarray of uint64, if ``return_counts``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import code_histograms
+    >>> code_histograms(np.array([[0, 0, 0, 1]]), np.array([[1, 1, 3, 0]]), 4, normalize=False)
+    array([[0., 2., 0., 1.],
+           [1., 0., 0., 0.]], dtype=float32)
+    """
+    lab = _labels(labels)
+    c = _channels_last(codes, channel_axis, "codes")
+    if c.dtype.kind not in "ui":
+        raise InvalidDtypeError(f"codes: expected an integer dtype, got {c.dtype}")
+    if c.shape[:2] != lab.shape:
+        raise InvalidInputError(f"codes: expected {lab.shape} pixels to match the labels, got {c.shape[:2]}")
+    if isinstance(n_bins, bool) or not isinstance(n_bins, (int, np.integer)) or n_bins < 1:
+        raise InvalidInputError(f"n_bins: expected a positive int, got {n_bins!r}")
+    if c.dtype not in (np.uint8, np.uint16, np.uint32):
+        lo, hi = int(c.min()), int(c.max())
+        if lo < 0:
+            raise InvalidInputError(f"codes: must be >= 0, found {lo}")
+        if hi >= n_bins:
+            raise InvalidInputError(f"n_bins: every code must be below n_bins = {n_bins}; found {hi}")
+        c = np.ascontiguousarray(c, dtype=np.uint32)
+    m = mask_array(mask, lab.shape)
+    hist, counts = _core.code_histograms(
+        lab, c, int(n_bins), m, _n_regions(n_regions), bool(normalize), bool(sqrt)
+    )
+    return (hist, counts) if return_counts else hist

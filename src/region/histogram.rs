@@ -1,0 +1,361 @@
+//! Per-region histograms: a joint colour histogram with `l` levels per
+//! channel, and per-channel histograms of integer code images (texture
+//! codes), as `(regions, bins)` `f32` matrices.
+//!
+//! Both group the valid pixels by region with a counting sort (O(n + R)),
+//! then fill each region's row in parallel, touching only the bins that
+//! occur: the cost is linear in the pixels, not in `regions × bins`.
+
+use super::{labels_input, pixel_lists, SyncPtr};
+use crate::error::{fmt_shape, Error, Result};
+use crate::parallel::{for_each_index, PIXELS_PER_TASK};
+use crate::sample::Sample;
+use ndarray::{Array2, ArrayView2, ArrayView3};
+
+/// How histogram rows are scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HistogramNorm {
+    /// Divide each row by its number of valid pixels, so that it sums to 1
+    /// (for code histograms of `K` channels, each channel's block sums to
+    /// `1/K`). Rows of regions without valid pixels stay zero.
+    pub normalize: bool,
+    /// Take the square root of every bin after normalising: rows become
+    /// unit vectors and the Bhattacharyya coefficient of two regions is the
+    /// dot product of their rows (sheet I.1; for `K` blocks, the mean of
+    /// the per-block coefficients).
+    pub sqrt: bool,
+}
+
+impl Default for HistogramNorm {
+    fn default() -> Self {
+        HistogramNorm {
+            normalize: true,
+            sqrt: false,
+        }
+    }
+}
+
+/// Per-region histograms and the number of valid pixels of each region.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RegionHistograms {
+    /// `(regions, bins)` histogram rows.
+    pub hist: Array2<f32>,
+    /// Valid pixels per region (0 flags a region without a histogram).
+    pub counts: Vec<u64>,
+}
+
+/// An integer code sample (texture code images).
+pub trait Code: Copy + Send + Sync + 'static {
+    /// The code as an index.
+    fn code(self) -> usize;
+}
+impl Code for u8 {
+    #[inline(always)]
+    fn code(self) -> usize {
+        self as usize
+    }
+}
+impl Code for u16 {
+    #[inline(always)]
+    fn code(self) -> usize {
+        self as usize
+    }
+}
+impl Code for u32 {
+    #[inline(always)]
+    fn code(self) -> usize {
+        self as usize
+    }
+}
+
+/// Largest number of bins per row.
+const MAX_BINS: usize = 1 << 24;
+
+/// A zeroed `f32` buffer obtained from the allocator's zeroed pages (no
+/// writes for bins that stay zero), or an error when it cannot be had.
+fn zeroed(len: usize) -> Result<Vec<f32>> {
+    if len == 0 {
+        return Ok(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f32>(len)
+        .map_err(|_| Error::Unsupported(format!("a histogram matrix of {len} bins is too large")))?;
+    // SAFETY: layout has non-zero size; the pointer is checked for null and
+    // handed to a Vec with the same layout (f32 has no invalid bit patterns,
+    // so zeroed memory is initialised).
+    unsafe {
+        let ptr = std::alloc::alloc_zeroed(layout) as *mut f32;
+        if ptr.is_null() {
+            return Err(Error::Unsupported(format!(
+                "cannot allocate a histogram matrix of {len} float32 bins ({} MiB)",
+                len * 4 >> 20
+            )));
+        }
+        Ok(Vec::from_raw_parts(ptr, len, len))
+    }
+}
+
+/// Fill the rows: `bins_of(p, emit)` calls `emit(bin)` for each bin pixel
+/// `p` contributes to (`per_pixel` of them).
+fn fill<F>(
+    labels: &super::Labels<'_>,
+    mask: Option<&[bool]>,
+    n_bins: usize,
+    per_pixel: usize,
+    norm: HistogramNorm,
+    bins_of: F,
+) -> Result<RegionHistograms>
+where
+    F: Fn(usize, &mut dyn FnMut(usize)) + Sync,
+{
+    let r = labels.n_regions;
+    let lists = pixel_lists(labels, mask);
+    let len = r
+        .checked_mul(n_bins)
+        .ok_or_else(|| Error::Unsupported(format!("{r} regions × {n_bins} bins overflow")))?;
+    let mut out = zeroed(len)?;
+    // Tasks: consecutive regions with about PIXELS_PER_TASK pixels each.
+    let mut bounds = vec![0usize];
+    let mut acc = 0usize;
+    for reg in 0..r {
+        acc += lists.offset[reg + 1] - lists.offset[reg];
+        if acc >= PIXELS_PER_TASK / per_pixel.max(1) {
+            bounds.push(reg + 1);
+            acc = 0;
+        }
+    }
+    if *bounds.last().expect("non-empty") != r {
+        bounds.push(r);
+    }
+    let op = SyncPtr(out.as_mut_ptr());
+    for_each_index(bounds.len() - 1, |t| {
+        let mut scratch: Vec<u32> = Vec::new();
+        for reg in bounds[t]..bounds[t + 1] {
+            let px = &lists.index[lists.offset[reg]..lists.offset[reg + 1]];
+            if px.is_empty() {
+                continue;
+            }
+            // SAFETY: row `reg` belongs to this task alone (tasks cover
+            // disjoint region ranges) and lies inside the r × n_bins buffer.
+            let row = unsafe { std::slice::from_raw_parts_mut(op.get().add(reg * n_bins), n_bins) };
+            let total = (px.len() * per_pixel) as f64;
+            let scale = if norm.normalize { 1.0 / total } else { 1.0 };
+            let finish = |count: f64| -> f32 {
+                let v = count * scale;
+                (if norm.sqrt { v.sqrt() } else { v }) as f32
+            };
+            if px.len() * per_pixel < (1 << 24) {
+                // Counts stay exact in f32 below 2^24. They are kept
+                // negative until finished, so the second walk converts each
+                // touched bin exactly once.
+                for &p in px {
+                    bins_of(p as usize, &mut |b| row[b] -= 1.0);
+                }
+                if norm.normalize || norm.sqrt {
+                    for &p in px {
+                        bins_of(p as usize, &mut |b| {
+                            if row[b] < 0.0 {
+                                row[b] = finish(-(row[b] as f64));
+                            }
+                        });
+                    }
+                } else {
+                    for &p in px {
+                        bins_of(p as usize, &mut |b| row[b] = row[b].abs());
+                    }
+                }
+            } else {
+                scratch.clear();
+                scratch.resize(n_bins, 0);
+                for &p in px {
+                    bins_of(p as usize, &mut |b| scratch[b] += 1);
+                }
+                for (o, &c) in row.iter_mut().zip(&scratch) {
+                    if c > 0 {
+                        *o = finish(c as f64);
+                    }
+                }
+            }
+        }
+    });
+    let counts = (0..r)
+        .map(|reg| (lists.offset[reg + 1] - lists.offset[reg]) as u64)
+        .collect();
+    Ok(RegionHistograms {
+        hist: Array2::from_shape_vec((r, n_bins), out).expect("r × n_bins"),
+        counts,
+    })
+}
+
+fn mask_slice<'a>(
+    mask: Option<&'a ArrayView2<'a, bool>>,
+    h: usize,
+    w: usize,
+) -> Result<Option<ndarray::CowArray<'a, bool, ndarray::Ix2>>> {
+    let Some(m) = mask else { return Ok(None) };
+    if m.dim() != (h, w) {
+        return Err(Error::Shape {
+            what: "mask",
+            expected: format!("({h}, {w}) to match the labels"),
+            got: fmt_shape(m.shape()),
+        });
+    }
+    Ok(Some(m.as_standard_layout()))
+}
+
+fn check_image_shape(what: &'static str, got: &[usize], h: usize, w: usize) -> Result<()> {
+    if got[0] != h || got[1] != w || got[2] == 0 {
+        return Err(Error::Shape {
+            what,
+            expected: format!("({h}, {w}, K) with K ≥ 1, to match the labels"),
+            got: fmt_shape(got),
+        });
+    }
+    Ok(())
+}
+
+/// Joint colour histogram of every region: `levels` bins per channel,
+/// `levels^C` bins in all, channel 0 most significant (bin
+/// `(b₀·l + b₁)·l + b₂` for RGB, as numpy's `ravel_multi_index`).
+///
+/// A sample's bin is `⌊v·l / 2^bits⌋` for `u8` / `u16` and
+/// `min(⌊v·l⌋, l − 1)` for floats in `[0, 1]`.
+///
+/// # Arguments
+/// * `labels` — `(rows, cols)` region labels; there are `n_regions`
+///   regions (default: the largest label + 1).
+/// * `image` — `(rows, cols, C)` samples.
+/// * `levels` — bins per channel, `levels^C ≤ 2²⁴`.
+/// * `mask` — optional valid pixels; others are not counted.
+///
+/// # Errors
+/// [`Error::Shape`] when the arrays disagree, [`Error::Parameter`] for
+/// `levels < 1`, too many bins or a too small `n_regions`,
+/// [`Error::OutOfRange`] / [`Error::NonFinite`] for float samples outside
+/// `[0, 1]`.
+///
+/// # Example
+/// ```
+/// use ndarray::array;
+/// use chromaseg::region::{color_histograms, HistogramNorm};
+/// let labels = array![[0u32, 0, 1]];
+/// let img = array![[[0u8, 0, 0], [255, 0, 0], [255, 255, 255]]];
+/// let h = color_histograms(labels.view(), img.view(), 2, None, None, HistogramNorm::default()).unwrap();
+/// assert_eq!(h.hist.shape(), &[2, 8]);
+/// assert_eq!(h.hist.row(0).to_vec(), vec![0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0]);
+/// assert_eq!(h.hist[[1, 7]], 1.0);
+/// ```
+pub fn color_histograms<T: Sample>(
+    labels: ArrayView2<'_, u32>,
+    image: ArrayView3<'_, T>,
+    levels: usize,
+    mask: Option<ArrayView2<'_, bool>>,
+    n_regions: Option<usize>,
+    norm: HistogramNorm,
+) -> Result<RegionHistograms> {
+    let lab = labels_input(&labels, n_regions)?;
+    check_image_shape("image", image.shape(), lab.h, lab.w)?;
+    let c = image.dim().2;
+    if levels == 0 {
+        return Err(Error::param("levels", "must be at least 1"));
+    }
+    let n_bins = (0..c)
+        .try_fold(1usize, |acc, _| {
+            acc.checked_mul(levels).filter(|&b| b <= MAX_BINS)
+        })
+        .ok_or_else(|| {
+            Error::param(
+                "levels",
+                format!("levels^channels = {levels}^{c} exceeds 2^24 bins"),
+            )
+        })?;
+    let img = image.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    crate::color::check_samples(s, "image", true)?;
+    let m = mask_slice(mask.as_ref(), lab.h, lab.w)?;
+    let ms = m.as_ref().map(|m| m.as_slice().expect("standard layout"));
+    let bin = |v: T| -> usize {
+        if T::INTEGER {
+            v.index() * levels / (T::FULL as usize + 1)
+        } else {
+            ((v.to_f64() * levels as f64) as usize).min(levels - 1)
+        }
+    };
+    match c {
+        3 => fill(&lab, ms, n_bins, 1, norm, |p, emit| {
+            let q = &s[3 * p..3 * p + 3];
+            emit((bin(q[0]) * levels + bin(q[1])) * levels + bin(q[2]))
+        }),
+        _ => fill(&lab, ms, n_bins, 1, norm, |p, emit| {
+            let mut b = 0;
+            for &v in &s[c * p..c * p + c] {
+                b = b * levels + bin(v);
+            }
+            emit(b)
+        }),
+    }
+}
+
+/// Per-channel histograms of an integer code image (e.g. LBP codes of each
+/// colour channel): channel `k`'s counts fill columns `k·n_bins ..
+/// (k+1)·n_bins` of each region's row.
+///
+/// # Arguments
+/// * `labels` — `(rows, cols)` region labels; `n_regions` as in
+///   [`color_histograms`].
+/// * `codes` — `(rows, cols, K)` codes, each below `n_bins`.
+/// * `n_bins` — bins per channel.
+/// * `mask` — optional valid pixels (e.g. codes defined away from the
+///   border only).
+///
+/// # Errors
+/// [`Error::Shape`] when the arrays disagree, [`Error::Parameter`] for a
+/// code `≥ n_bins`, `n_bins = 0`, `K · n_bins > 2²⁴` or a too small
+/// `n_regions`.
+///
+/// # Example
+/// ```
+/// use ndarray::array;
+/// use chromaseg::region::{code_histograms, HistogramNorm};
+/// let labels = array![[0u32, 0, 0, 1]];
+/// let codes = array![[[1u8], [1], [3], [0]]];
+/// let norm = HistogramNorm { normalize: false, sqrt: false };
+/// let h = code_histograms(labels.view(), codes.view(), 4, None, None, norm).unwrap();
+/// assert_eq!(h.hist.row(0).to_vec(), vec![0.0, 2.0, 0.0, 1.0]);
+/// assert_eq!(h.hist.row(1).to_vec(), vec![1.0, 0.0, 0.0, 0.0]);
+/// ```
+pub fn code_histograms<C: Code>(
+    labels: ArrayView2<'_, u32>,
+    codes: ArrayView3<'_, C>,
+    n_bins: usize,
+    mask: Option<ArrayView2<'_, bool>>,
+    n_regions: Option<usize>,
+    norm: HistogramNorm,
+) -> Result<RegionHistograms> {
+    let lab = labels_input(&labels, n_regions)?;
+    check_image_shape("codes", codes.shape(), lab.h, lab.w)?;
+    let k = codes.dim().2;
+    if n_bins == 0 || k.saturating_mul(n_bins) > MAX_BINS {
+        return Err(Error::param(
+            "n_bins",
+            format!("must be ≥ 1 with channels × n_bins ≤ 2^24, got {n_bins} for {k} channel(s)"),
+        ));
+    }
+    let cd = codes.as_standard_layout();
+    let s = cd.as_slice().expect("standard layout");
+    if let Some(i) = crate::parallel::position_first(s, |v| v.code() >= n_bins) {
+        return Err(Error::param(
+            "n_bins",
+            format!(
+                "every code must be below n_bins = {n_bins}; found {} at flat index {i}",
+                s[i].code()
+            ),
+        ));
+    }
+    let m = mask_slice(mask.as_ref(), lab.h, lab.w)?;
+    let ms = m.as_ref().map(|m| m.as_slice().expect("standard layout"));
+    fill(&lab, ms, k * n_bins, k, norm, |p, emit| {
+        for (j, &v) in s[k * p..k * p + k].iter().enumerate() {
+            emit(j * n_bins + v.code())
+        }
+    })
+}
