@@ -1,7 +1,7 @@
 """Slow, obviously-correct oracles for chromaseg's region code (SRM, region graph, histograms).
 
 These functions are transcribed straight from the algorithm sheet
-(/work/shared/specs/algorithms.md, section A: Statistical Region Merging, A.1-A.6) and from the
+(../shared/specs/algorithms.md, section A: Statistical Region Merging, A.1-A.6) and from the
 test brief.  They are test oracles, **not** production code:
 
 * every algorithm is written as plain Python loops over pixels, with Python ints for counts and

@@ -166,6 +166,61 @@ impl Part {
     }
 }
 
+/// Add the sums and sums of squares of a run of pixels (`c` channels) to
+/// `sum` and `sq`. Integer samples are summed exactly in `u64` within the
+/// run (one-cycle adds instead of a chain of float adds); float samples in
+/// per-run `f64` accumulators.
+#[inline]
+fn run_sums<T: Sample>(px: &[T], c: usize, sum: &mut [f64], sq: &mut [f64]) {
+    if c == 3 {
+        run_sums_n::<T, 3>(px, sum, sq)
+    } else if c == 1 {
+        run_sums_n::<T, 1>(px, sum, sq)
+    } else {
+        for k in 0..c {
+            let (mut s, mut q) = (0.0f64, 0.0f64);
+            for p in px.chunks_exact(c) {
+                let x = p[k].to_f64();
+                s += x;
+                q += x * x;
+            }
+            sum[k] += s;
+            sq[k] += q;
+        }
+    }
+}
+
+#[inline(always)]
+fn run_sums_n<T: Sample, const C: usize>(px: &[T], sum: &mut [f64], sq: &mut [f64]) {
+    if T::INTEGER {
+        let (mut s, mut q) = ([0u64; C], [0u64; C]);
+        for p in px.chunks_exact(C) {
+            for k in 0..C {
+                let x = p[k].index() as u64;
+                s[k] += x;
+                q[k] += x * x;
+            }
+        }
+        for k in 0..C {
+            sum[k] += s[k] as f64;
+            sq[k] += q[k] as f64;
+        }
+    } else {
+        let (mut s, mut q) = ([0.0f64; C], [0.0f64; C]);
+        for p in px.chunks_exact(C) {
+            for k in 0..C {
+                let x = p[k].to_f64();
+                s[k] += x;
+                q[k] += x * x;
+            }
+        }
+        for k in 0..C {
+            sum[k] += s[k];
+            sq[k] += q[k];
+        }
+    }
+}
+
 /// Scan rows `rows` of the label image into a partial.
 fn scan<T: Sample>(lab: &Labels<'_>, values: Option<(&[T], usize)>, rows: std::ops::Range<usize>) -> Part {
     let (h, w) = (lab.h, lab.w);
@@ -235,15 +290,10 @@ fn scan<T: Sample>(lab: &Labels<'_>, values: Option<(&[T], usize)>, rows: std::o
             part.perimeter[li] += per;
             part.border[li] += bord;
             if let Some((v, c)) = values {
+                let px = &v[(r * w + c0) * c..(r * w + c1) * c];
                 let sum = &mut part.vsum[li * c..li * c + c];
                 let sq = &mut part.vsq[li * c..li * c + c];
-                for p in r * w + c0..r * w + c1 {
-                    for k in 0..c {
-                        let x = v[p * c + k].to_f64();
-                        sum[k] += x;
-                        sq[k] += x * x;
-                    }
-                }
+                run_sums(px, c, sum, sq);
             }
             c0 = c1;
         }

@@ -8,7 +8,7 @@
 
 use super::{labels_input, pixel_lists, SyncPtr};
 use crate::error::{fmt_shape, Error, Result};
-use crate::parallel::{for_each_index, PIXELS_PER_TASK};
+use crate::parallel::PIXELS_PER_TASK;
 use crate::sample::Sample;
 use ndarray::{Array2, ArrayView2, ArrayView3};
 
@@ -87,16 +87,16 @@ fn zeroed(len: usize) -> Result<Vec<f32>> {
         if ptr.is_null() {
             return Err(Error::Unsupported(format!(
                 "cannot allocate a histogram matrix of {len} float32 bins ({} MiB)",
-                len * 4 >> 20
+                (len * 4) >> 20
             )));
         }
         Ok(Vec::from_raw_parts(ptr, len, len))
     }
 }
 
-/// Fill the rows: `bins_of(p, emit)` calls `emit(bin)` for each bin pixel
-/// `p` contributes to (`per_pixel` of them).
-fn fill<F>(
+/// Fill the rows: `bins_of(p)` lists the bins pixel `p` contributes to
+/// (`per_pixel` of them).
+fn fill<F, I>(
     labels: &super::Labels<'_>,
     mask: Option<&[bool]>,
     n_bins: usize,
@@ -105,7 +105,8 @@ fn fill<F>(
     bins_of: F,
 ) -> Result<RegionHistograms>
 where
-    F: Fn(usize, &mut dyn FnMut(usize)) + Sync,
+    F: Fn(usize) -> I + Sync,
+    I: IntoIterator<Item = usize>,
 {
     let r = labels.n_regions;
     let lists = pixel_lists(labels, mask);
@@ -113,70 +114,123 @@ where
         .checked_mul(n_bins)
         .ok_or_else(|| Error::Unsupported(format!("{r} regions × {n_bins} bins overflow")))?;
     let mut out = zeroed(len)?;
-    // Tasks: consecutive regions with about PIXELS_PER_TASK pixels each.
-    let mut bounds = vec![0usize];
+    // Tasks: runs of consecutive small regions with about PIECE pixels in
+    // all, filled straight into their rows; and pieces of PIECE pixels of
+    // the large regions, counted into private integer histograms that are
+    // summed afterwards (integer counts: the order of the sums does not
+    // matter, so the result does not depend on the thread count).
+    const PIECE: usize = PIXELS_PER_TASK;
+    let piece = (PIECE / per_pixel.max(1)).max(1);
+    enum Task {
+        Small(usize, usize),
+        Piece(usize, usize, usize),
+    }
+    let mut tasks: Vec<Task> = Vec::new();
+    let mut start = 0usize;
     let mut acc = 0usize;
     for reg in 0..r {
-        acc += lists.offset[reg + 1] - lists.offset[reg];
-        if acc >= PIXELS_PER_TASK / per_pixel.max(1) {
-            bounds.push(reg + 1);
+        let (lo, hi) = (lists.offset[reg], lists.offset[reg + 1]);
+        if hi - lo > piece {
+            if start < reg {
+                tasks.push(Task::Small(start, reg));
+            }
+            let mut p = lo;
+            while p < hi {
+                tasks.push(Task::Piece(reg, p, (p + piece).min(hi)));
+                p += piece;
+            }
+            start = reg + 1;
+            acc = 0;
+            continue;
+        }
+        acc += hi - lo;
+        if acc >= piece {
+            tasks.push(Task::Small(start, reg + 1));
+            start = reg + 1;
             acc = 0;
         }
     }
-    if *bounds.last().expect("non-empty") != r {
-        bounds.push(r);
+    if start < r {
+        tasks.push(Task::Small(start, r));
     }
+    let scale_of = |reg: usize| -> f64 {
+        let total = ((lists.offset[reg + 1] - lists.offset[reg]) * per_pixel) as f64;
+        if norm.normalize {
+            1.0 / total
+        } else {
+            1.0
+        }
+    };
+    let finish = |count: f64, scale: f64| -> f32 {
+        let v = count * scale;
+        (if norm.sqrt { v.sqrt() } else { v }) as f32
+    };
     let op = SyncPtr(out.as_mut_ptr());
-    for_each_index(bounds.len() - 1, |t| {
-        let mut scratch: Vec<u32> = Vec::new();
-        for reg in bounds[t]..bounds[t + 1] {
-            let px = &lists.index[lists.offset[reg]..lists.offset[reg + 1]];
-            if px.is_empty() {
-                continue;
+    let partials: Vec<Option<(usize, Vec<u32>)>> =
+        crate::parallel::map_indices(tasks.len(), |t| match tasks[t] {
+            Task::Piece(reg, lo, hi) => {
+                // Two interleaved histograms halve the store-to-load chains of
+                // runs of equal bins (flat areas).
+                let mut h = vec![0u32; 2 * n_bins];
+                let (h0, h1) = h.split_at_mut(n_bins);
+                let px = &lists.index[lo..hi];
+                let mut pairs = px.chunks_exact(2);
+                for pp in &mut pairs {
+                    bins_of(pp[0] as usize).into_iter().for_each(|b| h0[b] += 1);
+                    bins_of(pp[1] as usize).into_iter().for_each(|b| h1[b] += 1);
+                }
+                for &p in pairs.remainder() {
+                    bins_of(p as usize).into_iter().for_each(|b| h0[b] += 1);
+                }
+                for (a, b) in h0.iter_mut().zip(h1.iter()) {
+                    *a += b;
+                }
+                h.truncate(n_bins);
+                Some((reg, h))
             }
-            // SAFETY: row `reg` belongs to this task alone (tasks cover
-            // disjoint region ranges) and lies inside the r × n_bins buffer.
-            let row = unsafe { std::slice::from_raw_parts_mut(op.get().add(reg * n_bins), n_bins) };
-            let total = (px.len() * per_pixel) as f64;
-            let scale = if norm.normalize { 1.0 / total } else { 1.0 };
-            let finish = |count: f64| -> f32 {
-                let v = count * scale;
-                (if norm.sqrt { v.sqrt() } else { v }) as f32
-            };
-            if px.len() * per_pixel < (1 << 24) {
-                // Counts stay exact in f32 below 2^24. They are kept
-                // negative until finished, so the second walk converts each
-                // touched bin exactly once.
-                for &p in px {
-                    bins_of(p as usize, &mut |b| row[b] -= 1.0);
-                }
-                if norm.normalize || norm.sqrt {
+            Task::Small(r0, r1) => {
+                for reg in r0..r1 {
+                    let px = &lists.index[lists.offset[reg]..lists.offset[reg + 1]];
+                    if px.is_empty() {
+                        continue;
+                    }
+                    // SAFETY: row `reg` belongs to this task alone (tasks cover
+                    // disjoint regions) and lies inside the r × n_bins buffer.
+                    let row = unsafe { std::slice::from_raw_parts_mut(op.get().add(reg * n_bins), n_bins) };
+                    let scale = scale_of(reg);
+                    // Counts (below 2^24 here, exact in f32) are kept negative
+                    // until finished, so the second walk converts each touched
+                    // bin exactly once.
                     for &p in px {
-                        bins_of(p as usize, &mut |b| {
+                        bins_of(p as usize).into_iter().for_each(|b| row[b] -= 1.0);
+                    }
+                    for &p in px {
+                        for b in bins_of(p as usize) {
                             if row[b] < 0.0 {
-                                row[b] = finish(-(row[b] as f64));
+                                row[b] = finish(-(row[b] as f64), scale);
                             }
-                        });
-                    }
-                } else {
-                    for &p in px {
-                        bins_of(p as usize, &mut |b| row[b] = row[b].abs());
+                        }
                     }
                 }
-            } else {
-                scratch.clear();
-                scratch.resize(n_bins, 0);
-                for &p in px {
-                    bins_of(p as usize, &mut |b| scratch[b] += 1);
-                }
-                for (o, &c) in row.iter_mut().zip(&scratch) {
-                    if c > 0 {
-                        *o = finish(c as f64);
-                    }
-                }
+                None
+            }
+        });
+    // Sum the pieces of each large region (they come in region order).
+    let mut it = partials.into_iter().flatten().peekable();
+    while let Some((reg, mut h)) = it.next() {
+        while let Some((_, more)) = it.next_if(|(r2, _)| *r2 == reg) {
+            for (a, b) in h.iter_mut().zip(&more) {
+                *a += b;
             }
         }
-    });
+        let scale = scale_of(reg);
+        let row = &mut out[reg * n_bins..(reg + 1) * n_bins];
+        for (o, &c) in row.iter_mut().zip(&h) {
+            if c > 0 {
+                *o = finish(c as f64, scale);
+            }
+        }
+    }
     let counts = (0..r)
         .map(|reg| (lists.offset[reg + 1] - lists.offset[reg]) as u64)
         .collect();
@@ -281,16 +335,16 @@ pub fn color_histograms<T: Sample>(
         }
     };
     match c {
-        3 => fill(&lab, ms, n_bins, 1, norm, |p, emit| {
+        3 => fill(&lab, ms, n_bins, 1, norm, |p| {
             let q = &s[3 * p..3 * p + 3];
-            emit((bin(q[0]) * levels + bin(q[1])) * levels + bin(q[2]))
+            [(bin(q[0]) * levels + bin(q[1])) * levels + bin(q[2])]
         }),
-        _ => fill(&lab, ms, n_bins, 1, norm, |p, emit| {
+        _ => fill(&lab, ms, n_bins, 1, norm, |p| {
             let mut b = 0;
             for &v in &s[c * p..c * p + c] {
                 b = b * levels + bin(v);
             }
-            emit(b)
+            [b]
         }),
     }
 }
@@ -353,9 +407,10 @@ pub fn code_histograms<C: Code>(
     }
     let m = mask_slice(mask.as_ref(), lab.h, lab.w)?;
     let ms = m.as_ref().map(|m| m.as_slice().expect("standard layout"));
-    fill(&lab, ms, k * n_bins, k, norm, |p, emit| {
-        for (j, &v) in s[k * p..k * p + k].iter().enumerate() {
-            emit(j * n_bins + v.code())
-        }
+    fill(&lab, ms, k * n_bins, k, norm, |p| {
+        s[k * p..k * p + k]
+            .iter()
+            .enumerate()
+            .map(move |(j, &v)| j * n_bins + v.code())
     })
 }

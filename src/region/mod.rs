@@ -156,11 +156,29 @@ pub fn quantize<T: Sample>(image: ArrayView3<'_, T>, lo: f64, hi: f64, levels: u
     Ok(Array3::from_shape_vec(image.raw_dim(), out).expect("same number of samples"))
 }
 
+thread_local! {
+    static INDEX_BUFFER: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Pixels of each region, valid pixels only, in raster order within a
 /// region: `index[offset[r]..offset[r + 1]]` lists region `r`'s pixels.
 pub(crate) struct PixelLists {
     pub(crate) offset: Vec<usize>,
     pub(crate) index: Vec<u32>,
+}
+
+impl Drop for PixelLists {
+    /// Hand the index buffer back to the thread for the next call.
+    fn drop(&mut self) {
+        let index = std::mem::take(&mut self.index);
+        INDEX_BUFFER.with(|b| {
+            if let Ok(mut b) = b.try_borrow_mut() {
+                if b.capacity() < index.capacity() {
+                    *b = index;
+                }
+            }
+        });
+    }
 }
 
 /// Group the (valid) pixels by label with a parallel stable counting sort.
@@ -178,14 +196,43 @@ pub(crate) fn pixel_lists(labels: &Labels<'_>, mask: Option<&[bool]>) -> PixelLi
         .max(1);
     let len = n.div_ceil(chunks);
     let chunks = n.div_ceil(len);
-    let valid = |p: usize| mask.is_none_or(|m| m[p]);
+    // Labels come in runs: count and scatter run by run (a per-pixel
+    // increment of the same counter is a chain of store-to-load waits).
+    let runs = |lo: usize, hi: usize, f: &mut dyn FnMut(usize, usize, u32)| {
+        let mut p = lo;
+        while p < hi {
+            let l = lab[p];
+            let mut q = p + 1;
+            while q < hi && lab[q] == l {
+                q += 1;
+            }
+            match mask {
+                None => f(p, q, l),
+                Some(m) => {
+                    let mut a = p;
+                    while a < q {
+                        while a < q && !m[a] {
+                            a += 1;
+                        }
+                        let mut b = a;
+                        while b < q && m[b] {
+                            b += 1;
+                        }
+                        if a < b {
+                            f(a, b, l);
+                        }
+                        a = b;
+                    }
+                }
+            }
+            p = q;
+        }
+    };
     let counts: Vec<Vec<u32>> = map_indices(chunks, |k| {
         let mut c = vec![0u32; r];
-        for p in k * len..((k + 1) * len).min(n) {
-            if valid(p) {
-                c[lab[p] as usize] += 1;
-            }
-        }
+        runs(k * len, ((k + 1) * len).min(n), &mut |a, b, l| {
+            c[l as usize] += (b - a) as u32
+        });
         c
     });
     let mut offset = vec![0usize; r + 1];
@@ -200,19 +247,23 @@ pub(crate) fn pixel_lists(labels: &Labels<'_>, mask: Option<&[bool]>) -> PixelLi
     }
     offset[r] = acc;
     drop(counts);
-    let mut index: Vec<u32> = Vec::with_capacity(acc);
+    // A buffer kept by the calling thread: fresh pages cost ~1.4 µs each
+    // to fault in on the virtual machines measured (0.4 ms at 640×480).
+    let mut index: Vec<u32> = INDEX_BUFFER.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    index.clear();
+    index.reserve(acc);
     let ip = SyncPtr(index.as_mut_ptr());
     crate::parallel::for_each_index(chunks, |k| {
         let mut next = starts[k].clone();
-        for p in k * len..((k + 1) * len).min(n) {
-            if valid(p) {
-                let slot = &mut next[lab[p] as usize];
+        runs(k * len, ((k + 1) * len).min(n), &mut |a, b, l| {
+            let slot = &mut next[l as usize];
+            for (j, p) in (a..b).enumerate() {
                 // SAFETY: chunk k owns the slots starts[k][reg]..+counts[k][reg]
                 // of every region, all below acc = capacity.
-                unsafe { ip.get().add(*slot as usize).write(p as u32) };
-                *slot += 1;
+                unsafe { ip.get().add(*slot as usize + j).write(p as u32) };
             }
-        }
+            *slot += (b - a) as u32;
+        });
     });
     // SAFETY: every slot below acc was written exactly once.
     unsafe { index.set_len(acc) };

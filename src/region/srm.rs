@@ -160,6 +160,12 @@ pub fn srm<T: Sample>(image: ArrayView3<'_, T>, params: &SrmParams) -> Result<Se
     }
     check_params(params)?;
     check_labels_fit(h * w)?;
+    if h * w >= ROOT as usize {
+        return Err(Error::LabelOverflow(format!(
+            "srm handles images below 2^31 pixels, got {}",
+            h * w
+        )));
+    }
     let img = image.as_standard_layout();
     let data = img.as_slice().expect("standard layout");
     if let Some(index) = crate::parallel::position_first(data, |v| v.index() >= params.levels as usize) {
@@ -244,94 +250,253 @@ impl Bound {
     }
 }
 
-/// Union–find over pixels with per-root statistics. The root of a set is
-/// always its smallest pixel index (as in Fiji), so `parent[p] ≤ p`.
-struct Regions<const N: usize> {
+/// A channel-sum accumulator: `u32` when every sum fits (8-bit levels on
+/// images below 16.8 Mpixel), else `f64` (exact below 2⁵³).
+trait Acc: Copy + Default + Send + Sync + 'static {
+    fn from_level(v: usize) -> Self;
+    fn add(self, o: Self) -> Self;
+    fn get(self) -> f64;
+}
+impl Acc for u32 {
+    #[inline(always)]
+    fn from_level(v: usize) -> Self {
+        v as u32
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        self + o
+    }
+    #[inline(always)]
+    fn get(self) -> f64 {
+        self as f64
+    }
+}
+impl Acc for f64 {
+    #[inline(always)]
+    fn from_level(v: usize) -> Self {
+        v as f64
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        self + o
+    }
+    #[inline(always)]
+    fn get(self) -> f64 {
+        self
+    }
+}
+
+/// The statistics of a region of two or more pixels.
+#[derive(Clone, Copy)]
+#[repr(C)]
+struct Rec<S, const N: usize> {
+    /// `b²` for the current size.
+    b2: f64,
+    size: u32,
+    sums: [S; N],
+}
+
+/// Buffers kept by each calling thread between calls: on the virtual
+/// machines measured, first-touch page faults cost ~1.4 µs per 4 KiB page,
+/// which made fresh buffers (≈ 24 bytes per pixel) cost as much as the
+/// merge scan itself. Reused, they are already mapped.
+#[derive(Default)]
+struct Workspace {
+    pairs: Vec<u32>,
     parent: Vec<u32>,
-    size: Vec<u32>,
-    /// Per root: channel sums (exact: integer samples, fewer than 2⁵³).
-    sums: Vec<[f64; N]>,
-    /// Per root: `b²` for its current size.
-    b2: Vec<f64>,
+    /// Records, as 8-byte words (every `Rec` is 8-byte aligned POD).
+    recs: Vec<u64>,
+}
+
+thread_local! {
+    static WORKSPACE: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::default());
+}
+
+/// `b²` of the small sizes, looked up instead of a logarithm per merge.
+const B2_TABLE: usize = 4096;
+
+/// Marks a root in `parent`: the low bits hold its record, or [`SINGLE`].
+const ROOT: u32 = 1 << 31;
+/// The record field of a one-pixel region (its statistics are its pixel).
+const SINGLE: u32 = ROOT - 1;
+
+/// Union–find over pixels. `parent[p]` is the parent pixel (always `< p`:
+/// the root of a set is its smallest pixel, as in Fiji), or, at a root,
+/// [`ROOT`] | the index of the region's record. One-pixel regions have no
+/// record: their statistics are read from the image. The merge scan thus
+/// works on `parent` (4 bytes per pixel), the image and the records of the
+/// regions merged so far, instead of tens of bytes per pixel, which had
+/// made every sparse sweep of a key bucket miss the cache.
+struct Regions<'w, 'd, T, S, const N: usize> {
+    parent: &'w mut [u32],
+    recs: &'w mut [Rec<S, N>],
+    n_recs: usize,
+    data: &'d [T],
+    c: usize,
+    b1: f64,
+    table: Vec<f64>,
     bound: Bound,
     strict: bool,
 }
 
-impl<const N: usize> Regions<N> {
-    fn new<T: Sample>(data: &[T], n: usize, c: usize, bound: Bound, strict: bool) -> Self {
-        let mut parent: Vec<u32> = Vec::with_capacity(n);
-        let mut sums: Vec<[f64; N]> = vec![[0.0; N]; n];
-        let chunk = crate::parallel::PIXELS_PER_TASK;
-        // SAFETY of the writes below: each task writes only its own range.
-        let sp = SyncPtr(sums.as_mut_ptr());
-        // The sequential fill of `parent` is cheaper than a parallel one.
-        parent.extend(0..n as u32);
-        for_each_index(n.div_ceil(chunk), |t| {
-            let lo = t * chunk;
-            let hi = (lo + chunk).min(n);
-            for p in lo..hi {
-                let mut s = [0.0; N];
-                for k in 0..c {
-                    s[k] = data[p * c + k].to_f64();
-                }
-                // SAFETY: p < n and ranges of different tasks are disjoint.
-                unsafe { sp.get().add(p).write(s) };
-            }
-        });
-        let b1 = bound.b2(1);
+impl<'w, 'd, T: Sample, S: Acc, const N: usize> Regions<'w, 'd, T, S, N> {
+    fn new(data: &'d [T], c: usize, ws: &'w mut Workspace, bound: Bound, strict: bool) -> Self {
+        let n = data.len() / c;
+        const { assert!(std::mem::align_of::<Rec<u32, 1>>() == 8) };
+        // At most n / 2 records are ever created (each joins two one-pixel
+        // regions), plus one for n = 1.
+        let n_recs = n / 2 + 1;
+        let words = n_recs * std::mem::size_of::<Rec<S, N>>() / 8;
+        ws.recs.clear();
+        ws.recs.reserve(words);
+        // SAFETY: the buffer holds capacity for n_recs·size_of::<Rec>()
+        // bytes, 8-byte aligned (Rec contains an f64, so its alignment is 8
+        // and its size a multiple of 8). Records are written before being
+        // read (`n_recs` counts the written ones).
+        let recs: &mut [Rec<S, N>] =
+            unsafe { std::slice::from_raw_parts_mut(ws.recs.as_mut_ptr() as *mut Rec<S, N>, n_recs) };
+        ws.parent.clear();
+        ws.parent.resize(n, ROOT | SINGLE);
+        let table: Vec<f64> = (0..=B2_TABLE.min(n) as u32)
+            .map(|s| if s == 0 { 0.0 } else { bound.b2(s) })
+            .collect();
         Regions {
-            parent,
-            size: vec![1; n],
-            sums,
-            b2: vec![b1; n],
+            parent: &mut ws.parent,
+            recs,
+            n_recs: 0,
+            data,
+            c,
+            b1: bound.b2(1),
+            table,
             bound,
             strict,
         }
     }
 
-    #[inline]
+    /// Channel count (a constant for the exact instantiations).
+    #[inline(always)]
+    fn channels(&self) -> usize {
+        if N <= 4 {
+            N
+        } else {
+            self.c
+        }
+    }
+
+    #[inline(always)]
     fn find(&mut self, mut x: u32) -> u32 {
         // Path halving.
         loop {
             let p = self.parent[x as usize];
-            if p == x {
+            if p & ROOT != 0 {
                 return x;
             }
             let gp = self.parent[p as usize];
+            if gp & ROOT != 0 {
+                return p;
+            }
             self.parent[x as usize] = gp;
             x = gp;
         }
     }
 
-    #[inline]
+    /// Size of the region rooted at `r`.
+    #[inline(always)]
+    fn size(&self, r: u32) -> usize {
+        match self.parent[r as usize] & !ROOT {
+            SINGLE => 1,
+            i => self.recs[i as usize].size as usize,
+        }
+    }
+
+    /// `(b², size, sums)` of the region rooted at `r`.
+    #[inline(always)]
+    fn stats(&self, r: u32) -> (f64, u32, [S; N]) {
+        match self.parent[r as usize] & !ROOT {
+            SINGLE => {
+                let c = self.channels();
+                let mut s = [S::default(); N];
+                for k in 0..c {
+                    s[k] = S::from_level(self.data[r as usize * c + k].index());
+                }
+                (self.b1, 1, s)
+            }
+            i => {
+                let rec = &self.recs[i as usize];
+                (rec.b2, rec.size, rec.sums)
+            }
+        }
+    }
+
+    #[inline(always)]
     fn predicate(&self, a: u32, b: u32) -> bool {
-        let (a, b) = (a as usize, b as usize);
-        let bound = self.b2[a] + self.b2[b];
-        let (na, nb) = (self.size[a] as f64, self.size[b] as f64);
-        let (sa, sb) = (&self.sums[a], &self.sums[b]);
+        let (ba, na, sa) = self.stats(a);
+        let (bb, nb, sb) = self.stats(b);
+        let bound = ba + bb;
+        let (ia, ib) = (1.0 / na as f64, 1.0 / nb as f64);
         let mut ok = true;
         for k in 0..N {
-            let d = sa[k] / na - sb[k] / nb;
+            let d = sa[k].get() * ia - sb[k].get() * ib;
             let d2 = d * d;
             ok &= if self.strict { d2 < bound } else { d2 <= bound };
         }
         ok
     }
 
+    /// The record of the region rooted at `r`, created for a one-pixel one.
+    #[inline(always)]
+    fn record(&mut self, r: u32) -> u32 {
+        match self.parent[r as usize] & !ROOT {
+            SINGLE => {
+                let c = self.channels();
+                let mut sums = [S::default(); N];
+                for k in 0..c {
+                    sums[k] = S::from_level(self.data[r as usize * c + k].index());
+                }
+                let i = self.n_recs;
+                self.recs[i] = Rec {
+                    b2: self.b1,
+                    size: 1,
+                    sums,
+                };
+                self.n_recs += 1;
+                i as u32
+            }
+            i => i,
+        }
+    }
+
     /// Merge two distinct roots; the smaller index stays the root.
-    #[inline]
+    #[inline(always)]
     fn unite(&mut self, a: u32, b: u32) {
         let (r, o) = if a < b { (a, b) } else { (b, a) };
-        let (r, o) = (r as usize, o as usize);
-        self.parent[o] = r as u32;
-        let size = self.size[r] + self.size[o];
-        self.size[r] = size;
-        let so = self.sums[o];
-        let sr = &mut self.sums[r];
+        // The surviving record: the root's if it has one, else the other's
+        // (so that merging two single pixels creates one record, not two).
+        let (keep, gone) = match (self.parent[r as usize] & !ROOT, self.parent[o as usize] & !ROOT) {
+            (SINGLE, SINGLE) => (self.record(r), None),
+            (SINGLE, j) => (j, Some(r)),
+            (i, _) => (i, Some(o)),
+        };
+        let (_, size, sums) = self.stats(gone.unwrap_or(o));
+        let size = self.recs[keep as usize].size + size;
+        let b2 = match self.table.get(size as usize) {
+            Some(&v) => v,
+            None => self.bound.b2(size),
+        };
+        let rec = &mut self.recs[keep as usize];
+        rec.size = size;
+        rec.b2 = b2;
         for k in 0..N {
-            sr[k] += so[k];
+            rec.sums[k] = rec.sums[k].add(sums[k]);
         }
-        self.b2[r] = self.bound.b2(size);
+        self.parent[o as usize] = r;
+        self.parent[r as usize] = ROOT | keep;
+    }
+
+    /// `(size, sums)` of the region rooted at `r`.
+    fn totals(&self, r: u32) -> (f64, [S; N]) {
+        let (_, size, s) = self.stats(r);
+        (size as f64, s)
     }
 }
 
@@ -341,16 +506,45 @@ impl<const N: usize> Regions<N> {
 /// by consecutive segments; each segment counts its keys, the global offsets
 /// are prefix sums in (key, segment) order, and each segment scatters into its
 /// own reserved slots, so the result equals a sequential stable sort.
-fn sorted_pairs<T: Sample>(data: &[T], h: usize, w: usize, c: usize, p: &SrmParams) -> Vec<u32> {
+fn sorted_pairs<T: Sample, const N: usize>(
+    data: &[T],
+    h: usize,
+    w: usize,
+    c: usize,
+    p: &SrmParams,
+    out: &mut Vec<u32>,
+) {
+    if c == N {
+        let key = |a: usize, b: usize| -> usize {
+            let (pa, pb) = (&data[a * N..a * N + N], &data[b * N..b * N + N]);
+            let mut m = 0usize;
+            for k in 0..N {
+                m = m.max(pa[k].index().abs_diff(pb[k].index()));
+            }
+            m
+        };
+        sort_by_key(key, h, w, p, out)
+    } else {
+        let key = |a: usize, b: usize| -> usize {
+            let (pa, pb) = (&data[a * c..a * c + c], &data[b * c..b * c + c]);
+            let mut m = 0usize;
+            for k in 0..c {
+                m = m.max(pa[k].index().abs_diff(pb[k].index()));
+            }
+            m
+        };
+        sort_by_key(key, h, w, p, out)
+    }
+}
+
+fn sort_by_key<K: Fn(usize, usize) -> usize + Sync>(
+    key: K,
+    h: usize,
+    w: usize,
+    p: &SrmParams,
+    out: &mut Vec<u32>,
+) {
     let g = p.levels as usize;
-    let key = |a: usize, b: usize| -> usize {
-        let (pa, pb) = (&data[a * c..a * c + c], &data[b * c..b * c + c]);
-        let mut m = 0usize;
-        for k in 0..c {
-            m = m.max(pa[k].index().abs_diff(pb[k].index()));
-        }
-        m
-    };
     // A segment enumerates pairs in tie order: `(row range, column range,
     // right?, down?)` visited row by row, each pixel's right pair first.
     #[derive(Clone, Copy)]
@@ -386,7 +580,14 @@ fn sorted_pairs<T: Sample>(data: &[T], h: usize, w: usize, c: usize, p: &SrmPara
             push_rows(h - 1, h, (0, w - 1), true, false, &mut segs);
         }
     }
-    let visit = |s: &Seg, f: &mut dyn FnMut(u32, usize)| {
+    #[inline(always)]
+    fn visit<K: Fn(usize, usize) -> usize>(
+        s: &Seg,
+        w: usize,
+        h: usize,
+        key: &K,
+        mut f: impl FnMut(u32, usize),
+    ) {
         for r in s.rows.0..s.rows.1 {
             for col in s.cols.0..s.cols.1 {
                 let i = r * w + col;
@@ -398,10 +599,10 @@ fn sorted_pairs<T: Sample>(data: &[T], h: usize, w: usize, c: usize, p: &SrmPara
                 }
             }
         }
-    };
+    }
     let counts: Vec<Vec<u32>> = map_indices(segs.len(), |k| {
         let mut cnt = vec![0u32; g];
-        visit(&segs[k], &mut |_, key| cnt[key] += 1);
+        visit(&segs[k], w, h, &key, |_, k| cnt[k] += 1);
         cnt
     });
     let n_pairs = 2 * w * h - w - h;
@@ -415,11 +616,12 @@ fn sorted_pairs<T: Sample>(data: &[T], h: usize, w: usize, c: usize, p: &SrmPara
         }
     }
     debug_assert_eq!(acc as usize, n_pairs);
-    let mut out: Vec<u32> = Vec::with_capacity(n_pairs);
+    out.clear();
+    out.reserve(n_pairs);
     let op = SyncPtr(out.as_mut_ptr());
     for_each_index(segs.len(), |k| {
         let mut off = offsets[k].clone();
-        visit(&segs[k], &mut |id, key| {
+        visit(&segs[k], w, h, &key, |id, key| {
             // SAFETY: the slots [offsets[k][key], offsets[k][key] + counts[k][key])
             // belong to segment k alone and lie below n_pairs = capacity.
             unsafe { op.get().add(off[key] as usize).write(id) };
@@ -428,13 +630,32 @@ fn sorted_pairs<T: Sample>(data: &[T], h: usize, w: usize, c: usize, p: &SrmPara
     });
     // SAFETY: every slot below n_pairs was written exactly once above.
     unsafe { out.set_len(n_pairs) };
-    out
 }
 
 fn run<T: Sample, const N: usize>(data: &[T], h: usize, w: usize, c: usize, p: &SrmParams) -> Segmentation {
+    let fits_u32 = (p.levels as u64 - 1) * (h * w) as u64 <= u32::MAX as u64;
+    WORKSPACE.with(|ws| {
+        let mut ws = ws.borrow_mut();
+        if fits_u32 {
+            run_with::<T, u32, N>(data, h, w, c, p, &mut ws)
+        } else {
+            run_with::<T, f64, N>(data, h, w, c, p, &mut ws)
+        }
+    })
+}
+
+fn run_with<T: Sample, S: Acc, const N: usize>(
+    data: &[T],
+    h: usize,
+    w: usize,
+    c: usize,
+    p: &SrmParams,
+    ws: &mut Workspace,
+) -> Segmentation {
     let n = h * w;
-    let pairs = sorted_pairs(data, h, w, c, p);
-    let mut reg: Regions<N> = Regions::new(data, n, c, Bound::new(p, n), p.strict);
+    let mut pairs = std::mem::take(&mut ws.pairs);
+    sorted_pairs::<T, N>(data, h, w, c, p, &mut pairs);
+    let mut reg: Regions<T, S, N> = Regions::new(data, c, ws, Bound::new(p, n), p.strict);
     let other = |id: u32| -> (u32, u32) {
         let i = id >> 1;
         (i, if id & 1 == 0 { i + 1 } else { i + w as u32 })
@@ -447,7 +668,7 @@ fn run<T: Sample, const N: usize>(data: &[T], h: usize, w: usize, c: usize, p: &
         }
     }
     if p.min_size > 1 {
-        let small = |reg: &Regions<N>, r: u32| (reg.size[r as usize] as usize) < p.min_size;
+        let small = |reg: &Regions<T, S, N>, r: u32| reg.size(r) < p.min_size;
         match p.small_regions {
             SmallRegions::Nielsen => {
                 for r in 0..h {
@@ -471,27 +692,27 @@ fn run<T: Sample, const N: usize>(data: &[T], h: usize, w: usize, c: usize, p: &
             }
         }
     }
-    drop(pairs);
     // Raster-order labels in one forward pass: parent[p] ≤ p, and a root is
     // the first pixel of its region, so lab[parent[p]] is already final.
-    let mut lab: Vec<u32> = reg.parent;
+    let mut lab: Vec<u32> = Vec::with_capacity(n);
     let mut roots: Vec<u32> = Vec::new();
-    for i in 0..n {
-        let par = lab[i] as usize;
-        if par == i {
-            lab[i] = roots.len() as u32;
+    for (i, &par) in reg.parent.iter().enumerate() {
+        let l = if par & ROOT != 0 {
             roots.push(i as u32);
+            roots.len() as u32 - 1
         } else {
-            lab[i] = lab[par];
-        }
+            lab[par as usize]
+        };
+        lab.push(l);
     }
     let mut means = Array2::<f64>::zeros((roots.len(), c));
     for (k, &r) in roots.iter().enumerate() {
-        let s = reg.size[r as usize] as f64;
+        let (size, sums) = reg.totals(r);
         for ch in 0..c {
-            means[[k, ch]] = reg.sums[r as usize][ch] / s;
+            means[[k, ch]] = sums[ch].get() / size;
         }
     }
+    ws.pairs = pairs;
     Segmentation {
         labels: Array2::from_shape_vec((h, w), lab).expect("n = h·w labels"),
         means,
