@@ -109,7 +109,8 @@ fn bench_graph_and_histograms(c: &mut Criterion) {
         let img = scene(h, w);
         let seg = srm(img.view(), &SrmParams::default()).unwrap();
         let labels = seg.labels;
-        let size = format!("{w}x{h}/{}regions", seg.means.nrows());
+        let size = format!("{w}x{h}");
+        eprintln!("regions bench {size}: {} SRM regions", seg.means.nrows());
         let codes = img.mapv(|v| v / 4);
         let mut g = group(c, "region_graph");
         g.throughput(Throughput::Elements((w * h) as u64));

@@ -53,6 +53,13 @@ pub fn with_pool<R>(pool: Arc<ThreadPool>, f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// Number of threads the kernels of this thread spread over (the pool set
+/// by [`with_pool`], else rayon's global pool).
+pub fn current_threads() -> usize {
+    POOL.with(|p| p.borrow().as_ref().map(|p| p.current_num_threads()))
+        .unwrap_or_else(rayon::current_num_threads)
+}
+
 /// Call `f(i)` for every `i in 0..n`, in parallel: the calling thread and
 /// `threads − 1` helpers on the pool claim indices from a shared counter, so
 /// a pool of `n` threads runs `n`-wide. Each index is claimed exactly once;

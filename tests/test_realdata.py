@@ -51,3 +51,35 @@ def test_instrument_frames_purity(shared_data: Path) -> None:
         np.testing.assert_allclose(p, ref, atol=1e-6)
         high = color.high_intensity_mask(img)
         np.testing.assert_array_equal(high, img.astype(np.int64).sum(axis=2) > 3 * 0.9 * 255)
+
+
+def test_srm_grey_matches_dpm_srm_on_real_frames(shared_data: Path) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from test_regions import assert_matches_dpm
+
+    frames = _first(shared_data / "instrument" / "endovis15_rigid" / "images", 2)
+    frames += _first(shared_data / "sky" / "fisheye_gnss" / "images", 1)
+    for path in frames:
+        grey = imread(path, mode="gray")
+        for q in (25.0, 100.0):
+            seg = assert_matches_dpm(grey, q)
+            assert 1 < seg.n_regions < grey.size
+
+
+def test_srm_rgb_real_crop_matches_slow_transcription(shared_data: Path) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import reference_regions as ref
+
+    from chromaseg import regions
+
+    img = imread(_first(shared_data / "sky" / "fisheye_gnss" / "images", 1)[0])
+    crop = np.ascontiguousarray(img[400:456, 430:490])
+    nielsen = {**regions.NIELSEN, "min_size": crop.shape[0] * crop.shape[1] // 1000}
+    for kw, ref_kw in (({}, {}), (regions.NIELSEN, nielsen)):
+        ref_kw = {("small_pass" if k == "small_regions" else k): v for k, v in ref_kw.items()}
+        got = regions.srm(crop, 32, **kw)
+        np.testing.assert_array_equal(got.labels, ref.srm_slow(crop, 32, **ref_kw))

@@ -606,3 +606,49 @@ def test_histograms_bad_input() -> None:
         cr.code_histograms(labels, np.zeros((2, 3)), 5)
     with pytest.raises(InvalidInputError, match="n_regions"):
         cr.color_histograms(np.array([[0, 3]]), np.zeros((1, 2, 3), np.uint8), n_regions=2)
+
+
+def test_histograms_sparse_path_with_large_and_many_regions(rng: np.random.Generator) -> None:
+    # Above 2^22 bins in all the kernel groups pixels by region instead of
+    # counting densely; a region above the per-task piece size is split.
+    img = rng.integers(0, 256, (300, 300, 3)).astype(np.uint8)
+    labels = np.zeros((300, 300), np.int64)
+    labels[:, 150:] = np.arange(300 * 150).reshape(300, 150) // 40 + 1
+    mask = rng.random((300, 300)) > 0.1
+    got, counts = cr.color_histograms(labels, img, 16, mask=mask, sqrt=True, return_counts=True)
+    assert got.shape[0] * got.shape[1] > 2**22
+    q = (img // 16).astype(np.int64)
+    joint = (q[..., 0] * 16 + q[..., 1]) * 16 + q[..., 2]
+    want = np.bincount((labels * 4096 + joint)[mask], minlength=got.size).reshape(got.shape)
+    np.testing.assert_array_equal(counts, want.sum(axis=1))
+    np.testing.assert_allclose(got, np.sqrt(want / want.sum(axis=1, keepdims=True)), rtol=1e-6)
+    labels[:, 150:] = np.arange(300 * 150).reshape(300, 150) // 8 + 1
+    got = cr.code_histograms(labels, img, 256, mask=mask, normalize=False)
+    assert got.shape[0] * got.shape[1] > 2**22
+    for k in range(3):
+        want = np.bincount((labels * 256 + img[..., k])[mask], minlength=got.shape[0] * 256)
+        np.testing.assert_array_equal(got[:, k * 256 : (k + 1) * 256], want.reshape(-1, 256))
+
+
+def test_srm_strict_comparison_at_equality() -> None:
+    # Two pixels 0 and 1 with g = 2 levels: d^2 = 1. Choose `factor` so that
+    # the bound, computed in the kernel's order, is exactly 1.0.
+    import math
+
+    n, g, q = 2, 2.0, 1.0
+    log_delta = math.log(6.0 * n * n)
+
+    def bound(factor: float) -> float:
+        b2 = factor * g * g / (2.0 * q) / 1.0 * (1.0 * math.log(2.0) + log_delta)
+        return b2 + b2
+
+    factor = 1.0 / bound(1.0)
+    for _ in range(64):
+        if bound(factor) == 1.0:
+            break
+        factor = math.nextafter(factor, math.inf if bound(factor) < 1.0 else 0.0)
+    assert bound(factor) == 1.0
+    img = np.array([[0, 1]], np.uint8)
+    assert cr.srm(img, q, levels=2, factor=factor).n_regions == 1  # 1 <= 1
+    assert cr.srm(img, q, levels=2, factor=factor, strict=True).n_regions == 2  # not 1 < 1
+    assert cr.srm(img, q, levels=2, factor=math.nextafter(factor, 0.0)).n_regions == 2

@@ -1,6 +1,7 @@
 # Type stubs for the native module chromaseg._core (src/python/).
 # Checked against the compiled module by `python -m mypy.stubtest chromaseg._core`.
-# The public, documented API is in chromaseg.color and chromaseg.io; these
+# The public, documented API is in chromaseg.color, chromaseg.io and
+# chromaseg.regions; these
 # functions expect arrays already validated and made C-contiguous there.
 
 import os
@@ -18,6 +19,13 @@ __all__ = [
     "invariant",
     "exponential_transform",
     "invariant_names",
+    "srm",
+    "quantize",
+    "region_graph",
+    "merge_labels",
+    "merge_similar",
+    "color_histograms",
+    "code_histograms",
     "imread",
     "imwrite_png",
     "set_num_threads",
@@ -59,3 +67,48 @@ def set_num_threads(n: int) -> None: ...
 def get_num_threads() -> int: ...
 def _after_fork_child() -> None: ...
 def _debug_panic(in_worker: bool = False) -> None: ...
+def srm(
+    image: npt.NDArray[np.generic],
+    q: float,
+    levels: int,
+    log_delta: str,
+    factor: float,
+    strict: bool,
+    tie_order: str,
+    min_size: int,
+    small_regions: str,
+) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.float64]]: ...
+def quantize(image: npt.NDArray[np.generic], low: float, high: float, levels: int) -> npt.NDArray[np.uint16]: ...
+def region_graph(
+    labels: npt.NDArray[np.uint32], image: npt.NDArray[np.generic] | None = None, n_regions: int | None = None
+) -> dict[str, npt.NDArray[np.generic]]: ...
+def merge_labels(
+    labels: npt.NDArray[np.uint32], pairs: npt.NDArray[np.uint32], n_regions: int | None = None
+) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint32]]: ...
+def merge_similar(
+    labels: npt.NDArray[np.uint32],
+    area: npt.NDArray[np.uint64],
+    mean: npt.NDArray[np.float64],
+    edges: npt.NDArray[np.uint32],
+    threshold: float,
+    min_area: int,
+    criterion: str,
+) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint32]]: ...
+def color_histograms(
+    labels: npt.NDArray[np.uint32],
+    image: npt.NDArray[np.generic],
+    levels: int,
+    mask: npt.NDArray[np.bool_] | None,
+    n_regions: int | None,
+    normalize: bool,
+    sqrt: bool,
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint64]]: ...
+def code_histograms(
+    labels: npt.NDArray[np.uint32],
+    codes: npt.NDArray[np.generic],
+    n_bins: int,
+    mask: npt.NDArray[np.bool_] | None,
+    n_regions: int | None,
+    normalize: bool,
+    sqrt: bool,
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint64]]: ...

@@ -412,7 +412,8 @@ class RegionGraph:
         w = as_array(which, "which")
         if w.dtype != np.bool_ or w.shape != (self.n_edges,):
             raise InvalidInputError(f"which: expected a boolean array of shape ({self.n_edges},), got {_describe(w)}")
-        return merge_regions(self.labels, self.edges[w], n_regions=self.n_regions)
+        new, _ = _core.merge_labels(self.labels, np.ascontiguousarray(self.edges[w]), self.n_regions)
+        return new
 
     def merge_similar(
         self,

@@ -109,10 +109,14 @@ where
     I: IntoIterator<Item = usize>,
 {
     let r = labels.n_regions;
-    let lists = pixel_lists(labels, mask);
     let len = r
         .checked_mul(n_bins)
         .ok_or_else(|| Error::Unsupported(format!("{r} regions × {n_bins} bins overflow")))?;
+    let n = labels.h * labels.w;
+    if len <= DENSE_LIMIT && n * per_pixel < (1 << 24) {
+        return fill_dense(labels, mask, n_bins, per_pixel, norm, bins_of);
+    }
+    let lists = pixel_lists(labels, mask);
     let mut out = zeroed(len)?;
     // Tasks: runs of consecutive small regions with about PIECE pixels in
     // all, filled straight into their rows; and pieces of PIECE pixels of
@@ -237,6 +241,114 @@ where
     Ok(RegionHistograms {
         hist: Array2::from_shape_vec((r, n_bins), out).expect("r × n_bins"),
         counts,
+    })
+}
+
+/// Matrices up to this many bins are filled densely (see [`fill_dense`]).
+const DENSE_LIMIT: usize = 1 << 22;
+
+thread_local! {
+    static DENSE_SCRATCH: std::cell::RefCell<Vec<Vec<f32>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The dense path, for matrices of at most [`DENSE_LIMIT`] bins on images
+/// below 2²⁴ samples: the pixels are split into one block of rows per
+/// thread, each block counts straight into a full matrix (the output for
+/// the first block, reused per-thread scratch matrices for the others), and
+/// the matrices are summed and scaled row by row. Counts stay below 2²⁴, so
+/// they are exact in `f32` and the result does not depend on the split.
+fn fill_dense<F, I>(
+    labels: &super::Labels<'_>,
+    mask: Option<&[bool]>,
+    n_bins: usize,
+    per_pixel: usize,
+    norm: HistogramNorm,
+    bins_of: F,
+) -> Result<RegionHistograms>
+where
+    F: Fn(usize) -> I + Sync,
+    I: IntoIterator<Item = usize>,
+{
+    let (r, h, w) = (labels.n_regions, labels.h, labels.w);
+    let lab = labels.slice();
+    let len = r * n_bins;
+    let blocks = crate::parallel::current_threads()
+        .clamp(1, h.div_ceil(8).max(1))
+        .min(8);
+    let mut out = zeroed(len)?;
+    let mut scratch: Vec<Vec<f32>> = DENSE_SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+    scratch.truncate(blocks - 1);
+    while scratch.len() < blocks - 1 {
+        scratch.push(Vec::new());
+    }
+    for m in scratch.iter_mut() {
+        m.clear();
+        m.resize(len, 0.0);
+    }
+    let rows = h.div_ceil(blocks);
+    let counts: Vec<Vec<u32>> = {
+        let mut mats: Vec<std::sync::Mutex<&mut [f32]>> = Vec::with_capacity(blocks);
+        mats.push(std::sync::Mutex::new(&mut out[..]));
+        for m in scratch.iter_mut() {
+            mats.push(std::sync::Mutex::new(&mut m[..]));
+        }
+        crate::parallel::map_indices(blocks, |k| {
+            let mut m = mats[k].lock().unwrap_or_else(|e| e.into_inner());
+            let mut cnt = vec![0u32; r];
+            let (lo, hi) = (k * rows * w, ((k + 1) * rows).min(h) * w);
+            for p in lo..hi {
+                if mask.is_some_and(|m| !m[p]) {
+                    continue;
+                }
+                let l = lab[p] as usize;
+                cnt[l] += 1;
+                let row = &mut m[l * n_bins..(l + 1) * n_bins];
+                for b in bins_of(p) {
+                    row[b] += 1.0;
+                }
+            }
+            cnt
+        })
+    };
+    let mut total = vec![0u64; r];
+    for c in &counts {
+        for (t, &v) in total.iter_mut().zip(c) {
+            *t += v as u64;
+        }
+    }
+    let scratch_ref = &scratch;
+    let total_ref = &total;
+    crate::parallel::for_each_chunk_mut(&mut out, n_bins * (PIXELS_PER_TASK / n_bins).max(1), |i, d| {
+        let per = (PIXELS_PER_TASK / n_bins).max(1);
+        for (j, row) in d.chunks_mut(n_bins).enumerate() {
+            let reg = i * per + j;
+            let off = reg * n_bins;
+            for m in scratch_ref {
+                for (a, b) in row.iter_mut().zip(&m[off..off + n_bins]) {
+                    *a += b;
+                }
+            }
+            let t = total_ref[reg] as f64 * per_pixel as f64;
+            if t == 0.0 || !(norm.normalize || norm.sqrt) {
+                continue;
+            }
+            // As `finish` in the other path: f64, so both paths agree.
+            let scale = if norm.normalize { 1.0 / t } else { 1.0 };
+            if norm.sqrt {
+                for v in row.iter_mut().filter(|v| **v != 0.0) {
+                    *v = (*v as f64 * scale).sqrt() as f32;
+                }
+            } else {
+                for v in row.iter_mut().filter(|v| **v != 0.0) {
+                    *v = (*v as f64 * scale) as f32;
+                }
+            }
+        }
+    });
+    DENSE_SCRATCH.with(|s| *s.borrow_mut() = scratch);
+    Ok(RegionHistograms {
+        hist: Array2::from_shape_vec((r, n_bins), out).expect("r × n_bins"),
+        counts: total,
     })
 }
 
