@@ -11,8 +11,10 @@ out=docs/benchmarks.md
 tmp=$(mktemp -d)
 
 cargo bench --bench color > "$tmp/criterion.log" 2>&1
+cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
 "$PY" benches/criterion_table.py > "$tmp/criterion.md"
 "$PY" benches/compare_peers.py --repeats 30 --markdown "$tmp/peers.md" > "$tmp/peers.log" 2>&1
+"$PY" benches/compare_regions.py --repeats 20 --markdown "$tmp/regions.md" > "$tmp/regions.log" 2>&1
 
 {
   echo "# Benchmarks"
@@ -27,14 +29,24 @@ cargo bench --bench color > "$tmp/criterion.log" 2>&1
   echo
   echo "## Rust kernels (criterion)"
   echo
-  echo "\`cargo bench --bench color\`: medians over 20 samples, outputs preallocated (the \`_into\`"
-  echo "forms), a deterministic pseudo-random uint8 RGB image, chromaseg's default thread count"
-  echo "(all cores). \`×copy\` is the ratio to \`copy/assign\`, a plain copy of the same image."
+  echo "\`cargo bench --bench color\` and \`--bench regions\`: medians over 20 samples, chromaseg's"
+  echo "default thread count (all cores). Colour kernels: outputs preallocated (the \`_into\` forms),"
+  echo "a deterministic pseudo-random uint8 RGB image. Region kernels (\`srm\`, \`region_graph\`,"
+  echo "\`region_histograms\`): outputs allocated, a deterministic procedural scene (flat shapes on a"
+  echo "gradient with ±4 noise; graph and histograms on its SRM labels: 15 regions at 640x480, 22 at"
+  echo "1920x1080). \`×copy\` is the ratio to \`copy/assign\`, a plain copy of the same image."
   echo
   cat "$tmp/criterion.md"
   echo
   echo "## From Python, against numpy and OpenCV"
   echo
   sed 's/^## chromaseg colour kernels vs numpy and OpenCV$//' "$tmp/peers.md"
+  echo
+  echo "## Region kernels from Python, against dpm-srm, scikit-image and numpy"
+  echo
+  echo "\`python benches/compare_regions.py\`: the rows are described in the script's docstring; the"
+  echo "label image is chromaseg's SRM (RGB, Q = 32) of the same frame."
+  echo
+  sed 's/^## chromaseg region kernels vs dpm-srm, scikit-image and numpy$//' "$tmp/regions.md"
 } > "$out"
 echo "wrote $out"

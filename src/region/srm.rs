@@ -601,8 +601,21 @@ fn sort_by_key<K: Fn(usize, usize) -> usize + Sync>(
         }
     }
     let counts: Vec<Vec<u32>> = map_indices(segs.len(), |k| {
-        let mut cnt = vec![0u32; g];
-        visit(&segs[k], w, h, &key, |_, k| cnt[k] += 1);
+        // Four interleaved counters: neighbouring pairs tend to share a key,
+        // and one counter would make every increment wait for the last.
+        let mut cnt = vec![0u32; 4 * g];
+        let mut j = 0usize;
+        visit(&segs[k], w, h, &key, |_, k| {
+            cnt[j * g + k] += 1;
+            j = (j + 1) & 3;
+        });
+        let (a, rest) = cnt.split_at_mut(g);
+        for part in rest.chunks_exact(g) {
+            for (x, y) in a.iter_mut().zip(part) {
+                *x += y;
+            }
+        }
+        cnt.truncate(g);
         cnt
     });
     let n_pairs = 2 * w * h - w - h;
