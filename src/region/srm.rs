@@ -731,3 +731,75 @@ fn run_with<T: Sample, S: Acc, const N: usize>(
         means,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array3;
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let img = Array3::<u8>::zeros((3, 4, 3));
+        let bad = |p: SrmParams| srm(img.view(), &p).unwrap_err();
+        assert!(matches!(
+            bad(SrmParams {
+                q: 0.0,
+                ..Default::default()
+            }),
+            Error::Parameter { name: "q", .. }
+        ));
+        assert!(matches!(
+            bad(SrmParams {
+                factor: f64::NAN,
+                ..Default::default()
+            }),
+            Error::Parameter { name: "factor", .. }
+        ));
+        assert!(matches!(
+            bad(SrmParams {
+                levels: 1,
+                ..Default::default()
+            }),
+            Error::Parameter { name: "levels", .. }
+        ));
+        let hi = Array3::<u8>::from_elem((2, 2, 1), 200);
+        let p = SrmParams {
+            levels: 100,
+            ..Default::default()
+        };
+        assert!(matches!(
+            srm(hi.view(), &p),
+            Err(Error::Parameter { name: "levels", .. })
+        ));
+        let f = Array3::<f32>::zeros((2, 2, 3));
+        assert!(matches!(
+            srm(f.view(), &SrmParams::default()),
+            Err(Error::Unsupported(_))
+        ));
+        let wide = Array3::<u8>::zeros((2, 2, 17));
+        assert!(matches!(
+            srm(wide.view(), &SrmParams::default()),
+            Err(Error::Channels { .. })
+        ));
+        let empty = Array3::<u8>::zeros((0, 2, 3));
+        assert!(matches!(
+            srm(empty.view(), &SrmParams::default()),
+            Err(Error::Empty { .. })
+        ));
+    }
+
+    #[test]
+    fn u16_levels_and_padded_channels() {
+        // 5 channels run on the 8-channel instantiation with zero padding.
+        let mut img = Array3::<u16>::zeros((4, 6, 5));
+        img.slice_mut(ndarray::s![.., 3.., 4]).fill(60000);
+        let p = SrmParams {
+            levels: 65536,
+            ..Default::default()
+        };
+        let seg = srm(img.view(), &p).unwrap();
+        assert_eq!(seg.n_regions(), 2);
+        assert_eq!(seg.means.shape(), &[2, 5]);
+        assert_eq!(seg.means[[1, 4]], 60000.0);
+    }
+}
