@@ -20,6 +20,31 @@ enum Codes<'py> {
     U32(PyReadonlyArray3<'py, u32>),
 }
 
+/// Run `$body` (with `$v` bound to the image view) detached, whatever the
+/// image's sample type; every arm must produce the same type.
+macro_rules! on_image {
+    ($py:expr, $image:expr, |$v:ident| $body:expr) => {
+        match $image {
+            Image3::U8(a) => {
+                let $v = a.as_array();
+                run($py, || $body)?
+            }
+            Image3::U16(a) => {
+                let $v = a.as_array();
+                run($py, || $body)?
+            }
+            Image3::F32(a) => {
+                let $v = a.as_array();
+                run($py, || $body)?
+            }
+            Image3::F64(a) => {
+                let $v = a.as_array();
+                run($py, || $body)?
+            }
+        }
+    };
+}
+
 fn choice<T: Copy>(name: &'static str, got: &str, options: &[(&str, T)]) -> crate::Result<T> {
     options
         .iter()
@@ -74,24 +99,7 @@ fn srm<'py>(
         })
     };
     let params = parse().map_err(|e| to_py(py, e))?;
-    let seg = match image {
-        Image3::U8(a) => {
-            let v = a.as_array();
-            run(py, || core::srm(v, &params))?
-        }
-        Image3::U16(a) => {
-            let v = a.as_array();
-            run(py, || core::srm(v, &params))?
-        }
-        Image3::F32(a) => {
-            let v = a.as_array();
-            run(py, || core::srm(v, &params))?
-        }
-        Image3::F64(a) => {
-            let v = a.as_array();
-            run(py, || core::srm(v, &params))?
-        }
-    };
+    let seg = on_image!(py, image, |v| core::srm(v, &params));
     Ok((
         seg.labels.into_pyarray(py).into_any(),
         seg.means.into_pyarray(py).into_any(),
@@ -106,24 +114,7 @@ fn quantize<'py>(
     high: f64,
     levels: u32,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let out = match image {
-        Image3::U8(a) => {
-            let v = a.as_array();
-            run(py, || core::quantize(v, low, high, levels))?
-        }
-        Image3::U16(a) => {
-            let v = a.as_array();
-            run(py, || core::quantize(v, low, high, levels))?
-        }
-        Image3::F32(a) => {
-            let v = a.as_array();
-            run(py, || core::quantize(v, low, high, levels))?
-        }
-        Image3::F64(a) => {
-            let v = a.as_array();
-            run(py, || core::quantize(v, low, high, levels))?
-        }
-    };
+    let out = on_image!(py, image, |v| core::quantize(v, low, high, levels));
     Ok(out.into_pyarray(py).into_any())
 }
 
@@ -157,22 +148,7 @@ fn region_graph<'py>(
     let l = labels.as_array();
     let g = match image {
         None => run(py, || core::region_graph::<u8>(l, None, n_regions))?,
-        Some(Image3::U8(a)) => {
-            let v = a.as_array();
-            run(py, || core::region_graph(l, Some(v), n_regions))?
-        }
-        Some(Image3::U16(a)) => {
-            let v = a.as_array();
-            run(py, || core::region_graph(l, Some(v), n_regions))?
-        }
-        Some(Image3::F32(a)) => {
-            let v = a.as_array();
-            run(py, || core::region_graph(l, Some(v), n_regions))?
-        }
-        Some(Image3::F64(a)) => {
-            let v = a.as_array();
-            run(py, || core::region_graph(l, Some(v), n_regions))?
-        }
+        Some(image) => on_image!(py, image, |v| core::region_graph(l, Some(v), n_regions)),
     };
     graph_dict(py, g)
 }
@@ -262,24 +238,9 @@ fn color_histograms<'py>(
     let norm = HistogramNorm { normalize, sqrt };
     let l = labels.as_array();
     let m = mask.as_ref().map(|m| m.as_array());
-    let h = match image {
-        Image3::U8(a) => {
-            let v = a.as_array();
-            run(py, || core::color_histograms(l, v, levels, m, n_regions, norm))?
-        }
-        Image3::U16(a) => {
-            let v = a.as_array();
-            run(py, || core::color_histograms(l, v, levels, m, n_regions, norm))?
-        }
-        Image3::F32(a) => {
-            let v = a.as_array();
-            run(py, || core::color_histograms(l, v, levels, m, n_regions, norm))?
-        }
-        Image3::F64(a) => {
-            let v = a.as_array();
-            run(py, || core::color_histograms(l, v, levels, m, n_regions, norm))?
-        }
-    };
+    let h = on_image!(py, image, |v| core::color_histograms(
+        l, v, levels, m, n_regions, norm
+    ));
     Ok((
         h.hist.into_pyarray(py).into_any(),
         Array1::from(h.counts).into_pyarray(py).into_any(),

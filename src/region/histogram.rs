@@ -113,7 +113,7 @@ where
         .checked_mul(n_bins)
         .ok_or_else(|| Error::Unsupported(format!("{r} regions × {n_bins} bins overflow")))?;
     let n = labels.h * labels.w;
-    if len <= DENSE_LIMIT && n * per_pixel < (1 << 24) {
+    if len <= DENSE_LIMIT && (n * per_pixel) as u64 <= u32::MAX as u64 {
         return fill_dense(labels, mask, n_bins, per_pixel, norm, bins_of);
     }
     let lists = pixel_lists(labels, mask);
@@ -251,12 +251,12 @@ thread_local! {
     static DENSE_SCRATCH: std::cell::RefCell<Vec<Vec<f32>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// The dense path, for matrices of at most [`DENSE_LIMIT`] bins on images
-/// below 2²⁴ samples: the pixels are split into one block of rows per
-/// thread, each block counts straight into a full matrix (the output for
-/// the first block, reused per-thread scratch matrices for the others), and
-/// the matrices are summed and scaled row by row. Counts stay below 2²⁴, so
-/// they are exact in `f32` and the result does not depend on the split.
+/// The dense path, for matrices of at most [`DENSE_LIMIT`] bins: chunks of
+/// rows are counted straight into a full matrix of `u32` counts (held in
+/// the output's memory for the first thread, in reused per-thread scratch
+/// matrices for the others), then the matrices are summed and each count
+/// is scaled into an `f32` in place. Integer counts are exact, so the
+/// result does not depend on which thread counted which rows.
 fn fill_dense<F, I>(
     labels: &super::Labels<'_>,
     mask: Option<&[bool]>,
@@ -272,76 +272,128 @@ where
     let (r, h, w) = (labels.n_regions, labels.h, labels.w);
     let lab = labels.slice();
     let len = r * n_bins;
-    let blocks = crate::parallel::current_threads()
-        .clamp(1, h.div_ceil(8).max(1))
-        .min(8);
+    let slots_n = crate::parallel::current_threads().clamp(1, 8);
     let mut out = zeroed(len)?;
     let mut scratch: Vec<Vec<f32>> = DENSE_SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
-    scratch.truncate(blocks - 1);
-    while scratch.len() < blocks - 1 {
+    scratch.truncate(slots_n - 1);
+    while scratch.len() < slots_n - 1 {
         scratch.push(Vec::new());
     }
+    // Matrices are handed out to whichever thread takes the next chunk of
+    // rows (at most one per running thread); a scratch matrix is cleared by
+    // the first thread that takes it, and skipped if no thread did.
+    struct Slot<'m> {
+        mat: &'m mut [f32],
+        cnt: Vec<u32>,
+        used: bool,
+        scratch: bool,
+    }
+    let mut slots: Vec<std::sync::Mutex<Slot<'_>>> = Vec::with_capacity(slots_n);
+    slots.push(std::sync::Mutex::new(Slot {
+        mat: &mut out[..],
+        cnt: vec![0; r],
+        used: true,
+        scratch: false,
+    }));
     for m in scratch.iter_mut() {
-        m.clear();
         m.resize(len, 0.0);
+        slots.push(std::sync::Mutex::new(Slot {
+            mat: &mut m[..],
+            cnt: Vec::new(),
+            used: false,
+            scratch: true,
+        }));
     }
-    let rows = h.div_ceil(blocks);
-    let counts: Vec<Vec<u32>> = {
-        let mut mats: Vec<std::sync::Mutex<&mut [f32]>> = Vec::with_capacity(blocks);
-        mats.push(std::sync::Mutex::new(&mut out[..]));
-        for m in scratch.iter_mut() {
-            mats.push(std::sync::Mutex::new(&mut m[..]));
-        }
-        crate::parallel::map_indices(blocks, |k| {
-            let mut m = mats[k].lock().unwrap_or_else(|e| e.into_inner());
-            let mut cnt = vec![0u32; r];
-            let (lo, hi) = (k * rows * w, ((k + 1) * rows).min(h) * w);
-            for p in lo..hi {
-                if mask.is_some_and(|m| !m[p]) {
-                    continue;
-                }
-                let l = lab[p] as usize;
-                cnt[l] += 1;
-                let row = &mut m[l * n_bins..(l + 1) * n_bins];
-                for b in bins_of(p) {
-                    row[b] += 1.0;
-                }
+    // Free slots, the output's on top so a lone caller never needs scratch.
+    let free: std::sync::Mutex<Vec<usize>> = std::sync::Mutex::new((0..slots_n).rev().collect());
+    let rows = crate::parallel::rows_per_task(w);
+    crate::parallel::for_each_index(h.div_ceil(rows), |t| {
+        let k = free
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .pop()
+            .expect("one slot per running thread");
+        {
+            let mut slot = slots[k].lock().unwrap_or_else(|e| e.into_inner());
+            let slot = &mut *slot;
+            if !slot.used {
+                slot.mat.fill(0.0);
+                slot.cnt = vec![0; r];
+                slot.used = true;
             }
-            cnt
-        })
-    };
+            let (lo, hi) = (t * rows * w, ((t + 1) * rows).min(h) * w);
+            // Counted as u32 in the matrix's memory (converted to f32 in
+            // the finish pass): an integer add shortens the chain of
+            // increments of one bin in flat areas. Labels are taken run by
+            // run.
+            // SAFETY: f32 and u32 have the same size and alignment and
+            // every bit pattern is valid for both; zeros are zeros.
+            let mat: &mut [u32] =
+                unsafe { std::slice::from_raw_parts_mut(slot.mat.as_mut_ptr() as *mut u32, slot.mat.len()) };
+            let mut p = lo;
+            while p < hi {
+                let l = lab[p] as usize;
+                let mut q = p + 1;
+                while q < hi && lab[q] as usize == l {
+                    q += 1;
+                }
+                let row = &mut mat[l * n_bins..(l + 1) * n_bins];
+                let mut n = 0u32;
+                for x in p..q {
+                    if mask.is_some_and(|m| !m[x]) {
+                        continue;
+                    }
+                    n += 1;
+                    for b in bins_of(x) {
+                        row[b] += 1;
+                    }
+                }
+                slot.cnt[l] += n;
+                p = q;
+            }
+        }
+        free.lock().unwrap_or_else(|e| e.into_inner()).push(k);
+    });
     let mut total = vec![0u64; r];
-    for c in &counts {
-        for (t, &v) in total.iter_mut().zip(c) {
-            *t += v as u64;
+    let mut used_scratch = Vec::new();
+    for (k, m) in slots.into_iter().enumerate() {
+        let slot = m.into_inner().unwrap_or_else(|e| e.into_inner());
+        if slot.used {
+            for (t, &v) in total.iter_mut().zip(&slot.cnt) {
+                *t += v as u64;
+            }
+            if slot.scratch {
+                used_scratch.push(k - 1);
+            }
         }
     }
-    let scratch_ref = &scratch;
+    let used: Vec<&[f32]> = used_scratch.iter().map(|&i| &scratch[i][..]).collect();
+    let scratch_ref = &used;
     let total_ref = &total;
     crate::parallel::for_each_chunk_mut(&mut out, n_bins * (PIXELS_PER_TASK / n_bins).max(1), |i, d| {
         let per = (PIXELS_PER_TASK / n_bins).max(1);
         for (j, row) in d.chunks_mut(n_bins).enumerate() {
             let reg = i * per + j;
             let off = reg * n_bins;
+            // SAFETY: as in the counting pass, the buffers hold u32 counts.
+            let row: &mut [u32] =
+                unsafe { std::slice::from_raw_parts_mut(row.as_mut_ptr() as *mut u32, n_bins) };
             for m in scratch_ref {
-                for (a, b) in row.iter_mut().zip(&m[off..off + n_bins]) {
+                let m: &[u32] =
+                    unsafe { std::slice::from_raw_parts(m[off..].as_ptr() as *const u32, n_bins) };
+                for (a, b) in row.iter_mut().zip(m) {
                     *a += b;
                 }
             }
             let t = total_ref[reg] as f64 * per_pixel as f64;
-            if t == 0.0 || !(norm.normalize || norm.sqrt) {
+            if t == 0.0 {
                 continue;
             }
             // As `finish` in the other path: f64, so both paths agree.
             let scale = if norm.normalize { 1.0 / t } else { 1.0 };
-            if norm.sqrt {
-                for v in row.iter_mut().filter(|v| **v != 0.0) {
-                    *v = (*v as f64 * scale).sqrt() as f32;
-                }
-            } else {
-                for v in row.iter_mut().filter(|v| **v != 0.0) {
-                    *v = (*v as f64 * scale) as f32;
-                }
+            for v in row.iter_mut().filter(|v| **v != 0) {
+                let x = *v as f64 * scale;
+                *v = (if norm.sqrt { x.sqrt() } else { x } as f32).to_bits();
             }
         }
     });
@@ -447,6 +499,19 @@ pub fn color_histograms<T: Sample>(
         }
     };
     match c {
+        3 if T::INTEGER && T::FULL == 255.0 => {
+            // 8-bit RGB: each channel's share of the joint bin from a table.
+            let lut: Vec<[u32; 3]> = (0..256u32)
+                .map(|v| {
+                    let b = (v as usize * levels / 256) as u32;
+                    [b * (levels * levels) as u32, b * levels as u32, b]
+                })
+                .collect();
+            fill(&lab, ms, n_bins, 1, norm, |p| {
+                let q = &s[3 * p..3 * p + 3];
+                [(lut[q[0].index()][0] + lut[q[1].index()][1] + lut[q[2].index()][2]) as usize]
+            })
+        }
         3 => fill(&lab, ms, n_bins, 1, norm, |p| {
             let q = &s[3 * p..3 * p + 3];
             [(bin(q[0]) * levels + bin(q[1])) * levels + bin(q[2])]
