@@ -282,6 +282,10 @@ def srm(
     float means. The merge scan is sequential; keys and the sort run in
     parallel. See ``FIJI`` and ``NIELSEN`` for the reference settings.
 
+    Each calling thread keeps its work buffers (about 24 bytes per pixel of
+    the largest image it segmented) for the next call, so that a video
+    stream does not pay for fresh memory on every frame.
+
     References
     ----------
     R. Nock, F. Nielsen, "Statistical region merging", IEEE TPAMI 26(11),

@@ -296,10 +296,10 @@ struct Rec<S, const N: usize> {
     sums: [S; N],
 }
 
-/// Buffers kept by each calling thread between calls: on the virtual
-/// machines measured, first-touch page faults cost ~1.4 µs per 4 KiB page,
-/// which made fresh buffers (≈ 24 bytes per pixel) cost as much as the
-/// merge scan itself. Reused, they are already mapped.
+/// Buffers kept by each calling thread between calls (about 24 bytes per
+/// pixel of the largest image segmented so far): on the virtual machines
+/// measured, first-touch page faults cost ~1.4 µs per 4 KiB page, ~2.5 ms
+/// for fresh buffers at 640×480. Reused, they are already mapped.
 #[derive(Default)]
 struct Workspace {
     pairs: Vec<u32>,
@@ -323,10 +323,9 @@ const SINGLE: u32 = ROOT - 1;
 /// Union–find over pixels. `parent[p]` is the parent pixel (always `< p`:
 /// the root of a set is its smallest pixel, as in Fiji), or, at a root,
 /// [`ROOT`] | the index of the region's record. One-pixel regions have no
-/// record: their statistics are read from the image. The merge scan thus
-/// works on `parent` (4 bytes per pixel), the image and the records of the
-/// regions merged so far, instead of tens of bytes per pixel, which had
-/// made every sparse sweep of a key bucket miss the cache.
+/// record: their statistics are read from the image. This layout measured
+/// as fast as one record per pixel (the scan is bound by its branches, not
+/// by memory) and needs about 12 bytes less per pixel.
 struct Regions<'w, 'd, T, S, const N: usize> {
     parent: &'w mut [u32],
     recs: &'w mut [Rec<S, N>],
