@@ -652,3 +652,72 @@ def test_srm_strict_comparison_at_equality() -> None:
     assert cr.srm(img, q, levels=2, factor=factor).n_regions == 1  # 1 <= 1
     assert cr.srm(img, q, levels=2, factor=factor, strict=True).n_regions == 2  # not 1 < 1
     assert cr.srm(img, q, levels=2, factor=math.nextafter(factor, 0.0)).n_regions == 2
+
+
+def test_srm_from_many_python_threads_at_once(rng: np.random.Generator) -> None:
+    # Each calling thread keeps its own SRM workspace: concurrent calls on
+    # images of different sizes must not interfere.
+    import threading
+
+    imgs = [tie_image(rng, 40 + 7 * i, 50 - 3 * i, 3) for i in range(6)]
+    expected = [cr.srm(im, 8.0).labels for im in imgs]
+    errors: list[BaseException] = []
+    results: dict[int, list[np.ndarray]] = {}
+
+    def work(k: int) -> None:
+        try:
+            results[k] = [cr.srm(imgs[(k + j) % 6], 8.0).labels for j in range(12)]
+        except BaseException as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(12)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not errors and not any(t.is_alive() for t in threads)
+    for k, outs in results.items():
+        for j, out in enumerate(outs):
+            np.testing.assert_array_equal(out, expected[(k + j) % 6])
+
+
+def test_srm_releases_the_interpreter(rng: np.random.Generator) -> None:
+    import threading
+
+    img = rng.integers(0, 256, size=(1200, 1200, 3)).astype(np.uint8)
+    ticks = 0
+    done = threading.Event()
+
+    def ticker() -> None:
+        nonlocal ticks
+        while not done.is_set():
+            ticks += 1
+
+    t = threading.Thread(target=ticker)
+    t.start()
+    try:
+        before = ticks
+        cr.srm(img, 32)
+        during = ticks - before
+    finally:
+        done.set()
+        t.join()
+    assert during > 100
+
+
+def test_strided_read_only_and_big_endian_inputs(rng: np.random.Generator) -> None:
+    img = tie_image(rng, 30, 40, 3)
+    base = cr.srm(img, 8.0).labels
+    strided = np.zeros((30, 80, 3), np.uint8)
+    strided[:, ::2] = img
+    np.testing.assert_array_equal(cr.srm(strided[:, ::2], 8.0).labels, base)
+    ro = img.copy()
+    ro.flags.writeable = False
+    np.testing.assert_array_equal(cr.srm(ro, 8.0).labels, base)
+    np.testing.assert_array_equal(cr.srm(img.astype(">u2"), 8.0, levels=256).labels, base)
+    g = cr.region_graph(base.astype(">i8")[:, ::-1], img[:, ::-1].astype(">f8"))
+    want = ref.region_graph_slow(base[:, ::-1], img[:, ::-1].astype(np.float64))
+    np.testing.assert_array_equal(g.area, want["area"])
+    np.testing.assert_allclose(g.mean, want["mean"], rtol=1e-12)
+    h = cr.color_histograms(base[::-1], img[::-1], 4)
+    np.testing.assert_allclose(h, ref.color_histograms_slow(base[::-1], img[::-1], 4), rtol=1e-6)
