@@ -19,6 +19,7 @@ from chromaseg.errors import InvalidDtypeError, InvalidInputError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import reference_regions as ref  # noqa: E402
+from threads_helpers import run_concurrently, ticks_during  # noqa: E402
 
 # ------------------------------------------------------------------ helpers
 
@@ -657,52 +658,17 @@ def test_srm_strict_comparison_at_equality() -> None:
 def test_srm_from_many_python_threads_at_once(rng: np.random.Generator) -> None:
     # Each calling thread keeps its own SRM workspace: concurrent calls on
     # images of different sizes must not interfere.
-    import threading
-
     imgs = [tie_image(rng, 40 + 7 * i, 50 - 3 * i, 3) for i in range(6)]
     expected = [cr.srm(im, 8.0).labels for im in imgs]
-    errors: list[BaseException] = []
-    results: dict[int, list[np.ndarray]] = {}
-
-    def work(k: int) -> None:
-        try:
-            results[k] = [cr.srm(imgs[(k + j) % 6], 8.0).labels for j in range(12)]
-        except BaseException as e:  # pragma: no cover - reported below
-            errors.append(e)
-
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(12)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(timeout=120)
-    assert not errors and not any(t.is_alive() for t in threads)
+    results = run_concurrently(lambda k: [cr.srm(imgs[(k + j) % 6], 8.0).labels for j in range(12)], 12)
     for k, outs in results.items():
-        for j, out in enumerate(outs):
+        for j, out in enumerate(outs):  # type: ignore[arg-type]
             np.testing.assert_array_equal(out, expected[(k + j) % 6])
 
 
 def test_srm_releases_the_interpreter(rng: np.random.Generator) -> None:
-    import threading
-
     img = rng.integers(0, 256, size=(1200, 1200, 3)).astype(np.uint8)
-    ticks = 0
-    done = threading.Event()
-
-    def ticker() -> None:
-        nonlocal ticks
-        while not done.is_set():
-            ticks += 1
-
-    t = threading.Thread(target=ticker)
-    t.start()
-    try:
-        before = ticks
-        cr.srm(img, 32)
-        during = ticks - before
-    finally:
-        done.set()
-        t.join()
-    assert during > 100
+    assert ticks_during(lambda: cr.srm(img, 32)) > 100
 
 
 def test_strided_read_only_and_big_endian_inputs(rng: np.random.Generator) -> None:

@@ -6,13 +6,15 @@ import multiprocessing as mp
 import os
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
 
 import chromaseg
 from chromaseg import _core, color
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from threads_helpers import run_concurrently, ticks_during  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -66,47 +68,16 @@ def test_rayon_num_threads_environment() -> None:
 def test_many_python_threads_at_once(rng: np.random.Generator) -> None:
     imgs = [rng.integers(0, 256, size=(120 + i, 90, 3)).astype(np.uint8) for i in range(8)]
     expected = [color.invariant(im, "c1c2c3") for im in imgs]
-    results: dict[int, list[np.ndarray]] = {}
-    errors: list[BaseException] = []
-
-    def work(k: int) -> None:
-        try:
-            results[k] = [color.invariant(imgs[(k + j) % 8], "c1c2c3") for j in range(8)]
-        except BaseException as e:  # pragma: no cover - reported below
-            errors.append(e)
-
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(16)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(timeout=120)
-    assert not errors and not any(t.is_alive() for t in threads)
+    results = run_concurrently(lambda k: [color.invariant(imgs[(k + j) % 8], "c1c2c3") for j in range(8)], 16)
     for k, outs in results.items():
-        for j, out in enumerate(outs):
+        for j, out in enumerate(outs):  # type: ignore[arg-type]
             np.testing.assert_array_equal(out, expected[(k + j) % 8])
 
 
 def test_kernels_release_the_interpreter(rng: np.random.Generator) -> None:
     # While a long kernel runs detached, another Python thread keeps running.
     img = rng.integers(0, 256, size=(1500, 1500, 3)).astype(np.uint8)
-    ticks = 0
-    done = threading.Event()
-
-    def ticker() -> None:
-        nonlocal ticks
-        while not done.is_set():
-            ticks += 1
-
-    t = threading.Thread(target=ticker)
-    t.start()
-    try:
-        before = ticks
-        color.invariant(img, "comprehensive", max_iter=5, tolerance=1e-12)
-        during = ticks - before
-    finally:
-        done.set()
-        t.join()
-    assert during > 100
+    assert ticks_during(lambda: color.invariant(img, "comprehensive", max_iter=5, tolerance=1e-12)) > 100
 
 
 def _child(q: "mp.Queue[object]") -> None:

@@ -222,6 +222,15 @@ fn merge_similar<'py>(
     ))
 }
 
+type HistOut<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>);
+
+fn hist_out(py: Python<'_>, h: core::RegionHistograms) -> HistOut<'_> {
+    (
+        h.hist.into_pyarray(py).into_any(),
+        Array1::from(h.counts).into_pyarray(py).into_any(),
+    )
+}
+
 #[pyfunction]
 #[pyo3(signature = (labels, image, levels, mask, n_regions, normalize, sqrt))]
 #[allow(clippy::too_many_arguments)]
@@ -234,17 +243,14 @@ fn color_histograms<'py>(
     n_regions: Option<usize>,
     normalize: bool,
     sqrt: bool,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+) -> PyResult<HistOut<'py>> {
     let norm = HistogramNorm { normalize, sqrt };
     let l = labels.as_array();
     let m = mask.as_ref().map(|m| m.as_array());
     let h = on_image!(py, image, |v| core::color_histograms(
         l, v, levels, m, n_regions, norm
     ));
-    Ok((
-        h.hist.into_pyarray(py).into_any(),
-        Array1::from(h.counts).into_pyarray(py).into_any(),
-    ))
+    Ok(hist_out(py, h))
 }
 
 #[pyfunction]
@@ -259,7 +265,7 @@ fn code_histograms<'py>(
     n_regions: Option<usize>,
     normalize: bool,
     sqrt: bool,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+) -> PyResult<HistOut<'py>> {
     let norm = HistogramNorm { normalize, sqrt };
     let l = labels.as_array();
     let m = mask.as_ref().map(|m| m.as_array());
@@ -277,10 +283,7 @@ fn code_histograms<'py>(
             run(py, || core::code_histograms(l, v, n_bins, m, n_regions, norm))?
         }
     };
-    Ok((
-        h.hist.into_pyarray(py).into_any(),
-        Array1::from(h.counts).into_pyarray(py).into_any(),
-    ))
+    Ok(hist_out(py, h))
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
