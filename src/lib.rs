@@ -38,6 +38,7 @@
 
 pub mod color;
 pub mod error;
+pub mod filter;
 pub mod io;
 pub mod parallel;
 pub mod region;

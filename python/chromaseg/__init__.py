@@ -5,6 +5,8 @@ Submodules
 color
     Purity, saturation, luminance, high-intensity mask, the 21 colorimetric
     invariants and the exponential transform.
+filters
+    Lee's sigma filter.
 io
     PNG / JPEG / TIFF reading and PNG writing.
 regions
@@ -45,6 +47,7 @@ __all__ = [
     "EncodeError",
     "InternalError",
     "color",
+    "filters",
     "io",
     "regions",
 ]
@@ -89,4 +92,4 @@ def get_num_threads() -> int:
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_core._after_fork_child)
 
-from . import color, io, regions  # noqa: E402  (after the fork hook)
+from . import color, filters, io, regions  # noqa: E402  (after the fork hook)

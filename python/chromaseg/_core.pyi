@@ -19,6 +19,7 @@ __all__ = [
     "invariant",
     "exponential_transform",
     "invariant_names",
+    "sigma_filter",
     "srm",
     "quantize",
     "region_graph",
@@ -112,3 +113,13 @@ def code_histograms(
     normalize: bool,
     sqrt: bool,
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint64]]: ...
+def sigma_filter(
+    image: npt.NDArray[np.generic],
+    half_window: int,
+    sigma: float,
+    range_factor: float,
+    min_fraction: float,
+    min_count: int | None,
+    fallback: str,
+    iterations: int,
+) -> npt.NDArray[np.generic]: ...

@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 mod color;
 mod convert;
 mod errors;
+mod filter;
 mod io;
 mod region;
 mod runtime;
@@ -24,6 +25,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     color::register(m)?;
     io::register(m)?;
     region::register(m)?;
+    filter::register(m)?;
     runtime::register(m)?;
     Ok(())
 }

@@ -1,0 +1,133 @@
+"""Filters: Lee's sigma filter.
+
+Images are ``(M, N)`` or ``(M, N, C)`` arrays (keyword-only ``channel_axis``
+for other layouts), uint8 (0-255), uint16 (0-65535) or float (0-1); outputs
+have the input's shape and dtype. The work runs in chromaseg's thread pool
+with the interpreter released.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+
+from . import _core
+from ._validate import as_array
+from .errors import InvalidDtypeError, InvalidInputError
+
+__all__ = ["sigma_filter"]
+
+
+def sigma_filter(
+    image: Any,
+    half_window: int = 6,
+    sigma: float = 8.0,
+    *,
+    range_factor: float = 2.0,
+    min_fraction: float = 0.09,
+    min_count: int | None = None,
+    fallback: Literal["keep", "neighbour_mean"] = "keep",
+    iterations: int = 1,
+    channel_axis: int | None = -1,
+) -> np.ndarray:
+    """Lee's sigma filter, channel by channel.
+
+    Each pixel p becomes the mean of the pixels q of its
+    ``(2w+1) × (2w+1)`` window with ``|I(q) - I(p)| <= range_factor * sigma``
+    (p included), when there are enough of them; otherwise the fallback
+    applies. The window is truncated at the image border (no padding: a
+    padded value would count as in range).
+
+    Parameters
+    ----------
+    image : (M, N) or (M, N, C) array_like
+        uint8, uint16 or float in [0, 1].
+    half_window : int
+        w; the window is (2w+1) × (2w+1). Default 6 (13 × 13, the
+        grey-regions paper).
+    sigma : float
+        Noise standard deviation on the 8-bit scale (0-255) whatever the
+        dtype. Default 8 (the paper).
+    range_factor : float
+        Δ = range_factor · σ; 2 is Lee's two-sigma range.
+    min_fraction : float
+        The mean is taken when the in-range pixels are at least this
+        fraction of the (truncated) window, the centre included. Default
+        0.09 (the paper's "9 %" read as Lee's small count; see the algorithm
+        sheet's decisions).
+    min_count : int, optional
+        Instead of ``min_fraction``: at least this many in-range pixels
+        besides the centre (Lee's K).
+    fallback : {"keep", "neighbour_mean"}
+        ``"keep"`` leaves the pixel (the paper); ``"neighbour_mean"`` takes
+        the mean of its in-image 8-neighbours (Lee's spot-noise rule;
+        WhiteboxTools with ``range_factor=1`` and ``min_count=M``).
+    iterations : int
+        Number of passes.
+    channel_axis : int or None, optional
+        Channel axis of a 3-D image (keyword-only).
+
+    Returns
+    -------
+    ndarray
+        Same shape and dtype as ``image``; integer means are rounded half up.
+
+    Notes
+    -----
+    uint8 images use sliding column histograms (Huang 1979; Perreault &
+    Hébert 2007): the work per pixel is bounded independently of the window
+    size (pixel updates for small windows, 256-bin column updates for large
+    ones). Other dtypes use the direct O(w²) loop.
+
+    References
+    ----------
+    J.-S. Lee, "Digital image smoothing and the sigma filter", CVGIP 24(2),
+    1983, 255-269.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.filters import sigma_filter
+    >>> img = np.full((5, 5), 100, np.uint8); img[2, 2] = 104; img[0, 0] = 200
+    >>> out = sigma_filter(img, half_window=1)
+    >>> int(out[2, 2]), int(out[0, 0])
+    (100, 200)
+    """
+    a = as_array(image, "image")
+    two_d = a.ndim == 2
+    if two_d:
+        a = a[:, :, np.newaxis]
+    elif a.ndim == 3:
+        if channel_axis is None:
+            raise InvalidInputError("image: a 3-D image needs channel_axis, got None")
+        if isinstance(channel_axis, bool) or not isinstance(channel_axis, (int, np.integer)) or not -3 <= channel_axis <= 2:
+            raise InvalidInputError(f"channel_axis: expected an int in [-3, 2], got {channel_axis!r}")
+        a = np.moveaxis(a, channel_axis, -1)
+    else:
+        raise InvalidInputError(f"image: expected shape (M, N) or (M, N, C), got {a.shape}")
+    dt = a.dtype
+    if not dt.isnative and dt.kind in "uif":
+        a = a.astype(dt.newbyteorder("="))
+    if a.dtype == np.float16:
+        a = a.astype(np.float32)
+    if a.dtype not in (np.uint8, np.uint16, np.float32, np.float64):
+        raise InvalidDtypeError(f"image: expected uint8, uint16 or float (0-1), got {a.dtype}")
+    for name, v in (("half_window", half_window), ("iterations", iterations)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+            raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
+    if min_count is not None and (isinstance(min_count, bool) or not isinstance(min_count, (int, np.integer)) or min_count < 0):
+        raise InvalidInputError(f"min_count: expected an int >= 0 or None, got {min_count!r}")
+    out = _core.sigma_filter(
+        np.ascontiguousarray(a),
+        int(half_window),
+        float(sigma),
+        float(range_factor),
+        float(min_fraction),
+        None if min_count is None else int(min_count),
+        fallback,
+        int(iterations),
+    )
+    if two_d:
+        return out[:, :, 0]
+    return out if channel_axis in (-1, 2) or channel_axis is None else np.moveaxis(out, -1, channel_axis)

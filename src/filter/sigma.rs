@@ -1,0 +1,350 @@
+//! Lee's sigma filter (Lee, CVGIP 24(2), 1983), sheet E.
+//!
+//! For each pixel `p` and channel, `S(p)` is the set of pixels `q` of the
+//! `(2w+1) × (2w+1)` window around `p` (truncated at the image border, no
+//! padding) with `|I(q) − I(p)| ≤ Δ`, `Δ = range_factor · σ`; `S(p)` always
+//! contains `p`. When `|S(p)| ≥ min_fraction · |W(p)|` (or `|S(p)| − 1 ≥
+//! min_count` when a count is given), the output is the mean over `S(p)`;
+//! otherwise the fallback applies: keep `I(p)` (the grey-regions paper) or
+//! take the mean of the in-image 8-neighbours (Lee's spot-noise rule).
+//!
+//! 8-bit images use sliding column histograms (Huang 1979; Perreault &
+//! Hébert 2007): the cost per pixel is O(256 + Δ), independent of `w`.
+//! Other sample types use the direct O(w²) loop. `σ` is on the 8-bit scale
+//! for every sample type.
+
+use crate::error::{fmt_shape, Error, Result};
+use crate::sample::Sample;
+use ndarray::{Array3, ArrayView3};
+
+/// What a pixel with too few in-range neighbours becomes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SigmaFallback {
+    /// Keep the pixel (the grey-regions paper).
+    #[default]
+    Keep,
+    /// The mean of its in-image 8-neighbours, the centre excluded (Lee's
+    /// spot-noise rule; WhiteboxTools' `LeeSigmaFilter`).
+    NeighbourMean,
+}
+
+/// Parameters of [`sigma_filter`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SigmaParams {
+    /// Half window `w`: the window is `(2w+1) × (2w+1)` (default 6, the
+    /// paper's 13 × 13).
+    pub half_window: usize,
+    /// Noise standard deviation σ on the 8-bit scale (default 8).
+    pub sigma: f64,
+    /// Δ = `range_factor` · σ (default 2: Lee's two-sigma range).
+    pub range_factor: f64,
+    /// Smallest fraction of the (truncated) window that must be in range,
+    /// the centre included (default 0.09, see the sheet's decisions).
+    pub min_fraction: f64,
+    /// If set, the rule is instead "at least this many in-range pixels
+    /// besides the centre" (Lee's K).
+    pub min_count: Option<usize>,
+    /// See [`SigmaFallback`].
+    pub fallback: SigmaFallback,
+    /// Passes of the filter (default 1).
+    pub iterations: usize,
+}
+
+impl Default for SigmaParams {
+    fn default() -> Self {
+        SigmaParams {
+            half_window: 6,
+            sigma: 8.0,
+            range_factor: 2.0,
+            min_fraction: 0.09,
+            min_count: None,
+            fallback: SigmaFallback::Keep,
+            iterations: 1,
+        }
+    }
+}
+
+/// Whether `n` in-range pixels (centre included) out of a window of `win`
+/// pixels are enough.
+#[inline]
+fn enough(p: &SigmaParams, n: u64, win: u64) -> bool {
+    match p.min_count {
+        Some(k) => n > k as u64,
+        None => n as f64 >= p.min_fraction * win as f64,
+    }
+}
+
+/// Apply Lee's sigma filter to every channel of an image.
+///
+/// # Arguments
+/// * `image` — `(rows, cols, channels)` samples of any [`Sample`] type.
+/// * `params` — see [`SigmaParams`].
+///
+/// Outputs have the input's type; integer means are rounded half up.
+///
+/// # Errors
+/// [`Error::Empty`] for an image without pixels, [`Error::Parameter`] for a
+/// negative or non-finite σ or range factor, a fraction outside `[0, 1]`
+/// or zero iterations, [`Error::OutOfRange`] / [`Error::NonFinite`] for
+/// float samples outside `[0, 1]`.
+///
+/// # Example
+/// ```
+/// use ndarray::Array3;
+/// use chromaseg::filter::{sigma_filter, SigmaParams};
+/// let mut img = Array3::<u8>::from_elem((5, 5, 1), 100);
+/// img[[2, 2, 0]] = 104; // within 2σ = 16 of its neighbours: smoothed
+/// img[[0, 0, 0]] = 200; // an edge-like outlier: kept
+/// let out = sigma_filter(img.view(), &SigmaParams { half_window: 1, ..Default::default() }).unwrap();
+/// assert_eq!(out[[2, 2, 0]], 100); // (8·100 + 104) / 9 = 100.4
+/// assert_eq!(out[[0, 0, 0]], 200);
+/// ```
+pub fn sigma_filter<T: Sample>(image: ArrayView3<'_, T>, params: &SigmaParams) -> Result<Array3<T>> {
+    let (h, w, c) = image.dim();
+    if h == 0 || w == 0 || c == 0 {
+        return Err(Error::Empty {
+            what: "image",
+            shape: fmt_shape(image.shape()),
+        });
+    }
+    check(params)?;
+    let src = image.as_standard_layout();
+    let s = src.as_slice().expect("standard layout");
+    crate::color::check_samples(s, "image", true)?;
+    let mut cur: Vec<T> = s.to_vec();
+    let mut next: Vec<T> = vec![T::default(); s.len()];
+    for _ in 0..params.iterations {
+        pass(&cur, &mut next, h, w, c, params);
+        std::mem::swap(&mut cur, &mut next);
+    }
+    Ok(Array3::from_shape_vec((h, w, c), cur).expect("same shape"))
+}
+
+fn check(p: &SigmaParams) -> Result<()> {
+    if !(p.sigma.is_finite() && p.sigma >= 0.0) {
+        return Err(Error::param(
+            "sigma",
+            format!("must be finite and >= 0, got {}", p.sigma),
+        ));
+    }
+    if !(p.range_factor.is_finite() && p.range_factor >= 0.0) {
+        return Err(Error::param(
+            "range_factor",
+            format!("must be finite and >= 0, got {}", p.range_factor),
+        ));
+    }
+    if !(0.0..=1.0).contains(&p.min_fraction) {
+        return Err(Error::param(
+            "min_fraction",
+            format!("must lie in [0, 1], got {}", p.min_fraction),
+        ));
+    }
+    if p.iterations == 0 {
+        return Err(Error::param("iterations", "must be at least 1"));
+    }
+    Ok(())
+}
+
+/// One pass, row blocks in parallel.
+fn pass<T: Sample>(src: &[T], dst: &mut [T], h: usize, w: usize, c: usize, p: &SigmaParams) {
+    let hw = p.half_window.min(h.max(w));
+    let delta8 = p.range_factor * p.sigma;
+    let rows = crate::parallel::rows_per_task(w * c).max(1);
+    crate::parallel::for_each_chunk_mut(dst, rows * w * c, |i, d| {
+        let r0 = i * rows;
+        let r1 = r0 + d.len() / (w * c);
+        for ch in 0..c {
+            if T::INTEGER && T::FULL == 255.0 {
+                strip_u8(src, d, h, w, c, ch, r0, r1, hw, delta8, p);
+            } else {
+                strip_direct(src, d, h, w, c, ch, r0, r1, hw, delta8 * T::FULL / 255.0, p);
+            }
+        }
+    });
+}
+
+/// The fallback value of pixel `(r, x)`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn fallback<T: Sample>(
+    src: &[T],
+    h: usize,
+    w: usize,
+    c: usize,
+    ch: usize,
+    r: usize,
+    x: usize,
+    p: &SigmaParams,
+) -> f64 {
+    let v = src[(r * w + x) * c + ch].to_f64();
+    match p.fallback {
+        SigmaFallback::Keep => v,
+        SigmaFallback::NeighbourMean => {
+            let (mut s, mut n) = (0.0, 0u32);
+            for rr in r.saturating_sub(1)..(r + 2).min(h) {
+                for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                    if rr != r || xx != x {
+                        s += src[(rr * w + xx) * c + ch].to_f64();
+                        n += 1;
+                    }
+                }
+            }
+            if n == 0 {
+                v
+            } else {
+                s / n as f64
+            }
+        }
+    }
+}
+
+/// Integer samples: round half up; floats as they are.
+#[inline]
+fn store<T: Sample>(v: f64) -> T {
+    if T::INTEGER {
+        T::from_raw((v + 0.5).floor().clamp(0.0, T::FULL) as u32)
+    } else {
+        T::from_unit(v / T::FULL)
+    }
+}
+
+/// Direct O(w²) filter of rows `r0..r1` of channel `ch`.
+#[allow(clippy::too_many_arguments)]
+fn strip_direct<T: Sample>(
+    src: &[T],
+    d: &mut [T],
+    h: usize,
+    w: usize,
+    c: usize,
+    ch: usize,
+    r0: usize,
+    r1: usize,
+    hw: usize,
+    delta: f64,
+    p: &SigmaParams,
+) {
+    for r in r0..r1 {
+        let (ya, yb) = (r.saturating_sub(hw), (r + hw + 1).min(h));
+        for x in 0..w {
+            let (xa, xb) = (x.saturating_sub(hw), (x + hw + 1).min(w));
+            let v = src[(r * w + x) * c + ch].to_f64();
+            let (mut s, mut n) = (0.0f64, 0u64);
+            for yy in ya..yb {
+                for xx in xa..xb {
+                    let q = src[(yy * w + xx) * c + ch].to_f64();
+                    if (q - v).abs() <= delta {
+                        s += q;
+                        n += 1;
+                    }
+                }
+            }
+            let win = ((yb - ya) * (xb - xa)) as u64;
+            let out = if enough(p, n, win) {
+                s / n as f64
+            } else {
+                fallback(src, h, w, c, ch, r, x, p)
+            };
+            d[((r - r0) * w + x) * c + ch] = store(out);
+        }
+    }
+}
+
+/// 8-bit samples: sliding column histograms, O(256 + Δ) per pixel.
+#[allow(clippy::too_many_arguments)]
+fn strip_u8<T: Sample>(
+    src: &[T],
+    d: &mut [T],
+    h: usize,
+    w: usize,
+    c: usize,
+    ch: usize,
+    r0: usize,
+    r1: usize,
+    hw: usize,
+    delta8: f64,
+    p: &SigmaParams,
+) {
+    // |q − v| ≤ Δ for integers q, v  ⇔  |q − v| ≤ ⌊Δ⌋.
+    let dl = delta8.floor().min(255.0) as usize;
+    let px = |r: usize, x: usize| src[(r * w + x) * c + ch].index();
+    let mut cols: Vec<[u32; 256]> = vec![[0; 256]; w];
+    let add_row = |cols: &mut Vec<[u32; 256]>, r: usize, sign: bool| {
+        for (x, col) in cols.iter_mut().enumerate() {
+            let v = px(r, x);
+            if sign {
+                col[v] += 1;
+            } else {
+                col[v] -= 1;
+            }
+        }
+    };
+    let (ya, yb) = (r0.saturating_sub(hw), (r0 + hw + 1).min(h));
+    for r in ya..yb {
+        add_row(&mut cols, r, true);
+    }
+    let mut kern = [0u32; 256];
+    for r in r0..r1 {
+        if r > r0 {
+            if r > hw {
+                add_row(&mut cols, r - hw - 1, false);
+            }
+            if r + hw < h {
+                add_row(&mut cols, r + hw, true);
+            }
+        }
+        let rows_in = ((r + hw + 1).min(h) - r.saturating_sub(hw)) as u64;
+        kern.fill(0);
+        for col in &cols[..(hw + 1).min(w)] {
+            for (k, v) in kern.iter_mut().zip(col.iter()) {
+                *k += v;
+            }
+        }
+        let (ra, rb) = (r.saturating_sub(hw), (r + hw + 1).min(h));
+        for x in 0..w {
+            if x > 0 {
+                // Entering and leaving columns: pixel by pixel for small
+                // windows (2·rows updates, Huang), whole column histograms
+                // for large ones (256 bins, Perreault & Hébert), so a step
+                // never costs more than ~128 updates whatever the window.
+                let by_pixel = 2 * (rb - ra) <= 128;
+                if x + hw < w {
+                    if by_pixel {
+                        for rr in ra..rb {
+                            kern[px(rr, x + hw)] += 1;
+                        }
+                    } else {
+                        for (k, v) in kern.iter_mut().zip(cols[x + hw].iter()) {
+                            *k += v;
+                        }
+                    }
+                }
+                if x > hw {
+                    if by_pixel {
+                        for rr in ra..rb {
+                            kern[px(rr, x - hw - 1)] -= 1;
+                        }
+                    } else {
+                        for (k, v) in kern.iter_mut().zip(cols[x - hw - 1].iter()) {
+                            *k -= v;
+                        }
+                    }
+                }
+            }
+            let v = px(r, x);
+            let (a, b) = (v.saturating_sub(dl), (v + dl).min(255));
+            let (mut n, mut s) = (0u64, 0u64);
+            for (k, &cnt) in kern[a..=b].iter().enumerate() {
+                n += cnt as u64;
+                s += (a + k) as u64 * cnt as u64;
+            }
+            let win = rows_in * ((x + hw + 1).min(w) - x.saturating_sub(hw)) as u64;
+            let out = if enough(p, n, win) {
+                // Round half up, exactly: ⌊(2s + n) / 2n⌋.
+                T::from_raw(((2 * s + n) / (2 * n)) as u32)
+            } else {
+                store(fallback(src, h, w, c, ch, r, x, p))
+            };
+            d[((r - r0) * w + x) * c + ch] = out;
+        }
+    }
+}
