@@ -332,11 +332,13 @@ fn strip_u8<T: Sample>(
             }
             let v = px(r, x);
             let (a, b) = (v.saturating_sub(dl), (v + dl).min(255));
-            let (mut n, mut s) = (0u64, 0u64);
-            for (k, &cnt) in kern[a..=b].iter().enumerate() {
-                n += cnt as u64;
-                s += (a + k) as u64 * cnt as u64;
-            }
+            // Two plain reductions (they vectorise): n = Σ cnt and
+            // Σ (a + k)·cnt = a·n + Σ k·cnt, with k ≤ 255 and counts ≤ the
+            // window, so Σ k·cnt fits u64 trivially.
+            let bins = &kern[a..=b];
+            let n: u64 = bins.iter().map(|&c| c as u64).sum();
+            let ramp: u64 = bins.iter().zip(0u64..).map(|(&c, k)| k * c as u64).sum();
+            let s = a as u64 * n + ramp;
             let win = rows_in * ((x + hw + 1).min(w) - x.saturating_sub(hw)) as u64;
             let out = if enough(p, n, win) {
                 // Round half up, exactly: ⌊(2s + n) / 2n⌋.
