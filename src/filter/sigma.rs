@@ -154,13 +154,37 @@ fn pass<T: Sample>(src: &[T], dst: &mut [T], h: usize, w: usize, c: usize, p: &S
         let r0 = i * rows;
         let r1 = r0 + d.len() / (w * c);
         for ch in 0..c {
+            let st = Strip {
+                src,
+                h,
+                w,
+                c,
+                ch,
+                r0,
+                r1,
+                hw,
+            };
             if T::INTEGER && T::FULL == 255.0 {
-                strip_u8(src, d, h, w, c, ch, r0, r1, hw, delta8, p);
+                strip_u8(&st, d, delta8, p);
             } else {
-                strip_direct(src, d, h, w, c, ch, r0, r1, hw, delta8 * T::FULL / 255.0, p);
+                strip_direct(&st, d, delta8 * T::FULL / 255.0, p);
             }
         }
     });
+}
+
+/// Rows `r0..r1` of channel `ch` of an `h × w × c` image, filtered with a
+/// half window `hw`.
+#[derive(Clone, Copy)]
+struct Strip<'a, T> {
+    src: &'a [T],
+    h: usize,
+    w: usize,
+    c: usize,
+    ch: usize,
+    r0: usize,
+    r1: usize,
+    hw: usize,
 }
 
 /// The fallback value of pixel `(r, x)`.
@@ -209,20 +233,17 @@ fn store<T: Sample>(v: f64) -> T {
 }
 
 /// Direct O(w²) filter of rows `r0..r1` of channel `ch`.
-#[allow(clippy::too_many_arguments)]
-fn strip_direct<T: Sample>(
-    src: &[T],
-    d: &mut [T],
-    h: usize,
-    w: usize,
-    c: usize,
-    ch: usize,
-    r0: usize,
-    r1: usize,
-    hw: usize,
-    delta: f64,
-    p: &SigmaParams,
-) {
+fn strip_direct<T: Sample>(st: &Strip<'_, T>, d: &mut [T], delta: f64, p: &SigmaParams) {
+    let Strip {
+        src,
+        h,
+        w,
+        c,
+        ch,
+        r0,
+        r1,
+        hw,
+    } = *st;
     for r in r0..r1 {
         let (ya, yb) = (r.saturating_sub(hw), (r + hw + 1).min(h));
         for x in 0..w {
@@ -250,20 +271,17 @@ fn strip_direct<T: Sample>(
 }
 
 /// 8-bit samples: sliding column histograms, O(256 + Δ) per pixel.
-#[allow(clippy::too_many_arguments)]
-fn strip_u8<T: Sample>(
-    src: &[T],
-    d: &mut [T],
-    h: usize,
-    w: usize,
-    c: usize,
-    ch: usize,
-    r0: usize,
-    r1: usize,
-    hw: usize,
-    delta8: f64,
-    p: &SigmaParams,
-) {
+fn strip_u8<T: Sample>(st: &Strip<'_, T>, d: &mut [T], delta8: f64, p: &SigmaParams) {
+    let Strip {
+        src,
+        h,
+        w,
+        c,
+        ch,
+        r0,
+        r1,
+        hw,
+    } = *st;
     // |q − v| ≤ Δ for integers q, v  ⇔  |q − v| ≤ ⌊Δ⌋.
     let dl = delta8.floor().min(255.0) as usize;
     let px = |r: usize, x: usize| src[(r * w + x) * c + ch].index();

@@ -2,10 +2,8 @@
 
 use super::convert::Image3;
 use super::errors::to_py;
-use super::runtime::run;
 use crate::filter::{self as core, SigmaFallback, SigmaParams};
 use crate::Error;
-use numpy::IntoPyArray;
 use pyo3::prelude::*;
 
 #[pyfunction]
@@ -44,24 +42,7 @@ fn sigma_filter<'py>(
         fallback,
         iterations,
     };
-    Ok(match image {
-        Image3::U8(a) => {
-            let v = a.as_array();
-            run(py, || core::sigma_filter(v, &p))?.into_pyarray(py).into_any()
-        }
-        Image3::U16(a) => {
-            let v = a.as_array();
-            run(py, || core::sigma_filter(v, &p))?.into_pyarray(py).into_any()
-        }
-        Image3::F32(a) => {
-            let v = a.as_array();
-            run(py, || core::sigma_filter(v, &p))?.into_pyarray(py).into_any()
-        }
-        Image3::F64(a) => {
-            let v = a.as_array();
-            run(py, || core::sigma_filter(v, &p))?.into_pyarray(py).into_any()
-        }
-    })
+    Ok(on_image!(py, image, |v| core::sigma_filter(v, &p), to_numpy))
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

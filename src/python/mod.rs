@@ -9,8 +9,9 @@
 
 use pyo3::prelude::*;
 
-mod color;
+#[macro_use]
 mod convert;
+mod color;
 mod errors;
 mod filter;
 mod io;

@@ -20,31 +20,6 @@ enum Codes<'py> {
     U32(PyReadonlyArray3<'py, u32>),
 }
 
-/// Run `$body` (with `$v` bound to the image view) detached, whatever the
-/// image's sample type; every arm must produce the same type.
-macro_rules! on_image {
-    ($py:expr, $image:expr, |$v:ident| $body:expr) => {
-        match $image {
-            Image3::U8(a) => {
-                let $v = a.as_array();
-                run($py, || $body)?
-            }
-            Image3::U16(a) => {
-                let $v = a.as_array();
-                run($py, || $body)?
-            }
-            Image3::F32(a) => {
-                let $v = a.as_array();
-                run($py, || $body)?
-            }
-            Image3::F64(a) => {
-                let $v = a.as_array();
-                run($py, || $body)?
-            }
-        }
-    };
-}
-
 fn choice<T: Copy>(name: &'static str, got: &str, options: &[(&str, T)]) -> crate::Result<T> {
     options
         .iter()
