@@ -12,6 +12,7 @@ tmp=$(mktemp -d)
 
 cargo bench --bench color > "$tmp/criterion.log" 2>&1
 cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
+cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
 "$PY" benches/criterion_table.py > "$tmp/criterion.md"
 "$PY" benches/compare_peers.py --repeats 30 --markdown "$tmp/peers.md" > "$tmp/peers.log" 2>&1
 "$PY" benches/compare_regions.py --repeats 20 --markdown "$tmp/regions.md" > "$tmp/regions.log" 2>&1
@@ -29,7 +30,7 @@ cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
   echo
   echo "## Rust kernels (criterion)"
   echo
-  echo "\`cargo bench --bench color\` and \`--bench regions\`: medians over 20 samples, chromaseg's"
+  echo "\`cargo bench --bench color\`, \`--bench regions\` and \`--bench filters\`: medians over 20 samples (10 for filters), chromaseg's"
   echo "default thread count (all cores). Colour kernels: outputs preallocated (the \`_into\` forms),"
   echo "a deterministic pseudo-random uint8 RGB image. Region kernels (\`srm\`, \`region_graph\`,"
   echo "\`region_histograms\`): outputs allocated, a deterministic procedural scene (flat shapes on a"
