@@ -168,7 +168,14 @@ pub fn srm<T: Sample>(image: ArrayView3<'_, T>, params: &SrmParams) -> Result<Se
     }
     let img = image.as_standard_layout();
     let data = img.as_slice().expect("standard layout");
-    if let Some(index) = crate::parallel::position_first(data, |v| v.index() >= params.levels as usize) {
+    // Only needed when the type can hold a sample ≥ levels.
+    let can_exceed = (params.levels as f64) <= T::FULL;
+    let bad = if can_exceed {
+        crate::parallel::position_first(data, |v| v.index() >= params.levels as usize)
+    } else {
+        None
+    };
+    if let Some(index) = bad {
         return Err(Error::param(
             "levels",
             format!(
@@ -346,12 +353,15 @@ impl<'w, 'd, T: Sample, S: Acc, const N: usize> Regions<'w, 'd, T, S, N> {
         // regions), plus one for n = 1.
         let n_recs = n / 2 + 1;
         let words = n_recs * std::mem::size_of::<Rec<S, N>>() / 8;
-        ws.recs.clear();
-        ws.recs.reserve(words);
-        // SAFETY: the buffer holds capacity for n_recs·size_of::<Rec>()
-        // bytes, 8-byte aligned (Rec contains an f64, so its alignment is 8
-        // and its size a multiple of 8). Records are written before being
-        // read (`n_recs` counts the written ones).
+        // Grown (zero-filled) only when too small: a reused buffer keeps
+        // its old, initialised contents, which are overwritten before use.
+        if ws.recs.len() < words {
+            ws.recs.resize(words, 0);
+        }
+        // SAFETY: the buffer holds at least n_recs·size_of::<Rec>()
+        // initialised bytes, 8-byte aligned (Rec contains an f64, so its
+        // alignment is 8 and its size a multiple of 8), and Rec is plain old
+        // data (u32, f64 and u32/f64 sums), so any bit pattern is a value.
         let recs: &mut [Rec<S, N>] =
             unsafe { std::slice::from_raw_parts_mut(ws.recs.as_mut_ptr() as *mut Rec<S, N>, n_recs) };
         ws.parent.clear();
