@@ -687,3 +687,10 @@ def test_strided_read_only_and_big_endian_inputs(rng: np.random.Generator) -> No
     np.testing.assert_allclose(g.mean, want["mean"], rtol=1e-12)
     h = cr.color_histograms(base[::-1], img[::-1], 4)
     np.testing.assert_allclose(h, ref.color_histograms_slow(base[::-1], img[::-1], 4), rtol=1e-6)
+
+
+def test_histograms_all_false_mask_gives_zero_rows() -> None:
+    labels = np.array([[0, 1], [1, 1]])
+    img = np.full((2, 2, 3), 200, np.uint8)
+    h, counts = cr.color_histograms(labels, img, 4, mask=np.zeros((2, 2), bool), return_counts=True)
+    assert h.shape == (2, 64) and not h.any() and counts.tolist() == [0, 0]

@@ -76,19 +76,32 @@ pub(crate) fn mask_input<'a>(
     h: usize,
     w: usize,
 ) -> Result<Option<CowArray<'a, bool, ndarray::Ix2>>> {
+    let cow = mask_shaped(mask, h, w, "the image")?;
+    if let Some(c) = &cow {
+        if position_first(c.as_slice().expect("standard layout"), |&v| v).is_none() {
+            return Err(Error::EmptyMask);
+        }
+    }
+    Ok(cow)
+}
+
+/// Check an optional mask's shape against `h × w` pixels of `against` and
+/// return it C-contiguous (an all-False mask is allowed).
+pub(crate) fn mask_shaped<'a>(
+    mask: Option<&'a ArrayView2<'a, bool>>,
+    h: usize,
+    w: usize,
+    against: &str,
+) -> Result<Option<CowArray<'a, bool, ndarray::Ix2>>> {
     let Some(m) = mask else { return Ok(None) };
     if m.dim() != (h, w) {
         return Err(Error::Shape {
             what: "mask",
-            expected: format!("({h}, {w}) to match the image"),
+            expected: format!("({h}, {w}) to match {against}"),
             got: fmt_shape(m.shape()),
         });
     }
-    let cow = m.as_standard_layout();
-    if position_first(cow.as_slice().expect("standard layout"), |&v| v).is_none() {
-        return Err(Error::EmptyMask);
-    }
-    Ok(Some(cow))
+    Ok(Some(m.as_standard_layout()))
 }
 
 /// Check a destination's shape.

@@ -404,22 +404,6 @@ where
     })
 }
 
-fn mask_slice<'a>(
-    mask: Option<&'a ArrayView2<'a, bool>>,
-    h: usize,
-    w: usize,
-) -> Result<Option<ndarray::CowArray<'a, bool, ndarray::Ix2>>> {
-    let Some(m) = mask else { return Ok(None) };
-    if m.dim() != (h, w) {
-        return Err(Error::Shape {
-            what: "mask",
-            expected: format!("({h}, {w}) to match the labels"),
-            got: fmt_shape(m.shape()),
-        });
-    }
-    Ok(Some(m.as_standard_layout()))
-}
-
 fn check_image_shape(what: &'static str, got: &[usize], h: usize, w: usize) -> Result<()> {
     if got[0] != h || got[1] != w || got[2] == 0 {
         return Err(Error::Shape {
@@ -489,7 +473,7 @@ pub fn color_histograms<T: Sample>(
     let img = image.as_standard_layout();
     let s = img.as_slice().expect("standard layout");
     crate::color::check_samples(s, "image", true)?;
-    let m = mask_slice(mask.as_ref(), lab.h, lab.w)?;
+    let m = crate::color::mask_shaped(mask.as_ref(), lab.h, lab.w, "the labels")?;
     let ms = m.as_ref().map(|m| m.as_slice().expect("standard layout"));
     let bin = |v: T| -> usize {
         if T::INTEGER {
@@ -582,7 +566,7 @@ pub fn code_histograms<C: Code>(
             ),
         ));
     }
-    let m = mask_slice(mask.as_ref(), lab.h, lab.w)?;
+    let m = crate::color::mask_shaped(mask.as_ref(), lab.h, lab.w, "the labels")?;
     let ms = m.as_ref().map(|m| m.as_slice().expect("standard layout"));
     fill(&lab, ms, k * n_bins, k, norm, |p| {
         s[k * p..k * p + k]
