@@ -106,6 +106,44 @@ def mask_array(mask: Any, shape: tuple[int, int], name: str = "mask") -> np.ndar
     return np.ascontiguousarray(m)
 
 
+def channels_last(image: Any, channel_axis: int | None, name: str = "image") -> np.ndarray:
+    """An (M, N) or (M, N, C) numeric image as a C-contiguous (M, N, C)
+    array in native byte order (any number of channels; a 2-D image gets
+    one)."""
+    a = as_array(image, name)
+    if a.ndim == 2:
+        a = a[:, :, np.newaxis]
+    elif a.ndim == 3:
+        if channel_axis is None:
+            raise InvalidInputError(f"{name}: a 3-D image needs channel_axis, got None")
+        if isinstance(channel_axis, bool) or not isinstance(channel_axis, (int, np.integer)):
+            raise InvalidInputError(f"channel_axis: expected an int, got {channel_axis!r}")
+        if not -3 <= channel_axis <= 2:
+            raise InvalidInputError(f"channel_axis: must be in [-3, 2] for a 3-D image, got {channel_axis}")
+        a = np.moveaxis(a, channel_axis, -1)
+    else:
+        raise InvalidInputError(f"{name}: expected shape (M, N) or (M, N, C), got {_describe(a)}")
+    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"{name}: expected an integer or float dtype, got {a.dtype}")
+    if not a.dtype.isnative:
+        a = a.astype(a.dtype.newbyteorder("="))
+    return np.ascontiguousarray(a)
+
+
+def sample_dtype(a: np.ndarray, name: str, *, unit_floats: bool) -> np.ndarray:
+    """uint8 / uint16 / float32 / float64 as they are; other integers as
+    float64 (raw values), float16 as float32."""
+    if a.dtype in (np.uint8, np.uint16, np.float32, np.float64):
+        return a
+    if a.dtype == np.float16:
+        return a.astype(np.float32)
+    if a.dtype.kind == "f":
+        return a.astype(np.float64)
+    if unit_floats:
+        raise InvalidDtypeError(f"{name}: expected uint8, uint16 or float (0-1), got {a.dtype}")
+    return a.astype(np.float64)
+
+
 def restore_channel_axis(out: np.ndarray, channel_axis: int) -> np.ndarray:
     """Move the last (channel) axis of an output back to ``channel_axis``."""
     if channel_axis in (-1, 2):

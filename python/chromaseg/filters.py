@@ -13,8 +13,8 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array
-from .errors import InvalidDtypeError, InvalidInputError
+from ._validate import as_array, channels_last, restore_channel_axis, sample_dtype
+from .errors import InvalidInputError
 
 __all__ = ["sigma_filter"]
 
@@ -94,32 +94,15 @@ def sigma_filter(
     >>> int(out[2, 2]), int(out[0, 0])
     (100, 200)
     """
-    a = as_array(image, "image")
-    two_d = a.ndim == 2
-    if two_d:
-        a = a[:, :, np.newaxis]
-    elif a.ndim == 3:
-        if channel_axis is None:
-            raise InvalidInputError("image: a 3-D image needs channel_axis, got None")
-        if isinstance(channel_axis, bool) or not isinstance(channel_axis, (int, np.integer)) or not -3 <= channel_axis <= 2:
-            raise InvalidInputError(f"channel_axis: expected an int in [-3, 2], got {channel_axis!r}")
-        a = np.moveaxis(a, channel_axis, -1)
-    else:
-        raise InvalidInputError(f"image: expected shape (M, N) or (M, N, C), got {a.shape}")
-    dt = a.dtype
-    if not dt.isnative and dt.kind in "uif":
-        a = a.astype(dt.newbyteorder("="))
-    if a.dtype == np.float16:
-        a = a.astype(np.float32)
-    if a.dtype not in (np.uint8, np.uint16, np.float32, np.float64):
-        raise InvalidDtypeError(f"image: expected uint8, uint16 or float (0-1), got {a.dtype}")
+    two_d = as_array(image, "image").ndim == 2
+    a = sample_dtype(channels_last(image, channel_axis), "image", unit_floats=True)
     for name, v in (("half_window", half_window), ("iterations", iterations)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
             raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
     if min_count is not None and (isinstance(min_count, bool) or not isinstance(min_count, (int, np.integer)) or min_count < 0):
         raise InvalidInputError(f"min_count: expected an int >= 0 or None, got {min_count!r}")
     out = _core.sigma_filter(
-        np.ascontiguousarray(a),
+        a,
         int(half_window),
         float(sigma),
         float(range_factor),
@@ -130,4 +113,4 @@ def sigma_filter(
     )
     if two_d:
         return out[:, :, 0]
-    return out if channel_axis in (-1, 2) or channel_axis is None else np.moveaxis(out, -1, channel_axis)
+    return restore_channel_axis(out, -1 if channel_axis is None else channel_axis)

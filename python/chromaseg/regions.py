@@ -18,7 +18,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array, mask_array
+from ._validate import _describe, as_array, channels_last, mask_array, sample_dtype
 from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -51,10 +51,6 @@ NIELSEN: dict[str, Any] = {
 }
 
 
-def _describe(a: np.ndarray) -> str:
-    return f"array of shape {a.shape} and dtype {a.dtype}"
-
-
 def _labels(labels: Any, name: str = "labels") -> np.ndarray:
     """Validate a label image and return it as C-contiguous uint32."""
     a = as_array(labels, name)
@@ -80,42 +76,6 @@ def _n_regions(n_regions: Any) -> int | None:
     if isinstance(n_regions, bool) or not isinstance(n_regions, (int, np.integer)) or n_regions < 1:
         raise InvalidInputError(f"n_regions: expected a positive int or None, got {n_regions!r}")
     return int(n_regions)
-
-
-def _channels_last(image: Any, channel_axis: int | None, name: str = "image") -> np.ndarray:
-    """An (M, N) or (M, N, C) image as a C-contiguous (M, N, C) array."""
-    a = as_array(image, name)
-    if a.ndim == 2:
-        a = a[:, :, np.newaxis]
-    elif a.ndim == 3:
-        if channel_axis is None:
-            raise InvalidInputError(f"{name}: a 3-D image needs channel_axis, got None")
-        if isinstance(channel_axis, bool) or not isinstance(channel_axis, (int, np.integer)):
-            raise InvalidInputError(f"channel_axis: expected an int, got {channel_axis!r}")
-        if not -3 <= channel_axis <= 2:
-            raise InvalidInputError(f"channel_axis: must be in [-3, 2] for a 3-D image, got {channel_axis}")
-        a = np.moveaxis(a, channel_axis, -1)
-    else:
-        raise InvalidInputError(f"{name}: expected shape (M, N) or (M, N, C), got {_describe(a)}")
-    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
-        raise InvalidDtypeError(f"{name}: expected an integer or float dtype, got {a.dtype}")
-    if not a.dtype.isnative:
-        a = a.astype(a.dtype.newbyteorder("="))
-    return np.ascontiguousarray(a)
-
-
-def _sample_dtype(a: np.ndarray, name: str, *, unit_floats: bool) -> np.ndarray:
-    """uint8 / uint16 / float32 / float64 as they are; other integers as
-    float64 (raw values), float16 as float32."""
-    if a.dtype in (np.uint8, np.uint16, np.float32, np.float64):
-        return a
-    if a.dtype == np.float16:
-        return a.astype(np.float32)
-    if a.dtype.kind == "f":
-        return a.astype(np.float64)
-    if unit_floats:
-        raise InvalidDtypeError(f"{name}: expected uint8, uint16 or float (0-1), got {a.dtype}")
-    return a.astype(np.float64)
 
 
 # --------------------------------------------------------------------- SRM
@@ -178,7 +138,7 @@ def quantize(image: Any, levels: int = 256, *, data_range: tuple[float, float] |
     >>> quantize(np.array([[0.0, 127.6, 255.0]]), data_range=(0, 255))[..., 0]
     array([[  0, 128, 255]], dtype=uint16)
     """
-    a = _channels_last(image, channel_axis)
+    a = channels_last(image, channel_axis)
     if data_range is None:
         if a.dtype.kind == "f":
             low, high = 0.0, 1.0
@@ -190,7 +150,7 @@ def quantize(image: Any, levels: int = 256, *, data_range: tuple[float, float] |
             low, high = (float(v) for v in data_range)
         except (TypeError, ValueError) as e:
             raise InvalidInputError(f"data_range: expected (low, high), got {data_range!r}") from e
-    a = _sample_dtype(a, "image", unit_floats=False)
+    a = sample_dtype(a, "image", unit_floats=False)
     return _core.quantize(a, low, high, _levels(levels))
 
 
@@ -302,7 +262,7 @@ def srm(
     >>> seg.means[1]
     array([250., 250., 250.])
     """
-    a = _channels_last(image, channel_axis)
+    a = channels_last(image, channel_axis)
     if levels is None:
         g = 65536 if a.dtype == np.uint16 else 256
     else:
@@ -512,7 +472,7 @@ def region_graph(
     lab = _labels(labels)
     img = None
     if image is not None:
-        img = _sample_dtype(_channels_last(image, channel_axis), "image", unit_floats=False)
+        img = sample_dtype(channels_last(image, channel_axis), "image", unit_floats=False)
         if img.shape[:2] != lab.shape:
             raise InvalidInputError(f"image: expected {lab.shape} pixels to match the labels, got {img.shape[:2]}")
     d = _core.region_graph(lab, img, _n_regions(n_regions))
@@ -622,7 +582,7 @@ def color_histograms(
            [0. , 0. , 0. , 0. , 0. , 0. , 0. , 1. ]], dtype=float32)
     """
     lab = _labels(labels)
-    img = _sample_dtype(_channels_last(image, channel_axis), "image", unit_floats=True)
+    img = sample_dtype(channels_last(image, channel_axis), "image", unit_floats=True)
     if img.shape[:2] != lab.shape:
         raise InvalidInputError(f"image: expected {lab.shape} pixels to match the labels, got {img.shape[:2]}")
     if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
@@ -678,7 +638,7 @@ def code_histograms(
            [1., 0., 0., 0.]], dtype=float32)
     """
     lab = _labels(labels)
-    c = _channels_last(codes, channel_axis, "codes")
+    c = channels_last(codes, channel_axis, "codes")
     if c.dtype.kind not in "ui":
         raise InvalidDtypeError(f"codes: expected an integer dtype, got {c.dtype}")
     if c.shape[:2] != lab.shape:
