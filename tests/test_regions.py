@@ -432,7 +432,8 @@ def test_merge_similar_matches_slow(rng: np.random.Generator) -> None:
         h, w = (int(v) for v in rng.integers(3, 12, 2))
         labels = np.arange(h * w).reshape(h, w) // int(rng.integers(1, 4))
         image = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
-        image = (image // 32 * 32).astype(np.uint8)  # distinct distances less likely to tie... but some
+        # Coarse levels: equal distances occur, so the tie rule (smaller labels first) is exercised.
+        image = (image // 32 * 32).astype(np.uint8)
         g = cr.region_graph(labels, image)
         thr = float(rng.choice([-1.0, 20.0, 60.0, 150.0]))
         min_area = int(rng.choice([0, 3, 8]))

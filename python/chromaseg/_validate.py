@@ -144,6 +144,15 @@ def sample_dtype(a: np.ndarray, name: str, *, unit_floats: bool) -> np.ndarray:
     return a.astype(np.float64)
 
 
+def int_param(name: str, value: Any, low: int, high: int | None = None) -> int:
+    """An int parameter (bool excluded) in ``[low, high]``, or InvalidInputError."""
+    ok = not isinstance(value, bool) and isinstance(value, (int, np.integer))
+    if not ok or value < low or (high is not None and value > high):
+        bound = f"in [{low}, {high}]" if high is not None else f">= {low}"
+        raise InvalidInputError(f"{name}: expected an int {bound}, got {value!r}")
+    return int(value)
+
+
 def restore_channel_axis(out: np.ndarray, channel_axis: int) -> np.ndarray:
     """Move the last (channel) axis of an output back to ``channel_axis``."""
     if channel_axis in (-1, 2):

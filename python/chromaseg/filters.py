@@ -13,8 +13,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array, channels_last, restore_channel_axis, sample_dtype
-from .errors import InvalidInputError
+from ._validate import as_array, channels_last, int_param, restore_channel_axis, sample_dtype
 
 __all__ = ["sigma_filter"]
 
@@ -94,22 +93,22 @@ def sigma_filter(
     >>> int(out[2, 2]), int(out[0, 0])
     (100, 200)
     """
-    two_d = as_array(image, "image").ndim == 2
-    a = sample_dtype(channels_last(image, channel_axis), "image", unit_floats=True)
-    for name, v in (("half_window", half_window), ("iterations", iterations)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-            raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
-    if min_count is not None and (isinstance(min_count, bool) or not isinstance(min_count, (int, np.integer)) or min_count < 0):
-        raise InvalidInputError(f"min_count: expected an int >= 0 or None, got {min_count!r}")
+    arr = as_array(image, "image")
+    two_d = arr.ndim == 2
+    a = sample_dtype(channels_last(arr, channel_axis), "image", unit_floats=True)
+    half_window = int_param("half_window", half_window, 0)
+    iterations = int_param("iterations", iterations, 0)
+    if min_count is not None:
+        min_count = int_param("min_count", min_count, 0)
     out = _core.sigma_filter(
         a,
-        int(half_window),
+        half_window,
         float(sigma),
         float(range_factor),
         float(min_fraction),
-        None if min_count is None else int(min_count),
+        min_count,
         fallback,
-        int(iterations),
+        iterations,
     )
     if two_d:
         return out[:, :, 0]

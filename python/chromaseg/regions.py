@@ -18,7 +18,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import _describe, as_array, channels_last, mask_array, sample_dtype
+from ._validate import _describe, as_array, channels_last, int_param, mask_array, sample_dtype
 from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -73,9 +73,7 @@ def _labels(labels: Any, name: str = "labels") -> np.ndarray:
 def _n_regions(n_regions: Any) -> int | None:
     if n_regions is None:
         return None
-    if isinstance(n_regions, bool) or not isinstance(n_regions, (int, np.integer)) or n_regions < 1:
-        raise InvalidInputError(f"n_regions: expected a positive int or None, got {n_regions!r}")
-    return int(n_regions)
+    return int_param("n_regions", n_regions, 1)
 
 
 # --------------------------------------------------------------------- SRM
@@ -155,9 +153,7 @@ def quantize(image: Any, levels: int = 256, *, data_range: tuple[float, float] |
 
 
 def _levels(levels: Any) -> int:
-    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 65536:
-        raise InvalidInputError(f"levels: expected an int in [2, 65536], got {levels!r}")
-    return int(levels)
+    return int_param("levels", levels, 2, 65536)
 
 
 def srm(
@@ -421,8 +417,7 @@ class RegionGraph:
         """
         if self.mean.shape[1] == 0:
             raise InvalidInputError("merge_similar: the graph has no region means; build it with an image")
-        if isinstance(min_area, bool) or not isinstance(min_area, (int, np.integer)) or min_area < 0:
-            raise InvalidInputError(f"min_area: expected an int >= 0, got {min_area!r}")
+        min_area = int_param("min_area", min_area, 0)
         new, mapping = _core.merge_similar(
             self.labels, self.area, self.mean, self.edges, float(threshold), int(min_area), criterion
         )
@@ -585,8 +580,7 @@ def color_histograms(
     img = sample_dtype(channels_last(image, channel_axis), "image", unit_floats=True)
     if img.shape[:2] != lab.shape:
         raise InvalidInputError(f"image: expected {lab.shape} pixels to match the labels, got {img.shape[:2]}")
-    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
-        raise InvalidInputError(f"levels: expected a positive int, got {levels!r}")
+    levels = int_param("levels", levels, 1)
     m = mask_array(mask, lab.shape)
     hist, counts = _core.color_histograms(
         lab, img, int(levels), m, _n_regions(n_regions), bool(normalize), bool(sqrt)
@@ -643,8 +637,7 @@ def code_histograms(
         raise InvalidDtypeError(f"codes: expected an integer dtype, got {c.dtype}")
     if c.shape[:2] != lab.shape:
         raise InvalidInputError(f"codes: expected {lab.shape} pixels to match the labels, got {c.shape[:2]}")
-    if isinstance(n_bins, bool) or not isinstance(n_bins, (int, np.integer)) or n_bins < 1:
-        raise InvalidInputError(f"n_bins: expected a positive int, got {n_bins!r}")
+    n_bins = int_param("n_bins", n_bins, 1)
     if c.dtype not in (np.uint8, np.uint16, np.uint32):
         lo, hi = int(c.min()), int(c.max())
         if lo < 0:
