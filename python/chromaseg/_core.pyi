@@ -44,6 +44,13 @@ def high_intensity_mask(
     image: npt.NDArray[np.generic], threshold: float, measure: str
 ) -> npt.NDArray[np.bool_]: ...
 def purity_display(image: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]: ...
+def grey_maps(
+    image: npt.NDArray[np.generic],
+    feature: str,
+    high_intensity: float,
+    dark_level: float | None = None,
+    direction: tuple[float, float] | None = None,
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_], npt.NDArray[np.bool_], tuple[float, float]]: ...
 def invariant(
     image: npt.NDArray[np.generic],
     name: str,

@@ -7,11 +7,13 @@
 //! that writes into a caller-allocated destination (`purity_into`).
 
 mod exponential;
+mod grey;
 mod invariants;
 mod pixelwise;
 mod purity;
 
 pub use exponential::{exponential_transform, exponential_transform_into, ExpTransformParams};
+pub use grey::{grey_maps, GreyFeature, GreyMaps, GreyParams};
 pub use invariants::{invariant, invariant_into, ComprehensiveMethod, Invariant, InvariantParams};
 pub use purity::{
     high_intensity_mask, high_intensity_mask_into, luminance, luminance_into, purity, purity_display,

@@ -90,6 +90,47 @@ fn high_intensity_mask<'py>(
     Ok(out.into_pyarray(py).into_any())
 }
 
+/// `grey_maps(image, feature, high_intensity, dark_level, direction)` ->
+/// `(feature u8, high bool, dark bool, (u1, u2))`.
+#[pyfunction]
+#[pyo3(signature = (image, feature, high_intensity, dark_level=None, direction=None))]
+fn grey_maps<'py>(
+    py: Python<'py>,
+    image: Image3<'py>,
+    feature: &str,
+    high_intensity: f64,
+    dark_level: Option<f64>,
+    direction: Option<(f64, f64)>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let feature = match feature {
+        "purity" => core::GreyFeature::Purity,
+        "scene_chroma" => core::GreyFeature::SceneChroma(direction),
+        other => {
+            return Err(super::errors::to_py(
+                py,
+                Error::param(
+                    "feature",
+                    format!("expected 'purity' or 'scene_chroma', got {other:?}"),
+                ),
+            ))
+        }
+    };
+    let params = core::GreyParams {
+        feature,
+        high_intensity,
+        dark_level,
+    };
+    let maps = on_image!(py, image, |v| core::grey_maps(v, &params));
+    let dir = maps.direction;
+    let t = (
+        maps.feature.into_pyarray(py),
+        maps.high.into_pyarray(py),
+        maps.dark.into_pyarray(py),
+        dir,
+    );
+    Ok(t.into_pyobject(py)?.into_any())
+}
+
 #[pyfunction]
 fn purity_display<'py>(py: Python<'py>, image: Image3<'py>) -> PyResult<Bound<'py, PyAny>> {
     Ok(match image {
@@ -221,6 +262,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(luminance, m)?)?;
     m.add_function(wrap_pyfunction!(high_intensity_mask, m)?)?;
     m.add_function(wrap_pyfunction!(purity_display, m)?)?;
+    m.add_function(wrap_pyfunction!(grey_maps, m)?)?;
     m.add_function(wrap_pyfunction!(invariant, m)?)?;
     m.add_function(wrap_pyfunction!(exponential_transform, m)?)?;
     m.add_function(wrap_pyfunction!(invariant_names, m)?)?;

@@ -1,0 +1,282 @@
+#!/usr/bin/env python3
+"""Evaluate the grey-region instrument pipeline on the EndoVis 2015 frames.
+
+For each set in ``../shared/data/instrument/`` (``endovis15_rigid``,
+``endovis15_robotic``): every image in ``images/`` is segmented and compared
+with ``masks/`` (instrument = shaft + manipulator); frames whose
+``masks_shaft/`` holds a visible shaft are also scored on the line pair.
+
+Mask metrics: per-image IoU, Dice, precision and recall (means over images;
+an empty prediction has precision 0), and the pooled IoU (all pixels of the
+set together).
+
+Line metrics, on frames with a visible shaft (a shaft component of at least
+``--min-shaft`` pixels): the shaft component matched to a line pair is the
+one nearest to the pair's axis. Its axis direction is the principal
+eigenvector of its pixel coordinates; each fitted line's *angle error* is
+the angle between the line and that axis (degrees, modulo 180), and its
+*distance* is the mean distance from points sampled every pixel along the
+fitted segment to the nearest boundary pixel of the shaft (pixels). The
+shaft counts as *found* when a pair is returned and both lines are within
+``--found-angle`` degrees and ``--found-distance`` pixels.
+
+Methods: chromaseg's default configuration, the paper's configuration, and
+three baselines computed here without chromaseg (numpy, scikit-image and
+OpenCV only): Otsu on S' (``S' <= t``); recursive Otsu on S' (3 levels,
+repeated ``threshold_otsu``) keeping the largest connected component that
+touches the border; k-means (k = 3, OpenCV) in CIE Lab keeping the cluster of
+lowest mean chroma.
+
+Usage:
+    python benches/evaluate_instrument.py [--data ../shared/data/instrument]
+        [--markdown docs/evaluation-instrument.md]
+
+The data is licensed for research evaluation only: this script reads it in
+place and writes only aggregate figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import chromaseg
+from chromaseg import instrument, io
+
+SETS = ("endovis15_rigid", "endovis15_robotic")
+
+
+# ------------------------------------------------------------ baselines
+
+
+def _purity(img: np.ndarray) -> np.ndarray:
+    f = img.astype(np.float32)
+    mx = f.max(axis=2)
+    mn = f.min(axis=2)
+    return np.where(mx > 0, 1.0 - mn / np.maximum(mx, 1.0), 0.0)
+
+
+def baseline_otsu(img: np.ndarray) -> np.ndarray:
+    from skimage.filters import threshold_otsu
+
+    p = _purity(img)
+    return p <= threshold_otsu(p)
+
+
+def baseline_recursive(img: np.ndarray) -> np.ndarray:
+    from skimage.filters import threshold_otsu
+    from skimage.measure import label
+
+    p = np.round(_purity(img) * 255).astype(np.uint8)
+    kept = p.ravel()
+    t = 255
+    for _ in range(3):
+        if np.unique(kept).size < 2:
+            break
+        t = threshold_otsu(kept)
+        kept = kept[kept <= t]
+    lab = label(p <= t, connectivity=2)
+    edge = np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]])
+    ids = np.unique(edge[edge > 0])
+    if ids.size == 0:
+        return np.zeros(p.shape, bool)
+    areas = np.bincount(lab.ravel())
+    best = ids[np.argmax(areas[ids])]
+    return lab == best
+
+
+def baseline_kmeans(img: np.ndarray) -> np.ndarray:
+    import cv2
+
+    lab = cv2.cvtColor(img, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(np.float32)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
+    cv2.setRNGSeed(0)
+    _, lbl, centres = cv2.kmeans(lab, 3, None, crit, 3, cv2.KMEANS_PP_CENTERS)
+    chroma = np.hypot(centres[:, 1] - 128, centres[:, 2] - 128)
+    return (lbl.ravel() == int(np.argmin(chroma))).reshape(img.shape[:2])
+
+
+# -------------------------------------------------------------- metrics
+
+
+def mask_scores(pred: np.ndarray, gt: np.ndarray) -> tuple[float, float, float, float, int, int]:
+    tp = int((pred & gt).sum())
+    fp = int((pred & ~gt).sum())
+    fn = int((~pred & gt).sum())
+    union = tp + fp + fn
+    iou = tp / union if union else 1.0
+    dice = 2 * tp / (2 * tp + fp + fn) if union else 1.0
+    prec = tp / (tp + fp) if tp + fp else 0.0
+    rec = tp / (tp + fn) if tp + fn else 1.0
+    return iou, dice, prec, rec, tp, union
+
+
+def _boundary(m: np.ndarray) -> np.ndarray:
+    pad = np.pad(m, 1)
+    inner = pad[1:-1, 1:-1] & pad[:-2, 1:-1] & pad[2:, 1:-1] & pad[1:-1, :-2] & pad[1:-1, 2:]
+    return m & ~inner
+
+
+def shaft_components(shaft: np.ndarray, min_px: int) -> list[np.ndarray]:
+    from skimage.measure import label
+
+    lab = label(shaft, connectivity=2)
+    areas = np.bincount(lab.ravel())
+    return [lab == i for i in range(1, areas.size) if areas[i] >= min_px]
+
+
+def line_scores(pair: instrument.LinePair, comps: list[np.ndarray]) -> tuple[float, float, list[float], list[float]]:
+    """(angle errors, distances) of the pair's two lines to the nearest
+    shaft component."""
+    from scipy.ndimage import distance_transform_edt
+
+    best = None
+    for comp in comps:
+        rr, cc = np.nonzero(comp)
+        pts = np.stack([rr, cc], 1).astype(np.float64)
+        mu = pts.mean(0)
+        w, v = np.linalg.eigh(np.cov((pts - mu).T))
+        axis = v[:, -1]
+        dist_map = distance_transform_edt(~_boundary(comp))
+        errs, dists = [], []
+        for ln in pair.lines:
+            d = np.array(ln.direction)
+            cosang = abs(float(np.dot(d, axis)))
+            errs.append(math.degrees(math.acos(min(1.0, cosang))))
+            n = max(int(ln.length), 2)
+            r = np.clip(np.round(np.linspace(ln.p0[0], ln.p1[0], n)).astype(int), 0, comp.shape[0] - 1)
+            c = np.clip(np.round(np.linspace(ln.p0[1], ln.p1[1], n)).astype(int), 0, comp.shape[1] - 1)
+            dists.append(float(dist_map[r, c].mean()))
+        key = float(np.mean(dists))
+        if best is None or key < best[0]:
+            best = (key, errs, dists)
+    assert best is not None
+    return max(best[1]), max(best[2]), best[1], best[2]
+
+
+# ----------------------------------------------------------------- main
+
+
+def evaluate(data: Path, args: argparse.Namespace) -> dict[str, dict[str, dict[str, float]]]:
+    methods = {
+        "chromaseg default": lambda im: instrument.segment(im),
+        "paper configuration": lambda im: instrument.segment(im, instrument.PAPER),
+        "baseline: Otsu on S'": baseline_otsu,
+        "baseline: recursive Otsu on S' + largest border component": baseline_recursive,
+        "baseline: k-means (k=3) in Lab": baseline_kmeans,
+    }
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for s in SETS:
+        folder = data / s
+        if not folder.is_dir():
+            print(f"skip {s}: {folder} missing", file=sys.stderr)
+            continue
+        files = sorted((folder / "images").glob("*.png"))
+        if args.limit:
+            files = files[: args.limit]
+        acc: dict[str, dict[str, list[float]]] = {m: {} for m in methods}
+        for f in files:
+            img = io.imread(f)
+            gt = io.imread(folder / "masks" / f.name, mode="grey") > 127
+            shaft = io.imread(folder / "masks_shaft" / f.name, mode="grey") > 127
+            comps = shaft_components(shaft, args.min_shaft)
+            for name, fn in methods.items():
+                t0 = time.perf_counter()
+                res = fn(img)
+                dt = time.perf_counter() - t0
+                pred = res.mask if isinstance(res, instrument.InstrumentResult) else res
+                iou, dice, prec, rec, tp, union = mask_scores(pred, gt)
+                a = acc[name]
+                for k, v in (("iou", iou), ("dice", dice), ("precision", prec), ("recall", rec),
+                             ("tp", tp), ("union", union), ("time", dt)):
+                    a.setdefault(k, []).append(v)
+                if isinstance(res, instrument.InstrumentResult):
+                    for stage, v in res.timings.items():
+                        a.setdefault("stage:" + stage, []).append(v)
+                    if comps:
+                        a.setdefault("shaft_frames", []).append(1)
+                        if res.lines is not None:
+                            ang, dist, _, _ = line_scores(res.lines, comps)
+                            ok = ang <= args.found_angle and dist <= args.found_distance
+                            a.setdefault("found", []).append(float(ok))
+                            a.setdefault("angle", []).append(ang)
+                            a.setdefault("distance", []).append(dist)
+                        else:
+                            a.setdefault("found", []).append(0.0)
+        out[s] = {}
+        for name, a in acc.items():
+            row = {k: float(np.mean(a[k])) for k in ("iou", "dice", "precision", "recall")}
+            row["pooled_iou"] = float(np.sum(a["tp"]) / max(np.sum(a["union"]), 1))
+            row["time_ms"] = 1000 * float(np.median(a["time"]))
+            row["n"] = len(a["iou"])
+            if "shaft_frames" in a:
+                row["shaft_frames"] = len(a["shaft_frames"])
+                row["found"] = float(np.mean(a["found"]))
+                row["angle_median"] = float(np.median(a["angle"])) if a.get("angle") else math.nan
+                row["distance_median"] = float(np.median(a["distance"])) if a.get("distance") else math.nan
+            for k, v in a.items():
+                if k.startswith("stage:"):
+                    row[k] = 1000 * float(np.median(v))
+            out[s][name] = row
+            print(s, name, {k: round(v, 3) for k, v in row.items() if not k.startswith("stage:")}, flush=True)
+    return out
+
+
+def markdown(res: dict[str, dict[str, dict[str, float]]], args: argparse.Namespace) -> str:
+    lines = [
+        "<!-- generated by benches/evaluate_instrument.py; do not edit by hand -->",
+        "",
+        f"Command: `python benches/evaluate_instrument.py --markdown {args.markdown}`  ",
+        f"chromaseg {chromaseg.__version__}, Python {platform.python_version()}, "
+        f"{chromaseg.get_num_threads()} threads, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+    ]
+    for s, rows in res.items():
+        n = next(iter(rows.values()))["n"]
+        lines += [f"### {s} ({int(n)} frames)", "",
+                  "| method | mean IoU | pooled IoU | Dice | precision | recall | shaft found | median angle error (°) | median distance (px) | time (ms) |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for name, r in rows.items():
+            if "found" in r:
+                sh = f"{100 * r['found']:.0f} % of {int(r['shaft_frames'])}"
+                ang = f"{r['angle_median']:.2f}"
+                dist = f"{r['distance_median']:.2f}"
+            else:
+                sh = ang = dist = "—"
+            lines.append(f"| {name} | {r['iou']:.3f} | {r['pooled_iou']:.3f} | {r['dice']:.3f} | {r['precision']:.3f} | "
+                         f"{r['recall']:.3f} | {sh} | {ang} | {dist} | {r['time_ms']:.1f} |")
+        lines.append("")
+        stages = [k for k in rows["chromaseg default"] if k.startswith("stage:")]
+        if stages:
+            lines += ["Per-stage medians (ms), chromaseg default / paper configuration:", "",
+                      "| stage | default | paper |", "|---|---|---|"]
+            for k in stages:
+                pv = rows["paper configuration"].get(k, math.nan)
+                lines.append(f"| {k[6:]} | {rows['chromaseg default'][k]:.2f} | {pv:.2f} |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    here = Path(__file__).resolve().parent.parent
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--data", type=Path, default=here.parent / "shared" / "data" / "instrument")
+    ap.add_argument("--markdown", type=str, default=None, help="write the tables to this file")
+    ap.add_argument("--limit", type=int, default=0, help="first N frames of each set (0: all)")
+    ap.add_argument("--min-shaft", type=int, default=500)
+    ap.add_argument("--found-angle", type=float, default=10.0)
+    ap.add_argument("--found-distance", type=float, default=10.0)
+    args = ap.parse_args()
+    res = evaluate(args.data, args)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown(res, args) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1210 @@
+"""Grey-region detection: the surgical-instrument pipeline.
+
+Doignon, Nageotte and de Mathelin's method (IROS 2004, their Fig. 1), every
+stage a public function, assembled by :func:`segment`:
+
+1. :func:`deinterlace` — optional, one video field, line-doubled back.
+2. :func:`grey_feature` — colour purity S' = 1 − min/max (the paper), or
+   chromaseg's scene chroma; high-intensity and dark pixels are
+   *meaningless* (:func:`meaningless_mask`), the dark surround of a circular
+   optic is outside the view (:func:`field_of_view`).
+3. :func:`chromaseg.filters.sigma_filter` on the 8-bit feature (w = 6, σ = 8).
+4. :func:`chromaseg.threshold.histogram` over meaningful pixels, Gaussian
+   smoothing (σ = 2 bins), :func:`chromaseg.threshold.recursive_otsu` toward
+   low purity.
+5. Minor-region removal, connected components, :func:`border_ratios` (the
+   paper's ρ: the share of a region's contour that lies on the image border),
+   candidate choice, :func:`chromaseg.regions.seeded_region_growing`.
+6. :func:`chromaseg.filters.boundary_band` around the region, Di Zenzo colour
+   edges in the band, Hough transform and :func:`fit_line_pair`.
+
+:data:`PAPER` is the paper's configuration; :data:`DEFAULT` is chromaseg's,
+which differs where it measured better on laparoscopy frames (see
+``docs/evaluation.md``): the scene-chroma feature (dark grey shafts have a
+noisy purity), dark pixels and the optic's black surround excluded, all
+candidates kept, and region growing in an opponent colour space from the
+grey cores against chromatic background seeds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Literal
+
+import numpy as np
+
+from . import _core, edges, filters, regions, threshold
+from ._validate import as_array, color_image
+from .errors import InvalidInputError
+
+__all__ = [
+    "InstrumentParams",
+    "PAPER",
+    "DEFAULT",
+    "Candidate",
+    "Line",
+    "LinePair",
+    "InstrumentResult",
+    "deinterlace",
+    "GreyMaps",
+    "grey_maps",
+    "grey_feature",
+    "meaningless_mask",
+    "field_of_view",
+    "border_ratios",
+    "fit_line_pair",
+    "segment",
+    "overlay",
+    "InstrumentTracker",
+]
+
+Feature = Literal["purity", "scene_chroma"]
+
+
+@dataclass(frozen=True)
+class InstrumentParams:
+    """Every parameter of :func:`segment`, with the paper's values where it
+    gives them.
+
+    Attributes
+    ----------
+    deinterlace : {None, "even", "odd"}
+        Keep one field of an interlaced frame (the paper's first stage).
+    feature : {"purity", "scene_chroma"}
+        Grey-ness measure (:func:`grey_feature`).
+    high_intensity : float
+        Pixels with HSI intensity above this fraction of full scale are
+        meaningless (paper: 0.9, after Ikonomakis et al.).
+    dark_level : float or None
+        Pixels whose max(R, G, B) is below this fraction of full scale are
+        meaningless (their purity is noise). None: no dark rule (paper).
+    use_field_of_view : bool
+        Treat the dark surround connected to the image border (a circular
+        optic's black corners) as outside the view: excluded from regions,
+        and its boundary counts as image border for ρ.
+    half_window, sigma, min_fraction : int, float, float
+        Sigma filter on the 8-bit feature (paper: w = 6, σ = 8, 9 %).
+    histogram_sigma : float
+        Gaussian smoothing of the feature histogram, in bins (paper: 2).
+    max_iterations, eta_min, min_pixels : int, float, float
+        Recursive Otsu stopping rules (paper: 3 iterations).
+    core_level : int
+        Index into the thresholds of the one that defines grey cores
+        (-1: the last, the paper's choice).
+    background_level : int or None
+        Index of the threshold above which pixels seed the background for
+        region growing (None: grow against the complement of the cores).
+    min_region : float
+        Minor-region removal: components and holes smaller than this
+        fraction of the view are removed / filled.
+    connectivity : {4, 8}
+        Of components and region growing.
+    max_border_ratio : float
+        Candidates must have 0 < ρ <= this (they must touch the border,
+        the instrument enters through the trocar).
+    min_area : float
+        Candidates smaller than this fraction of the view are dropped.
+    select : {"lowest", "all"}
+        "lowest": the single candidate of lowest ρ (the paper); "all": every
+        candidate passing the rules (several instruments).
+    grow : bool
+        Run seeded region growing from the chosen cores.
+    grow_space : {"opponent", "rgb", "feature"}
+        Space of the growing distance δ: opponent = (intensity/2,
+        R − (G+B)/2, √3/2 (G − B)), RGB, or the filtered feature.
+    grow_scale : int
+        Grow on the image reduced by this factor (1 = full resolution).
+    band_inner, band_outer : int
+        Erosion / dilation radii (px) of the band around the region
+        boundary where edges are searched (paper: 2 iterations).
+    edge_source : {"color", "mask"}
+        Hough input: Di Zenzo edges in the band ("color", the paper) or the
+        region's own boundary pixels ("mask").
+    edge_quantile : float
+        Colour edges: the hysteresis high threshold is this quantile of the
+        Di Zenzo magnitude in the band, the low one half of it.
+    n_theta : int
+        Hough angles over [-π/2, π/2).
+    num_peaks : int
+        Hough peaks examined for the line pair.
+    epsilon : float
+        Inlier distance (px) of the robust line refinement.
+    max_pair_angle : float
+        Largest angle (degrees) between the two shaft lines.
+    min_pair_width : float
+        Smallest distance (px) between the two lines at their midpoints.
+    """
+
+    deinterlace: Literal["even", "odd"] | None = None
+    feature: Feature = "scene_chroma"
+    high_intensity: float = 0.9
+    dark_level: float | None = 0.05
+    use_field_of_view: bool = True
+    half_window: int = 6
+    sigma: float = 8.0
+    min_fraction: float = 0.09
+    histogram_sigma: float = 2.0
+    max_iterations: int = 3
+    eta_min: float = 0.0
+    min_pixels: float = 0.0
+    core_level: int = -1
+    background_level: int | None = 1
+    min_region: float = 0.002
+    connectivity: int = 8
+    max_border_ratio: float = 0.35
+    min_area: float = 0.003
+    select: Literal["lowest", "all"] = "all"
+    grow: bool = True
+    grow_space: Literal["opponent", "rgb", "feature"] = "opponent"
+    grow_scale: int = 2
+    band_inner: int = 2
+    band_outer: int = 2
+    edge_source: Literal["color", "mask"] = "color"
+    edge_quantile: float = 0.8
+    n_theta: int = 180
+    num_peaks: int = 8
+    epsilon: float = 1.5
+    max_pair_angle: float = 15.0
+    min_pair_width: float = 6.0
+
+    def replace(self, **changes: Any) -> InstrumentParams:
+        """A copy with some parameters changed (unknown names raise)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise InvalidInputError(f"unknown instrument parameter(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, **changes)
+
+    def validate(self) -> None:
+        """Raise :class:`InvalidInputError` naming the first bad parameter."""
+
+        def frac(name: str, v: float | None, allow_none: bool = False) -> None:
+            if v is None and allow_none:
+                return
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0.0 <= float(v) <= 1.0:
+                raise InvalidInputError(f"{name}: expected a fraction in [0, 1], got {v!r}")
+
+        if self.deinterlace not in (None, "even", "odd"):
+            raise InvalidInputError(f"deinterlace: expected None, 'even' or 'odd', got {self.deinterlace!r}")
+        if self.feature not in ("purity", "scene_chroma"):
+            raise InvalidInputError(f"feature: expected 'purity' or 'scene_chroma', got {self.feature!r}")
+        frac("high_intensity", self.high_intensity)
+        frac("dark_level", self.dark_level, allow_none=True)
+        frac("min_region", self.min_region)
+        frac("min_area", self.min_area)
+        frac("max_border_ratio", self.max_border_ratio)
+        frac("edge_quantile", self.edge_quantile)
+        frac("eta_min", self.eta_min)
+        if self.connectivity not in (4, 8):
+            raise InvalidInputError(f"connectivity: expected 4 or 8, got {self.connectivity!r}")
+        if self.select not in ("lowest", "all"):
+            raise InvalidInputError(f"select: expected 'lowest' or 'all', got {self.select!r}")
+        if self.grow_space not in ("opponent", "rgb", "feature"):
+            raise InvalidInputError(f"grow_space: expected 'opponent', 'rgb' or 'feature', got {self.grow_space!r}")
+        if self.edge_source not in ("color", "mask"):
+            raise InvalidInputError(f"edge_source: expected 'color' or 'mask', got {self.edge_source!r}")
+        for name in ("max_iterations", "grow_scale", "n_theta", "num_peaks", "half_window"):
+            v = getattr(self, name)
+            low = 0 if name in ("max_iterations", "half_window") else 1
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise InvalidInputError(f"{name}: expected an int >= {low}, got {v!r}")
+        for name in ("band_inner", "band_outer"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
+        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
+                raise InvalidInputError(f"{name}: expected a finite number >= 0, got {v!r}")
+
+
+#: The paper's configuration: purity, no dark rule, the single candidate of
+#: lowest border ratio, grown against the complement of the grey cores.
+PAPER = InstrumentParams(
+    feature="purity",
+    dark_level=None,
+    use_field_of_view=False,
+    select="lowest",
+    background_level=0,
+    grow_space="feature",
+    grow_scale=1,
+)
+
+#: chromaseg's default configuration (see the module docstring).
+DEFAULT = InstrumentParams()
+
+
+# ---------------------------------------------------------------- stages
+
+
+def deinterlace(image: Any, field: Literal["even", "odd"] = "even") -> np.ndarray:
+    """Keep one field of an interlaced frame and line-double it back.
+
+    Rows of the other field are replaced by the mean of the field rows
+    above and below (the last row repeats its neighbour), so moving objects
+    lose their comb artefacts and the frame keeps its size.
+
+    Parameters
+    ----------
+    image : (M, N) or (M, N, C) array_like
+    field : {"even", "odd"}
+        Rows 0, 2, 4, ... ("even") or 1, 3, 5, ... ("odd") are kept.
+
+    Returns
+    -------
+    ndarray
+        Same shape and dtype as the input.
+
+    Examples
+    --------
+    >>> deinterlace(np.array([[0], [9], [4], [9]], dtype=np.uint8))[:, 0]
+    array([0, 2, 4, 4], dtype=uint8)
+    """
+    a = as_array(image, "image")
+    if a.ndim not in (2, 3) or a.shape[0] < 2:
+        raise InvalidInputError(f"image: expected (M, N) or (M, N, C) with M >= 2, got shape {a.shape}")
+    if field not in ("even", "odd"):
+        raise InvalidInputError(f"field: expected 'even' or 'odd', got {field!r}")
+    start = 0 if field == "even" else 1
+    out = a.copy()
+    kept = a[start::2].astype(np.float64)
+    # rows of the other field: mean of the kept rows around them
+    other = np.arange(1 - start, a.shape[0], 2)
+    above = (other - 1 - start) // 2
+    below = above + 1
+    above = np.clip(above, 0, kept.shape[0] - 1)
+    below = np.clip(below, 0, kept.shape[0] - 1)
+    vals = 0.5 * (kept[above] + kept[below])
+    if a.dtype.kind in "ui":
+        vals = np.floor(vals + 0.5)
+    out[other] = vals.astype(a.dtype)
+    return out
+
+
+def _unit_rgb(img: np.ndarray) -> tuple[np.ndarray, float]:
+    """RGB as float32 on the 8-bit scale, and the full scale of the input."""
+    if img.dtype == np.uint8:
+        return img.astype(np.float32), 255.0
+    if img.dtype == np.uint16:
+        return img.astype(np.float32) * np.float32(255.0 / 65535.0), 65535.0
+    return img.astype(np.float32) * np.float32(255.0), 1.0
+
+
+@dataclass(frozen=True)
+class GreyMaps:
+    """Output of :func:`grey_maps`.
+
+    Attributes
+    ----------
+    feature : (M, N) ndarray of uint8
+        Grey-ness, low = grey.
+    high : (M, N) ndarray of bool
+        High-intensity pixels.
+    dark : (M, N) ndarray of bool
+        Dark pixels (all False without a dark rule).
+    direction : (float, float)
+        Unit chroma direction used by ``"scene_chroma"`` ((1, 0) for purity).
+    """
+
+    feature: np.ndarray
+    high: np.ndarray
+    dark: np.ndarray
+    direction: tuple[float, float]
+
+    @property
+    def meaningless(self) -> np.ndarray:
+        """High-intensity or dark: pixels whose feature means nothing."""
+        return self.high | self.dark
+
+
+def grey_maps(
+    image: Any,
+    feature: Feature = "purity",
+    *,
+    high_intensity: float = 0.9,
+    dark_level: float | None = None,
+    direction: tuple[float, float] | None = None,
+    channel_axis: int = -1,
+) -> GreyMaps:
+    """The 8-bit grey-ness image that the pipeline thresholds, and the
+    masks of the pixels where it means nothing, in one pass.
+
+    ``feature="purity"``
+        S' = 1 − min(R, G, B) / max(R, G, B) (the paper's eq. 2) on the
+        8-bit scale, rounded half up (exactly, in integers, for uint8).
+        Black gives 0.
+    ``feature="scene_chroma"``
+        chromaseg's definition. The chroma vector of the hexcone plane,
+        c = (R − (G + B)/2, √3/2 (G − B)) on the 8-bit scale, projected on
+        the unit direction u of the scene's mean chroma (over the pixels
+        that are neither high-intensity nor dark; red when that mean is
+        shorter than 1, or ``direction`` when given), clipped to [0, 128]
+        and scaled to 0–255. It measures how much of the scene's own colour
+        a pixel has in absolute terms, so dark grey and black shafts are
+        low, where their purity is noise (a ratio of two small numbers).
+        Measured on the EndoVis frames, it is the better feature (see
+        ``docs/evaluation.md``).
+
+    High intensity: HSI intensity (R + G + B)/3 strictly above
+    ``high_intensity`` of full scale (the paper's rule, as
+    :func:`chromaseg.color.high_intensity_mask`). Dark: max(R, G, B) strictly
+    below ``dark_level`` of full scale (chromaseg's addition; None: off).
+
+    Parameters
+    ----------
+    image : (M, N, 3) array_like
+        RGB, uint8, uint16 or float in [0, 1].
+    feature : {"purity", "scene_chroma"}
+    high_intensity : float, optional
+    dark_level : float or None, optional
+    direction : (float, float), optional
+        Fixed chroma direction for ``"scene_chroma"`` (normalised here).
+    channel_axis : int, optional
+
+    Returns
+    -------
+    GreyMaps
+
+    Examples
+    --------
+    >>> img = np.array([[[200, 100, 100], [90, 90, 90], [255, 250, 250]]], dtype=np.uint8)
+    >>> m = grey_maps(img)
+    >>> m.feature, m.high
+    (array([[128,   0,   5]], dtype=uint8), array([[False, False,  True]]))
+    >>> grey_maps(img, "scene_chroma").feature
+    array([[199,   0,   0]], dtype=uint8)
+    """
+    img = color_image(image, channel_axis)
+    if feature not in ("purity", "scene_chroma"):
+        raise InvalidInputError(f"feature: expected 'purity' or 'scene_chroma', got {feature!r}")
+    d = None if direction is None else (float(direction[0]), float(direction[1]))
+    f, hi, dk, u = _core.grey_maps(img, feature, float(high_intensity),
+                                   None if dark_level is None else float(dark_level), d)
+    return GreyMaps(f, hi, dk, (float(u[0]), float(u[1])))
+
+
+def grey_feature(image: Any, feature: Feature = "purity", *, channel_axis: int = -1) -> np.ndarray:
+    """The 8-bit grey-ness image alone (:func:`grey_maps` with the default
+    masks).
+
+    Examples
+    --------
+    >>> grey_feature(np.array([[[3, 6, 3], [3, 4, 5]]], dtype=np.uint8))
+    array([[128, 102]], dtype=uint8)
+    """
+    return grey_maps(image, feature, channel_axis=channel_axis).feature
+
+
+def meaningless_mask(
+    image: Any,
+    high_intensity: float = 0.9,
+    dark_level: float | None = None,
+    *,
+    channel_axis: int = -1,
+) -> np.ndarray:
+    """Pixels whose grey-ness means nothing: too bright, or too dark.
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+
+    Examples
+    --------
+    >>> img = np.array([[[250, 250, 250], [5, 3, 2], [120, 60, 60]]], dtype=np.uint8)
+    >>> meaningless_mask(img, dark_level=0.05)
+    array([[ True,  True, False]])
+    """
+    return grey_maps(image, high_intensity=high_intensity, dark_level=dark_level,
+                     channel_axis=channel_axis).meaningless
+
+
+def field_of_view(dark: Any, *, connectivity: int = 4) -> np.ndarray:
+    """The view of the optic: everything but the dark surround.
+
+    The surround is the union of the dark components that touch the image
+    border (a circular optic's black corners, letterbox bars). Dark pixels
+    inside the view (a black shaft that does not touch the border, shadows)
+    stay in the view.
+
+    Parameters
+    ----------
+    dark : (M, N) array_like of bool
+        Dark pixels, e.g. ``max(R, G, B) < 5 %`` of full scale.
+    connectivity : {4, 8}
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+        True inside the view.
+
+    Examples
+    --------
+    >>> d = np.zeros((4, 5), bool); d[:, 0] = True; d[2, 2] = True
+    >>> field_of_view(d).astype(int)
+    array([[0, 1, 1, 1, 1],
+           [0, 1, 1, 1, 1],
+           [0, 1, 1, 1, 1],
+           [0, 1, 1, 1, 1]])
+    """
+    d = np.asarray(dark, dtype=bool)
+    if d.ndim != 2:
+        raise InvalidInputError(f"dark: expected an (M, N) mask, got shape {d.shape}")
+    labels = regions.label(d, connectivity=connectivity)
+    edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    touching = np.unique(edge[edge > 0])
+    if touching.size == 0:
+        return np.ones(d.shape, dtype=bool)
+    lut = np.zeros(int(labels.max()) + 1, dtype=bool)
+    lut[touching] = True
+    return ~lut[labels]
+
+
+def border_ratios(labels: Any, outside: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The paper's ratio ρ for every region of a label image.
+
+    ρ = (contour sides on the border) / (all contour sides), counting
+    4-neighbour pixel sides between a region and anything else. The border
+    is the image edge and, when ``outside`` is given, every side shared
+    with an outside pixel (the optic's dark surround). Region 0 is the
+    background and gets ρ = 0.
+
+    Parameters
+    ----------
+    labels : (M, N) array_like of int
+        0 = background, 1..n regions.
+    outside : (M, N) array_like of bool, optional
+
+    Returns
+    -------
+    rho, border, perimeter : (n + 1,) ndarrays
+        float64 ratio and the int64 side counts.
+
+    Examples
+    --------
+    >>> lab = np.array([[1, 1, 0], [1, 1, 0], [0, 0, 0]])
+    >>> border_ratios(lab)[0]
+    array([0. , 0.5])
+    """
+    lab = np.asarray(labels)
+    if lab.ndim != 2 or lab.dtype.kind not in "ui":
+        raise InvalidInputError(f"labels: expected an integer (M, N) array, got {lab.dtype} {lab.shape}")
+    n = int(lab.max()) if lab.size else 0
+    out = np.zeros(lab.shape, bool) if outside is None else np.asarray(outside, dtype=bool)
+    if out.shape != lab.shape:
+        raise InvalidInputError(f"outside: expected shape {lab.shape}, got {out.shape}")
+    g = regions.region_graph(lab.astype(np.uint32, copy=False), n_regions=n + 1)
+    perimeter = np.asarray(g.perimeter, dtype=np.int64).copy()
+    border = np.asarray(g.border_length, dtype=np.int64).copy()
+    if out.any():
+        # sides between a region pixel and an outside pixel
+        inside = lab.astype(np.int64)
+        for a, b in ((inside[:, :-1], out[:, 1:]), (inside[:, 1:], out[:, :-1]),
+                     (inside[:-1], out[1:]), (inside[1:], out[:-1])):
+            sel = b & (a > 0)
+            border += np.bincount(a[sel], minlength=n + 1)
+    rho = np.zeros(n + 1)
+    nz = perimeter > 0
+    rho[nz] = border[nz] / perimeter[nz]
+    rho[0] = 0.0
+    return rho, border, perimeter
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A grey region touching the border, a possible instrument.
+
+    Attributes
+    ----------
+    label : int
+        Its value in :attr:`InstrumentResult.labels`.
+    area : int
+        Pixels (after growing when it ran).
+    border_ratio : float
+        ρ of the core region (the ranking key; lower is better).
+    bbox : tuple of int
+        (min_row, min_col, max_row, max_col), max exclusive.
+    centroid : tuple of float
+        (row, col).
+    selected : bool
+        Part of the instrument mask.
+    """
+
+    label: int
+    area: int
+    border_ratio: float
+    bbox: tuple[int, int, int, int]
+    centroid: tuple[float, float]
+    selected: bool
+
+
+@dataclass(frozen=True)
+class Line:
+    """A fitted straight line: ρ = x cos θ + y sin θ (x = column, y = row,
+    origin at the top-left pixel, θ in [-π/2, π/2)), its segment end points
+    as (row, col) and its support."""
+
+    rho: float
+    theta: float
+    p0: tuple[float, float]
+    p1: tuple[float, float]
+    n_inliers: int
+    rms: float
+
+    @property
+    def direction(self) -> tuple[float, float]:
+        """Unit direction (d_row, d_col) of the line."""
+        return (math.cos(self.theta), -math.sin(self.theta))
+
+    @property
+    def length(self) -> float:
+        """Length of the segment in pixels."""
+        return math.hypot(self.p1[0] - self.p0[0], self.p1[1] - self.p0[1])
+
+
+@dataclass(frozen=True)
+class LinePair:
+    """The two straight limbs of the instrument's shaft and its axis.
+
+    Attributes
+    ----------
+    lines : (Line, Line)
+    axis : Line
+        The bisector of the two lines (exact for parallel limbs), through
+        the middle of the pair, spanning their common extent.
+    confidence : float
+        In [0, 1]: the inlier density of the pair, (n1 + n2) / (len1 + len2)
+        with lengths in pixels, times the angular agreement
+        1 − Δθ / max_pair_angle.
+    """
+
+    lines: tuple[Line, Line]
+    axis: Line
+    confidence: float
+
+
+@dataclass(frozen=True)
+class InstrumentResult:
+    """What :func:`segment` found.
+
+    Attributes
+    ----------
+    mask : (M, N) ndarray of bool
+        The instrument.
+    labels : (M, N) ndarray of uint32
+        Candidate regions (0 elsewhere), numbered by rank (1 = best).
+    candidates : tuple of Candidate
+        Ranked, best first.
+    thresholds : tuple of int
+        Recursive-Otsu thresholds on the 8-bit feature.
+    etas : tuple of float
+        Their separabilities η.
+    lines : LinePair or None
+        The shaft's two lines, when found.
+    timings : mapping of str to float
+        Seconds per stage, in pipeline order.
+    reason : str or None
+        Why the result is empty or has no lines (None when both were found).
+    params : InstrumentParams
+    """
+
+    mask: np.ndarray
+    labels: np.ndarray
+    candidates: tuple[Candidate, ...]
+    thresholds: tuple[int, ...]
+    etas: tuple[float, ...]
+    lines: LinePair | None
+    timings: Mapping[str, float]
+    reason: str | None
+    params: InstrumentParams = field(repr=False)
+    feature: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0), np.uint8))
+
+    @property
+    def found(self) -> bool:
+        """True when the instrument mask is not empty."""
+        return bool(self.mask.any())
+
+    @property
+    def total_time(self) -> float:
+        """Sum of the stage timings, seconds."""
+        return float(sum(self.timings.values()))
+
+
+# --------------------------------------------------------------- lines
+
+
+def _line_from_fit(fit: Any) -> Line:
+    return Line(
+        rho=float(fit.rho),
+        theta=float(fit.theta),
+        p0=(float(fit.p0[0]), float(fit.p0[1])),
+        p1=(float(fit.p1[0]), float(fit.p1[1])),
+        n_inliers=int(fit.n_inliers),
+        rms=float(fit.rms),
+    )
+
+
+def _angle_diff(t1: float, t2: float) -> float:
+    """Angle between two line normals modulo π, in [0, π/2]."""
+    d = abs(t1 - t2) % math.pi
+    return min(d, math.pi - d)
+
+
+def _distance_at(line: Line, row: float, col: float) -> float:
+    return col * math.cos(line.theta) + row * math.sin(line.theta) - line.rho
+
+
+def _bisector(a: Line, b: Line) -> Line:
+    """Axis between two lines: the mean direction through the midpoint of
+    the segment midpoints, spanning the union of their projections."""
+    da = np.array(a.direction)
+    db = np.array(b.direction)
+    if float(np.dot(da, db)) < 0:
+        db = -db
+    d = da + db
+    d /= np.linalg.norm(d)
+    mid = 0.25 * (np.array(a.p0) + np.array(a.p1) + np.array(b.p0) + np.array(b.p1))
+    pts = np.array([a.p0, a.p1, b.p0, b.p1])
+    s = (pts - mid) @ d
+    p0 = mid + d * s.min()
+    p1 = mid + d * s.max()
+    # normal (cos θ, sin θ) in (x, y) = (col, row) is perpendicular to d = (drow, dcol)
+    theta = math.atan2(-d[1], d[0])  # d = (cos θ, -sin θ)
+    if theta >= math.pi / 2:
+        theta -= math.pi
+    elif theta < -math.pi / 2:
+        theta += math.pi
+    rho = mid[1] * math.cos(theta) + mid[0] * math.sin(theta)
+    return Line(rho, theta, (float(p0[0]), float(p0[1])), (float(p1[0]), float(p1[1])),
+                a.n_inliers + b.n_inliers, 0.5 * (a.rms + b.rms))
+
+
+def fit_line_pair(
+    points: Any,
+    shape: tuple[int, int],
+    *,
+    n_theta: int = 180,
+    num_peaks: int = 8,
+    epsilon: float = 1.5,
+    max_pair_angle: float = 15.0,
+    min_pair_width: float = 6.0,
+    orientation: Any = None,
+) -> LinePair | None:
+    """The pair of straight lines bounding a cylinder's image (sheet J.3).
+
+    Hough transform of the edge points (θ over [-π/2, π/2), 1 px in ρ),
+    ``num_peaks`` peaks (scikit-image's peak rules), each refined by a robust
+    (Huber) total-least-squares fit of the points within ``epsilon`` px. A
+    pair is two refined lines whose angle differs by at most
+    ``max_pair_angle`` degrees, whose distance at their common middle is at
+    least ``min_pair_width`` px, and whose extents overlap along the common
+    direction; the pair of largest total inlier count wins (ties: the first
+    peaks).
+
+    Parameters
+    ----------
+    points : (K, 2) array_like
+        Edge pixels as (row, col).
+    shape : (int, int)
+        Image shape (sets the Hough distance range).
+    orientation : (K,) array_like, optional
+        Gradient direction of each point (radians, Di Zenzo's θ) for oriented
+        voting; None votes for every angle.
+
+    Returns
+    -------
+    LinePair or None
+        None when fewer than two lines or no valid pair exist.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if pts.shape[0] < 4:
+        return None
+    hs = edges.hough_line_points(pts, shape, n_theta=n_theta, orientation=orientation)
+    acc, ang, dist = edges.hough_line_peaks(*hs, num_peaks=num_peaks)
+    lines: list[Line] = []
+    for th, rh in zip(ang, dist):
+        try:
+            fit = edges.refine_line(pts, float(rh), float(th), epsilon=epsilon)
+        except InvalidInputError:
+            continue
+        if fit is None or fit.n_inliers < 2:
+            continue
+        lines.append(_line_from_fit(fit))
+    best: tuple[float, int, int] | None = None
+    max_angle = math.radians(max_pair_angle)
+    for i in range(len(lines)):
+        for j in range(i + 1, len(lines)):
+            a, b = lines[i], lines[j]
+            dth = _angle_diff(a.theta, b.theta)
+            if dth > max_angle:
+                continue
+            mid = 0.25 * (np.array(a.p0) + np.array(a.p1) + np.array(b.p0) + np.array(b.p1))
+            width = abs(_distance_at(a, mid[0], mid[1]) - _distance_at(b, mid[0], mid[1]) * _same_side(a, b))
+            if width < min_pair_width:
+                continue
+            if not _overlap(a, b):
+                continue
+            score = a.n_inliers + b.n_inliers
+            if best is None or score > best[0]:
+                best = (score, i, j)
+    if best is None:
+        return None
+    a, b = lines[best[1]], lines[best[2]]
+    density = (a.n_inliers + b.n_inliers) / max(a.length + b.length, 1.0)
+    agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
+    conf = float(np.clip(density, 0.0, 1.0) * np.clip(agreement, 0.0, 1.0))
+    return LinePair((a, b), _bisector(a, b), conf)
+
+
+def _same_side(a: Line, b: Line) -> float:
+    """+1 when the normals of a and b point the same way, else -1."""
+    na = (math.cos(a.theta), math.sin(a.theta))
+    nb = (math.cos(b.theta), math.sin(b.theta))
+    return 1.0 if na[0] * nb[0] + na[1] * nb[1] >= 0 else -1.0
+
+
+def _overlap(a: Line, b: Line) -> bool:
+    d = np.array(a.direction)
+    sa = sorted([float(np.dot(a.p0, d)), float(np.dot(a.p1, d))])
+    sb = sorted([float(np.dot(b.p0, d)), float(np.dot(b.p1, d))])
+    return min(sa[1], sb[1]) > max(sa[0], sb[0])
+
+
+# ------------------------------------------------------------ pipeline
+
+
+class _Clock:
+    def __init__(self) -> None:
+        self.t = time.perf_counter()
+        self.times: dict[str, float] = {}
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.times[name] = self.times.get(name, 0.0) + now - self.t
+        self.t = now
+
+
+def _grow_space(img: np.ndarray, feat: np.ndarray, space: str) -> np.ndarray:
+    if space == "feature":
+        return feat
+    f, _ = _unit_rgb(img)
+    if space == "rgb":
+        return f
+    r, g, b = f[..., 0], f[..., 1], f[..., 2]
+    out = np.empty(f.shape, np.float32)
+    out[..., 0] = (r + g + b) * np.float32(1.0 / 6.0)
+    out[..., 1] = r - np.float32(0.5) * (g + b)
+    out[..., 2] = np.float32(math.sqrt(3.0) / 2.0) * (g - b)
+    return out
+
+
+def _reduce(a: np.ndarray, k: int) -> np.ndarray:
+    """Mean over k×k blocks (the image cropped to a multiple of k)."""
+    if k == 1:
+        return a
+    h, w = a.shape[0] // k, a.shape[1] // k
+    c = a[: h * k, : w * k].astype(np.float32)
+    c = c.reshape(h, k, w, k, *a.shape[2:]).mean(axis=(1, 3))
+    return c
+
+
+def _reduce_mask(m: np.ndarray, k: int, need: float) -> np.ndarray:
+    if k == 1:
+        return m
+    return _reduce(m.astype(np.float32), k) >= need
+
+
+def _expand(m: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
+    if k == 1:
+        return m
+    big = np.repeat(np.repeat(m, k, axis=0), k, axis=1)
+    out = np.zeros(shape, dtype=m.dtype)
+    out[: big.shape[0], : big.shape[1]] = big
+    if big.shape[0] < shape[0]:
+        out[big.shape[0]:, : big.shape[1]] = big[-1:]
+    if big.shape[1] < shape[1]:
+        out[:, big.shape[1]:] = out[:, big.shape[1] - 1: big.shape[1]]
+    return out
+
+
+def _empty(shape: tuple[int, int], reason: str, p: InstrumentParams, clock: _Clock,
+           thresholds: tuple[int, ...] = (), etas: tuple[float, ...] = (),
+           feat: np.ndarray | None = None) -> InstrumentResult:
+    return InstrumentResult(
+        mask=np.zeros(shape, bool),
+        labels=np.zeros(shape, np.uint32),
+        candidates=(),
+        thresholds=thresholds,
+        etas=etas,
+        lines=None,
+        timings=MappingProxyType(dict(clock.times)),
+        reason=reason,
+        params=p,
+        feature=feat if feat is not None else np.zeros(shape, np.uint8),
+    )
+
+
+def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis: int = -1,
+            roi: tuple[int, int, int, int] | None = None, thresholds: tuple[int, ...] | None = None,
+            **overrides: Any) -> InstrumentResult:
+    """Detect grey instruments in a colour laparoscopy frame.
+
+    Runs the stages listed in the module docstring with ``params``
+    (default :data:`DEFAULT`; :data:`PAPER` for the paper's configuration),
+    any of whose fields can be overridden by keyword.
+
+    Parameters
+    ----------
+    image : (M, N, 3) array_like
+        RGB frame, uint8, uint16 or float in [0, 1].
+    params : InstrumentParams, optional
+    channel_axis : int, optional
+    roi : (row0, col0, row1, col1), optional
+        Only this rectangle is searched (the tracker's region of interest);
+        results are in full-frame coordinates.
+    thresholds : tuple of int, optional
+        Skip recursive Otsu and use these thresholds (the tracker's reuse).
+    **overrides
+        Fields of :class:`InstrumentParams`.
+
+    Returns
+    -------
+    InstrumentResult
+        Empty (``found`` False) with a ``reason`` for frames with no grey
+        region touching the border, all-grey, black or saturated frames.
+
+    Raises
+    ------
+    InvalidInputError, InvalidDtypeError
+        Bad image or parameter.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> img = np.empty((120, 160, 3), np.uint8)
+    >>> img[:] = (170, 60, 50)                      # red tissue
+    >>> img[50:70, :90] = (110, 110, 112)           # a grey shaft from the left
+    >>> img = np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+    >>> r = segment(img)
+    >>> r.found, round(float(r.mask[50:70, :90].mean()), 2), int(r.mask.sum()) < 2100
+    (True, 1.0, True)
+    """
+    p = (params or DEFAULT)
+    if overrides:
+        p = p.replace(**overrides)
+    p.validate()
+    clock = _Clock()
+    img = color_image(image, channel_axis)
+    full_shape = img.shape[:2]
+    if min(full_shape) < 8:
+        raise InvalidInputError(f"image: expected at least 8x8 pixels, got {full_shape}")
+    r0 = c0 = 0
+    if roi is not None:
+        r0, c0, r1, c1 = (int(v) for v in roi)
+        if not (0 <= r0 < r1 <= full_shape[0] and 0 <= c0 < c1 <= full_shape[1]) or min(r1 - r0, c1 - c0) < 8:
+            raise InvalidInputError(f"roi: expected (row0, col0, row1, col1) inside {full_shape}, at least 8x8, got {roi}")
+        img = np.ascontiguousarray(img[r0:r1, c0:c1])
+    if p.deinterlace is not None:
+        img = deinterlace(img, p.deinterlace)
+        clock.lap("deinterlace")
+    shape = img.shape[:2]
+
+    maps = grey_maps(img, p.feature, high_intensity=p.high_intensity, dark_level=p.dark_level)
+    meaningless, high = maps.meaningless, maps.high
+    clock.lap("high-intensity classification and purity computation")
+    if p.use_field_of_view and p.dark_level is not None:
+        view = field_of_view(maps.dark)
+    else:
+        view = np.ones(shape, bool)
+    clock.lap("field of view")
+    feat = maps.feature
+    filt = filters.sigma_filter(feat, p.half_window, p.sigma, min_fraction=p.min_fraction)
+    clock.lap("sigma filtering")
+    counted = view & ~meaningless
+    n_counted = int(counted.sum())
+    if n_counted == 0:
+        reason = "no meaningful pixel (black, saturated or empty view)"
+        return _wrap(_empty(shape, reason, p, clock, feat=filt), full_shape, r0, c0)
+    if thresholds is None:
+        hist = threshold.smooth_histogram(threshold.histogram(filt, counted), p.histogram_sigma)
+        clock.lap("histogram computation and smoothing")
+        rec = threshold.recursive_otsu(hist, p.max_iterations, eta_min=p.eta_min, min_pixels=p.min_pixels)
+        ts, etas = rec.thresholds, rec.etas
+        clock.lap("iterative thresholding")
+    else:
+        ts, etas = tuple(int(t) for t in thresholds), tuple(math.nan for _ in thresholds)
+        etas = tuple(0.0 for _ in thresholds)
+    if not ts:
+        reason = "feature histogram has a single mode (all-grey or uniform frame)"
+        return _wrap(_empty(shape, reason, p, clock, feat=filt), full_shape, r0, c0)
+    core_t = ts[p.core_level] if -len(ts) <= p.core_level < len(ts) else ts[-1]
+    grey = ((filt <= core_t) | high) & view
+    view_px = max(int(view.sum()), 1)
+    min_px = int(p.min_region * view_px)
+    if min_px > 0:
+        grey = regions.remove_small_objects(grey, min_px, connectivity=p.connectivity)
+        grey = regions.remove_small_holes(grey, min_px) & view
+    labels = regions.label(grey, connectivity=p.connectivity)
+    rho, border, _ = border_ratios(labels, ~view)
+    areas = np.bincount(labels.ravel(), minlength=rho.size)
+    order = [i for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
+    keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
+    if p.select == "lowest":
+        keep = keep[:1] if keep else order[:1]
+    clock.lap("minor region removal and region choice")
+    if not keep:
+        reason = "no grey region touches the image border"
+        return _wrap(_empty(shape, reason, p, clock, ts, etas, filt), full_shape, r0, c0)
+    # rank: 1..k for the kept cores
+    rank = np.zeros(rho.size, np.uint32)
+    for r, i in enumerate(keep, start=1):
+        rank[i] = r
+    cores = rank[labels]
+    if p.grow:
+        cores = _grow(img, filt, cores, view, ts, p)
+    clock.lap("region growing")
+    cand_labels = cores.astype(np.uint32, copy=False)
+    mask = cand_labels > 0
+    g = regions.region_graph(cand_labels, n_regions=len(keep) + 1)
+    cands = []
+    for r, i in enumerate(keep, start=1):
+        bb = tuple(int(v) for v in np.asarray(g.bbox)[r])
+        cen = tuple(float(v) for v in np.asarray(g.centroid)[r])
+        cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
+    lines, why = _lines(img, mask, p, clock)
+    return _wrap(InstrumentResult(
+        mask=mask,
+        labels=cand_labels,
+        candidates=tuple(cands),
+        thresholds=tuple(ts),
+        etas=tuple(etas),
+        lines=lines,
+        timings=MappingProxyType(dict(clock.times)),
+        reason=why,
+        params=p,
+        feature=filt,
+    ), full_shape, r0, c0)
+
+
+def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray,
+          ts: tuple[int, ...], p: InstrumentParams) -> np.ndarray:
+    """Seeded region growing of the ranked cores against background seeds."""
+    k = p.grow_scale
+    n = int(cores.max())
+    shape = cores.shape
+    space = _grow_space(img, filt, p.grow_space)
+    small = _reduce(space, k)
+    if small.ndim == 2:
+        small = small.astype(np.float32)
+    seeds = np.zeros(small.shape[:2], np.uint32)
+    if p.background_level is not None and -len(ts) <= p.background_level < len(ts):
+        bg_t = ts[p.background_level]
+        bg = _reduce_mask((filt > bg_t) & view, k, 1.0)
+    else:
+        bg = _reduce_mask((cores == 0) & view, k, 1.0)
+    # each background component is its own region: the background is multi-modal
+    bgl = regions.label(bg, connectivity=p.connectivity)
+    seeds[bg] = bgl[bg] + n
+    for r in range(1, n + 1):
+        c = _reduce_mask(cores == r, k, 1.0)
+        seeds[c] = r
+    outside = _reduce_mask(~view, k, 0.5)
+    grown = regions.seeded_region_growing(small, seeds, mask=~outside, connectivity=p.connectivity)
+    grown = np.where(grown <= n, grown, 0).astype(np.uint32)
+    out = _expand(grown, k, shape)
+    if k > 1:
+        # keep the full-resolution cores, and nothing outside the view
+        out = np.where(cores > 0, cores, out)
+    return np.where(view, out, 0).astype(np.uint32)
+
+
+def _lines(img: np.ndarray, mask: np.ndarray, p: InstrumentParams, clock: _Clock) -> tuple[LinePair | None, str | None]:
+    band = filters.boundary_band(mask, p.band_inner, p.band_outer)
+    clock.lap("erosion and dilation")
+    if p.edge_source == "mask":
+        inner = mask & ~filters.binary_erosion(mask, 1, shape="cross")
+        pts = np.argwhere(inner)
+        orient = None
+    else:
+        mag, direction = edges.di_zenzo(img, mask=band)
+        vals = mag[band]
+        if vals.size == 0 or float(vals.max()) <= 0:
+            clock.lap("edge detection")
+            return None, "no colour edge around the region"
+        high = float(np.quantile(vals, p.edge_quantile))
+        e = edges.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), mask=band)
+        pts = np.argwhere(e)
+        orient = direction[e]
+    clock.lap("edge detection")
+    pair = fit_line_pair(pts, img.shape[:2], n_theta=p.n_theta, num_peaks=p.num_peaks, epsilon=p.epsilon,
+                         max_pair_angle=p.max_pair_angle, min_pair_width=p.min_pair_width, orientation=orient)
+    clock.lap("hough transform and robust line fitting")
+    return pair, None if pair is not None else "no pair of straight lines bounds the region"
+
+
+def _shift_line(line: Line, r0: int, c0: int) -> Line:
+    rho = line.rho + c0 * math.cos(line.theta) + r0 * math.sin(line.theta)
+    return Line(rho, line.theta, (line.p0[0] + r0, line.p0[1] + c0), (line.p1[0] + r0, line.p1[1] + c0),
+                line.n_inliers, line.rms)
+
+
+def _wrap(res: InstrumentResult, full: tuple[int, int], r0: int, c0: int) -> InstrumentResult:
+    """Place a result computed on a roi back into the full frame."""
+    if res.mask.shape == full:
+        return res
+    h, w = res.mask.shape
+    mask = np.zeros(full, bool)
+    mask[r0:r0 + h, c0:c0 + w] = res.mask
+    labels = np.zeros(full, np.uint32)
+    labels[r0:r0 + h, c0:c0 + w] = res.labels
+    feat = np.zeros(full, np.uint8)
+    feat[r0:r0 + h, c0:c0 + w] = res.feature
+    cands = tuple(dataclasses.replace(
+        c, bbox=(c.bbox[0] + r0, c.bbox[1] + c0, c.bbox[2] + r0, c.bbox[3] + c0),
+        centroid=(c.centroid[0] + r0, c.centroid[1] + c0)) for c in res.candidates)
+    lines = None
+    if res.lines is not None:
+        a, b = res.lines.lines
+        lines = LinePair((_shift_line(a, r0, c0), _shift_line(b, r0, c0)), _shift_line(res.lines.axis, r0, c0),
+                         res.lines.confidence)
+    return dataclasses.replace(res, mask=mask, labels=labels, candidates=cands, lines=lines, feature=feat)
+
+
+# ------------------------------------------------------------- drawing
+
+
+def overlay(image: Any, result: InstrumentResult, *, color_mask: tuple[int, int, int] = (0, 255, 0),
+            alpha: float = 0.4, color_lines: tuple[int, int, int] = (255, 0, 255),
+            color_axis: tuple[int, int, int] = (255, 255, 0), channel_axis: int = -1) -> np.ndarray:
+    """The frame with the instrument mask blended in and the lines drawn.
+
+    Parameters
+    ----------
+    image : (M, N, 3) array_like
+        The frame given to :func:`segment` (any dtype it accepts).
+    result : InstrumentResult
+    color_mask, color_lines, color_axis : (int, int, int)
+        RGB on the 8-bit scale.
+    alpha : float
+        Mask opacity in [0, 1].
+
+    Returns
+    -------
+    (M, N, 3) ndarray of uint8
+    """
+    img = color_image(image, channel_axis)
+    f, _ = _unit_rgb(img)
+    if result.mask.shape != img.shape[:2]:
+        raise InvalidInputError(f"result: mask shape {result.mask.shape} does not match the image {img.shape[:2]}")
+    if not 0.0 <= alpha <= 1.0:
+        raise InvalidInputError(f"alpha: expected a value in [0, 1], got {alpha!r}")
+    out = f.copy()
+    m = result.mask
+    out[m] = (1 - alpha) * out[m] + alpha * np.asarray(color_mask, np.float32)
+    out8 = np.clip(out + 0.5, 0, 255).astype(np.uint8)
+    if result.lines is not None:
+        for ln in result.lines.lines:
+            _draw_segment(out8, ln.p0, ln.p1, color_lines)
+        _draw_segment(out8, result.lines.axis.p0, result.lines.axis.p1, color_axis)
+    return out8
+
+
+def _draw_segment(img: np.ndarray, p0: tuple[float, float], p1: tuple[float, float],
+                  rgb: tuple[int, int, int], width: int = 2) -> None:
+    n = int(max(abs(p1[0] - p0[0]), abs(p1[1] - p0[1]))) + 1
+    rr = np.linspace(p0[0], p1[0], n)
+    cc = np.linspace(p0[1], p1[1], n)
+    for dr in range(-(width // 2), width - width // 2):
+        for dc in range(-(width // 2), width - width // 2):
+            r = np.clip(np.round(rr).astype(int) + dr, 0, img.shape[0] - 1)
+            c = np.clip(np.round(cc).astype(int) + dc, 0, img.shape[1] - 1)
+            img[r, c] = rgb
+
+
+# ------------------------------------------------------------- tracking
+
+
+class InstrumentTracker:
+    """Segment a video, reusing the last frame's thresholds and region.
+
+    The grey-regions paper's future work: after a successful frame, the next
+    frame is searched only inside the previous instrument's bounding box
+    grown by ``margin`` (and always up to the image border, where the
+    instrument enters), with the previous thresholds instead of a new
+    recursive Otsu. The track is lost, and the full pipeline runs again,
+    when the roi result is empty, when its area changes by more than
+    ``max_area_change`` relative to the previous frame, or every
+    ``refresh`` frames.
+
+    Parameters
+    ----------
+    params : InstrumentParams, optional
+    margin : float
+        Fraction of the frame size added around the previous box.
+    max_area_change : float
+        Relative area change that counts as a lost track.
+    refresh : int
+        Run the full pipeline at least every ``refresh`` frames (0: never).
+
+    Attributes
+    ----------
+    n_full, n_tracked : int
+        How many frames ran the full pipeline / the tracked one.
+    """
+
+    def __init__(self, params: InstrumentParams | None = None, *, margin: float = 0.15,
+                 max_area_change: float = 0.5, refresh: int = 30, **overrides: Any) -> None:
+        p = params or DEFAULT
+        self.params = p.replace(**overrides) if overrides else p
+        self.params.validate()
+        if not 0.0 <= margin <= 1.0:
+            raise InvalidInputError(f"margin: expected a fraction in [0, 1], got {margin!r}")
+        if not max_area_change > 0:
+            raise InvalidInputError(f"max_area_change: expected > 0, got {max_area_change!r}")
+        if isinstance(refresh, bool) or not isinstance(refresh, int) or refresh < 0:
+            raise InvalidInputError(f"refresh: expected an int >= 0, got {refresh!r}")
+        self.margin = float(margin)
+        self.max_area_change = float(max_area_change)
+        self.refresh = refresh
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the track."""
+        self._last: InstrumentResult | None = None
+        self._since_full = 0
+        self.n_full = 0
+        self.n_tracked = 0
+
+    def _roi(self, res: InstrumentResult) -> tuple[int, int, int, int]:
+        h, w = res.mask.shape
+        rows = np.flatnonzero(res.mask.any(axis=1))
+        cols = np.flatnonzero(res.mask.any(axis=0))
+        mr, mc = int(self.margin * h), int(self.margin * w)
+        r0, r1 = max(int(rows[0]) - mr, 0), min(int(rows[-1]) + 1 + mr, h)
+        c0, c1 = max(int(cols[0]) - mc, 0), min(int(cols[-1]) + 1 + mc, w)
+        return r0, c0, r1, c1
+
+    def update(self, frame: Any, *, channel_axis: int = -1) -> InstrumentResult:
+        """Segment the next frame."""
+        last = self._last
+        use_track = (last is not None and last.found and bool(last.thresholds)
+                     and (self.refresh == 0 or self._since_full < self.refresh))
+        if use_track and last is not None:
+            res = segment(frame, self.params, channel_axis=channel_axis, roi=self._roi(last),
+                          thresholds=last.thresholds)
+            prev = float(last.mask.sum())
+            ok = res.found and abs(float(res.mask.sum()) - prev) <= self.max_area_change * max(prev, 1.0)
+            if ok:
+                res = dataclasses.replace(res, etas=last.etas)
+                self.n_tracked += 1
+                self._since_full += 1
+                self._last = res
+                return res
+        res = segment(frame, self.params, channel_axis=channel_axis)
+        self.n_full += 1
+        self._since_full = 0
+        self._last = res
+        return res
