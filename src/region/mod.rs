@@ -6,10 +6,12 @@
 //! instead). Labels may have gaps: a label that does not occur is a region
 //! of area 0, with zero statistics and an all-zero histogram.
 
+mod components;
 mod graph;
 mod histogram;
 mod srm;
 
+pub use components::{label, remove_small_holes, remove_small_objects, Components, Connectivity};
 pub use graph::{merge_labels, merge_similar, region_graph, MergeCriterion, RegionGraph};
 pub use histogram::{code_histograms, color_histograms, HistogramNorm, RegionHistograms};
 pub use srm::{srm, LogDelta, Segmentation, SmallRegions, SrmParams, TieOrder};
