@@ -14,7 +14,9 @@ mod convert;
 mod color;
 mod errors;
 mod filter;
+mod grow;
 mod io;
+mod morphology;
 mod region;
 mod runtime;
 
@@ -27,6 +29,8 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     io::register(m)?;
     region::register(m)?;
     filter::register(m)?;
+    grow::register(m)?;
+    morphology::register(m)?;
     runtime::register(m)?;
     Ok(())
 }

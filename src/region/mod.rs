@@ -9,11 +9,13 @@
 mod components;
 mod graph;
 mod histogram;
+mod srg;
 mod srm;
 
 pub use components::{label, remove_small_holes, remove_small_objects, Components, Connectivity};
 pub use graph::{merge_labels, merge_similar, region_graph, MergeCriterion, RegionGraph};
 pub use histogram::{code_histograms, color_histograms, HistogramNorm, RegionHistograms};
+pub use srg::{seeded_region_growing, SrgParams, SrgQueue, Ties, SRG_BOUNDARY};
 pub use srm::{srm, LogDelta, Segmentation, SmallRegions, SrmParams, TieOrder};
 
 use crate::error::{fmt_shape, Error, Result};
