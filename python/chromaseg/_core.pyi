@@ -123,3 +123,23 @@ def sigma_filter(
     fallback: str,
     iterations: int,
 ) -> npt.NDArray[np.generic]: ...
+# ---- connected components, minor-region removal, seeded region growing, binary morphology (feat-grow)
+SRG_BOUNDARY: int
+def label_components(
+    mask: npt.NDArray[np.bool_], connectivity: int
+) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint64], npt.NDArray[np.uint32]]: ...
+def remove_small_objects(mask: npt.NDArray[np.bool_], max_size: int, connectivity: int) -> npt.NDArray[np.bool_]: ...
+def remove_small_holes(mask: npt.NDArray[np.bool_], max_size: int, connectivity: int) -> npt.NDArray[np.bool_]: ...
+def seeded_region_growing(
+    image: npt.NDArray[np.generic],
+    seeds: npt.NDArray[np.uint32],
+    mask: npt.NDArray[np.bool_] | None,
+    connectivity: int,
+    ties: str,
+    queue: str,
+    bucket_step: float,
+) -> npt.NDArray[np.uint32]: ...
+def binary_morphology(
+    mask: npt.NDArray[np.bool_], radius: int, shape: str, iterations: int, dilate: bool
+) -> npt.NDArray[np.bool_]: ...
+def boundary_band(mask: npt.NDArray[np.bool_], inner: int, outer: int, shape: str) -> npt.NDArray[np.bool_]: ...

@@ -14,8 +14,9 @@ import numpy as np
 
 from . import _core
 from ._validate import as_array, channels_last, int_param, restore_channel_axis, sample_dtype
+from .errors import InvalidDtypeError, InvalidInputError
 
-__all__ = ["sigma_filter"]
+__all__ = ["sigma_filter", "binary_erosion", "binary_dilation", "boundary_band"]
 
 
 def sigma_filter(
@@ -113,3 +114,173 @@ def sigma_filter(
     if two_d:
         return out[:, :, 0]
     return restore_channel_axis(out, -1 if channel_axis is None else channel_axis)
+
+
+# ------------------------------------------------------- binary morphology
+
+_SHAPES = ("square", "cross", "disk")
+
+
+def _morph_mask(mask: Any) -> np.ndarray:
+    m = as_array(mask, "mask")
+    if m.ndim != 2:
+        raise InvalidInputError(f"mask: expected an (M, N) mask, got shape {m.shape} and dtype {m.dtype}")
+    if m.dtype != np.bool_:
+        if m.dtype.kind not in "uif":
+            raise InvalidDtypeError(f"mask: expected a boolean or numeric array, got dtype {m.dtype}")
+        m = m != 0
+    return np.ascontiguousarray(m)
+
+
+def _shape(shape: Any) -> str:
+    if shape not in _SHAPES:
+        raise InvalidInputError(f"shape: expected 'square', 'cross' or 'disk', got {shape!r}")
+    return str(shape)
+
+
+def binary_erosion(
+    mask: Any, radius: int = 1, *, shape: Literal["square", "cross", "disk"] = "square", iterations: int = 1
+) -> np.ndarray:
+    """Binary erosion by a square, cross or disk of radius ``radius``.
+
+    A pixel stays True when every pixel of the footprint centred on it is
+    True; pixels outside the image count as True (they never erode).
+
+    Parameters
+    ----------
+    mask : (M, N) array_like of bool
+        Nonzero numbers count as True.
+    radius : int
+        ``"square"``: the (2r+1) × (2r+1) square (radius 1 is 3 × 3);
+        ``"cross"``: the plus with arms of r pixels (OpenCV's MORPH_CROSS);
+        ``"disk"``: ``dy**2 + dx**2 <= r**2`` (``skimage.morphology.disk``).
+        0 is the identity.
+    shape : {"square", "cross", "disk"}
+    iterations : int
+        Times the erosion is applied (the border rule holds at each).
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+
+    Raises
+    ------
+    InvalidInputError
+        Not a non-empty 2-D mask, a negative radius, ``iterations < 1`` or
+        an unknown shape.
+
+    Notes
+    -----
+    Identical to ``cv2.erode(mask.view(np.uint8), kernel,
+    iterations=iterations)`` with OpenCV's default border and to
+    ``skimage.morphology.binary_erosion(mask, footprint)`` (``mode="ignore"``)
+    applied ``iterations`` times. Rows are bit-packed, 64 pixels a word;
+    a square of radius r costs O(log r) word operations per row and pass.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.filters import binary_erosion
+    >>> m = np.ones((3, 5), bool); m[:, 4] = False
+    >>> binary_erosion(m).astype(int)
+    array([[1, 1, 1, 0, 0],
+           [1, 1, 1, 0, 0],
+           [1, 1, 1, 0, 0]])
+    """
+    m = _morph_mask(mask)
+    r = int_param("radius", radius, 0)
+    it = int_param("iterations", iterations, 1)
+    return _core.binary_morphology(m, r, _shape(shape), it, False)
+
+
+def binary_dilation(
+    mask: Any, radius: int = 1, *, shape: Literal["square", "cross", "disk"] = "square", iterations: int = 1
+) -> np.ndarray:
+    """Binary dilation by a square, cross or disk of radius ``radius``.
+
+    A pixel becomes True when the footprint centred on it covers a True
+    pixel; pixels outside the image count as False. Parameters as
+    :func:`binary_erosion`.
+
+    Parameters
+    ----------
+    mask : (M, N) array_like of bool
+    radius : int
+    shape : {"square", "cross", "disk"}
+    iterations : int
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+
+    Raises
+    ------
+    InvalidInputError
+        As :func:`binary_erosion`.
+
+    Notes
+    -----
+    Identical to ``cv2.dilate`` with OpenCV's default border and to
+    ``skimage.morphology.binary_dilation``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.filters import binary_dilation
+    >>> m = np.zeros((3, 3), bool); m[1, 1] = True
+    >>> binary_dilation(m, shape="cross").astype(int)
+    array([[0, 1, 0],
+           [1, 1, 1],
+           [0, 1, 0]])
+    """
+    m = _morph_mask(mask)
+    r = int_param("radius", radius, 0)
+    it = int_param("iterations", iterations, 1)
+    return _core.binary_morphology(m, r, _shape(shape), it, True)
+
+
+def boundary_band(
+    mask: Any, inner: int = 2, outer: int = 2, *, shape: Literal["square", "cross", "disk"] = "square"
+) -> np.ndarray:
+    """The band around a region's boundary: ``dilate(outer) & ~erode(inner)``.
+
+    The grey-regions paper searches the instrument's edges in this band
+    (its Fig. 1 "erosion" and "dilation", 2 iterations: the default).
+
+    Parameters
+    ----------
+    mask : (M, N) array_like of bool
+    inner : int
+        Radius of the erosion (the band's depth inside the region).
+    outer : int
+        Radius of the dilation (its extent outside).
+    shape : {"square", "cross", "disk"}
+        Footprint of both; for squares radius r equals r iterations of the
+        3 × 3 square.
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+
+    Raises
+    ------
+    InvalidInputError
+        As :func:`binary_erosion`.
+
+    Notes
+    -----
+    With the border rule of :func:`binary_erosion` the image border is no
+    region boundary: a mask that fills the image has an empty band.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.filters import boundary_band
+    >>> m = np.zeros((1, 9), bool); m[0, :5] = True
+    >>> boundary_band(m, 1, 2).astype(int)
+    array([[0, 0, 0, 0, 1, 1, 1, 0, 0]])
+    """
+    m = _morph_mask(mask)
+    i = int_param("inner", inner, 0)
+    o = int_param("outer", outer, 0)
+    return _core.boundary_band(m, i, o, _shape(shape))

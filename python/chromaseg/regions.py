@@ -32,6 +32,12 @@ __all__ = [
     "merge_regions",
     "color_histograms",
     "code_histograms",
+    "Components",
+    "label",
+    "remove_small_objects",
+    "remove_small_holes",
+    "SRG_BOUNDARY",
+    "seeded_region_growing",
 ]
 
 #: Parameters reproducing Fiji's ``SRM_`` plugin and ``dpm-srm`` (grey
@@ -650,3 +656,339 @@ def code_histograms(
         lab, c, int(n_bins), m, _n_regions(n_regions), bool(normalize), bool(sqrt)
     )
     return (hist, counts) if return_counts else hist
+
+
+# ------------------------------------------- connected components and SRG
+
+#: Label of the pixels where regions meet in :func:`seeded_region_growing`
+#: with ``ties="boundary"`` (``2**32 - 1``).
+SRG_BOUNDARY: int = int(_core.SRG_BOUNDARY)
+
+
+def _bool_mask(mask: Any, name: str = "mask") -> np.ndarray:
+    """A 2-D mask as C-contiguous bool (nonzero integers are True)."""
+    m = as_array(mask, name)
+    if m.ndim != 2:
+        raise InvalidInputError(f"{name}: expected an (M, N) mask, got {_describe(m)}")
+    if m.dtype != np.bool_:
+        if m.dtype.kind not in "uif":
+            raise InvalidDtypeError(f"{name}: expected a boolean or numeric array, got dtype {m.dtype}")
+        m = m != 0
+    if m.size == 0:
+        raise InvalidInputError(f"{name}: the mask is empty (shape {m.shape})")
+    return np.ascontiguousarray(m)
+
+
+def _connectivity(connectivity: Any) -> int:
+    """4 or 8; scikit-image's 1 and 2 are accepted as aliases."""
+    if isinstance(connectivity, bool) or not isinstance(connectivity, (int, np.integer)):
+        raise InvalidInputError(f"connectivity: expected 4 or 8 (or 1 / 2), got {connectivity!r}")
+    c = int(connectivity)
+    if c in (1, 4):
+        return 4
+    if c in (2, 8):
+        return 8
+    raise InvalidInputError(f"connectivity: expected 4 or 8 (or 1 / 2), got {connectivity!r}")
+
+
+@dataclass(frozen=True)
+class Components:
+    """Connected components with their area and bounding box.
+
+    Attributes
+    ----------
+    labels : (M, N) ndarray of uint32
+        0 for background, ``1..n`` in raster order of first pixels.
+    area : (n + 1,) ndarray of uint64
+        Pixels per label; ``area[0]`` counts the background.
+    bbox : (n + 1, 4) ndarray of uint32
+        ``(min_row, min_col, max_row + 1, max_col + 1)`` per label (row 0:
+        the background; zeros when there is none).
+    """
+
+    labels: np.ndarray
+    area: np.ndarray
+    bbox: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of components."""
+        return int(self.area.shape[0]) - 1
+
+
+def label(mask: Any, *, connectivity: int = 8, return_num: bool = False,
+          return_stats: bool = False) -> Any:
+    """Label the connected components of a boolean mask.
+
+    Parameters
+    ----------
+    mask : (M, N) array_like
+        Boolean (nonzero numbers count as True).
+    connectivity : {8, 4, 2, 1}
+        8 (corner neighbours too) or 4 (edge neighbours only);
+        scikit-image's 2 and 1 are aliases of 8 and 4.
+    return_num : bool
+        Also return the number of components.
+    return_stats : bool
+        Return a :class:`Components` (labels, area, bbox) instead.
+
+    Returns
+    -------
+    labels : (M, N) ndarray of uint32
+        0 for background, ``1..n`` in raster order of each component's
+        first pixel, exactly as ``skimage.measure.label(mask,
+        connectivity=...)`` (which defaults to full connectivity too).
+    n : int, if ``return_num``.
+
+    Raises
+    ------
+    InvalidInputError
+        Not a non-empty 2-D mask, or a bad connectivity.
+
+    Notes
+    -----
+    Run based: rows are cut into runs of True pixels, runs touching in
+    consecutive rows are united (union-find whose roots are the first runs
+    in raster order) and the label image is written from the runs; area and
+    bounding boxes come from the same pass.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import label
+    >>> m = np.array([[1, 0, 1], [0, 1, 0], [0, 0, 1]], bool)
+    >>> label(m, connectivity=4)
+    array([[1, 0, 2],
+           [0, 3, 0],
+           [0, 0, 4]], dtype=uint32)
+    >>> label(m, return_num=True)[1]
+    1
+    >>> label(m, connectivity=4, return_stats=True).area
+    array([5, 1, 1, 1, 1], dtype=uint64)
+    """
+    m = _bool_mask(mask)
+    labels, area, bbox = _core.label_components(m, _connectivity(connectivity))
+    if return_stats:
+        return Components(labels=labels, area=area, bbox=bbox)
+    if return_num:
+        return labels, int(area.shape[0]) - 1
+    return labels
+
+
+def _size_threshold(min_size: Any, max_size: Any, min_name: str) -> int:
+    """The inclusive max_size (skimage 0.26) from either convention."""
+    if max_size is not None:
+        if min_size is not None:
+            raise InvalidInputError(f"give either {min_name} or max_size, not both")
+        return int_param("max_size", max_size, 0)
+    if min_size is None:
+        return 64  # scikit-image 0.26's default max_size
+    return max(int_param(min_name, min_size, 0) - 1, 0)
+
+
+def remove_small_objects(mask: Any, min_size: int | None = None, *, max_size: int | None = None,
+                         connectivity: int = 8) -> np.ndarray:
+    """Remove the small connected components of True pixels.
+
+    Parameters
+    ----------
+    mask : (M, N) array_like of bool
+    min_size : int, optional
+        Components of **fewer** than ``min_size`` pixels are removed
+        (strict; scikit-image's ``min_size`` before 0.26, deprecated there).
+    max_size : int, optional
+        Instead: components of ``max_size`` pixels **or fewer** are removed
+        (inclusive; scikit-image 0.26). Give one of the two; with neither,
+        ``max_size=64`` (scikit-image 0.26's default).
+    connectivity : {8, 4, 2, 1}
+        Of the components (default 8; scikit-image defaults to 1, i.e. 4).
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+
+    Raises
+    ------
+    InvalidInputError
+        Bad mask, both thresholds given, or a negative one.
+
+    Notes
+    -----
+    ``remove_small_objects(m, min_size=k)`` equals
+    ``skimage.morphology.remove_small_objects(m, max_size=k - 1,
+    connectivity=...)``. The paper's minor-region removal step.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import remove_small_objects
+    >>> a = np.array([[0, 0, 0, 1, 0], [1, 1, 1, 0, 0], [1, 1, 1, 0, 1]], bool)
+    >>> remove_small_objects(a, max_size=5, connectivity=4).astype(int)
+    array([[0, 0, 0, 0, 0],
+           [1, 1, 1, 0, 0],
+           [1, 1, 1, 0, 0]])
+    >>> remove_small_objects(a, min_size=2).astype(int)
+    array([[0, 0, 0, 1, 0],
+           [1, 1, 1, 0, 0],
+           [1, 1, 1, 0, 0]])
+    """
+    m = _bool_mask(mask)
+    t = _size_threshold(min_size, max_size, "min_size")
+    return _core.remove_small_objects(m, t, _connectivity(connectivity))
+
+
+def remove_small_holes(mask: Any, area_threshold: int | None = None, *, max_size: int | None = None,
+                       connectivity: int = 4) -> np.ndarray:
+    """Fill the small connected components of False pixels ("holes").
+
+    Parameters
+    ----------
+    mask : (M, N) array_like of bool
+    area_threshold : int, optional
+        Holes of **fewer** than ``area_threshold`` pixels are filled
+        (strict; scikit-image's ``area_threshold`` before 0.26).
+    max_size : int, optional
+        Instead: holes of ``max_size`` pixels **or fewer** are filled
+        (inclusive; scikit-image 0.26). With neither, ``max_size=64``.
+    connectivity : {4, 8, 1, 2}
+        Of the holes (default 4, the dual of 8-connected objects).
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+
+    Raises
+    ------
+    InvalidInputError
+        Bad mask, both thresholds given, or a negative one.
+
+    Notes
+    -----
+    As in scikit-image, background components that touch the image border
+    are holes too (filled when small enough).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import remove_small_holes
+    >>> a = np.array([[1, 1, 1, 1, 1, 0], [1, 1, 1, 0, 1, 0],
+    ...               [1, 0, 0, 1, 1, 0], [1, 1, 1, 1, 1, 0]], bool)
+    >>> remove_small_holes(a, max_size=1).astype(int)
+    array([[1, 1, 1, 1, 1, 0],
+           [1, 1, 1, 1, 1, 0],
+           [1, 0, 0, 1, 1, 0],
+           [1, 1, 1, 1, 1, 0]])
+    """
+    m = _bool_mask(mask)
+    t = _size_threshold(area_threshold, max_size, "area_threshold")
+    return _core.remove_small_holes(m, t, _connectivity(connectivity))
+
+
+def seeded_region_growing(
+    image: Any,
+    seeds: Any,
+    *,
+    mask: Any = None,
+    connectivity: int = 8,
+    ties: Literal["nearest", "boundary"] = "nearest",
+    queue: Literal["heap", "bucket"] = "heap",
+    bucket_step: float = 0.25,
+    channel_axis: int | None = -1,
+) -> np.ndarray:
+    """Seeded region growing (Adams & Bischof 1994).
+
+    Regions grow from the seeds one pixel at a time: the unlabelled pixel
+    next to a region with the smallest ``δ = |g(x) - mean(region)|``
+    (Euclidean norm over channels, raw sample values) joins it, and the
+    region's mean is updated.
+
+    Parameters
+    ----------
+    image : (M, N) or (M, N, C) array_like
+        uint8, uint16 or float in [0, 1].
+    seeds : (M, N) array_like of int
+        0 unlabelled, ``1..`` the regions (``2**32 - 1`` is reserved).
+    mask : (M, N) array_like of bool, optional
+        Growable pixels; pixels outside are never labelled (0), seeds
+        there included.
+    connectivity : {8, 4, 2, 1}
+        Neighbourhood (default 8).
+    ties : {"nearest", "boundary"}
+        A pixel next to several regions joins the one of smallest δ (then
+        smallest label), or becomes :data:`SRG_BOUNDARY` (``2**32 - 1``),
+        joins nothing and does not grow.
+    queue : {"heap", "bucket"}
+        ``"heap"``: exact order on (δ, insertion counter). ``"bucket"``:
+        order on (floor(δ₈ / bucket_step), insertion counter), δ₈ being δ
+        on the 8-bit scale; faster, approximate (see Notes).
+    bucket_step : float
+        Bucket width on the 8-bit scale (default 0.25), ``"bucket"`` only.
+    channel_axis : int or None, optional
+        Channel axis of a 3-D image (keyword-only).
+
+    Returns
+    -------
+    (M, N) ndarray of uint32
+        Region labels; 0 where no region reached; :data:`SRG_BOUNDARY`
+        for boundary pixels.
+
+    Raises
+    ------
+    InvalidInputError
+        Shape mismatch, negative or reserved seed labels, float samples
+        outside [0, 1], a bad option.
+    InvalidDtypeError
+        Non-numeric image or seeds.
+
+    Notes
+    -----
+    Exact rules (sheet G.1): every unlabelled growable pixel next to a seed
+    is queued in raster order with δ from the seed means; popped pixels
+    already decided are skipped; after a pixel joins a region, each of its
+    unlabelled growable neighbours (row above left to right, left, right,
+    row below) is queued with δ = min over its adjacent regions' current
+    means. Queued entries keep their δ (no re-sorting); equal δ are taken
+    first in first out. A push that cannot pop before the pixel's earlier
+    entry is skipped, which changes nothing but the queue size.
+
+    The bucket queue gives the same labels as the heap whenever the
+    entries that share a bucket have equal δ, e.g. integer images whose
+    region means stay integers with ``bucket_step <= 1``; otherwise pixels
+    whose δ differ by less than the step are taken in insertion order,
+    which may move a few pixels near region borders.
+
+    References
+    ----------
+    R. Adams and L. Bischof, "Seeded region growing", IEEE Trans. PAMI
+    16(6), 1994, 641-647.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.regions import seeded_region_growing
+    >>> img = np.array([[10, 12, 11, 200, 198, 201]], np.uint8)
+    >>> seeded_region_growing(img, np.array([[1, 0, 0, 0, 0, 2]]))
+    array([[1, 1, 1, 2, 2, 2]], dtype=uint32)
+    """
+    arr = as_array(image, "image")
+    a = sample_dtype(channels_last(arr, channel_axis), "image", unit_floats=True)
+    s = as_array(seeds, "seeds")
+    if s.ndim != 2:
+        raise InvalidInputError(f"seeds: expected an (M, N) label image, got {_describe(s)}")
+    if s.dtype == np.bool_:
+        s = s.astype(np.uint32)
+    if s.dtype.kind not in "ui":
+        raise InvalidDtypeError(f"seeds: expected an integer dtype, got {s.dtype}")
+    if s.shape != a.shape[:2]:
+        raise InvalidInputError(f"seeds: expected shape {a.shape[:2]} to match the image, got {s.shape}")
+    if s.size and s.dtype != np.uint32:
+        lo, hi = int(s.min()), int(s.max())
+        if lo < 0:
+            raise InvalidInputError(f"seeds: labels must be >= 0, found {lo}")
+        if hi >= SRG_BOUNDARY:
+            raise InvalidInputError(f"seeds: labels must be below {SRG_BOUNDARY}, found {hi}")
+    s = np.ascontiguousarray(s, dtype=np.uint32)
+    m = mask_array(mask, a.shape[:2]) if mask is not None else None
+    return _core.seeded_region_growing(
+        a, s, m, _connectivity(connectivity), ties, queue, float(bucket_step)
+    )
