@@ -7,6 +7,9 @@ algorithm sheet's G.1 in ``tests/reference_grow.py``.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
@@ -21,7 +24,8 @@ from chromaseg.regions import (
     remove_small_objects,
     seeded_region_growing,
 )
-from reference_grow import srg_slow
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from reference_grow import srg_slow  # noqa: E402
 
 SHAPES = [(1, 1), (1, 37), (29, 1), (31, 45), (64, 70), (17, 129)]
 
