@@ -37,6 +37,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod color;
+pub mod edge;
 pub mod error;
 pub mod filter;
 pub mod io;

@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 #[macro_use]
 mod convert;
 mod color;
+mod edge;
 mod errors;
 mod filter;
 mod io;
@@ -24,6 +25,7 @@ mod runtime;
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     color::register(m)?;
+    edge::register(m)?;
     io::register(m)?;
     region::register(m)?;
     filter::register(m)?;
