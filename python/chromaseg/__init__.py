@@ -5,6 +5,8 @@ Submodules
 color
     Purity, saturation, luminance, high-intensity mask, the 21 colorimetric
     invariants and the exponential transform.
+edges
+    Di Zenzo colour edges, colour Canny, Hough lines and robust line fits.
 filters
     Lee's sigma filter.
 io
@@ -47,6 +49,7 @@ __all__ = [
     "EncodeError",
     "InternalError",
     "color",
+    "edges",
     "filters",
     "io",
     "regions",
@@ -92,4 +95,4 @@ def get_num_threads() -> int:
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_core._after_fork_child)
 
-from . import color, filters, io, regions  # noqa: E402  (after the fork hook)
+from . import color, edges, filters, io, regions  # noqa: E402  (after the fork hook)

@@ -1,8 +1,10 @@
 //! Robust straight-line fitting, sheet J.3.
 //!
 //! Total least squares: the line passes through the weighted centroid along
-//! the principal eigenvector of the weighted 2 × 2 scatter matrix,
-//! `φ = ½·atan2(2 s_xy, s_xx − s_yy)` in the `(x = col, y = row)` frame.
+//! the principal eigenvector of the weighted 2 × 2 scatter matrix (angle
+//! `½·atan2(2 s_xy, s_xx − s_yy)` in the `(x = col, y = row)` frame,
+//! computed without trigonometry so that axis-aligned lines come out
+//! exactly).
 //! Robust losses are fitted by iteratively reweighted least squares (IRLS)
 //! from the plain (user-weighted) fit: each iteration computes the signed
 //! distances `r_i` to the current line, the scale `s`, the robust weights
@@ -139,9 +141,20 @@ fn tls(xs: &[f64], ys: &[f64], w: &[f64]) -> Option<Line> {
         syy += w[i] * dy * dy;
         sxy += w[i] * dx * dy;
     }
-    let phi = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-    // Normal (−sin φ, cos φ), made canonical: nx > 0, or nx = 0 and ny < 0.
-    let (mut nx, mut ny) = (-phi.sin(), phi.cos());
+    // Principal eigenvector without cancellation: (r + a, b) if a ≥ 0,
+    // else (b, r − a), with a = s_xx − s_yy, b = 2 s_xy, r = √(a² + b²);
+    // an isotropic scatter (r = 0) takes the x axis.
+    let (a, b) = (sxx - syy, 2.0 * sxy);
+    let r = a.hypot(b);
+    let (mut vx, mut vy) = if a >= 0.0 { (r + a, b) } else { (b, r - a) };
+    let len = vx.hypot(vy);
+    if len > 0.0 {
+        (vx, vy) = (vx / len, vy / len);
+    } else {
+        (vx, vy) = (1.0, 0.0);
+    }
+    // Normal (−v_y, v_x), made canonical: nx > 0, or nx = 0 and ny < 0.
+    let (mut nx, mut ny) = (-vy + 0.0, vx + 0.0);
     if nx < 0.0 || (nx == 0.0 && ny > 0.0) {
         nx = -nx;
         ny = -ny;
@@ -306,11 +319,11 @@ fn fit_xy(xs: &[f64], ys: &[f64], uw: &[f64], params: &FitParams) -> Result<Line
         }
     }
     let rms = if sw > 0.0 { (swr / sw).sqrt() } else { 0.0 };
-    let theta = line.ny.atan2(line.nx);
+    let theta = line.ny.atan2(line.nx) + 0.0;
     Ok(LineFit {
         point: [line.cy, line.cx],
         direction: [line.nx, -line.ny],
-        rho: line.cx * line.nx + line.cy * line.ny,
+        rho: line.cx * line.nx + line.cy * line.ny + 0.0,
         theta,
         weights: rob,
         rms,
