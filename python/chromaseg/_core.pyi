@@ -123,3 +123,64 @@ def sigma_filter(
     fallback: str,
     iterations: int,
 ) -> npt.NDArray[np.generic]: ...
+
+# --- edges: Di Zenzo colour edges, colour Canny, Hough lines, line fits (sheet J) ---
+from typing import Any  # noqa: E402  (kept inside this block to ease merging)
+
+__all__ += [
+    "di_zenzo",
+    "color_canny",
+    "hough_line",
+    "hough_line_points",
+    "hough_line_peaks",
+    "fit_line",
+    "refine_line",
+]
+
+def di_zenzo(
+    image: npt.NDArray[np.generic], mask: npt.NDArray[np.bool_] | None = None
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+def color_canny(
+    image: npt.NDArray[np.generic], low: float, high: float, mask: npt.NDArray[np.bool_] | None = None
+) -> npt.NDArray[np.bool_]: ...
+def hough_line(
+    edges: npt.NDArray[np.bool_],
+    theta: npt.NDArray[np.float64],
+    cos: npt.NDArray[np.float64],
+    sin: npt.NDArray[np.float64],
+    orientation: npt.NDArray[np.float32] | None = None,
+    tolerance: float = 0.0,
+) -> npt.NDArray[np.uint64]: ...
+def hough_line_points(
+    rows: npt.NDArray[np.int64],
+    cols: npt.NDArray[np.int64],
+    shape: tuple[int, int],
+    theta: npt.NDArray[np.float64],
+    cos: npt.NDArray[np.float64],
+    sin: npt.NDArray[np.float64],
+    orientation: npt.NDArray[np.float32] | None = None,
+    tolerance: float = 0.0,
+) -> npt.NDArray[np.uint64]: ...
+def hough_line_peaks(
+    hspace: npt.NDArray[np.uint64],
+    min_distance: int,
+    min_angle: int,
+    threshold: float | None = None,
+    num_peaks: int | None = None,
+) -> tuple[npt.NDArray[np.uint64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def fit_line(
+    points: npt.NDArray[np.float64],
+    weights: npt.NDArray[np.float64] | None,
+    loss: str,
+    scale: float | None,
+    max_iter: int,
+) -> dict[str, Any]: ...
+def refine_line(
+    points: npt.NDArray[np.float64],
+    rho: float,
+    theta: float,
+    epsilon: float,
+    loss: str,
+    scale: float | None,
+    max_iter: int,
+) -> dict[str, Any] | None: ...

@@ -37,7 +37,10 @@ impl Default for CannyParams {
     /// `low = 20`, `high = 40` (8-bit scale, an unsmoothed Sobel of a
     /// clean step of 5–10 levels).
     fn default() -> Self {
-        CannyParams { low: 20.0, high: 40.0 }
+        CannyParams {
+            low: 20.0,
+            high: 40.0,
+        }
     }
 }
 
@@ -76,7 +79,10 @@ pub fn color_canny<T: Sample>(
         }
     }
     if low > high {
-        return Err(Error::param("low", format!("must be <= high ({high}), got {low}")));
+        return Err(Error::param(
+            "low",
+            format!("must be <= high ({high}), got {low}"),
+        ));
     }
     let image = image.as_standard_layout();
     let image = image.view();
@@ -122,7 +128,7 @@ pub fn color_canny<T: Sample>(
                 }
                 for c in 1..w - 1 {
                     let m = mag[r * w + c];
-                    if !(m >= low && m > 0.0) || !valid(r, c) {
+                    if !(m >= low && m > 0.0 && valid(r, c)) {
                         continue;
                     }
                     if survives(mag, w, r, c, m, vec2[r * w + c]) {

@@ -53,7 +53,10 @@ impl HoughAngles {
     /// values.
     pub fn with_tables(theta: Vec<f64>, cos: Vec<f64>, sin: Vec<f64>) -> Result<Self> {
         if cos.len() != theta.len() || sin.len() != theta.len() {
-            return Err(Error::param("theta", "cos and sin tables must have the length of theta"));
+            return Err(Error::param(
+                "theta",
+                "cos and sin tables must have the length of theta",
+            ));
         }
         if let Some(v) = theta.iter().chain(&cos).chain(&sin).find(|v| !v.is_finite()) {
             return Err(Error::param("theta", format!("angles must be finite, got {v}")));
@@ -65,7 +68,9 @@ impl HoughAngles {
     /// `np.linspace(-π/2, π/2, 180, endpoint=False)` computes them.
     pub fn skimage_default() -> Self {
         let step = std::f64::consts::PI / 180.0;
-        let theta: Vec<f64> = (0..180).map(|k| k as f64 * step + -std::f64::consts::FRAC_PI_2).collect();
+        let theta: Vec<f64> = (0..180)
+            .map(|k| k as f64 * step + -std::f64::consts::FRAC_PI_2)
+            .collect();
         Self::new(&theta).expect("finite")
     }
 
@@ -143,20 +148,31 @@ pub fn hough_line_points(
     if rows.len() != cols.len() {
         return Err(Error::param(
             "rows",
-            format!("rows and cols must have the same length, got {} and {}", rows.len(), cols.len()),
+            format!(
+                "rows and cols must have the same length, got {} and {}",
+                rows.len(),
+                cols.len()
+            ),
         ));
     }
     if let Some(i) = rows.iter().zip(cols).position(|(&r, &c)| r >= h || c >= w) {
         return Err(Error::param(
             "rows",
-            format!("point {i} = ({}, {}) is outside the {h} × {w} image", rows[i], cols[i]),
+            format!(
+                "point {i} = ({}, {}) is outside the {h} × {w} image",
+                rows[i], cols[i]
+            ),
         ));
     }
     if let Some(o) = &oriented {
         if o.orientation.len() != rows.len() {
             return Err(Error::param(
                 "orientation",
-                format!("expected one direction per point ({}), got {}", rows.len(), o.orientation.len()),
+                format!(
+                    "expected one direction per point ({}), got {}",
+                    rows.len(),
+                    o.orientation.len()
+                ),
             ));
         }
         if !(o.tolerance.is_finite() && o.tolerance >= 0.0) {
@@ -225,7 +241,13 @@ pub fn hough_line(
 }
 
 /// The voting proper, parallel over angle blocks.
-fn vote(xs: &[f64], ys: &[f64], oriented: Option<HoughVoting<'_>>, angles: &HoughAngles, d: usize) -> Array2<u64> {
+fn vote(
+    xs: &[f64],
+    ys: &[f64],
+    oriented: Option<HoughVoting<'_>>,
+    angles: &HoughAngles,
+    d: usize,
+) -> Array2<u64> {
     let nt = angles.len();
     let nr = 2 * d + 1;
     let n = xs.len();
@@ -264,8 +286,8 @@ fn vote(xs: &[f64], ys: &[f64], oriented: Option<HoughVoting<'_>>, angles: &Houg
         local
     });
     let mut out = vec![0u64; nr * nt];
-    if nt > 0 {
-        let rows = (crate::parallel::PIXELS_PER_TASK / nt).max(1);
+    if let Some(rows) = crate::parallel::PIXELS_PER_TASK.checked_div(nt) {
+        let rows = rows.max(1);
         crate::parallel::for_each_chunk_mut(&mut out, rows * nt, |i, chunk| {
             let r0 = i * rows;
             for (k, row) in chunk.chunks_mut(nt).enumerate() {
@@ -481,7 +503,11 @@ fn max_filter_1d(a: &[u64], r: usize, out: &mut Vec<u64>) {
         g[j] = if j % k == 0 { p(j) } else { g[j - 1].max(p(j)) };
     }
     for j in (0..len).rev() {
-        hh[j] = if j % k == k - 1 || j == len - 1 { p(j) } else { hh[j + 1].max(p(j)) };
+        hh[j] = if j % k == k - 1 || j == len - 1 {
+            p(j)
+        } else {
+            hh[j + 1].max(p(j))
+        };
     }
     // The window of output i is p[i .. i + k].
     for (i, o) in out.iter_mut().enumerate() {
@@ -500,7 +526,11 @@ mod tests {
         for r in 0..45 {
             max_filter_1d(&a, r, &mut out);
             for i in 0..a.len() {
-                let want = a[i.saturating_sub(r)..(i + r + 1).min(a.len())].iter().max().copied().unwrap();
+                let want = a[i.saturating_sub(r)..(i + r + 1).min(a.len())]
+                    .iter()
+                    .max()
+                    .copied()
+                    .unwrap();
                 assert_eq!(out[i], want, "r={r} i={i}");
             }
         }
@@ -513,7 +543,9 @@ mod tests {
         let ang = HoughAngles::skimage_default();
         let run = |t: usize| {
             let pool = std::sync::Arc::new(rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap());
-            crate::parallel::with_pool(pool, || hough_line_points(&rows, &cols, (60, 80), &ang, None).unwrap())
+            crate::parallel::with_pool(pool, || {
+                hough_line_points(&rows, &cols, (60, 80), &ang, None).unwrap()
+            })
         };
         let one = run(1);
         assert_eq!(one.sum(), 500 * 180);

@@ -130,7 +130,8 @@ fn tls(xs: &[f64], ys: &[f64], w: &[f64]) -> Option<Line> {
         sx += w[i] * xs[i];
         sy += w[i] * ys[i];
     }
-    if !(sw > 0.0) {
+    // Weights are finite and >= 0, so the sum is either positive or 0.
+    if sw <= 0.0 {
         return None;
     }
     let (cx, cy) = (sx / sw, sy / sw);
@@ -197,7 +198,11 @@ fn median(v: &mut [f64]) -> f64 {
 /// assert!(f.theta.abs() < 1e-12 && (f.rho - 1.0).abs() < 1e-12);
 /// assert_eq!(f.direction, [1.0, 0.0]);
 /// ```
-pub fn fit_line(points: ArrayView2<'_, f64>, weights: Option<ArrayView1<'_, f64>>, params: &FitParams) -> Result<LineFit> {
+pub fn fit_line(
+    points: ArrayView2<'_, f64>,
+    weights: Option<ArrayView1<'_, f64>>,
+    params: &FitParams,
+) -> Result<LineFit> {
     let (xs, ys) = split_points(points)?;
     let uw: Vec<f64> = match weights {
         None => vec![1.0; xs.len()],
@@ -210,7 +215,10 @@ pub fn fit_line(points: ArrayView2<'_, f64>, weights: Option<ArrayView1<'_, f64>
                 });
             }
             if let Some(v) = w.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-                return Err(Error::param("weights", format!("must be finite and >= 0, got {v}")));
+                return Err(Error::param(
+                    "weights",
+                    format!("must be finite and >= 0, got {v}"),
+                ));
             }
             w.to_vec()
         }
@@ -306,7 +314,11 @@ fn fit_xy(xs: &[f64], ys: &[f64], uw: &[f64], params: &FitParams) -> Result<Line
         }
     }
     // Final residuals, rms, inliers.
-    let c = if params.loss == Loss::L2 { f64::INFINITY } else { cutoff(scale) };
+    let c = if params.loss == Loss::L2 {
+        f64::INFINITY
+    } else {
+        cutoff(scale)
+    };
     let (mut swr, mut sw) = (0.0, 0.0);
     let mut n_in = 0;
     for i in 0..n {
@@ -365,10 +377,16 @@ pub fn refine_line(
     params: &FitParams,
 ) -> Result<Option<RefinedLine>> {
     if !(rho.is_finite() && theta.is_finite()) {
-        return Err(Error::param("rho", format!("rho and theta must be finite, got {rho}, {theta}")));
+        return Err(Error::param(
+            "rho",
+            format!("rho and theta must be finite, got {rho}, {theta}"),
+        ));
     }
     if !(epsilon.is_finite() && epsilon > 0.0) {
-        return Err(Error::param("epsilon", format!("must be finite and > 0, got {epsilon}")));
+        return Err(Error::param(
+            "epsilon",
+            format!("must be finite and > 0, got {epsilon}"),
+        ));
     }
     let (xs, ys) = split_points(points)?;
     let (c, s) = (theta.cos(), theta.sin());

@@ -3,7 +3,9 @@
 use super::convert::{Image3, Mask};
 use super::errors::to_py;
 use super::runtime::run;
-use crate::edge::{self as core, CannyParams, FitParams, HoughAngles, HoughVoting, LineFit, Loss, RefinedLine};
+use crate::edge::{
+    self as core, CannyParams, FitParams, HoughAngles, HoughVoting, LineFit, Loss, RefinedLine,
+};
 use crate::Error;
 use ndarray::Array1;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
@@ -37,7 +39,11 @@ fn color_canny<'py>(
     Ok(on_image!(py, image, |v| core::color_canny(v, m, &p), to_numpy))
 }
 
-fn angles(theta: PyReadonlyArray1<'_, f64>, cos: PyReadonlyArray1<'_, f64>, sin: PyReadonlyArray1<'_, f64>) -> crate::Result<HoughAngles> {
+fn angles(
+    theta: PyReadonlyArray1<'_, f64>,
+    cos: PyReadonlyArray1<'_, f64>,
+    sin: PyReadonlyArray1<'_, f64>,
+) -> crate::Result<HoughAngles> {
     HoughAngles::with_tables(
         theta.as_array().to_vec(),
         cos.as_array().to_vec(),
@@ -82,7 +88,10 @@ fn hough_line_points<'py>(
     let conv = |v: &PyReadonlyArray1<'py, i64>, name: &'static str| -> crate::Result<Vec<usize>> {
         v.as_array()
             .iter()
-            .map(|&x| usize::try_from(x).map_err(|_| Error::param(name, format!("coordinates must be >= 0, got {x}"))))
+            .map(|&x| {
+                usize::try_from(x)
+                    .map_err(|_| Error::param(name, format!("coordinates must be >= 0, got {x}")))
+            })
             .collect()
     };
     let r = conv(&rows, "rows").map_err(|e| to_py(py, e))?;
@@ -109,7 +118,9 @@ fn hough_line_peaks<'py>(
     num_peaks: Option<usize>,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let h = hspace.as_array();
-    let p = run(py, || core::hough_line_peaks(h, min_distance, min_angle, threshold, num_peaks))?;
+    let p = run(py, || {
+        core::hough_line_peaks(h, min_distance, min_angle, threshold, num_peaks)
+    })?;
     let idx = |v: Vec<usize>| Array1::from(v.into_iter().map(|x| x as i64).collect::<Vec<_>>());
     Ok((
         Array1::from(p.values).into_pyarray(py).into_any(),
@@ -130,7 +141,11 @@ fn fit_params(loss: &str, scale: Option<f64>, max_iter: usize) -> crate::Result<
             ))
         }
     };
-    Ok(FitParams { loss, scale, max_iter })
+    Ok(FitParams {
+        loss,
+        scale,
+        max_iter,
+    })
 }
 
 fn fit_dict<'py>(py: Python<'py>, f: LineFit) -> PyResult<Bound<'py, PyDict>> {
