@@ -19,7 +19,7 @@
 //! * Hysteresis: survivors with `m ≥ high` are edges, and so is every
 //!   survivor 8-connected to an edge through survivors.
 
-use super::dizenzo::{source, Scratch};
+use super::dizenzo::source;
 use crate::error::{Error, Result};
 use crate::sample::Sample;
 use ndarray::{Array2, ArrayView2, ArrayView3};
@@ -95,20 +95,17 @@ pub fn color_canny<T: Sample>(
     let mut vec2 = vec![[0f64; 2]; h * w];
     let rows = crate::parallel::rows_per_task(w);
     super::for_each_rows2(&mut mag, &mut vec2, w, rows, |r0, m, v| {
-        let mut sc = Scratch::default();
-        for (k, (mrow, vrow)) in m.chunks_mut(w).zip(v.chunks_mut(w)).enumerate() {
-            let r = r0 + k;
-            let mrow_mask = mask.map(|ms| &ms[r * w..(r + 1) * w]);
-            src.for_each_run(r, mrow_mask, &mut sc, |x0, gxx, gyy, gxy| {
-                for i in 0..gxx.len() {
-                    let a = gxx[i] - gyy[i];
-                    let b = 2.0 * gxy[i];
-                    let rr = (a * a + b * b).sqrt();
-                    mrow[x0 + i] = (0.5 * ((gxx[i] + gyy[i]) + rr)).sqrt();
-                    vrow[x0 + i] = if a >= 0.0 { [rr + a, b] } else { [b, rr - a] };
-                }
-            });
-        }
+        let r1 = r0 + m.len() / w;
+        src.for_each_run(r0, r1, mask, |r, x0, gxx, gyy, gxy| {
+            let o = (r - r0) * w + x0;
+            for i in 0..gxx.len() {
+                let a = gxx[i] - gyy[i];
+                let b = 2.0 * gxy[i];
+                let rr = (a * a + b * b).sqrt();
+                m[o + i] = (0.5 * ((gxx[i] + gyy[i]) + rr)).sqrt();
+                v[o + i] = if a >= 0.0 { [rr + a, b] } else { [b, rr - a] };
+            }
+        });
     });
     // Non-maximum suppression: 0 = no, 1 = weak survivor, 2 = strong.
     let mut state = vec![0u8; h * w];

@@ -24,16 +24,6 @@ pub struct DiZenzo {
     pub direction: Array2<f32>,
 }
 
-/// Reusable row buffers of the tensor computation.
-#[derive(Default)]
-pub(crate) struct Scratch {
-    s: Vec<f64>,
-    d: Vec<f64>,
-    gxx: Vec<f64>,
-    gyy: Vec<f64>,
-    gxy: Vec<f64>,
-}
-
 /// A validated, standard-layout image.
 pub(crate) struct Source<'a, T> {
     pub data: &'a [T],
@@ -42,71 +32,281 @@ pub(crate) struct Source<'a, T> {
     pub c: usize,
 }
 
-impl<T: Sample> Source<'_, T> {
-    /// The tensor components of row `r`, columns `x0..x1`, in `sc.gxx` etc.
-    pub(crate) fn tensor_run(&self, r: usize, x0: usize, x1: usize, sc: &mut Scratch) {
-        let (h, w, c) = (self.h, self.w, self.c);
-        let n = x1 - x0;
-        sc.s.resize(n + 2, 0.0);
-        sc.d.resize(n + 2, 0.0);
-        for g in [&mut sc.gxx, &mut sc.gyy, &mut sc.gxy] {
-            g.clear();
-            g.resize(n, 0.0);
-        }
-        let (ra, rb) = (r.saturating_sub(1), (r + 1).min(h - 1));
-        let (top, mid, bot) = (ra * w * c, r * w * c, rb * w * c);
-        for ch in 0..c {
-            for k in 0..n + 2 {
-                let x = (x0 + k).saturating_sub(1).min(w - 1);
-                let i = x * c + ch;
-                let t = self.data[top + i].to_f64();
-                let m = self.data[mid + i].to_f64();
-                let b = self.data[bot + i].to_f64();
-                sc.s[k] = t + 2.0 * m + b;
-                sc.d[k] = b - t;
+/// Row buffers of one chunk: three deinterleaved, replicate-padded input
+/// rows (`[channel][w + 2]`, row `q` in slot `q % 3`), the Sobel
+/// intermediates and the tensor of the current run.
+struct Rows<F> {
+    planes: [Vec<F>; 3],
+    loaded: [usize; 3],
+    s: Vec<F>,
+    d: Vec<F>,
+    acc: [Vec<F>; 3],
+    out: [Vec<f64>; 3],
+}
+
+/// Call `$body(args)`, through its AVX2 build `$avx2(args)` when the CPU
+/// has AVX2. Both builds do the same IEEE operations in the same order
+/// (no reduction, no fused multiply-add), so results are bit-identical;
+/// AVX2 only widens the vectors (4 × f64 / 8 × f32 instead of 2 / 4).
+macro_rules! dispatch {
+    ($body:ident, $avx2:ident($($arg:expr),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { $avx2($($arg),*) }
+            } else {
+                $body($($arg),*)
             }
-            let (s, d) = (&sc.s[..], &sc.d[..]);
-            for i in 0..n {
-                let gx = s[i + 2] - s[i];
-                let gy = d[i] + 2.0 * d[i + 1] + d[i + 2];
-                sc.gxx[i] += gx * gx;
-                sc.gyy[i] += gy * gy;
-                sc.gxy[i] += gx * gy;
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $body($($arg),*)
+        }
+    }};
+}
+
+/// `s = top + 2·mid + bot`, `d = bot − top` (column-wise Sobel parts).
+#[inline(always)]
+fn sd_body<F: Real>(top: &[F], mid: &[F], bot: &[F], s: &mut [F], d: &mut [F]) {
+    let two = F::ONE + F::ONE;
+    for (((s, d), (&t, &m)), &bo) in s.iter_mut().zip(d.iter_mut()).zip(top.iter().zip(mid)).zip(bot) {
+        *s = t + two * m + bo;
+        *d = bo - t;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sd_avx2<F: Real>(top: &[F], mid: &[F], bot: &[F], s: &mut [F], d: &mut [F]) {
+    sd_body(top, mid, bot, s, d)
+}
+
+/// `c_x = s(x+1) − s(x−1)`, `c_y = d(x−1) + 2·d(x) + d(x+1)`, accumulated
+/// into the tensor (`s`, `d` have two more entries than the tensor rows).
+#[inline(always)]
+fn sobel_body<F: Real>(s: &[F], d: &[F], gxx: &mut [F], gyy: &mut [F], gxy: &mut [F]) {
+    let n = gxx.len();
+    let two = F::ONE + F::ONE;
+    // Exact-length slices zipped: no bounds checks, the loop vectorises.
+    let (s0, s2) = (&s[..n], &s[2..n + 2]);
+    let (d0, d1, d2) = (&d[..n], &d[1..n + 1], &d[2..n + 2]);
+    let sobel = s0.iter().zip(s2).zip(d0.iter().zip(d1).zip(d2));
+    let acc = gxx.iter_mut().zip(gyy.iter_mut()).zip(gxy.iter_mut());
+    for (((xx, yy), xy), ((&sa, &sb), ((&da, &db), &dc))) in acc.zip(sobel) {
+        let gx = sb - sa;
+        let gy = da + two * db + dc;
+        *xx = *xx + gx * gx;
+        *yy = *yy + gy * gy;
+        *xy = *xy + gx * gy;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sobel_avx2<F: Real>(s: &[F], d: &[F], gxx: &mut [F], gyy: &mut [F], gxy: &mut [F]) {
+    sobel_body(s, d, gxx, gyy, gxy)
+}
+
+/// Strength and direction of a run.
+#[inline(always)]
+fn finish_body(gxx: &[f64], gyy: &[f64], gxy: &[f64], mag: &mut [f32], dir: &mut [f32]) {
+    for ((mo, dout), ((&xx, &yy), &xy)) in mag
+        .iter_mut()
+        .zip(dir.iter_mut())
+        .zip(gxx.iter().zip(gyy).zip(gxy))
+    {
+        let (s, t) = strength_direction(xx, yy, xy);
+        *mo = s;
+        *dout = t;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn finish_avx2(gxx: &[f64], gyy: &[f64], gxy: &[f64], mag: &mut [f32], dir: &mut [f32]) {
+    finish_body(gxx, gyy, gxy, mag, dir)
+}
+
+impl<T: Sample> Source<'_, T> {
+    /// Call `f(r, x0, gxx, gyy, gxy)` for every run of valid pixels of the
+    /// rows `r0..r1` (the whole row without a mask), the tensor components
+    /// of columns `x0..x0 + len` in `f64`.
+    ///
+    /// Derivatives and tensor are accumulated in `f32` for `u8` images of
+    /// at most 16 channels (every value is an integer below 2²⁴, so this is
+    /// exact), in `f64` otherwise.
+    pub(crate) fn for_each_run(
+        &self,
+        r0: usize,
+        r1: usize,
+        mask: Option<&[bool]>,
+        f: impl FnMut(usize, usize, &[f64], &[f64], &[f64]),
+    ) {
+        if T::INTEGER && T::FULL == 255.0 && self.c <= 16 {
+            self.runs_in::<f32>(r0, r1, mask, f)
+        } else {
+            self.runs_in::<f64>(r0, r1, mask, f)
+        }
+    }
+
+    fn runs_in<F: Real>(
+        &self,
+        r0: usize,
+        r1: usize,
+        mask: Option<&[bool]>,
+        mut f: impl FnMut(usize, usize, &[f64], &[f64], &[f64]),
+    ) {
+        let (h, w, c) = (self.h, self.w, self.c);
+        let pw = w + 2;
+        let mut b = Rows::<F> {
+            planes: [
+                vec![F::ZERO; c * pw],
+                vec![F::ZERO; c * pw],
+                vec![F::ZERO; c * pw],
+            ],
+            loaded: [usize::MAX; 3],
+            s: Vec::with_capacity(pw),
+            d: Vec::with_capacity(pw),
+            acc: [
+                Vec::with_capacity(w),
+                Vec::with_capacity(w),
+                Vec::with_capacity(w),
+            ],
+            out: [
+                Vec::with_capacity(w),
+                Vec::with_capacity(w),
+                Vec::with_capacity(w),
+            ],
+        };
+        for r in r0..r1 {
+            let mrow = mask.map(|m| &m[r * w..(r + 1) * w]);
+            if let Some(m) = mrow {
+                if !m.contains(&true) {
+                    continue;
+                }
+            }
+            let (ra, rb) = (r.saturating_sub(1), (r + 1).min(h - 1));
+            for q in [ra, r, rb] {
+                if b.loaded[q % 3] != q {
+                    // The columns any output row next to q needs: the mask
+                    // spans of rows q − 1 ..= q + 1, widened by one.
+                    let (x0, x1) = match mask {
+                        None => (0, w),
+                        Some(m) => {
+                            let (mut lo, mut hi) = (w, 0);
+                            for qq in q.saturating_sub(1)..(q + 2).min(h) {
+                                let mr = &m[qq * w..(qq + 1) * w];
+                                if let Some(a) = mr.iter().position(|&v| v) {
+                                    lo = lo.min(a);
+                                    hi = hi.max(w - mr.iter().rev().position(|&v| v).unwrap_or(0));
+                                }
+                            }
+                            (lo.saturating_sub(1), (hi + 1).min(w))
+                        }
+                    };
+                    self.load(q, x0, x1.max(x0), &mut b.planes[q % 3]);
+                    b.loaded[q % 3] = q;
+                }
+            }
+            match mrow {
+                None => self.run(&mut b, ra, r, rb, 0, w, &mut f),
+                Some(m) => {
+                    let mut x = 0;
+                    while x < w {
+                        if !m[x] {
+                            x += 1;
+                            continue;
+                        }
+                        let x0 = x;
+                        while x < w && m[x] {
+                            x += 1;
+                        }
+                        self.run(&mut b, ra, r, rb, x0, x, &mut f);
+                    }
+                }
             }
         }
     }
 
-    /// Call `f(x0, gxx, gyy, gxy)` for every run of valid pixels of row `r`
-    /// (the whole row without a mask).
-    pub(crate) fn for_each_run(
-        &self,
-        r: usize,
-        mask_row: Option<&[bool]>,
-        sc: &mut Scratch,
-        mut f: impl FnMut(usize, &[f64], &[f64], &[f64]),
-    ) {
-        let w = self.w;
-        let mut run = |x0: usize, x1: usize, sc: &mut Scratch| {
-            self.tensor_run(r, x0, x1, sc);
-            f(x0, &sc.gxx, &sc.gyy, &sc.gxy);
-        };
-        match mask_row {
-            None => run(0, w, sc),
-            Some(m) => {
-                let mut x = 0;
-                while x < w {
-                    if !m[x] {
-                        x += 1;
-                        continue;
-                    }
-                    let x0 = x;
-                    while x < w && m[x] {
-                        x += 1;
-                    }
-                    run(x0, x, sc);
+    /// Deinterleave columns `x0..x1` of row `q` into `[channel][w + 2]`
+    /// (padded index `x + 1`), replicating the image ends.
+    fn load<F: Real>(&self, q: usize, x0: usize, x1: usize, plane: &mut [F]) {
+        let (w, c) = (self.w, self.c);
+        let pw = w + 2;
+        let row = &self.data[(q * w + x0) * c..(q * w + x1) * c];
+        if c == 1 {
+            for (o, &v) in plane[x0 + 1..x1 + 1].iter_mut().zip(row) {
+                *o = F::from_sample(v);
+            }
+        } else if c == 3 {
+            let (p0, rest) = plane.split_at_mut(pw);
+            let (p1, p2) = rest.split_at_mut(pw);
+            let dst = p0[x0 + 1..x1 + 1]
+                .iter_mut()
+                .zip(p1[x0 + 1..x1 + 1].iter_mut())
+                .zip(p2[x0 + 1..x1 + 1].iter_mut());
+            for (((a, b), cc), px) in dst.zip(row.chunks_exact(3)) {
+                *a = F::from_sample(px[0]);
+                *b = F::from_sample(px[1]);
+                *cc = F::from_sample(px[2]);
+            }
+        } else {
+            for (x, px) in row.chunks_exact(c).enumerate() {
+                for (ch, &v) in px.iter().enumerate() {
+                    plane[ch * pw + x0 + x + 1] = F::from_sample(v);
                 }
             }
         }
+        for ch in 0..c {
+            if x0 == 0 {
+                plane[ch * pw] = plane[ch * pw + 1];
+            }
+            if x1 == w {
+                plane[ch * pw + w + 1] = plane[ch * pw + w];
+            }
+        }
+    }
+
+    /// The tensor of columns `x0..x1` of row `r` (neighbour rows `ra`,
+    /// `rb`), handed to `f` in `f64`.
+    #[allow(clippy::too_many_arguments)]
+    fn run<F: Real>(
+        &self,
+        b: &mut Rows<F>,
+        ra: usize,
+        r: usize,
+        rb: usize,
+        x0: usize,
+        x1: usize,
+        f: &mut impl FnMut(usize, usize, &[f64], &[f64], &[f64]),
+    ) {
+        let pw = self.w + 2;
+        let n = x1 - x0;
+        for a in b.acc.iter_mut() {
+            a.clear();
+            a.resize(n, F::ZERO);
+        }
+        b.s.resize(n + 2, F::ZERO);
+        b.d.resize(n + 2, F::ZERO);
+        for ch in 0..self.c {
+            // Padded columns x0 .. x1 + 2 are image columns x0 − 1 .. x1 + 1.
+            let span = ch * pw + x0..ch * pw + x1 + 2;
+            let top = &b.planes[ra % 3][span.clone()];
+            let mid = &b.planes[r % 3][span.clone()];
+            let bot = &b.planes[rb % 3][span];
+            dispatch!(sd_body, sd_avx2(top, mid, bot, &mut b.s, &mut b.d));
+            let [gxx, gyy, gxy] = &mut b.acc;
+            dispatch!(
+                sobel_body,
+                sobel_avx2(&b.s[..n + 2], &b.d[..n + 2], gxx, gyy, gxy)
+            );
+        }
+        for (o, a) in b.out.iter_mut().zip(&b.acc) {
+            o.clear();
+            o.extend(a.iter().map(|v| v.to_f64()));
+        }
+        f(r, x0, &b.out[0], &b.out[1], &b.out[2]);
     }
 }
 
@@ -197,18 +397,12 @@ pub fn di_zenzo<T: Sample>(image: ArrayView3<'_, T>, mask: Option<ArrayView2<'_,
     // pixels is ample work per claim.
     let rows = crate::parallel::rows_per_task(w);
     super::for_each_rows2(&mut mag, &mut dir, w, rows, |r0, m, d| {
-        let mut sc = Scratch::default();
-        for (k, (mrow, drow)) in m.chunks_mut(w).zip(d.chunks_mut(w)).enumerate() {
-            let r = r0 + k;
-            let mrow_mask = mask.map(|ms| &ms[r * w..(r + 1) * w]);
-            src.for_each_run(r, mrow_mask, &mut sc, |x0, gxx, gyy, gxy| {
-                for i in 0..gxx.len() {
-                    let (s, t) = strength_direction(gxx[i], gyy[i], gxy[i]);
-                    mrow[x0 + i] = s;
-                    drow[x0 + i] = t;
-                }
-            });
-        }
+        let r1 = r0 + m.len() / w;
+        src.for_each_run(r0, r1, mask, |r, x0, gxx, gyy, gxy| {
+            let o = (r - r0) * w + x0;
+            let (mo, dout) = (&mut m[o..o + gxx.len()], &mut d[o..o + gxx.len()]);
+            dispatch!(finish_body, finish_avx2(gxx, gyy, gxy, mo, dout));
+        });
     });
     Ok(DiZenzo {
         magnitude: Array2::from_shape_vec((h, w), mag).expect("h × w"),
