@@ -131,32 +131,55 @@ def shaft_components(shaft: np.ndarray, min_px: int) -> list[np.ndarray]:
     return [lab == i for i in range(1, areas.size) if areas[i] >= min_px]
 
 
-def line_scores(pair: instrument.LinePair, comps: list[np.ndarray]) -> tuple[float, float, list[float], list[float]]:
-    """(angle errors, distances) of the pair's two lines to the nearest
-    shaft component."""
+def line_scores(pair: instrument.LinePair, comps: list[np.ndarray], near: float = 8.0) -> tuple[float, float, list[float], list[float]]:
+    """Worst angle error and distance of the pair's two lines against the
+    boundary of the best-matching shaft component.
+
+    For each fitted segment, the reference is the part of the component's
+    boundary (image-border pixels excluded) within ``near`` px of the
+    segment; its direction is the principal axis of those pixels. Angle
+    error: between the segment and that direction (degrees). Distance: mean
+    distance from points sampled every pixel along the segment to the
+    nearest boundary pixel. A segment with fewer than 10 boundary pixels
+    near it scores 90 degrees. The component chosen is the one with the
+    smallest mean distance.
+    """
     from scipy.ndimage import distance_transform_edt
 
     best = None
     for comp in comps:
-        rr, cc = np.nonzero(comp)
-        pts = np.stack([rr, cc], 1).astype(np.float64)
-        mu = pts.mean(0)
-        w, v = np.linalg.eigh(np.cov((pts - mu).T))
-        axis = v[:, -1]
-        dist_map = distance_transform_edt(~_boundary(comp))
+        bnd = _boundary(comp)
+        bnd[0] = bnd[-1] = False
+        bnd[:, 0] = bnd[:, -1] = False
+        if not bnd.any():
+            continue
+        dist_map = distance_transform_edt(~bnd)
+        by = np.argwhere(bnd).astype(np.float64)
         errs, dists = [], []
         for ln in pair.lines:
-            d = np.array(ln.direction)
-            cosang = abs(float(np.dot(d, axis)))
-            errs.append(math.degrees(math.acos(min(1.0, cosang))))
             n = max(int(ln.length), 2)
-            r = np.clip(np.round(np.linspace(ln.p0[0], ln.p1[0], n)).astype(int), 0, comp.shape[0] - 1)
-            c = np.clip(np.round(np.linspace(ln.p0[1], ln.p1[1], n)).astype(int), 0, comp.shape[1] - 1)
+            rr = np.linspace(ln.p0[0], ln.p1[0], n)
+            cc = np.linspace(ln.p0[1], ln.p1[1], n)
+            r = np.clip(np.round(rr).astype(int), 0, comp.shape[0] - 1)
+            c = np.clip(np.round(cc).astype(int), 0, comp.shape[1] - 1)
             dists.append(float(dist_map[r, c].mean()))
+            p0 = np.array(ln.p0)
+            d = np.array(ln.direction)
+            t = (by - p0) @ d
+            perp = np.abs((by - p0) @ np.array([-d[1], d[0]]))
+            sel = (t >= 0) & (t <= ln.length) & (perp <= near)
+            if sel.sum() < 10:
+                errs.append(90.0)
+                continue
+            q = by[sel]
+            w, v = np.linalg.eigh(np.cov((q - q.mean(0)).T))
+            cosang = abs(float(np.dot(v[:, -1], d)))
+            errs.append(math.degrees(math.acos(min(1.0, cosang))))
         key = float(np.mean(dists))
         if best is None or key < best[0]:
             best = (key, errs, dists)
-    assert best is not None
+    if best is None:
+        return 90.0, math.inf, [90.0, 90.0], [math.inf, math.inf]
     return max(best[1]), max(best[2]), best[1], best[2]
 
 
@@ -183,8 +206,8 @@ def evaluate(data: Path, args: argparse.Namespace) -> dict[str, dict[str, dict[s
         acc: dict[str, dict[str, list[float]]] = {m: {} for m in methods}
         for f in files:
             img = io.imread(f)
-            gt = io.imread(folder / "masks" / f.name, mode="grey") > 127
-            shaft = io.imread(folder / "masks_shaft" / f.name, mode="grey") > 127
+            gt = io.imread(folder / "masks" / f.name, mode="gray") > 127
+            shaft = io.imread(folder / "masks_shaft" / f.name, mode="gray") > 127
             comps = shaft_components(shaft, args.min_shaft)
             for name, fn in methods.items():
                 t0 = time.perf_counter()
@@ -270,8 +293,8 @@ def main() -> None:
     ap.add_argument("--markdown", type=str, default=None, help="write the tables to this file")
     ap.add_argument("--limit", type=int, default=0, help="first N frames of each set (0: all)")
     ap.add_argument("--min-shaft", type=int, default=500)
-    ap.add_argument("--found-angle", type=float, default=10.0)
-    ap.add_argument("--found-distance", type=float, default=10.0)
+    ap.add_argument("--found-angle", type=float, default=5.0)
+    ap.add_argument("--found-distance", type=float, default=5.0)
     args = ap.parse_args()
     res = evaluate(args.data, args)
     if args.markdown:

@@ -66,7 +66,7 @@ def test_scene_chroma_matches_reference(rng: np.random.Generator, dtype: type) -
     want, u = _scene_chroma_reference(img, valid, scale)
     assert m.direction == pytest.approx(u, abs=1e-9)
     diff = np.abs(m.feature.astype(int) - want.astype(int))
-    assert diff.max() <= (0 if dtype == np.uint8 else 1)
+    assert diff.max() <= 1
     assert (diff > 0).mean() < 0.01
 
 

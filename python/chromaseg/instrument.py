@@ -91,8 +91,9 @@ class InstrumentParams:
         Sigma filter on the 8-bit feature (paper: w = 6, σ = 8, 9 %).
     histogram_sigma : float
         Gaussian smoothing of the feature histogram, in bins (paper: 2).
-    max_iterations, eta_min, min_pixels : int, float, float
-        Recursive Otsu stopping rules (paper: 3 iterations).
+    max_iterations, eta_min, min_pixels, min_peaks : int, float, float, int
+        Recursive Otsu stopping rules (paper: 3 iterations; see
+        :func:`chromaseg.threshold.recursive_otsu`).
     core_level : int
         Index into the thresholds of the one that defines grey cores
         (-1: the last, the paper's choice).
@@ -119,6 +120,9 @@ class InstrumentParams:
         R − (G+B)/2, √3/2 (G − B)), RGB, or the filtered feature.
     grow_scale : int
         Grow on the image reduced by this factor (1 = full resolution).
+    grow_queue : {"heap", "bucket"}
+        Exact priority queue, or the faster bucket queue (δ quantised in
+        steps of 0.25; see :func:`chromaseg.regions.seeded_region_growing`).
     band_inner, band_outer : int
         Erosion / dilation radii (px) of the band around the region
         boundary where edges are searched (paper: 2 iterations).
@@ -138,6 +142,13 @@ class InstrumentParams:
         Largest angle (degrees) between the two shaft lines.
     min_pair_width : float
         Smallest distance (px) between the two lines at their midpoints.
+    peak_threshold : float
+        Hough peaks must reach this fraction of the highest cell.
+    max_gap, min_inliers, min_fill : float, int, float
+        Gap splitting, minimum support and region fill of the line pair
+        (:func:`fit_line_pair`).
+    max_line_candidates : int
+        Line pairs are fitted for this many of the best candidates.
     """
 
     deinterlace: Literal["even", "odd"] | None = None
@@ -152,6 +163,7 @@ class InstrumentParams:
     max_iterations: int = 3
     eta_min: float = 0.0
     min_pixels: float = 0.0
+    min_peaks: int = 0
     core_level: int = -1
     background_level: int | None = 1
     min_region: float = 0.002
@@ -162,6 +174,7 @@ class InstrumentParams:
     grow: bool = True
     grow_space: Literal["opponent", "rgb", "feature"] = "opponent"
     grow_scale: int = 2
+    grow_queue: Literal["heap", "bucket"] = "bucket"
     band_inner: int = 2
     band_outer: int = 2
     edge_source: Literal["color", "mask"] = "color"
@@ -171,6 +184,11 @@ class InstrumentParams:
     epsilon: float = 1.5
     max_pair_angle: float = 15.0
     min_pair_width: float = 6.0
+    peak_threshold: float = 0.25
+    max_gap: float = 10.0
+    min_inliers: int = 20
+    min_fill: float = 0.7
+    max_line_candidates: int = 3
 
     def replace(self, **changes: Any) -> InstrumentParams:
         """A copy with some parameters changed (unknown names raise)."""
@@ -199,6 +217,8 @@ class InstrumentParams:
         frac("max_border_ratio", self.max_border_ratio)
         frac("edge_quantile", self.edge_quantile)
         frac("eta_min", self.eta_min)
+        frac("peak_threshold", self.peak_threshold)
+        frac("min_fill", self.min_fill)
         if self.connectivity not in (4, 8):
             raise InvalidInputError(f"connectivity: expected 4 or 8, got {self.connectivity!r}")
         if self.select not in ("lowest", "all"):
@@ -207,16 +227,16 @@ class InstrumentParams:
             raise InvalidInputError(f"grow_space: expected 'opponent', 'rgb' or 'feature', got {self.grow_space!r}")
         if self.edge_source not in ("color", "mask"):
             raise InvalidInputError(f"edge_source: expected 'color' or 'mask', got {self.edge_source!r}")
-        for name in ("max_iterations", "grow_scale", "n_theta", "num_peaks", "half_window"):
+        for name in ("max_iterations", "min_peaks", "max_line_candidates", "min_inliers", "grow_scale", "n_theta", "num_peaks", "half_window"):
             v = getattr(self, name)
-            low = 0 if name in ("max_iterations", "half_window") else 1
+            low = 0 if name in ("max_iterations", "half_window", "min_peaks", "max_line_candidates", "min_inliers") else 1
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise InvalidInputError(f"{name}: expected an int >= {low}, got {v!r}")
         for name in ("band_inner", "band_outer"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
-        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels"):
+        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels", "max_gap"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
                 raise InvalidInputError(f"{name}: expected a finite number >= 0, got {v!r}")
@@ -531,6 +551,9 @@ class Candidate:
         (row, col).
     selected : bool
         Part of the instrument mask.
+    lines : LinePair or None
+        The shaft lines of this region (computed for the first
+        ``max_line_candidates`` candidates).
     """
 
     label: int
@@ -539,6 +562,7 @@ class Candidate:
     bbox: tuple[int, int, int, int]
     centroid: tuple[float, float]
     selected: bool
+    lines: LinePair | None = None
 
 
 @dataclass(frozen=True)
@@ -603,7 +627,9 @@ class InstrumentResult:
     etas : tuple of float
         Their separabilities η.
     lines : LinePair or None
-        The shaft's two lines, when found.
+        The shaft's two lines, when found: the pair of largest inlier count
+        among the candidates' pairs (each candidate has its own,
+        :attr:`Candidate.lines`).
     timings : mapping of str to float
         Seconds per stage, in pipeline order.
     reason : str or None
@@ -636,13 +662,14 @@ class InstrumentResult:
 # --------------------------------------------------------------- lines
 
 
-def _line_from_fit(fit: Any) -> Line:
+def _line_from_refined(ref: Any) -> Line:
+    fit = ref.fit
     return Line(
         rho=float(fit.rho),
         theta=float(fit.theta),
-        p0=(float(fit.p0[0]), float(fit.p0[1])),
-        p1=(float(fit.p1[0]), float(fit.p1[1])),
-        n_inliers=int(fit.n_inliers),
+        p0=(float(ref.start[0]), float(ref.start[1])),
+        p1=(float(ref.end[0]), float(ref.end[1])),
+        n_inliers=int(ref.n_inliers),
         rms=float(fit.rms),
     )
 
@@ -692,6 +719,11 @@ def fit_line_pair(
     max_pair_angle: float = 15.0,
     min_pair_width: float = 6.0,
     orientation: Any = None,
+    peak_threshold: float = 0.25,
+    max_gap: float = 10.0,
+    min_inliers: int = 20,
+    region: Any = None,
+    min_fill: float = 0.7,
 ) -> LinePair | None:
     """The pair of straight lines bounding a cylinder's image (sheet J.3).
 
@@ -713,6 +745,19 @@ def fit_line_pair(
     orientation : (K,) array_like, optional
         Gradient direction of each point (radians, Di Zenzo's θ) for oriented
         voting; None votes for every angle.
+    peak_threshold : float
+        Hough peaks must reach this fraction of the highest accumulator
+        cell (scikit-image's default is 0.5; a lower value keeps the weaker
+        second limb).
+    max_gap : float
+        Gap splitting: a refined line keeps the longest run of its inliers
+        whose consecutive projections are at most this far apart (px), and
+        is refitted (Huber) on that run alone.
+    min_inliers : int
+        Lines with fewer inliers in their run are dropped.
+    region : (M, N) array_like of bool, optional
+        The region the pair must bound: at least ``min_fill`` of the points
+        sampled along the pair's axis must lie in it.
 
     Returns
     -------
@@ -722,19 +767,23 @@ def fit_line_pair(
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if pts.shape[0] < 4:
         return None
-    hs = edges.hough_line_points(pts, shape, n_theta=n_theta, orientation=orientation)
-    acc, ang, dist = edges.hough_line_peaks(*hs, num_peaks=num_peaks)
+    ipts = np.round(pts).astype(np.intp)
+    hs = edges.hough_line_points(ipts[:, 0], ipts[:, 1], shape, np.linspace(-np.pi / 2, np.pi / 2, n_theta, endpoint=False),
+                                 orientation=orientation)
+    hspace = hs[0]
+    top = float(hspace.max()) if hspace.size else 0.0
+    _, ang, dist = edges.hough_line_peaks(*hs, num_peaks=num_peaks, threshold=max(peak_threshold * top, 2.0))
     lines: list[Line] = []
     for th, rh in zip(ang, dist):
-        try:
-            fit = edges.refine_line(pts, float(rh), float(th), epsilon=epsilon)
-        except InvalidInputError:
+        ref = edges.refine_line(pts, float(rh), float(th), epsilon=epsilon)
+        if ref is None or ref.n_inliers < 2:
             continue
-        if fit is None or fit.n_inliers < 2:
-            continue
-        lines.append(_line_from_fit(fit))
+        ln = _longest_run(pts[ref.inliers], max_gap, epsilon)
+        if ln is not None and ln.n_inliers >= min_inliers:
+            lines.append(ln)
     best: tuple[float, int, int] | None = None
     max_angle = math.radians(max_pair_angle)
+    reg = None if region is None else np.asarray(region, dtype=bool)
     for i in range(len(lines)):
         for j in range(i + 1, len(lines)):
             a, b = lines[i], lines[j]
@@ -747,6 +796,8 @@ def fit_line_pair(
                 continue
             if not _overlap(a, b):
                 continue
+            if reg is not None and _fill(a, b, reg) < min_fill:
+                continue
             score = a.n_inliers + b.n_inliers
             if best is None or score > best[0]:
                 best = (score, i, j)
@@ -757,6 +808,49 @@ def fit_line_pair(
     agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
     conf = float(np.clip(density, 0.0, 1.0) * np.clip(agreement, 0.0, 1.0))
     return LinePair((a, b), _bisector(a, b), conf)
+
+
+def _longest_run(pts: np.ndarray, max_gap: float, epsilon: float) -> Line | None:
+    """Refit the longest gap-free run of collinear points."""
+    if pts.shape[0] < 2:
+        return None
+    fit = edges.fit_line(pts, loss="huber")
+    d = np.asarray(fit.direction, dtype=np.float64)
+    t = (pts - np.asarray(fit.point)) @ d
+    order = np.argsort(t, kind="stable")
+    ts = t[order]
+    cuts = np.flatnonzero(np.diff(ts) > max_gap)
+    starts = np.concatenate(([0], cuts + 1))
+    ends = np.concatenate((cuts + 1, [ts.size]))
+    k = int(np.argmax(ends - starts))
+    run = pts[order[starts[k]:ends[k]]]
+    if run.shape[0] < 2:
+        return None
+    fit = edges.fit_line(run, loss="huber")
+    d = np.asarray(fit.direction, dtype=np.float64)
+    c = np.asarray(fit.point, dtype=np.float64)
+    tt = (run - c) @ d
+    p0 = c + d * tt.min()
+    p1 = c + d * tt.max()
+    return Line(float(fit.rho), float(fit.theta), (float(p0[0]), float(p0[1])), (float(p1[0]), float(p1[1])),
+                int(run.shape[0]), float(fit.rms))
+
+
+def _fill(a: Line, b: Line, region: np.ndarray, n: int = 24) -> float:
+    """Share of points between the two lines (on segments joining their
+    matched samples) that lie in the region."""
+    da = np.array(a.direction)
+    pa0, pa1 = np.array(a.p0), np.array(a.p1)
+    pb0, pb1 = np.array(b.p0), np.array(b.p1)
+    if float(np.dot(pb1 - pb0, da)) < 0:
+        pb0, pb1 = pb1, pb0
+    s = np.linspace(0.1, 0.9, n)[:, None]
+    qa = pa0 + (pa1 - pa0) * s
+    qb = pb0 + (pb1 - pb0) * s
+    pts = np.concatenate([qa + (qb - qa) * f for f in (0.3, 0.5, 0.7)])
+    r = np.clip(np.round(pts[:, 0]).astype(int), 0, region.shape[0] - 1)
+    c = np.clip(np.round(pts[:, 1]).astype(int), 0, region.shape[1] - 1)
+    return float(region[r, c].mean())
 
 
 def _same_side(a: Line, b: Line) -> float:
@@ -792,12 +886,16 @@ def _grow_space(img: np.ndarray, feat: np.ndarray, space: str) -> np.ndarray:
         return feat
     f, _ = _unit_rgb(img)
     if space == "rgb":
-        return f
+        return f * np.float32(1.0 / 255.0)
     r, g, b = f[..., 0], f[..., 1], f[..., 2]
+    # (I/2, c1, c2) on the 8-bit scale, mapped to [0, 1] by one common affine
+    # map (x / 512 + 1/2) so that Euclidean distances keep their ratios
     out = np.empty(f.shape, np.float32)
     out[..., 0] = (r + g + b) * np.float32(1.0 / 6.0)
     out[..., 1] = r - np.float32(0.5) * (g + b)
     out[..., 2] = np.float32(math.sqrt(3.0) / 2.0) * (g - b)
+    out *= np.float32(1.0 / 512.0)
+    out += np.float32(0.5)
     return out
 
 
@@ -931,7 +1029,8 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     if thresholds is None:
         hist = threshold.smooth_histogram(threshold.histogram(filt, counted), p.histogram_sigma)
         clock.lap("histogram computation and smoothing")
-        rec = threshold.recursive_otsu(hist, p.max_iterations, eta_min=p.eta_min, min_pixels=p.min_pixels)
+        rec = threshold.recursive_otsu(hist, p.max_iterations, eta_min=p.eta_min, min_pixels=p.min_pixels,
+                                       min_peaks=p.min_peaks)
         ts, etas = rec.thresholds, rec.etas
         clock.lap("iterative thresholding")
     else:
@@ -974,7 +1073,11 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         bb = tuple(int(v) for v in np.asarray(g.bbox)[r])
         cen = tuple(float(v) for v in np.asarray(g.centroid)[r])
         cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
-    lines, why = _lines(img, mask, p, clock)
+    pairs, why = _lines(img, cand_labels, len(keep), view, p, clock)
+    cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
+    found = [q for q in pairs if q is not None]
+    # the best supported pair is the shaft the result reports
+    lines = max(found, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if found else None
     return _wrap(InstrumentResult(
         mask=mask,
         labels=cand_labels,
@@ -997,8 +1100,8 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     shape = cores.shape
     space = _grow_space(img, filt, p.grow_space)
     small = _reduce(space, k)
-    if small.ndim == 2:
-        small = small.astype(np.float32)
+    if small.dtype != np.uint8 and space.dtype == np.uint8:
+        small = small * np.float32(1.0 / 255.0)  # block means of the 8-bit feature
     seeds = np.zeros(small.shape[:2], np.uint32)
     if p.background_level is not None and -len(ts) <= p.background_level < len(ts):
         bg_t = ts[p.background_level]
@@ -1012,7 +1115,7 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
         c = _reduce_mask(cores == r, k, 1.0)
         seeds[c] = r
     outside = _reduce_mask(~view, k, 0.5)
-    grown = regions.seeded_region_growing(small, seeds, mask=~outside, connectivity=p.connectivity)
+    grown = regions.seeded_region_growing(small, seeds, mask=~outside, connectivity=p.connectivity, queue=p.grow_queue)
     grown = np.where(grown <= n, grown, 0).astype(np.uint32)
     out = _expand(grown, k, shape)
     if k > 1:
@@ -1021,28 +1124,53 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     return np.where(view, out, 0).astype(np.uint32)
 
 
-def _lines(img: np.ndarray, mask: np.ndarray, p: InstrumentParams, clock: _Clock) -> tuple[LinePair | None, str | None]:
-    band = filters.boundary_band(mask, p.band_inner, p.band_outer)
+def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
+           clock: _Clock) -> tuple[list[LinePair | None], str | None]:
+    """Line pairs of the first ``p.max_line_candidates`` candidates."""
+    mask = labels > 0
+    # the contour on the image border or on the optic's surround is not an
+    # edge of the instrument: keep the band away from both
+    margin = p.band_outer + 2
+    keep_out = np.zeros(mask.shape, bool)
+    keep_out[:margin] = keep_out[-margin:] = True
+    keep_out[:, :margin] = keep_out[:, -margin:] = True
+    if not view.all():
+        keep_out |= filters.binary_dilation(~view, margin)
+    band = filters.boundary_band(mask, p.band_inner, p.band_outer) & ~keep_out
     clock.lap("erosion and dilation")
     if p.edge_source == "mask":
-        inner = mask & ~filters.binary_erosion(mask, 1, shape="cross")
-        pts = np.argwhere(inner)
-        orient = None
+        e = mask & ~filters.binary_erosion(mask, 1, shape="cross") & ~keep_out
+        direction = None
     else:
         mag, direction = edges.di_zenzo(img, mask=band)
         vals = mag[band]
         if vals.size == 0 or float(vals.max()) <= 0:
             clock.lap("edge detection")
-            return None, "no colour edge around the region"
+            return [None] * n, "no colour edge around the region"
         high = float(np.quantile(vals, p.edge_quantile))
         e = edges.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), mask=band)
-        pts = np.argwhere(e)
-        orient = direction[e]
     clock.lap("edge detection")
-    pair = fit_line_pair(pts, img.shape[:2], n_theta=p.n_theta, num_peaks=p.num_peaks, epsilon=p.epsilon,
-                         max_pair_angle=p.max_pair_angle, min_pair_width=p.min_pair_width, orientation=orient)
+    pairs: list[LinePair | None] = []
+    areas = np.bincount(labels.ravel(), minlength=n + 1)[1:]
+    # the largest candidates get lines (a big region is a shaft, small ones
+    # are tips, clips and specks)
+    chosen = set((np.argsort(-areas, kind="stable")[: p.max_line_candidates] + 1).tolist())
+    for r in range(1, n + 1):
+        if r not in chosen:
+            pairs.append(None)
+            continue
+        band_r = filters.boundary_band(labels == r, p.band_inner, p.band_outer) if n > 1 else band
+        er = e & band_r
+        pts = np.argwhere(er)
+        orient = None if direction is None else direction[er]
+        pairs.append(fit_line_pair(pts, img.shape[:2], n_theta=p.n_theta, num_peaks=p.num_peaks,
+                                   epsilon=p.epsilon, max_pair_angle=p.max_pair_angle,
+                                   min_pair_width=p.min_pair_width, orientation=orient,
+                                   peak_threshold=p.peak_threshold, max_gap=p.max_gap,
+                                   min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill))
     clock.lap("hough transform and robust line fitting")
-    return pair, None if pair is not None else "no pair of straight lines bounds the region"
+    why = None if any(q is not None for q in pairs) else "no pair of straight lines bounds the region"
+    return pairs, why
 
 
 def _shift_line(line: Line, r0: int, c0: int) -> Line:

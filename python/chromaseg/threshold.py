@@ -23,6 +23,7 @@ __all__ = [
     "otsu_threshold",
     "separability",
     "recursive_otsu",
+    "count_peaks",
     "RecursiveOtsu",
 ]
 
@@ -191,6 +192,24 @@ def separability(hist: Any) -> np.ndarray:
     return np.clip(_otsu(h)[2], 0.0, 1.0)
 
 
+def count_peaks(hist: Any) -> int:
+    """Number of local maxima of a histogram.
+
+    A level i is a maximum when ``h[i] > h[i-1]`` (or i = 0) and
+    ``h[i] >= h[i+1]`` (or i = L-1), and ``h[i] > 0``: a plateau counts once,
+    at its left end.
+
+    Examples
+    --------
+    >>> count_peaks([0, 3, 3, 1, 2, 0])
+    2
+    """
+    h = _hist(hist)
+    left = np.concatenate(([True], h[1:] > h[:-1]))
+    right = np.concatenate((h[:-1] >= h[1:], [True]))
+    return int(np.count_nonzero(left & right & (h > 0)))
+
+
 @dataclass(frozen=True)
 class RecursiveOtsu:
     """Result of :func:`recursive_otsu`.
@@ -203,7 +222,7 @@ class RecursiveOtsu:
         Separability η of each threshold on the sub-histogram it split.
     stop : str
         Why the recursion stopped: ``"iterations"``, ``"eta"``,
-        ``"min_pixels"``, ``"levels"`` or ``"empty"``.
+        ``"min_pixels"``, ``"peaks"``, ``"levels"`` or ``"empty"``.
     """
 
     thresholds: tuple[int, ...]
@@ -222,6 +241,7 @@ def recursive_otsu(
     *,
     eta_min: float = 0.0,
     min_pixels: float = 0.0,
+    min_peaks: int = 0,
     keep: Literal["dark", "bright"] = "dark",
 ) -> RecursiveOtsu:
     """Recursive Otsu thresholding (Cheriet, Said and Suen 1998).
@@ -237,6 +257,10 @@ def recursive_otsu(
     * η of the new split is below ``eta_min`` (the rest is not bimodal),
     * the class to split has fewer than ``min_pixels`` pixels (a count, or a
       fraction of the whole histogram when < 1) — rule ``"min_pixels"``,
+    * it has fewer than ``min_peaks`` local maxima — rule ``"peaks"``, the
+      paper's "until no new peak is found" (a maximum is a level higher than
+      its left neighbour and not lower than its right one, ends included;
+      run it on a smoothed histogram),
     * it holds fewer than 2 occupied levels, or has zero variance.
 
     Equivalent to repeated :func:`skimage.filters.threshold_otsu` on the
@@ -253,6 +277,9 @@ def recursive_otsu(
     min_pixels : float, optional
         Minimum mass of the class to split; a value below 1 is a fraction of
         the total.
+    min_peaks : int, optional
+        Minimum number of local maxima of the class to split (default 0:
+        no peak rule; 2 asks for a bimodal class).
     keep : {"dark", "bright"}, optional
         Which class to recurse into.
 
@@ -273,6 +300,8 @@ def recursive_otsu(
         raise InvalidInputError(f"eta_min must lie in [0, 1], got {eta_min!r}")
     if not np.isfinite(min_pixels) or min_pixels < 0:
         raise InvalidInputError(f"min_pixels must be finite and >= 0, got {min_pixels!r}")
+    if isinstance(min_peaks, bool) or not isinstance(min_peaks, (int, np.integer)) or min_peaks < 0:
+        raise InvalidInputError(f"min_peaks must be an int >= 0, got {min_peaks!r}")
     if keep not in ("dark", "bright"):
         raise InvalidInputError(f"keep must be 'dark' or 'bright', got {keep!r}")
     total = h.sum()
@@ -291,6 +320,9 @@ def recursive_otsu(
             break
         if mass < floor:
             stop = "min_pixels"
+            break
+        if min_peaks and count_peaks(sub) < min_peaks:
+            stop = "peaks"
             break
         k, eta, _ = _otsu(sub)
         if eta <= 0.0:

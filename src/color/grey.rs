@@ -6,10 +6,8 @@ use super::rgb_input;
 use crate::error::{Error, Result};
 use crate::sample::Sample;
 use ndarray::{Array2, ArrayView3};
-use rayon::prelude::*;
-
-/// Rows per parallel task (a 640-pixel row is about 2 µs of work).
-const ROWS_PER_TASK: usize = 16;
+use super::pixelwise::map_rgb;
+use crate::parallel::reduce_rows;
 
 /// Which grey-ness measure [`grey_maps`] computes (low = grey).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,9 +74,10 @@ fn min3(a: f64, b: f64, c: f64) -> f64 {
 
 /// Compute the feature and the two masks of an `(M, N, 3)` RGB image.
 ///
-/// For `u8` input the purity is computed exactly in integers:
-/// ⌊(255·(max − min) + max/2) / max⌋ rounds 255·S' half up. Other dtypes
-/// work in f64 on the 8-bit scale, ⌊v + 1/2⌋.
+/// The purity is 255·S' rounded half up, exactly (f32 suffices for `u8`,
+/// see `purity8`; other dtypes use f64). The scene chroma is rounded half
+/// up from f32 (`u8`) or f64 arithmetic, so it may differ by 1 from an
+/// exact evaluation at a rounding boundary.
 ///
 /// The scene direction (when not given) is the mean of c over the pixels
 /// that are neither high-intensity nor dark, summed exactly in integers for
@@ -149,59 +148,48 @@ pub fn grey_maps<T: Sample>(src: ArrayView3<'_, T>, params: &GreyParams) -> Resu
             let n = a.hypot(b);
             (a / n, b / n)
         }
-        GreyFeature::SceneChroma(None) => scene_direction::<T>(s, w, &classify),
+        GreyFeature::SceneChroma(None) => scene_direction::<T>(s, h, w, &classify),
     };
     let mut feature = Array2::<u8>::zeros((h, w));
     let mut high = Array2::<bool>::default((h, w));
     let mut dark = Array2::<bool>::default((h, w));
-    let scale = 255.0 / T::FULL;
-    let (u1, u2) = direction;
-    let chroma_gain = 255.0 / 128.0;
-    let feat = params.feature;
     let fs = feature.as_slice_mut().expect("fresh");
     let hs = high.as_slice_mut().expect("fresh");
     let ds = dark.as_slice_mut().expect("fresh");
-    let rows = ROWS_PER_TASK * w.max(1);
-    s.par_chunks(3 * rows)
-        .zip(fs.par_chunks_mut(rows))
-        .zip(hs.par_chunks_mut(rows).zip(ds.par_chunks_mut(rows)))
-        .for_each(|((sc, fc), (hc, dc))| {
-            for (i, p) in sc.chunks_exact(3).enumerate() {
-                let (r, g, b) = (p[0].to_f64(), p[1].to_f64(), p[2].to_f64());
-                let (hi, dk) = classify(r, g, b);
-                hc[i] = hi;
-                dc[i] = dk;
-                fc[i] = match feat {
-                    GreyFeature::Purity => {
-                        if T::INTEGER && T::FULL == 255.0 {
-                            let (r, g, b) = (p[0].index() as u32, p[1].index() as u32, p[2].index() as u32);
-                            let mx = r.max(g).max(b);
-                            let mn = r.min(g).min(b);
-                            if mx == 0 {
-                                0
-                            } else {
-                                ((255 * (mx - mn) * 2 + mx) / (2 * mx)) as u8
-                            }
-                        } else {
-                            let mx = max3(r, g, b);
-                            let mn = min3(r, g, b);
-                            if mx <= 0.0 {
-                                0
-                            } else {
-                                (255.0 * (mx - mn) / mx + 0.5).floor().clamp(0.0, 255.0) as u8
-                            }
-                        }
-                    }
-                    GreyFeature::SceneChroma(_) => {
-                        let (r, g, b) = (r * scale, g * scale, b * scale);
-                        let c1 = r - 0.5 * (g + b);
-                        let c2 = HALF_SQRT3 * (g - b);
-                        let v = (c1 * u1 + c2 * u2) * chroma_gain;
-                        (v.clamp(0.0, 255.0) + 0.5).floor() as u8
-                    }
-                };
-            }
-        });
+    // Three vectorised passes (the shared per-pixel engine) beat one scalar
+    // pass that writes three planes.
+    match params.feature {
+        GreyFeature::Purity => map_rgb(s, w, fs, |r, g, b| [purity8(r, g, b)]),
+        GreyFeature::SceneChroma(_) => {
+            let (u1, u2) = direction;
+            // c·u·255/128 on the 8-bit scale, folded into two weights on the
+            // raw integers 2R − G − B and G − B
+            let scale = (255.0 / T::FULL) * (255.0 / 128.0);
+            let wa = (0.5 * u1 * scale) as f32;
+            let wb = (HALF_SQRT3 * u2 * scale) as f32;
+            let (wa64, wb64) = (0.5 * u1 * scale, HALF_SQRT3 * u2 * scale);
+            map_rgb(s, w, fs, move |r, g, b| {
+                if T::FULL == 255.0 {
+                    let (r, g, b) = (r.to_f32(), g.to_f32(), b.to_f32());
+                    let v = (2.0 * r - g - b) * wa + (g - b) * wb;
+                    [(v.clamp(0.0, 255.0) + 0.5) as u8]
+                } else {
+                    let (r, g, b) = (r.to_f64(), g.to_f64(), b.to_f64());
+                    let v = (2.0 * r - g - b) * wa64 + (g - b) * wb64;
+                    [(v.clamp(0.0, 255.0) + 0.5) as u8]
+                }
+            })
+        }
+    }
+    if T::INTEGER {
+        let t3 = t3 as f32;
+        map_rgb(s, w, hs, move |r, g, b| [r.to_f32() + g.to_f32() + b.to_f32() > t3]);
+    } else {
+        map_rgb(s, w, hs, move |r, g, b| [r.to_f64() + g.to_f64() + b.to_f64() > t3]);
+    }
+    if let Some(t) = t_dark {
+        map_rgb(s, w, ds, move |r, g, b| [max3(r.to_f64(), g.to_f64(), b.to_f64()) < t]);
+    }
     Ok(GreyMaps {
         feature,
         high,
@@ -210,55 +198,68 @@ pub fn grey_maps<T: Sample>(src: ArrayView3<'_, T>, params: &GreyParams) -> Resu
     })
 }
 
+/// 255·S' rounded half up. For 8-bit samples f32 is exact: the fraction of
+/// 255·(max − min)/max is a multiple of 1/max, so it is at least 1/510 away
+/// from ½ unless it is ½ exactly (then the division is exact), far more
+/// than the f32 rounding error. Wider samples use f64.
+#[inline(always)]
+fn purity8<T: Sample>(r: T, g: T, b: T) -> u8 {
+    if T::FULL == 255.0 {
+        let (r, g, b) = (r.to_f32(), g.to_f32(), b.to_f32());
+        let mx = r.max(g).max(b);
+        let mn = r.min(g).min(b);
+        let v = 255.0 * (mx - mn) / mx.max(f32::MIN_POSITIVE);
+        (v + 0.5) as u8
+    } else {
+        let (r, g, b) = (r.to_f64(), g.to_f64(), b.to_f64());
+        let mx = max3(r, g, b);
+        let mn = min3(r, g, b);
+        let v = 255.0 * (mx - mn) / mx.max(f64::MIN_POSITIVE);
+        (v.min(255.0) + 0.5) as u8
+    }
+}
+
 /// Mean chroma direction of the meaningful pixels, exactly summed.
 fn scene_direction<T: Sample>(
     s: &[T],
+    h: usize,
     w: usize,
     classify: &(impl Fn(f64, f64, f64) -> (bool, bool) + Sync),
 ) -> (f64, f64) {
-    let rows = ROWS_PER_TASK * w.max(1);
-    // (Σ (2R − G − B), Σ (G − B), count) per chunk; integer samples sum
-    // exactly in i64 (|term| < 2^18 for u16, n < 2^40), floats in f64.
-    let parts: Vec<(f64, f64, i64, i64, u64)> = s
-        .par_chunks(3 * rows)
-        .map(|sc| {
-            let (mut fa, mut fb, mut ia, mut ib, mut n) = (0.0f64, 0.0f64, 0i64, 0i64, 0u64);
-            for p in sc.chunks_exact(3) {
+    // (Σ (2R − G − B), Σ (G − B), count) per row chunk, combined in row
+    // order; integer samples sum exactly in i64, floats in f64.
+    type Acc = (f64, f64, i64, i64, u64);
+    let (fa, fb, ia, ib, n) = reduce_rows(
+        h,
+        w,
+        (0.0, 0.0, 0, 0, 0),
+        |rows| {
+            let mut acc: Acc = (0.0, 0.0, 0, 0, 0);
+            for p in s[rows.start * 3 * w..rows.end * 3 * w].chunks_exact(3) {
                 let (r, g, b) = (p[0].to_f64(), p[1].to_f64(), p[2].to_f64());
                 let (hi, dk) = classify(r, g, b);
                 if hi || dk {
                     continue;
                 }
-                n += 1;
+                acc.4 += 1;
                 if T::INTEGER {
                     let (r, g, b) = (p[0].index() as i64, p[1].index() as i64, p[2].index() as i64);
-                    ia += 2 * r - g - b;
-                    ib += g - b;
+                    acc.2 += 2 * r - g - b;
+                    acc.3 += g - b;
                 } else {
-                    fa += 2.0 * r - g - b;
-                    fb += g - b;
+                    acc.0 += 2.0 * r - g - b;
+                    acc.1 += g - b;
                 }
             }
-            (fa, fb, ia, ib, n)
-        })
-        .collect();
-    let (mut fa, mut fb, mut ia, mut ib, mut n) = (0.0f64, 0.0f64, 0i64, 0i64, 0u64);
-    for (a, b, c, d, k) in parts {
-        fa += a;
-        fb += b;
-        ia += c;
-        ib += d;
-        n += k;
-    }
+            acc
+        },
+        |a: Acc, b: Acc| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3 + b.3, a.4 + b.4),
+    );
     if n == 0 {
         return (1.0, 0.0);
     }
     let scale = 255.0 / T::FULL;
-    let (sa, sb) = if T::INTEGER {
-        (ia as f64, ib as f64)
-    } else {
-        (fa, fb)
-    };
+    let (sa, sb) = if T::INTEGER { (ia as f64, ib as f64) } else { (fa, fb) };
     let m1 = 0.5 * sa / n as f64 * scale;
     let m2 = HALF_SQRT3 * sb / n as f64 * scale;
     let norm = m1.hypot(m2);
