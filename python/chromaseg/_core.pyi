@@ -124,6 +124,15 @@ def sigma_filter(
     iterations: int,
 ) -> npt.NDArray[np.generic]: ...
 # ---- connected components, minor-region removal, seeded region growing, binary morphology (feat-grow)
+__all__ += [
+    "SRG_BOUNDARY",
+    "label_components",
+    "remove_small_objects",
+    "remove_small_holes",
+    "seeded_region_growing",
+    "binary_morphology",
+    "boundary_band",
+]
 SRG_BOUNDARY: int
 def label_components(
     mask: npt.NDArray[np.bool_], connectivity: int

@@ -14,18 +14,26 @@ fn connectivity(c: u32) -> crate::Result<Connectivity> {
     match c {
         4 => Ok(Connectivity::Four),
         8 => Ok(Connectivity::Eight),
-        other => Err(Error::param("connectivity", format!("expected 4 or 8, got {other}"))),
+        other => Err(Error::param(
+            "connectivity",
+            format!("expected 4 or 8, got {other}"),
+        )),
     }
 }
 
 type LabelOut<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>);
 
 #[pyfunction]
-fn label_components<'py>(py: Python<'py>, mask: PyReadonlyArray2<'py, bool>, connectivity: u32) -> PyResult<LabelOut<'py>> {
+fn label_components<'py>(
+    py: Python<'py>,
+    mask: PyReadonlyArray2<'py, bool>,
+    connectivity: u32,
+) -> PyResult<LabelOut<'py>> {
     let conn = self::connectivity(connectivity).map_err(|e| to_py(py, e))?;
     let m = mask.as_array();
     let c = run(py, || core::label(m, conn))?;
-    let bbox = Array2::from_shape_vec((c.n + 1, 4), c.bbox.into_iter().flatten().collect()).expect("(n + 1) × 4");
+    let bbox =
+        Array2::from_shape_vec((c.n + 1, 4), c.bbox.into_iter().flatten().collect()).expect("(n + 1) × 4");
     Ok((
         c.labels.into_pyarray(py).into_any(),
         Array1::from(c.area).into_pyarray(py).into_any(),
@@ -90,7 +98,12 @@ fn seeded_region_growing<'py>(
             queue: match queue {
                 "heap" => SrgQueue::Heap,
                 "bucket" => SrgQueue::Bucket,
-                other => return Err(Error::param("queue", format!("expected 'heap' or 'bucket', got {other:?}"))),
+                other => {
+                    return Err(Error::param(
+                        "queue",
+                        format!("expected 'heap' or 'bucket', got {other:?}"),
+                    ))
+                }
             },
             bucket_step,
         })

@@ -233,25 +233,43 @@ impl Ssl for BucketQueue<'_> {
     }
 }
 
-/// The growing state: padded label image, region statistics, pixel values.
-struct Grower<'a, T> {
+/// The growing state: padded label image, region statistics, pixel values,
+/// the `N` neighbour offsets.
+///
+/// Indexing is unchecked in the hot loops. Invariants that make it sound:
+/// every index `q` handled is an interior pixel of the padded image (only
+/// growable pixels, never the padding ring, are queued), so `q + o` lies in
+/// `0..lab.len()` for every offset; `vals` has `lab.len() · c` samples;
+/// every label in `lab` is below `count.len()` and `mean` has
+/// `count.len() · c` entries.
+struct Grower<'a, T, const N: usize> {
     lab: &'a mut [u32],
     vals: &'a [T],
     c: usize,
     sum: Vec<f64>,
     count: Vec<f64>,
     mean: Vec<f64>,
-    offsets: &'a [isize],
+    offsets: [isize; N],
 }
 
-impl<T: Sample> Grower<'_, T> {
+impl<T: Sample, const N: usize> Grower<'_, T, N> {
+    #[inline(always)]
+    fn label_at(&self, q: usize, o: isize) -> u32 {
+        let i = (q as isize + o) as usize;
+        debug_assert!(i < self.lab.len());
+        // SAFETY: see the struct invariants.
+        unsafe { *self.lab.get_unchecked(i) }
+    }
+
     /// Distance of pixel `q` to the mean of (internal) label `l`: +∞ for
     /// labels that are not regions.
     #[inline(always)]
     fn dist(&self, q: usize, l: u32) -> f64 {
         let l = l as usize;
         if self.c == 1 {
-            (self.vals[q].to_f64() - self.mean[l]).abs()
+            debug_assert!(q < self.vals.len() && l < self.mean.len());
+            // SAFETY: see the struct invariants.
+            unsafe { (self.vals.get_unchecked(q).to_f64() - self.mean.get_unchecked(l)).abs() }
         } else {
             let mut s = 0.0;
             for ch in 0..self.c {
@@ -266,9 +284,9 @@ impl<T: Sample> Grower<'_, T> {
     #[inline(always)]
     fn delta(&self, q: usize) -> f64 {
         let mut best = f64::INFINITY;
-        for &o in self.offsets {
-            let l = self.lab[(q as isize + o) as usize];
-            best = best.min(self.dist(q, l));
+        for o in self.offsets {
+            let d = self.dist(q, self.label_at(q, o));
+            best = if d < best { d } else { best };
         }
         best
     }
@@ -279,8 +297,8 @@ impl<T: Sample> Grower<'_, T> {
     fn decide(&self, q: usize, ties: Ties) -> Option<u32> {
         let mut first = 0u32;
         let mut several = false;
-        for &o in self.offsets {
-            let l = self.lab[(q as isize + o) as usize];
+        for o in self.offsets {
+            let l = self.label_at(q, o);
             if l >= FIRST {
                 several |= first != 0 && l != first;
                 if first == 0 {
@@ -295,8 +313,8 @@ impl<T: Sample> Grower<'_, T> {
             return None;
         }
         let (mut bl, mut bd) = (u32::MAX, f64::INFINITY);
-        for &o in self.offsets {
-            let l = self.lab[(q as isize + o) as usize];
+        for o in self.offsets {
+            let l = self.label_at(q, o);
             if l < FIRST {
                 continue;
             }
@@ -337,14 +355,85 @@ impl<T: Sample> Grower<'_, T> {
                 None => self.lab[q] = BOUND,
                 Some(l) => {
                     self.join(q, l);
-                    for k in 0..self.offsets.len() {
-                        let y = (q as isize + self.offsets[k]) as usize;
-                        if self.lab[y] == 0 {
+                    for o in self.offsets {
+                        let y = (q as isize + o) as usize;
+                        if self.label_at(q, o) == 0 {
                             let d = self.delta(y);
                             queue.push(d, y as u32);
                         }
                     }
                 }
+            }
+        }
+    }
+}
+
+/// Region tables: sums, counts and means per internal label.
+struct Tables {
+    sum: Vec<f64>,
+    count: Vec<f64>,
+    mean: Vec<f64>,
+}
+
+/// Everything [`seeded_region_growing`] hands to the growing loop.
+struct Growth<'a, T> {
+    vals: &'a [T],
+    c: usize,
+    inner: &'a [u32],
+    params: &'a SrgParams,
+    n_buckets: usize,
+    full: f64,
+}
+
+impl<T: Sample> Growth<'_, T> {
+    fn run<const N: usize>(
+        &self,
+        lab: &mut [u32],
+        best64: &mut Vec<u64>,
+        best32: &mut Vec<u32>,
+        t: Tables,
+        offsets: [isize; N],
+    ) {
+        let np = lab.len();
+        let c = self.c;
+        let mut g = Grower {
+            lab,
+            vals: self.vals,
+            c,
+            sum: t.sum,
+            count: t.count,
+            mean: t.mean,
+            offsets,
+        };
+        match self.params.queue {
+            SrgQueue::Heap => {
+                best64.clear();
+                best64.resize(np, u64::MAX);
+                // Buckets of 1/16 of an 8-bit level (at most 2^20 of
+                // them): the heaps stay small.
+                let top = (255.0 * 16.0 * (c as f64).sqrt()).min((1u32 << 20) as f64);
+                let n = top as usize + 2;
+                let mut q = HeapQueue {
+                    heaps: (0..n).map(|_| BinaryHeap::new()).collect(),
+                    occ: Occupancy::new(n),
+                    scale: top / ((c as f64).sqrt() * self.full),
+                    counter: 0,
+                    best: best64,
+                };
+                g.run(&mut q, self.params.ties, self.inner);
+            }
+            SrgQueue::Bucket => {
+                let n = self.n_buckets;
+                best32.clear();
+                best32.resize(np, u32::MAX);
+                let mut q = BucketQueue {
+                    buckets: vec![Vec::new(); n],
+                    head: vec![0; n],
+                    occ: Occupancy::new(n),
+                    scale: 255.0 / self.full / self.params.bucket_step,
+                    best: best32,
+                };
+                g.run(&mut q, self.params.ties, self.inner);
             }
         }
     }
@@ -458,13 +547,7 @@ pub fn seeded_region_growing<T: Sample>(
         let d = &mut vals[((y + 1) * pw + 1) * c..((y + 1) * pw + 1 + w) * c];
         d.copy_from_slice(&s[y * w * c..(y + 1) * w * c]);
     }
-    let offsets: Vec<isize> = {
-        let pw = pw as isize;
-        match params.connectivity {
-            Connectivity::Four => vec![-pw, -1, 1, pw],
-            Connectivity::Eight => vec![-pw - 1, -pw, -pw + 1, -1, 1, pw - 1, pw, pw + 1],
-        }
-    };
+    let pwi = pw as isize;
     // Table rows: internal labels 0..FIRST (not regions) and the regions.
     let n_reg = n_labels - 1 + FIRST as usize;
     WORK.with(|work| {
@@ -511,44 +594,24 @@ pub fn seeded_region_growing<T: Sample>(
                 }
             })
             .collect();
-        let mut g = Grower {
-            lab: lab.as_mut_slice(),
+        let tables = Tables { sum, count, mean };
+        let grow = Growth {
             vals: &vals,
             c,
-            sum,
-            count,
-            mean,
-            offsets: &offsets,
+            inner: &inner,
+            params,
+            n_buckets,
+            full: T::FULL,
         };
-        match params.queue {
-            SrgQueue::Heap => {
-                best64.clear();
-                best64.resize(np, u64::MAX);
-                // Buckets of 1/16 of an 8-bit level (at most 2^20 of
-                // them): the heaps stay small.
-                let top = (255.0 * 16.0 * (c as f64).sqrt()).min((1u32 << 20) as f64);
-                let n = top as usize + 2;
-                let mut q = HeapQueue {
-                    heaps: (0..n).map(|_| BinaryHeap::new()).collect(),
-                    occ: Occupancy::new(n),
-                    scale: top / ((c as f64).sqrt() * T::FULL),
-                    counter: 0,
-                    best: best64,
-                };
-                g.run(&mut q, params.ties, &inner);
-            }
-            SrgQueue::Bucket => {
-                best32.clear();
-                best32.resize(np, u32::MAX);
-                let mut q = BucketQueue {
-                    buckets: vec![Vec::new(); n_buckets],
-                    head: vec![0; n_buckets],
-                    occ: Occupancy::new(n_buckets),
-                    scale: 255.0 / T::FULL / params.bucket_step,
-                    best: best32,
-                };
-                g.run(&mut q, params.ties, &inner);
-            }
+        match params.connectivity {
+            Connectivity::Four => grow.run(lab, best64, best32, tables, [-pwi, -1, 1, pwi]),
+            Connectivity::Eight => grow.run(
+                lab,
+                best64,
+                best32,
+                tables,
+                [-pwi - 1, -pwi, -pwi + 1, -1, 1, pwi - 1, pwi, pwi + 1],
+            ),
         }
         let mut out = vec![0u32; h * w];
         for y in 0..h {
@@ -601,7 +664,8 @@ mod tests {
         seeds[[1, 0]] = 7;
         let mut mask = Array2::from_elem((3, 5), true);
         mask.column_mut(2).fill(false);
-        let out = seeded_region_growing(img.view(), seeds.view(), Some(mask.view()), &SrgParams::default()).unwrap();
+        let out = seeded_region_growing(img.view(), seeds.view(), Some(mask.view()), &SrgParams::default())
+            .unwrap();
         for y in 0..3 {
             assert_eq!(out.row(y).to_vec(), vec![7, 7, 0, 0, 0]);
         }
