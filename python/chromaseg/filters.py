@@ -173,7 +173,8 @@ def binary_erosion(
     -----
     Identical to ``cv2.erode(mask.view(np.uint8), kernel,
     iterations=iterations)`` with OpenCV's default border and to
-    ``skimage.morphology.binary_erosion(mask, footprint)`` (``mode="ignore"``)
+    ``skimage.morphology.erosion(mask, footprint, mode="ignore")`` (the
+    default of ``binary_erosion``, deprecated in scikit-image 0.26)
     applied ``iterations`` times. Rows are bit-packed, 64 pixels a word;
     a square of radius r costs O(log r) word operations per row and pass.
 
@@ -221,7 +222,7 @@ def binary_dilation(
     Notes
     -----
     Identical to ``cv2.dilate`` with OpenCV's default border and to
-    ``skimage.morphology.binary_dilation``.
+    ``skimage.morphology.dilation(mask, footprint, mode="ignore")``.
 
     Examples
     --------

@@ -10,7 +10,8 @@
 //! count as `true` for erosion and as `false` for dilation, applied again at
 //! every iteration. This is the default of both `cv2.erode` / `cv2.dilate`
 //! (`BORDER_CONSTANT` with `morphologyDefaultBorderValue()`) and
-//! `skimage.morphology.binary_erosion` / `binary_dilation` (`mode="ignore"`),
+//! `skimage.morphology.erosion` / `dilation` with `mode="ignore"` (the
+//! default of `binary_erosion` / `binary_dilation`, deprecated in 0.26),
 //! so a mask that fills the image stays full under erosion.
 //!
 //! The mask is packed 64 pixels to a word. A horizontal segment of half
@@ -424,7 +425,8 @@ fn morph(mask: ArrayView2<'_, bool>, p: &MorphParams, dilate: bool) -> Result<Ar
 /// * `p` — radius, footprint and iterations (see [`MorphParams`]).
 ///
 /// Identical to `cv2.erode(mask, kernel, iterations=p.iterations)` with the
-/// default border and to `skimage.morphology.binary_erosion` (applied
+/// default border and to `skimage.morphology.erosion(mask, footprint,
+/// mode="ignore")` (applied
 /// `iterations` times); see the module notes for the border rule.
 ///
 /// # Errors
@@ -448,7 +450,7 @@ pub fn binary_erosion(mask: ArrayView2<'_, bool>, p: &MorphParams) -> Result<Arr
 /// it covers a `true` pixel. Pixels outside the image count as `false`.
 ///
 /// Identical to `cv2.dilate` with the default border and to
-/// `skimage.morphology.binary_dilation`.
+/// `skimage.morphology.dilation(mask, footprint, mode="ignore")`.
 ///
 /// # Errors
 /// As [`binary_erosion`].
