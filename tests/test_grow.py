@@ -313,3 +313,23 @@ def test_srg_bad_inputs():
         seeded_region_growing(np.zeros((0, 5), np.uint8), np.zeros((0, 5), np.uint32))
     with pytest.raises(chromaseg.InvalidInputError, match="connectivity"):
         seeded_region_growing(img, s, connectivity=6)
+
+
+def test_concurrent_calls_from_python_threads(rng):
+    # Per-thread workspaces: calls from many threads at once give the
+    # results of sequential calls.
+    from threads_helpers import run_concurrently
+
+    imgs = [_tie_free(rng, 40, 50, 1)[:, :, 0] for _ in range(8)]
+    seeds = [_random_seeds(rng, 40, 50, 4) for _ in range(8)]
+    masks = [rng.random((40, 50)) < 0.5 for _ in range(8)]
+    want = {k: (seeded_region_growing(imgs[k], seeds[k], queue="heap" if k % 2 else "bucket"),
+                label(masks[k]), remove_small_holes(masks[k], max_size=3)) for k in range(8)}
+    got = run_concurrently(
+        lambda k: (seeded_region_growing(imgs[k], seeds[k], queue="heap" if k % 2 else "bucket"),
+                   label(masks[k]), remove_small_holes(masks[k], max_size=3)),
+        8,
+    )
+    for k in range(8):
+        for a, b in zip(got[k], want[k]):  # type: ignore[call-overload]
+            np.testing.assert_array_equal(a, b)
