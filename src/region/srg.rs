@@ -358,7 +358,14 @@ impl<T: Sample, const N: usize> Grower<'_, T, N> {
                     for o in self.offsets {
                         let y = (q as isize + o) as usize;
                         if self.label_at(q, o) == 0 {
-                            let d = self.delta(y);
+                            // Only region l around y: δ(y) is its distance
+                            // to l (the same value the full minimum gives).
+                            let mut other = false;
+                            for o2 in self.offsets {
+                                let l2 = self.label_at(y, o2);
+                                other |= l2 >= FIRST && l2 != l;
+                            }
+                            let d = if other { self.delta(y) } else { self.dist(y, l) };
                             queue.push(d, y as u32);
                         }
                     }
