@@ -3,7 +3,9 @@
 //! ~900 specks), binary erosion / dilation (2 iterations of 3 × 3, and a
 //! radius-5 disk), the boundary band, and seeded region growing on the grey
 //! (channel mean) version of the shared scene with seeds covering ~70 % of
-//! the pixels (heap and bucket queues).
+//! the pixels (heap and bucket queues), and the instrument pipeline's case:
+//! a float32 RGB 320×240 scene with ~75 % of the pixels seeded in a few
+//! dozen regions (8-connectivity, bucket queue).
 //!
 //! Run: `cargo bench --bench grow`.
 
@@ -59,6 +61,44 @@ pub fn srg_input(h: usize, w: usize) -> (Array3<u8>, Array2<u32>) {
     (grey, seeds)
 }
 
+/// Float RGB scene in `[0, 1]` and seeds: the components of each 32-level
+/// band of the grey (channel mean) image, eroded by a 3 × 3 square, kept
+/// when larger than 100 pixels (a few cores and background components).
+pub fn srg_input_rgb(h: usize, w: usize) -> (Array3<f32>, Array2<u32>) {
+    let rgb = common::scene(h, w);
+    let img = rgb.mapv(|v| v as f32 / 255.0);
+    let mut seeds = Array2::<u32>::zeros((h, w));
+    let mut next = 0u32;
+    for band in 0..8u32 {
+        let m = Array2::from_shape_fn((h, w), |(y, x)| {
+            (rgb[[y, x, 0]] as u32 + rgb[[y, x, 1]] as u32 + rgb[[y, x, 2]] as u32) / 3 / 32 == band
+        });
+        let p = MorphParams {
+            radius: 1,
+            ..Default::default()
+        };
+        let e = binary_erosion(m.view(), &p).unwrap();
+        let c = label(e.view(), Connectivity::Eight).unwrap();
+        let mut size = vec![0usize; c.n + 1];
+        for &l in c.labels.iter() {
+            size[l as usize] += 1;
+        }
+        let mut id = vec![0u32; c.n + 1];
+        for l in 1..=c.n {
+            if size[l] > 100 {
+                next += 1;
+                id[l] = next;
+            }
+        }
+        for ((y, x), &l) in c.labels.indexed_iter() {
+            if id[l as usize] > 0 {
+                seeds[[y, x]] = id[l as usize];
+            }
+        }
+    }
+    (img, seeds)
+}
+
 fn bench_grow(c: &mut Criterion) {
     let (h, w) = (480, 640);
     let mut g = c.benchmark_group("grow_640x480");
@@ -102,6 +142,25 @@ fn bench_grow(c: &mut Criterion) {
         };
         g.bench_function(name, |b| {
             b.iter(|| black_box(seeded_region_growing(grey.view(), seeds.view(), None, &p).unwrap()))
+        });
+    }
+    g.finish();
+    let (h, w) = (240, 320);
+    let mut g = c.benchmark_group("grow_320x240");
+    g.sample_size(30)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    let (rgb, seeds) = srg_input_rgb(h, w);
+    let cover = seeds.iter().filter(|&&l| l > 0).count() as f64 / (h * w) as f64;
+    let n = seeds.iter().copied().max().unwrap_or(0);
+    eprintln!("rgb srg: {n} regions, seeds cover {:.1} % of the pixels", 100.0 * cover);
+    for (name, queue) in [("srg_rgb_f32_bucket", SrgQueue::Bucket), ("srg_rgb_f32_heap", SrgQueue::Heap)] {
+        let p = SrgParams {
+            queue,
+            ..Default::default()
+        };
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(seeded_region_growing(rgb.view(), seeds.view(), None, &p).unwrap()))
         });
     }
     g.finish();

@@ -46,13 +46,6 @@ use std::collections::BinaryHeap;
 
 /// The label of pixels on which regions meet with [`Ties::Boundary`].
 pub const SRG_BOUNDARY: u32 = u32::MAX;
-/// Internal labels: 0 unlabelled growable, [`BLOCKED`] outside the image or
-/// the mask, [`BOUND`] a boundary pixel, `FIRST + i` the `i`-th region
-/// (seed labels in increasing order). Their means are +∞ below `FIRST`, so
-/// δ is a branch-free minimum over all neighbours.
-const BLOCKED: u32 = 1;
-const BOUND: u32 = 2;
-const FIRST: u32 = 3;
 
 /// What a pixel next to two or more regions becomes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -102,8 +95,27 @@ impl Default for SrgParams {
 /// Most buckets a bucket queue may have.
 const MAX_BUCKETS: f64 = (1u64 << 24) as f64;
 
+/// Packed per-pixel state of the padded image. Regions are the compact
+/// indices `0..n` (seed labels in increasing order). Unlabelled growable
+/// pixels have the top bit set and carry the regions among their labelled
+/// neighbours, kept up to date as pixels join: [`NONE`] (no region yet),
+/// `UNL | r` (region `r` only) or [`MULTI`] (two or more). Labels never
+/// change once set, so this summary is exactly the set the rules consult.
+const UNL: u32 = 0x8000_0000;
+/// Unlabelled, no labelled neighbour.
+const NONE: u32 = u32::MAX;
+/// Unlabelled, next to two regions or more.
+const MULTI: u32 = u32::MAX - 1;
+/// Outside the image (padding ring) or the mask.
+const BLOCKED: u32 = UNL - 1;
+/// A boundary pixel ([`Ties::Boundary`]).
+const BOUND: u32 = UNL - 2;
+
 /// A priority queue of padded pixel indices.
 trait Ssl {
+    /// Whether no push for `q` can be popped before its queued entry
+    /// (the best key already is the smallest possible).
+    fn settled(&self, q: u32) -> bool;
     /// Push `q` with priority `delta`, unless `q` already has an entry that
     /// would be popped first.
     fn push(&mut self, delta: f64, q: u32);
@@ -111,10 +123,12 @@ trait Ssl {
     fn pop(&mut self) -> Option<u32>;
 }
 
-/// Two-level bitmap of the non-empty buckets.
+/// Two-level bitmap of the non-empty buckets, with a lower bound on the
+/// first non-empty summary word.
 struct Occupancy {
     words: Vec<u64>,
     summary: Vec<u64>,
+    lo: usize,
 }
 
 impl Occupancy {
@@ -123,14 +137,16 @@ impl Occupancy {
         Occupancy {
             words: vec![0; words],
             summary: vec![0; words.div_ceil(64)],
+            lo: 0,
         }
     }
-    #[inline]
+    #[inline(always)]
     fn set(&mut self, k: usize) {
         self.words[k / 64] |= 1 << (k % 64);
         self.summary[k / 4096] |= 1 << ((k / 64) % 64);
+        self.lo = self.lo.min(k / 4096);
     }
-    #[inline]
+    #[inline(always)]
     fn unset(&mut self, k: usize) {
         let w = &mut self.words[k / 64];
         *w &= !(1 << (k % 64));
@@ -139,13 +155,15 @@ impl Occupancy {
         }
     }
     /// The lowest non-empty bucket.
-    #[inline]
-    fn first(&self) -> Option<usize> {
-        for (i, &s) in self.summary.iter().enumerate() {
+    #[inline(always)]
+    fn first(&mut self) -> Option<usize> {
+        while self.lo < self.summary.len() {
+            let s = self.summary[self.lo];
             if s != 0 {
-                let wi = i * 64 + s.trailing_zeros() as usize;
+                let wi = self.lo * 64 + s.trailing_zeros() as usize;
                 return Some(wi * 64 + self.words[wi].trailing_zeros() as usize);
             }
+            self.lo += 1;
         }
         None
     }
@@ -157,11 +175,15 @@ fn bucket_of(delta: f64, scale: f64, n: usize) -> usize {
     ((delta * scale) as usize).min(n - 1)
 }
 
+/// A heap entry: δ bits (δ ≥ 0 orders like its bits), insertion counter,
+/// pixel.
+type HeapEntry = Reverse<(u64, u64, u32)>;
+
 /// The exact queue: buckets of δ (a monotone map, so bucket order never
 /// contradicts δ order), each a binary heap on `(δ, counter)`. Pops follow
 /// `(δ, counter)` exactly, as one heap would, with small heaps.
 struct HeapQueue<'a> {
-    heaps: Vec<BinaryHeap<Reverse<(u64, u64, u32)>>>,
+    heaps: &'a mut [BinaryHeap<HeapEntry>],
     occ: Occupancy,
     scale: f64,
     counter: u64,
@@ -170,9 +192,12 @@ struct HeapQueue<'a> {
 }
 
 impl Ssl for HeapQueue<'_> {
-    #[inline]
+    #[inline(always)]
+    fn settled(&self, q: u32) -> bool {
+        self.best[q as usize] == 0
+    }
+    #[inline(always)]
     fn push(&mut self, delta: f64, q: u32) {
-        // δ ≥ 0: the bit pattern orders like the value.
         let key = delta.to_bits();
         let b = &mut self.best[q as usize];
         if key < *b {
@@ -183,7 +208,7 @@ impl Ssl for HeapQueue<'_> {
             self.counter += 1;
         }
     }
-    #[inline]
+    #[inline(always)]
     fn pop(&mut self) -> Option<u32> {
         let k = self.occ.first()?;
         let heap = &mut self.heaps[k];
@@ -195,10 +220,16 @@ impl Ssl for HeapQueue<'_> {
     }
 }
 
-/// The approximate queue: buckets of δ, first in first out within one.
+/// No entry (end of a bucket's list).
+const NIL: u32 = u32::MAX;
+
+/// The approximate queue: buckets of δ, first in first out within one, as
+/// singly linked lists threaded through one flat pool of `(pixel, next)`
+/// entries.
 struct BucketQueue<'a> {
-    buckets: Vec<Vec<u32>>,
     head: Vec<u32>,
+    tail: Vec<u32>,
+    pool: &'a mut Vec<[u32; 2]>,
     occ: Occupancy,
     scale: f64,
     /// Smallest bucket queued per pixel (`u32::MAX`: none).
@@ -206,43 +237,51 @@ struct BucketQueue<'a> {
 }
 
 impl Ssl for BucketQueue<'_> {
-    #[inline]
+    #[inline(always)]
+    fn settled(&self, q: u32) -> bool {
+        self.best[q as usize] == 0
+    }
+    #[inline(always)]
     fn push(&mut self, delta: f64, q: u32) {
-        let k = bucket_of(delta, self.scale, self.buckets.len());
+        let k = bucket_of(delta, self.scale, self.head.len());
         let b = &mut self.best[q as usize];
         if (k as u32) < *b {
             *b = k as u32;
-            self.buckets[k].push(q);
-            self.occ.set(k);
+            let id = self.pool.len() as u32;
+            self.pool.push([q, NIL]);
+            let t = self.tail[k];
+            if t == NIL {
+                self.head[k] = id;
+                self.occ.set(k);
+            } else {
+                self.pool[t as usize][1] = id;
+            }
+            self.tail[k] = id;
         }
     }
-    #[inline]
+    #[inline(always)]
     fn pop(&mut self) -> Option<u32> {
         let k = self.occ.first()?;
-        let h = self.head[k] as usize;
-        let bucket = &mut self.buckets[k];
-        let q = bucket[h];
-        if h + 1 == bucket.len() {
-            bucket.clear();
-            self.head[k] = 0;
+        let [q, next] = self.pool[self.head[k] as usize];
+        self.head[k] = next;
+        if next == NIL {
+            self.tail[k] = NIL;
             self.occ.unset(k);
-        } else {
-            self.head[k] = h as u32 + 1;
         }
         Some(q)
     }
 }
 
-/// The growing state: padded label image, region statistics, pixel values,
-/// the `N` neighbour offsets.
+/// The growing state: packed padded state image, region statistics, pixel
+/// values, the `N` neighbour offsets; `C` channels (0: `c` at run time).
 ///
 /// Indexing is unchecked in the hot loops. Invariants that make it sound:
 /// every index `q` handled is an interior pixel of the padded image (only
 /// growable pixels, never the padding ring, are queued), so `q + o` lies in
 /// `0..lab.len()` for every offset; `vals` has `lab.len() · c` samples;
-/// every label in `lab` is below `count.len()` and `mean` has
-/// `count.len() · c` entries.
-struct Grower<'a, T, const N: usize> {
+/// every region index in `lab` (a value below [`BOUND`]) is below
+/// `count.len()`, and `sum` / `mean` have `count.len() · c` entries.
+struct Grower<'a, T, const N: usize, const C: usize> {
     lab: &'a mut [u32],
     vals: &'a [T],
     c: usize,
@@ -252,70 +291,70 @@ struct Grower<'a, T, const N: usize> {
     offsets: [isize; N],
 }
 
-impl<T: Sample, const N: usize> Grower<'_, T, N> {
+impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
     #[inline(always)]
-    fn label_at(&self, q: usize, o: isize) -> u32 {
-        let i = (q as isize + o) as usize;
+    fn channels(&self) -> usize {
+        if C > 0 {
+            C
+        } else {
+            self.c
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, i: usize) -> u32 {
         debug_assert!(i < self.lab.len());
         // SAFETY: see the struct invariants.
         unsafe { *self.lab.get_unchecked(i) }
     }
 
-    /// Distance of pixel `q` to the mean of (internal) label `l`: +∞ for
-    /// labels that are not regions.
     #[inline(always)]
-    fn dist(&self, q: usize, l: u32) -> f64 {
-        let l = l as usize;
-        if self.c == 1 {
-            debug_assert!(q < self.vals.len() && l < self.mean.len());
-            // SAFETY: see the struct invariants.
-            unsafe { (self.vals.get_unchecked(q).to_f64() - self.mean.get_unchecked(l)).abs() }
-        } else {
-            let mut s = 0.0;
-            for ch in 0..self.c {
-                let d = self.vals[q * self.c + ch].to_f64() - self.mean[l * self.c + ch];
-                s += d * d;
+    fn nb(q: usize, o: isize) -> usize {
+        (q as isize + o) as usize
+    }
+
+    /// Distance of pixel `q` to the mean of region `r`.
+    #[inline(always)]
+    fn dist(&self, q: usize, r: u32) -> f64 {
+        let c = self.channels();
+        let r = r as usize;
+        debug_assert!((q + 1) * c <= self.vals.len() && (r + 1) * c <= self.mean.len());
+        // SAFETY: see the struct invariants.
+        unsafe {
+            if c == 1 {
+                (self.vals.get_unchecked(q).to_f64() - self.mean.get_unchecked(r)).abs()
+            } else {
+                let mut s = 0.0;
+                for ch in 0..c {
+                    let d = self.vals.get_unchecked(q * c + ch).to_f64() - self.mean.get_unchecked(r * c + ch);
+                    s += d * d;
+                }
+                s.sqrt()
             }
-            s.sqrt()
         }
     }
 
-    /// δ(q): min over the regions among q's neighbours (+∞ when none).
+    /// δ(q): the minimum over the regions among q's neighbours.
     #[inline(always)]
     fn delta(&self, q: usize) -> f64 {
         let mut best = f64::INFINITY;
         for o in self.offsets {
-            let d = self.dist(q, self.label_at(q, o));
-            best = if d < best { d } else { best };
+            let l = self.at(Self::nb(q, o));
+            if l < BOUND {
+                let d = self.dist(q, l);
+                best = if d < best { d } else { best };
+            }
         }
         best
     }
 
-    /// The region pixel `q` joins: `Some(l)`, or `None` for a boundary
-    /// pixel (two regions or more with `boundary`).
-    #[inline(always)]
-    fn decide(&self, q: usize, ties: Ties) -> Option<u32> {
-        let mut first = 0u32;
-        let mut several = false;
-        for o in self.offsets {
-            let l = self.label_at(q, o);
-            if l >= FIRST {
-                several |= first != 0 && l != first;
-                if first == 0 {
-                    first = l;
-                }
-            }
-        }
-        if !several {
-            return Some(first);
-        }
-        if ties == Ties::Boundary {
-            return None;
-        }
+    /// The region of smallest δ among q's neighbours, then smallest index.
+    #[inline(never)]
+    fn nearest(&self, q: usize) -> u32 {
         let (mut bl, mut bd) = (u32::MAX, f64::INFINITY);
         for o in self.offsets {
-            let l = self.label_at(q, o);
-            if l < FIRST {
+            let l = self.at(Self::nb(q, o));
+            if l >= BOUND {
                 continue;
             }
             let d = self.dist(q, l);
@@ -324,86 +363,134 @@ impl<T: Sample, const N: usize> Grower<'_, T, N> {
                 bd = d;
             }
         }
-        Some(bl)
+        bl
     }
 
     #[inline(always)]
-    fn join(&mut self, q: usize, l: u32) {
-        self.lab[q] = l;
-        let li = l as usize;
-        self.count[li] += 1.0;
-        for ch in 0..self.c {
-            let s = &mut self.sum[li * self.c + ch];
-            *s += self.vals[q * self.c + ch].to_f64();
-            self.mean[li * self.c + ch] = *s / self.count[li];
+    fn join(&mut self, q: usize, r: u32) {
+        let c = self.channels();
+        let ri = r as usize;
+        debug_assert!(ri < self.count.len() && (q + 1) * c <= self.vals.len());
+        // SAFETY: see the struct invariants.
+        unsafe {
+            *self.lab.get_unchecked_mut(q) = r;
+            let n = self.count.get_unchecked_mut(ri);
+            *n += 1.0;
+            let n = *n;
+            for ch in 0..c {
+                let s = self.sum.get_unchecked_mut(ri * c + ch);
+                *s += self.vals.get_unchecked(q * c + ch).to_f64();
+                *self.mean.get_unchecked_mut(ri * c + ch) = *s / n;
+            }
         }
     }
 
-    fn run<Q: Ssl>(&mut self, queue: &mut Q, ties: Ties, inner: &[u32]) {
-        for &q in inner {
-            let d = self.delta(q as usize);
-            if d.is_finite() {
-                queue.push(d, q);
-            }
-        }
-        while let Some(q) = queue.pop() {
-            let q = q as usize;
-            if self.lab[q] != 0 {
+    /// Initial summaries of the unlabelled pixels and the first pushes, in
+    /// raster order (padded indices increase with raster order).
+    fn seed<Q: Ssl>(&mut self, queue: &mut Q) {
+        // Only interior pixels are unlabelled (the padding ring is blocked).
+        for q in 0..self.lab.len() {
+            if self.at(q) < UNL {
                 continue;
             }
-            match self.decide(q, ties) {
-                None => self.lab[q] = BOUND,
-                Some(l) => {
-                    self.join(q, l);
-                    for o in self.offsets {
-                        let y = (q as isize + o) as usize;
-                        if self.label_at(q, o) == 0 {
-                            // Only region l around y: δ(y) is its distance
-                            // to l (the same value the full minimum gives).
-                            let mut other = false;
-                            for o2 in self.offsets {
-                                let l2 = self.label_at(y, o2);
-                                other |= l2 >= FIRST && l2 != l;
-                            }
-                            let d = if other { self.delta(y) } else { self.dist(y, l) };
-                            queue.push(d, y as u32);
-                        }
-                    }
+            let mut s = NONE;
+            for o in self.offsets {
+                let l = self.at(Self::nb(q, o));
+                if l < BOUND {
+                    s = if s == NONE || s == (UNL | l) { UNL | l } else { MULTI };
                 }
+            }
+            self.lab[q] = s;
+            if s != NONE {
+                let d = if s == MULTI { self.delta(q) } else { self.dist(q, s & !UNL) };
+                queue.push(d, q as u32);
+            }
+        }
+    }
+
+    fn run<Q: Ssl>(&mut self, queue: &mut Q, ties: Ties) {
+        self.seed(queue);
+        while let Some(q) = queue.pop() {
+            let q = q as usize;
+            let s = self.at(q);
+            if s < UNL {
+                continue; // decided
+            }
+            let r = if s != MULTI {
+                s & !UNL
+            } else if ties == Ties::Boundary {
+                self.lab[q] = BOUND;
+                continue;
+            } else {
+                self.nearest(q)
+            };
+            self.join(q, r);
+            for o in self.offsets {
+                let y = Self::nb(q, o);
+                let v = self.at(y);
+                if v < UNL {
+                    continue;
+                }
+                let nv = if v == NONE || v == (UNL | r) { UNL | r } else { MULTI };
+                // SAFETY: see the struct invariants.
+                unsafe { *self.lab.get_unchecked_mut(y) = nv };
+                if queue.settled(y as u32) {
+                    continue;
+                }
+                // Only region r around y: δ(y) is its distance to r.
+                let d = if nv == MULTI { self.delta(y) } else { self.dist(y, r) };
+                queue.push(d, y as u32);
             }
         }
     }
 }
 
-/// Region tables: sums, counts and means per internal label.
+/// Region tables: sums, counts and means per compact region.
 struct Tables {
     sum: Vec<f64>,
     count: Vec<f64>,
     mean: Vec<f64>,
 }
 
+/// Reusable buffers of one thread.
+#[derive(Default)]
+struct Work {
+    lab: Vec<u32>,
+    best64: Vec<u64>,
+    best32: Vec<u32>,
+    pool: Vec<[u32; 2]>,
+    heaps: Vec<BinaryHeap<HeapEntry>>,
+}
+
 /// Everything [`seeded_region_growing`] hands to the growing loop.
 struct Growth<'a, T> {
     vals: &'a [T],
     c: usize,
-    inner: &'a [u32],
     params: &'a SrgParams,
     n_buckets: usize,
     full: f64,
 }
 
 impl<T: Sample> Growth<'_, T> {
-    fn run<const N: usize>(
-        &self,
-        lab: &mut [u32],
-        best64: &mut Vec<u64>,
-        best32: &mut Vec<u32>,
-        t: Tables,
-        offsets: [isize; N],
-    ) {
+    fn run<const N: usize>(&self, work: &mut Work, t: Tables, offsets: [isize; N]) {
+        match self.c {
+            1 => self.run_c::<N, 1>(work, t, offsets),
+            3 => self.run_c::<N, 3>(work, t, offsets),
+            _ => self.run_c::<N, 0>(work, t, offsets),
+        }
+    }
+
+    fn run_c<const N: usize, const C: usize>(&self, work: &mut Work, t: Tables, offsets: [isize; N]) {
+        let Work {
+            lab,
+            best64,
+            best32,
+            pool,
+            heaps,
+        } = work;
         let np = lab.len();
         let c = self.c;
-        let mut g = Grower {
+        let mut g = Grower::<T, N, C> {
             lab,
             vals: self.vals,
             c,
@@ -420,35 +507,39 @@ impl<T: Sample> Growth<'_, T> {
                 // them): the heaps stay small.
                 let top = (255.0 * 16.0 * (c as f64).sqrt()).min((1u32 << 20) as f64);
                 let n = top as usize + 2;
+                if heaps.len() < n {
+                    heaps.resize_with(n, BinaryHeap::new);
+                }
                 let mut q = HeapQueue {
-                    heaps: (0..n).map(|_| BinaryHeap::new()).collect(),
+                    heaps: &mut heaps[..n],
                     occ: Occupancy::new(n),
                     scale: top / ((c as f64).sqrt() * self.full),
                     counter: 0,
                     best: best64,
                 };
-                g.run(&mut q, self.params.ties, self.inner);
+                g.run(&mut q, self.params.ties);
             }
             SrgQueue::Bucket => {
                 let n = self.n_buckets;
                 best32.clear();
                 best32.resize(np, u32::MAX);
+                pool.clear();
                 let mut q = BucketQueue {
-                    buckets: vec![Vec::new(); n],
-                    head: vec![0; n],
+                    head: vec![NIL; n],
+                    tail: vec![NIL; n],
+                    pool,
                     occ: Occupancy::new(n),
                     scale: 255.0 / self.full / self.params.bucket_step,
                     best: best32,
                 };
-                g.run(&mut q, self.params.ties, self.inner);
+                g.run(&mut q, self.params.ties);
             }
         }
     }
 }
 
 thread_local! {
-    static WORK: std::cell::RefCell<(Vec<u32>, Vec<u64>, Vec<u32>)> =
-        const { std::cell::RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
+    static WORK: std::cell::RefCell<Work> = std::cell::RefCell::new(Work::default());
 }
 
 /// Grow the seeded regions over the image.
@@ -470,7 +561,9 @@ thread_local! {
 /// [`Error::Empty`], [`Error::Shape`] for mismatched inputs,
 /// [`Error::Parameter`] for the reserved seed label `u32::MAX` or a bucket step that is
 /// not positive or gives more than 2²⁴ buckets, [`Error::OutOfRange`] /
-/// [`Error::NonFinite`] for float samples outside `[0, 1]`.
+/// [`Error::NonFinite`] for float samples outside `[0, 1]`,
+/// [`Error::LabelOverflow`] for images of more than 2³² padded pixels or
+/// 2³¹ − 2 distinct seed labels.
 ///
 /// # Example
 /// ```
@@ -508,29 +601,12 @@ pub fn seeded_region_growing<T: Sample>(
     crate::color::check_samples(s, "image", true)?;
     let seeds = seeds.as_standard_layout();
     let sd = seeds.as_slice().expect("standard layout");
-    // Seed labels -> internal labels FIRST.. (dense tables; sparse large
-    // labels are compacted, keeping their order).
     let max_seed = sd.iter().copied().max().unwrap_or(0);
-    let (to_internal, from_internal): (Option<std::collections::HashMap<u32, u32>>, Vec<u32>) =
-        if (max_seed as usize) <= 2 * h * w + 1024 {
-            (None, (0..=max_seed).collect())
-        } else {
-            let mut seen: Vec<u32> = sd.iter().copied().filter(|&l| l != 0).collect();
-            seen.sort_unstable();
-            seen.dedup();
-            let map = seen.iter().enumerate().map(|(i, &l)| (l, i as u32 + 1)).collect();
-            seen.insert(0, 0);
-            (Some(map), seen)
-        };
     if max_seed == SRG_BOUNDARY {
         return Err(Error::param(
             "seeds",
             format!("label {SRG_BOUNDARY} (u32::MAX) is reserved for boundary pixels"),
         ));
-    }
-    let n_labels = from_internal.len();
-    if n_labels as u64 + FIRST as u64 > u32::MAX as u64 {
-        return Err(Error::LabelOverflow(format!("{n_labels} seed labels")));
     }
     let n_buckets = if params.queue == SrgQueue::Bucket {
         let step = params.bucket_step;
@@ -546,43 +622,69 @@ pub fn seeded_region_growing<T: Sample>(
         0
     };
     let m = mask.as_ref().map(|m| m.as_slice().expect("standard layout"));
+    let growable = |p: usize| m.is_none_or(|m| m[p]);
+    // Seed labels inside the mask -> compact regions 0.. in label order.
+    let (to_compact, from_compact): (Compact, Vec<u32>) = if (max_seed as usize) <= 2 * h * w + 1024 {
+        let mut idx = vec![0u32; max_seed as usize + 1];
+        for (p, &l) in sd.iter().enumerate() {
+            if l != 0 && growable(p) {
+                idx[l as usize] = 1;
+            }
+        }
+        let mut from = Vec::new();
+        for (l, v) in idx.iter_mut().enumerate() {
+            if *v != 0 {
+                *v = from.len() as u32;
+                from.push(l as u32);
+            }
+        }
+        (Compact::Dense(idx), from)
+    } else {
+        let mut seen: Vec<u32> = (0..h * w).filter(|&p| sd[p] != 0 && growable(p)).map(|p| sd[p]).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        let map = seen.iter().enumerate().map(|(i, &l)| (l, i as u32)).collect();
+        (Compact::Sparse(map), seen)
+    };
+    let n_reg = from_compact.len();
+    if n_reg >= BOUND as usize {
+        return Err(Error::LabelOverflow(format!("{n_reg} seed labels")));
+    }
     let pw = w + 2;
     let np = (h + 2) * pw;
     // Padded pixel values.
-    let mut vals = vec![T::default(); np * c];
+    let mut vals: Vec<T> = Vec::with_capacity(np * c);
+    vals.resize((pw + 1) * c, T::default());
     for y in 0..h {
-        let d = &mut vals[((y + 1) * pw + 1) * c..((y + 1) * pw + 1 + w) * c];
-        d.copy_from_slice(&s[y * w * c..(y + 1) * w * c]);
+        vals.extend_from_slice(&s[y * w * c..(y + 1) * w * c]);
+        vals.resize(vals.len() + 2 * c, T::default());
     }
+    vals.resize(np * c, T::default());
     let pwi = pw as isize;
-    // Table rows: internal labels 0..FIRST (not regions) and the regions.
-    let n_reg = n_labels - 1 + FIRST as usize;
     WORK.with(|work| {
         let mut work = work.borrow_mut();
-        let (lab, best64, best32) = &mut *work;
+        let lab = &mut work.lab;
         lab.clear();
         lab.resize(np, BLOCKED);
+        // Region sums over the seed pixels in raster order.
         let mut sum = vec![0.0f64; n_reg * c];
         let mut count = vec![0.0f64; n_reg];
-        let mut inner: Vec<u32> = Vec::with_capacity(h * w / 2);
         for y in 0..h {
-            for x in 0..w {
+            let row = &mut lab[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
+            for (x, v) in row.iter_mut().enumerate() {
                 let p = y * w + x;
-                let q = (y + 1) * pw + x + 1;
-                if m.is_some_and(|m| !m[p]) {
+                if !growable(p) {
                     continue;
                 }
                 let l = sd[p];
                 if l == 0 {
-                    lab[q] = 0;
-                    inner.push(q as u32);
+                    *v = NONE;
                 } else {
-                    let i = match &to_internal {
-                        None => l,
-                        Some(map) => map[&l],
-                    } + FIRST
-                        - 1;
-                    lab[q] = i;
+                    let i = match &to_compact {
+                        Compact::Dense(idx) => idx[l as usize],
+                        Compact::Sparse(map) => map[&l],
+                    };
+                    *v = i;
                     count[i as usize] += 1.0;
                     for ch in 0..c {
                         sum[i as usize * c + ch] += s[p * c + ch].to_f64();
@@ -590,49 +692,47 @@ pub fn seeded_region_growing<T: Sample>(
                 }
             }
         }
-        let mean: Vec<f64> = (0..n_reg * c)
-            .map(|i| {
-                if i / c < FIRST as usize {
-                    f64::INFINITY
-                } else if count[i / c] > 0.0 {
-                    sum[i] / count[i / c]
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let mean: Vec<f64> = (0..n_reg * c).map(|i| sum[i] / count[i / c]).collect();
         let tables = Tables { sum, count, mean };
         let grow = Growth {
             vals: &vals,
             c,
-            inner: &inner,
             params,
             n_buckets,
             full: T::FULL,
         };
         match params.connectivity {
-            Connectivity::Four => grow.run(lab, best64, best32, tables, [-pwi, -1, 1, pwi]),
+            Connectivity::Four => grow.run(&mut work, tables, [-pwi, -1, 1, pwi]),
             Connectivity::Eight => grow.run(
-                lab,
-                best64,
-                best32,
+                &mut work,
                 tables,
                 [-pwi - 1, -pwi, -pwi + 1, -1, 1, pwi - 1, pwi, pwi + 1],
             ),
         }
+        let lab = &work.lab;
         let mut out = vec![0u32; h * w];
         for y in 0..h {
             let row = &lab[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
             for (o, &l) in out[y * w..(y + 1) * w].iter_mut().zip(row) {
-                *o = match l {
-                    0 | BLOCKED => 0,
-                    BOUND => SRG_BOUNDARY,
-                    l => from_internal[(l - FIRST + 1) as usize],
+                *o = if l < BOUND {
+                    from_compact[l as usize]
+                } else if l == BOUND {
+                    SRG_BOUNDARY
+                } else {
+                    0
                 };
             }
         }
         Ok(Array2::from_shape_vec((h, w), out).expect("h × w"))
     })
+}
+
+/// Seed label -> compact region index.
+enum Compact {
+    /// Indexed by label (labels up to about twice the pixel count).
+    Dense(Vec<u32>),
+    /// Sparse large labels.
+    Sparse(std::collections::HashMap<u32, u32>),
 }
 
 #[cfg(test)]
