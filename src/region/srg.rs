@@ -111,14 +111,15 @@ const BLOCKED: u32 = UNL - 1;
 /// A boundary pixel ([`Ties::Boundary`]).
 const BOUND: u32 = UNL - 2;
 
-/// A priority queue of padded pixel indices.
+/// A priority queue of padded pixel indices. Each pixel keeps a `best`
+/// word (next to its state): a bound on the smallest key it has queued,
+/// 0 when no later push can be popped first ("settled").
 trait Ssl {
-    /// Whether no push for `q` can be popped before its queued entry
-    /// (the best key already is the smallest possible).
-    fn settled(&self, q: u32) -> bool;
+    /// The `best` word of a pixel with no entry.
+    const NO_ENTRY: u32;
     /// Push `q` with priority `delta`, unless `q` already has an entry that
     /// would be popped first.
-    fn push(&mut self, delta: f64, q: u32);
+    fn push(&mut self, delta: f64, q: u32, best: &mut u32);
     /// The next entry.
     fn pop(&mut self) -> Option<u32>;
 }
@@ -182,26 +183,27 @@ type HeapEntry = Reverse<(u64, u64, u32)>;
 /// The exact queue: buckets of δ (a monotone map, so bucket order never
 /// contradicts δ order), each a binary heap on `(δ, counter)`. Pops follow
 /// `(δ, counter)` exactly, as one heap would, with small heaps.
+///
+/// A pixel's `best` word is the bits of an `f32` not below the smallest δ
+/// it has queued (δ rounded up): a push of δ at least that large cannot
+/// be popped first and is skipped; others are pushed (at worst an extra
+/// entry that is popped after the pixel is decided, and discarded).
 struct HeapQueue<'a> {
     heaps: &'a mut [BinaryHeap<HeapEntry>],
     occ: Occupancy,
     scale: f64,
     counter: u64,
-    /// Smallest δ bits queued per pixel (`u64::MAX`: none).
-    best: &'a mut [u64],
 }
 
 impl Ssl for HeapQueue<'_> {
+    const NO_ENTRY: u32 = 0x7f80_0000; // +∞
     #[inline(always)]
-    fn settled(&self, q: u32) -> bool {
-        self.best[q as usize] == 0
-    }
-    #[inline(always)]
-    fn push(&mut self, delta: f64, q: u32) {
-        let key = delta.to_bits();
-        let b = &mut self.best[q as usize];
-        if key < *b {
-            *b = key;
+    fn push(&mut self, delta: f64, q: u32, best: &mut u32) {
+        if delta < f32::from_bits(*best) as f64 {
+            let f = delta as f32;
+            // The smallest f32 not below δ (δ ≥ 0 and finite).
+            *best = f.to_bits() + ((f as f64) < delta) as u32;
+            let key = delta.to_bits();
             let k = bucket_of(delta, self.scale, self.heaps.len());
             self.heaps[k].push(Reverse((key, self.counter, q)));
             self.occ.set(k);
@@ -226,27 +228,23 @@ const NIL: u32 = u32::MAX;
 /// The approximate queue: buckets of δ, first in first out within one, as
 /// singly linked lists threaded through one flat pool of `(pixel, next)`
 /// entries.
-struct BucketQueue<'a> {
+///
+/// A pixel's `best` word is the smallest bucket it has queued.
+struct BucketQueue {
     head: Vec<u32>,
     tail: Vec<u32>,
-    pool: &'a mut Vec<[u32; 2]>,
+    pool: Vec<[u32; 2]>,
     occ: Occupancy,
     scale: f64,
-    /// Smallest bucket queued per pixel (`u32::MAX`: none).
-    best: &'a mut [u32],
 }
 
-impl Ssl for BucketQueue<'_> {
+impl Ssl for BucketQueue {
+    const NO_ENTRY: u32 = u32::MAX;
     #[inline(always)]
-    fn settled(&self, q: u32) -> bool {
-        self.best[q as usize] == 0
-    }
-    #[inline(always)]
-    fn push(&mut self, delta: f64, q: u32) {
+    fn push(&mut self, delta: f64, q: u32, best: &mut u32) {
         let k = bucket_of(delta, self.scale, self.head.len());
-        let b = &mut self.best[q as usize];
-        if (k as u32) < *b {
-            *b = k as u32;
+        if (k as u32) < *best {
+            *best = k as u32;
             let id = self.pool.len() as u32;
             self.pool.push([q, NIL]);
             let t = self.tail[k];
@@ -280,9 +278,11 @@ impl Ssl for BucketQueue<'_> {
 /// growable pixels, never the padding ring, are queued), so `q + o` lies in
 /// `0..lab.len()` for every offset; `vals` has `lab.len() · c` samples;
 /// every region index in `lab` (a value below [`BOUND`]) is below
-/// `count.len()`, and `sum` / `mean` have `count.len() · c` entries.
+/// `count.len()`, `sum` has `count.len() · c` entries and `mean` one row
+/// more (+∞, read for the non-regions).
 struct Grower<'a, T, const N: usize, const C: usize> {
-    lab: &'a mut [u32],
+    /// Per padded pixel: the packed state and the queue's `best` word.
+    lab: &'a mut [[u32; 2]],
     vals: &'a [T],
     c: usize,
     sum: Vec<f64>,
@@ -305,7 +305,7 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
     fn at(&self, i: usize) -> u32 {
         debug_assert!(i < self.lab.len());
         // SAFETY: see the struct invariants.
-        unsafe { *self.lab.get_unchecked(i) }
+        unsafe { self.lab.get_unchecked(i)[0] }
     }
 
     #[inline(always)]
@@ -313,11 +313,12 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
         (q as isize + o) as usize
     }
 
-    /// Distance of pixel `q` to the mean of region `r`.
+    /// The distance of pixel `q` to row `r` of the mean table before the
+    /// final square root (colour): `|g − m|` for one channel, `Σ (g − m)²`
+    /// in channel order otherwise. Row `count.len()` is +∞.
     #[inline(always)]
-    fn dist(&self, q: usize, r: u32) -> f64 {
+    fn raw(&self, q: usize, r: usize) -> f64 {
         let c = self.channels();
-        let r = r as usize;
         debug_assert!((q + 1) * c <= self.vals.len() && (r + 1) * c <= self.mean.len());
         // SAFETY: see the struct invariants.
         unsafe {
@@ -329,23 +330,39 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
                     let d = self.vals.get_unchecked(q * c + ch).to_f64() - self.mean.get_unchecked(r * c + ch);
                     s += d * d;
                 }
-                s.sqrt()
+                s
             }
         }
     }
 
-    /// δ(q): the minimum over the regions among q's neighbours.
+    #[inline(always)]
+    fn finish(&self, raw: f64) -> f64 {
+        if self.channels() == 1 {
+            raw
+        } else {
+            raw.sqrt()
+        }
+    }
+
+    /// Distance of pixel `q` to the mean of region `r`.
+    #[inline(always)]
+    fn dist(&self, q: usize, r: u32) -> f64 {
+        self.finish(self.raw(q, r as usize))
+    }
+
+    /// δ(q): the minimum over the regions among q's neighbours. Branch
+    /// free: non-regions read the +∞ row; the square root is monotone and
+    /// correctly rounded, so it is taken once, of the smallest sum.
     #[inline(always)]
     fn delta(&self, q: usize) -> f64 {
+        let inf = self.count.len() as u32;
         let mut best = f64::INFINITY;
         for o in self.offsets {
-            let l = self.at(Self::nb(q, o));
-            if l < BOUND {
-                let d = self.dist(q, l);
-                best = if d < best { d } else { best };
-            }
+            let l = self.at(Self::nb(q, o)).min(inf);
+            let d = self.raw(q, l as usize);
+            best = if d < best { d } else { best };
         }
-        best
+        self.finish(best)
     }
 
     /// The region of smallest δ among q's neighbours, then smallest index.
@@ -373,7 +390,7 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
         debug_assert!(ri < self.count.len() && (q + 1) * c <= self.vals.len());
         // SAFETY: see the struct invariants.
         unsafe {
-            *self.lab.get_unchecked_mut(q) = r;
+            self.lab.get_unchecked_mut(q)[0] = r;
             let n = self.count.get_unchecked_mut(ri);
             *n += 1.0;
             let n = *n;
@@ -400,10 +417,10 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
                     s = if s == NONE || s == (UNL | l) { UNL | l } else { MULTI };
                 }
             }
-            self.lab[q] = s;
+            self.lab[q][0] = s;
             if s != NONE {
                 let d = if s == MULTI { self.delta(q) } else { self.dist(q, s & !UNL) };
-                queue.push(d, q as u32);
+                queue.push(d, q as u32, &mut self.lab[q][1]);
             }
         }
     }
@@ -419,7 +436,7 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
             let r = if s != MULTI {
                 s & !UNL
             } else if ties == Ties::Boundary {
-                self.lab[q] = BOUND;
+                self.lab[q][0] = BOUND;
                 continue;
             } else {
                 self.nearest(q)
@@ -433,13 +450,15 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
                 }
                 let nv = if v == NONE || v == (UNL | r) { UNL | r } else { MULTI };
                 // SAFETY: see the struct invariants.
-                unsafe { *self.lab.get_unchecked_mut(y) = nv };
-                if queue.settled(y as u32) {
-                    continue;
+                let sy = unsafe { self.lab.get_unchecked_mut(y) };
+                sy[0] = nv;
+                if sy[1] == 0 {
+                    continue; // settled: no push could be popped first
                 }
                 // Only region r around y: δ(y) is its distance to r.
                 let d = if nv == MULTI { self.delta(y) } else { self.dist(y, r) };
-                queue.push(d, y as u32);
+                // SAFETY: as above.
+                queue.push(d, y as u32, unsafe { &mut self.lab.get_unchecked_mut(y)[1] });
             }
         }
     }
@@ -455,9 +474,7 @@ struct Tables {
 /// Reusable buffers of one thread.
 #[derive(Default)]
 struct Work {
-    lab: Vec<u32>,
-    best64: Vec<u64>,
-    best32: Vec<u32>,
+    lab: Vec<[u32; 2]>,
     pool: Vec<[u32; 2]>,
     heaps: Vec<BinaryHeap<HeapEntry>>,
 }
@@ -481,15 +498,15 @@ impl<T: Sample> Growth<'_, T> {
     }
 
     fn run_c<const N: usize, const C: usize>(&self, work: &mut Work, t: Tables, offsets: [isize; N]) {
-        let Work {
-            lab,
-            best64,
-            best32,
-            pool,
-            heaps,
-        } = work;
-        let np = lab.len();
+        let Work { lab, pool, heaps } = work;
         let c = self.c;
+        let no_entry = match self.params.queue {
+            SrgQueue::Heap => HeapQueue::NO_ENTRY,
+            SrgQueue::Bucket => BucketQueue::NO_ENTRY,
+        };
+        for s in lab.iter_mut() {
+            s[1] = no_entry;
+        }
         let mut g = Grower::<T, N, C> {
             lab,
             vals: self.vals,
@@ -501,8 +518,6 @@ impl<T: Sample> Growth<'_, T> {
         };
         match self.params.queue {
             SrgQueue::Heap => {
-                best64.clear();
-                best64.resize(np, u64::MAX);
                 // Buckets of 1/16 of an 8-bit level (at most 2^20 of
                 // them): the heaps stay small.
                 let top = (255.0 * 16.0 * (c as f64).sqrt()).min((1u32 << 20) as f64);
@@ -515,24 +530,21 @@ impl<T: Sample> Growth<'_, T> {
                     occ: Occupancy::new(n),
                     scale: top / ((c as f64).sqrt() * self.full),
                     counter: 0,
-                    best: best64,
                 };
                 g.run(&mut q, self.params.ties);
             }
             SrgQueue::Bucket => {
                 let n = self.n_buckets;
-                best32.clear();
-                best32.resize(np, u32::MAX);
                 pool.clear();
                 let mut q = BucketQueue {
                     head: vec![NIL; n],
                     tail: vec![NIL; n],
-                    pool,
+                    pool: std::mem::take(pool),
                     occ: Occupancy::new(n),
                     scale: 255.0 / self.full / self.params.bucket_step,
-                    best: best32,
                 };
                 g.run(&mut q, self.params.ties);
+                *pool = q.pool;
             }
         }
     }
@@ -665,13 +677,13 @@ pub fn seeded_region_growing<T: Sample>(
         let mut work = work.borrow_mut();
         let lab = &mut work.lab;
         lab.clear();
-        lab.resize(np, BLOCKED);
+        lab.resize(np, [BLOCKED, 0]);
         // Region sums over the seed pixels in raster order.
         let mut sum = vec![0.0f64; n_reg * c];
         let mut count = vec![0.0f64; n_reg];
         for y in 0..h {
             let row = &mut lab[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
-            for (x, v) in row.iter_mut().enumerate() {
+            for (x, [v, _]) in row.iter_mut().enumerate() {
                 let p = y * w + x;
                 if !growable(p) {
                     continue;
@@ -692,7 +704,10 @@ pub fn seeded_region_growing<T: Sample>(
                 }
             }
         }
-        let mean: Vec<f64> = (0..n_reg * c).map(|i| sum[i] / count[i / c]).collect();
+        // Plus a row of +∞ for the non-regions.
+        let mean: Vec<f64> = (0..(n_reg + 1) * c)
+            .map(|i| if i < n_reg * c { sum[i] / count[i / c] } else { f64::INFINITY })
+            .collect();
         let tables = Tables { sum, count, mean };
         let grow = Growth {
             vals: &vals,
@@ -713,7 +728,7 @@ pub fn seeded_region_growing<T: Sample>(
         let mut out = vec![0u32; h * w];
         for y in 0..h {
             let row = &lab[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
-            for (o, &l) in out[y * w..(y + 1) * w].iter_mut().zip(row) {
+            for (o, &[l, _]) in out[y * w..(y + 1) * w].iter_mut().zip(row) {
                 *o = if l < BOUND {
                     from_compact[l as usize]
                 } else if l == BOUND {
