@@ -500,13 +500,6 @@ impl<T: Sample> Growth<'_, T> {
     fn run_c<const N: usize, const C: usize>(&self, work: &mut Work, t: Tables, offsets: [isize; N]) {
         let Work { lab, pool, heaps } = work;
         let c = self.c;
-        let no_entry = match self.params.queue {
-            SrgQueue::Heap => HeapQueue::NO_ENTRY,
-            SrgQueue::Bucket => BucketQueue::NO_ENTRY,
-        };
-        for s in lab.iter_mut() {
-            s[1] = no_entry;
-        }
         let mut g = Grower::<T, N, C> {
             lab,
             vals: self.vals,
@@ -676,19 +669,24 @@ pub fn seeded_region_growing<T: Sample>(
     WORK.with(|work| {
         let mut work = work.borrow_mut();
         let lab = &mut work.lab;
+        let no_entry = match params.queue {
+            SrgQueue::Heap => HeapQueue::NO_ENTRY,
+            SrgQueue::Bucket => BucketQueue::NO_ENTRY,
+        };
         lab.clear();
-        lab.resize(np, [BLOCKED, 0]);
+        lab.resize(np, [BLOCKED, no_entry]);
         // Region sums over the seed pixels in raster order.
         let mut sum = vec![0.0f64; n_reg * c];
         let mut count = vec![0.0f64; n_reg];
         for y in 0..h {
             let row = &mut lab[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
-            for (x, [v, _]) in row.iter_mut().enumerate() {
-                let p = y * w + x;
-                if !growable(p) {
+            let srow = &sd[y * w..(y + 1) * w];
+            let mrow = m.map(|m| &m[y * w..(y + 1) * w]);
+            for (x, ([v, _], &l)) in row.iter_mut().zip(srow).enumerate() {
+                if mrow.is_some_and(|m| !m[x]) {
                     continue;
                 }
-                let l = sd[p];
+                let p = y * w + x;
                 if l == 0 {
                     *v = NONE;
                 } else {
