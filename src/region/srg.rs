@@ -176,12 +176,17 @@ fn bucket_of(delta: f64, scale: f64, n: usize) -> usize {
     ((delta * scale) as usize).min(n - 1)
 }
 
+/// Mantissa bits of δ in the heap queue's bucket index (2^HEAP_BITS
+/// buckets per octave of δ).
+const HEAP_BITS: u32 = 12;
+
 /// A heap entry: δ bits (δ ≥ 0 orders like its bits), insertion counter,
 /// pixel.
 type HeapEntry = Reverse<(u64, u64, u32)>;
 
-/// The exact queue: buckets of δ (a monotone map, so bucket order never
-/// contradicts δ order), each a binary heap on `(δ, counter)`. Pops follow
+/// The exact queue: buckets of δ (a monotone map of δ's bits, so bucket
+/// order never contradicts δ order), each a binary heap on
+/// `(δ, counter)`. Pops follow
 /// `(δ, counter)` exactly, as one heap would, with small heaps.
 ///
 /// A pixel's `best` word is the bits of an `f32` not below the smallest δ
@@ -191,7 +196,8 @@ type HeapEntry = Reverse<(u64, u64, u32)>;
 struct HeapQueue<'a> {
     heaps: &'a mut [BinaryHeap<HeapEntry>],
     occ: Occupancy,
-    scale: f64,
+    /// `δ bits >> (52 − HEAP_BITS)` of the first bucket.
+    lo: u64,
     counter: u64,
 }
 
@@ -204,7 +210,7 @@ impl Ssl for HeapQueue<'_> {
             // The smallest f32 not below δ (δ ≥ 0 and finite).
             *best = f.to_bits() + ((f as f64) < delta) as u32;
             let key = delta.to_bits();
-            let k = bucket_of(delta, self.scale, self.heaps.len());
+            let k = ((key >> (52 - HEAP_BITS)).saturating_sub(self.lo) as usize).min(self.heaps.len() - 1);
             self.heaps[k].push(Reverse((key, self.counter, q)));
             self.occ.set(k);
             self.counter += 1;
@@ -511,17 +517,19 @@ impl<T: Sample> Growth<'_, T> {
         };
         match self.params.queue {
             SrgQueue::Heap => {
-                // Buckets of 1/16 of an 8-bit level (at most 2^20 of
-                // them): the heaps stay small.
-                let top = (255.0 * 16.0 * (c as f64).sqrt()).min((1u32 << 20) as f64);
-                let n = top as usize + 2;
+                // Logarithmic buckets on the bits of δ: 2^HEAP_BITS per
+                // octave from full · 2^-24 (below: bucket 0) to twice the
+                // largest δ, full · √C.
+                let lo = (self.full * 2f64.powi(-24)).to_bits() >> (52 - HEAP_BITS);
+                let hi = (self.full * (c as f64).sqrt() * 2.0).to_bits() >> (52 - HEAP_BITS);
+                let n = (hi - lo) as usize + 2;
                 if heaps.len() < n {
                     heaps.resize_with(n, BinaryHeap::new);
                 }
                 let mut q = HeapQueue {
                     heaps: &mut heaps[..n],
                     occ: Occupancy::new(n),
-                    scale: top / ((c as f64).sqrt() * self.full),
+                    lo,
                     counter: 0,
                 };
                 g.run(&mut q, self.params.ties);
