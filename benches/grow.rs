@@ -153,8 +153,14 @@ fn bench_grow(c: &mut Criterion) {
     let (rgb, seeds) = srg_input_rgb(h, w);
     let cover = seeds.iter().filter(|&&l| l > 0).count() as f64 / (h * w) as f64;
     let n = seeds.iter().copied().max().unwrap_or(0);
-    eprintln!("rgb srg: {n} regions, seeds cover {:.1} % of the pixels", 100.0 * cover);
-    for (name, queue) in [("srg_rgb_f32_bucket", SrgQueue::Bucket), ("srg_rgb_f32_heap", SrgQueue::Heap)] {
+    eprintln!(
+        "rgb srg: {n} regions, seeds cover {:.1} % of the pixels",
+        100.0 * cover
+    );
+    for (name, queue) in [
+        ("srg_rgb_f32_bucket", SrgQueue::Bucket),
+        ("srg_rgb_f32_heap", SrgQueue::Heap),
+    ] {
         let p = SrgParams {
             queue,
             ..Default::default()

@@ -36,6 +36,15 @@
 //! and later ones are discarded, so this changes nothing but the queue
 //! size. Pixels never reached (outside the mask, or cut off from every
 //! seed) are 0.
+//!
+//! Implementation: one padded array holds, per pixel, its state (region,
+//! boundary, blocked, or unlabelled with the set of regions among its
+//! labelled neighbours — none, one, several — kept up to date as pixels
+//! join) and its queue bound; seed labels are compacted to `0..n` in
+//! increasing order. The bucket queue is a flat pool of FIFO lists; the
+//! heap queue has small heaps in 4096 buckets per octave of δ. One and
+//! three channels have their own code paths. The result does not depend
+//! on any of this: the order of pops is the one defined above.
 
 use super::components::Connectivity;
 use crate::error::{fmt_shape, Error, Result};
@@ -333,7 +342,8 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
             } else {
                 let mut s = 0.0;
                 for ch in 0..c {
-                    let d = self.vals.get_unchecked(q * c + ch).to_f64() - self.mean.get_unchecked(r * c + ch);
+                    let d =
+                        self.vals.get_unchecked(q * c + ch).to_f64() - self.mean.get_unchecked(r * c + ch);
                     s += d * d;
                 }
                 s
@@ -420,12 +430,20 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
             for o in self.offsets {
                 let l = self.at(Self::nb(q, o));
                 if l < BOUND {
-                    s = if s == NONE || s == (UNL | l) { UNL | l } else { MULTI };
+                    s = if s == NONE || s == (UNL | l) {
+                        UNL | l
+                    } else {
+                        MULTI
+                    };
                 }
             }
             self.lab[q][0] = s;
             if s != NONE {
-                let d = if s == MULTI { self.delta(q) } else { self.dist(q, s & !UNL) };
+                let d = if s == MULTI {
+                    self.delta(q)
+                } else {
+                    self.dist(q, s & !UNL)
+                };
                 queue.push(d, q as u32, &mut self.lab[q][1]);
             }
         }
@@ -454,7 +472,11 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
                 if v < UNL {
                     continue;
                 }
-                let nv = if v == NONE || v == (UNL | r) { UNL | r } else { MULTI };
+                let nv = if v == NONE || v == (UNL | r) {
+                    UNL | r
+                } else {
+                    MULTI
+                };
                 // SAFETY: see the struct invariants.
                 let sy = unsafe { self.lab.get_unchecked_mut(y) };
                 sy[0] = nv;
@@ -462,7 +484,11 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
                     continue; // settled: no push could be popped first
                 }
                 // Only region r around y: δ(y) is its distance to r.
-                let d = if nv == MULTI { self.delta(y) } else { self.dist(y, r) };
+                let d = if nv == MULTI {
+                    self.delta(y)
+                } else {
+                    self.dist(y, r)
+                };
                 // SAFETY: as above.
                 queue.push(d, y as u32, unsafe { &mut self.lab.get_unchecked_mut(y)[1] });
             }
@@ -653,7 +679,10 @@ pub fn seeded_region_growing<T: Sample>(
         }
         (Compact::Dense(idx), from)
     } else {
-        let mut seen: Vec<u32> = (0..h * w).filter(|&p| sd[p] != 0 && growable(p)).map(|p| sd[p]).collect();
+        let mut seen: Vec<u32> = (0..h * w)
+            .filter(|&p| sd[p] != 0 && growable(p))
+            .map(|p| sd[p])
+            .collect();
         seen.sort_unstable();
         seen.dedup();
         let map = seen.iter().enumerate().map(|(i, &l)| (l, i as u32)).collect();
@@ -712,7 +741,13 @@ pub fn seeded_region_growing<T: Sample>(
         }
         // Plus a row of +∞ for the non-regions.
         let mean: Vec<f64> = (0..(n_reg + 1) * c)
-            .map(|i| if i < n_reg * c { sum[i] / count[i / c] } else { f64::INFINITY })
+            .map(|i| {
+                if i < n_reg * c {
+                    sum[i] / count[i / c]
+                } else {
+                    f64::INFINITY
+                }
+            })
             .collect();
         let tables = Tables { sum, count, mean };
         let grow = Growth {
