@@ -382,20 +382,20 @@ impl<T: Sample, const N: usize, const C: usize> Grower<'_, T, N, C> {
     }
 
     /// The region of smallest δ among q's neighbours, then smallest index.
-    #[inline(never)]
+    #[inline(always)]
     fn nearest(&self, q: usize) -> u32 {
+        // Non-regions read the +∞ row: they can only be chosen before a
+        // region is seen, and q has two regions or more around it.
+        let inf = self.count.len() as u32;
         let (mut bl, mut bd) = (u32::MAX, f64::INFINITY);
         for o in self.offsets {
-            let l = self.at(Self::nb(q, o));
-            if l >= BOUND {
-                continue;
-            }
+            let l = self.at(Self::nb(q, o)).min(inf);
             let d = self.dist(q, l);
-            if d < bd || (d == bd && l < bl) {
-                bl = l;
-                bd = d;
-            }
+            let better = d < bd || (d == bd && l < bl);
+            bl = if better { l } else { bl };
+            bd = if better { d } else { bd };
         }
+        debug_assert!(bl < inf);
         bl
     }
 
@@ -715,6 +715,17 @@ pub fn seeded_region_growing<T: Sample>(
         // Region sums over the seed pixels in raster order.
         let mut sum = vec![0.0f64; n_reg * c];
         let mut count = vec![0.0f64; n_reg];
+        // Runs of one seed label are summed in registers, in the same
+        // order (the same additions); `u32::MAX` is never a seed label.
+        let (mut cur, mut ci, mut run) = (u32::MAX, 0usize, 0.0f64);
+        let mut acc = [0.0f64; 4];
+        let small = c <= acc.len();
+        let mut flush = |ci: usize, run: f64, acc: &[f64; 4], sum: &mut [f64]| {
+            count[ci] += run;
+            if small {
+                sum[ci * c..(ci + 1) * c].copy_from_slice(&acc[..c]);
+            }
+        };
         for y in 0..h {
             let row = &mut lab[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
             let srow = &sd[y * w..(y + 1) * w];
@@ -723,21 +734,40 @@ pub fn seeded_region_growing<T: Sample>(
                 if mrow.is_some_and(|m| !m[x]) {
                     continue;
                 }
-                let p = y * w + x;
                 if l == 0 {
                     *v = NONE;
-                } else {
-                    let i = match &to_compact {
+                    continue;
+                }
+                if l != cur {
+                    if cur != u32::MAX {
+                        flush(ci, run, &acc, &mut sum);
+                    }
+                    cur = l;
+                    ci = match &to_compact {
                         Compact::Dense(idx) => idx[l as usize],
                         Compact::Sparse(map) => map[&l],
-                    };
-                    *v = i;
-                    count[i as usize] += 1.0;
-                    for ch in 0..c {
-                        sum[i as usize * c + ch] += s[p * c + ch].to_f64();
+                    } as usize;
+                    run = 0.0;
+                    if small {
+                        acc[..c].copy_from_slice(&sum[ci * c..(ci + 1) * c]);
+                    }
+                }
+                *v = ci as u32;
+                run += 1.0;
+                let px = &s[(y * w + x) * c..(y * w + x + 1) * c];
+                if small {
+                    for (a, v) in acc.iter_mut().zip(px) {
+                        *a += v.to_f64();
+                    }
+                } else {
+                    for (a, v) in sum[ci * c..(ci + 1) * c].iter_mut().zip(px) {
+                        *a += v.to_f64();
                     }
                 }
             }
+        }
+        if cur != u32::MAX {
+            flush(ci, run, &acc, &mut sum);
         }
         // Plus a row of +∞ for the non-regions.
         let mean: Vec<f64> = (0..(n_reg + 1) * c)
