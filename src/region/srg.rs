@@ -245,12 +245,21 @@ const NIL: u32 = u32::MAX;
 /// entries.
 ///
 /// A pixel's `best` word is the smallest bucket it has queued.
+///
+/// Pops usually take the next entry of the bucket popped last: when no
+/// push since went to a lower bucket, that bucket, if not empty, is still
+/// the lowest one (every lower bucket was empty), and the bitmap is not
+/// searched.
 struct BucketQueue {
     head: Vec<u32>,
     tail: Vec<u32>,
     pool: Vec<[u32; 2]>,
     occ: Occupancy,
     scale: f64,
+    /// The bucket of the last pop (`head.len()` before the first).
+    cur: usize,
+    /// The lowest bucket pushed to since the last pop.
+    low: usize,
 }
 
 impl Ssl for BucketQueue {
@@ -270,11 +279,18 @@ impl Ssl for BucketQueue {
                 self.pool[t as usize][1] = id;
             }
             self.tail[k] = id;
+            self.low = self.low.min(k);
         }
     }
     #[inline(always)]
     fn pop(&mut self) -> Option<u32> {
-        let k = self.occ.first()?;
+        let k = if self.low >= self.cur && self.cur < self.head.len() && self.head[self.cur] != NIL {
+            self.cur
+        } else {
+            self.occ.first()?
+        };
+        self.cur = k;
+        self.low = usize::MAX;
         let [q, next] = self.pool[self.head[k] as usize];
         self.head[k] = next;
         if next == NIL {
@@ -569,6 +585,8 @@ impl<T: Sample> Growth<'_, T> {
                     pool: std::mem::take(pool),
                     occ: Occupancy::new(n),
                     scale: 255.0 / self.full / self.params.bucket_step,
+                    cur: n,
+                    low: usize::MAX,
                 };
                 g.run(&mut q, self.params.ties);
                 *pool = q.pool;
