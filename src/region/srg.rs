@@ -655,7 +655,25 @@ pub fn seeded_region_growing<T: Sample>(
     super::check_labels_fit((h + 2) * (w + 2))?;
     let src = image.as_standard_layout();
     let s = src.as_slice().expect("standard layout");
-    crate::color::check_samples(s, "image", true)?;
+    let pw = w + 2;
+    let np = (h + 2) * pw;
+    // Padded pixel values, checked on the way (the error, if any, from
+    // the shared check).
+    let mut vals: Vec<T> = Vec::with_capacity(np * c);
+    vals.resize((pw + 1) * c, T::default());
+    let mut in_range = true;
+    for y in 0..h {
+        let row = &s[y * w * c..(y + 1) * w * c];
+        if !T::INTEGER {
+            in_range &= row.iter().fold(true, |a, v| a & v.in_range());
+        }
+        vals.extend_from_slice(row);
+        vals.resize(vals.len() + 2 * c, T::default());
+    }
+    vals.resize(np * c, T::default());
+    if !in_range {
+        crate::color::check_samples(s, "image", true)?;
+    }
     let seeds = seeds.as_standard_layout();
     let sd = seeds.as_slice().expect("standard layout");
     let max_seed = sd.iter().copied().max().unwrap_or(0);
@@ -710,16 +728,6 @@ pub fn seeded_region_growing<T: Sample>(
     if n_reg >= BOUND as usize {
         return Err(Error::LabelOverflow(format!("{n_reg} seed labels")));
     }
-    let pw = w + 2;
-    let np = (h + 2) * pw;
-    // Padded pixel values.
-    let mut vals: Vec<T> = Vec::with_capacity(np * c);
-    vals.resize((pw + 1) * c, T::default());
-    for y in 0..h {
-        vals.extend_from_slice(&s[y * w * c..(y + 1) * w * c]);
-        vals.resize(vals.len() + 2 * c, T::default());
-    }
-    vals.resize(np * c, T::default());
     let pwi = pw as isize;
     WORK.with(|work| {
         let mut work = work.borrow_mut();
