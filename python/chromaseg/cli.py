@@ -1,7 +1,7 @@
 """The ``chromaseg`` command.
 
 ``chromaseg demo`` runs the colour kernels on a real photo and writes PNG
-results; it grows with the pipelines.
+results; ``chromaseg instrument`` segments surgical instruments in frames.
 """
 
 from __future__ import annotations
@@ -83,6 +83,66 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def instrument_cmd(args: argparse.Namespace) -> int:
+    """Segment grey instruments in each frame; write masks and overlays."""
+    import json
+
+    from . import instrument
+
+    params = instrument.PAPER if args.paper else instrument.DEFAULT
+    overrides = {}
+    for item in args.set or []:
+        key, _, value = item.partition("=")
+        if not key or not _:
+            print(f"chromaseg instrument: --set expects NAME=VALUE, got {item!r}", file=sys.stderr)
+            return 2
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key] = value
+    try:
+        params = params.replace(**overrides)
+        params.validate()
+    except ValueError as exc:
+        print(f"chromaseg instrument: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    tracker = instrument.InstrumentTracker(params) if args.track else None
+    rows = []
+    for name in args.images:
+        path = Path(name)
+        try:
+            img = io.imread(path)
+        except (OSError, ValueError) as exc:
+            print(f"chromaseg instrument: {path}: {exc}", file=sys.stderr)
+            return 1
+        t0 = time.perf_counter()
+        res = tracker.update(img) if tracker is not None else instrument.segment(img, params)
+        dt = time.perf_counter() - t0
+        io.imwrite(out / f"{path.stem}_mask.png", (res.mask * 255).astype(np.uint8))
+        io.imwrite(out / f"{path.stem}_overlay.png", instrument.overlay(img, res))
+        row = {
+            "image": str(path),
+            "found": res.found,
+            "area": int(res.mask.sum()),
+            "candidates": len(res.candidates),
+            "thresholds": list(res.thresholds),
+            "lines": None if res.lines is None else [
+                {"rho": ln.rho, "theta": ln.theta, "p0": list(ln.p0), "p1": list(ln.p1), "inliers": ln.n_inliers}
+                for ln in res.lines.lines],
+            "confidence": None if res.lines is None else res.lines.confidence,
+            "reason": res.reason,
+            "ms": round(1000 * dt, 2),
+        }
+        rows.append(row)
+        print(f"{path.name}: {'found' if res.found else 'none'} area={row['area']} "
+              f"candidates={row['candidates']} lines={'yes' if res.lines else 'no'} "
+              f"{row['ms']} ms{'' if res.reason is None else ' (' + res.reason + ')'}")
+    (out / "results.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="chromaseg", description=__doc__)
     parser.add_argument("--version", action="version", version=f"chromaseg {__version__}")
@@ -92,6 +152,14 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--image", help="input image (default: coffee.png shipped with scikit-image)")
     d.add_argument("--output", default="chromaseg-demo", help="output folder (default: ./chromaseg-demo)")
     d.set_defaults(func=demo)
+    ins = sub.add_parser("instrument", help="segment grey surgical instruments; write masks, overlays and JSON")
+    ins.add_argument("images", nargs="+", help="frames (PNG / JPEG / TIFF), in video order with --track")
+    ins.add_argument("--output", default="chromaseg-instrument", help="output folder")
+    ins.add_argument("--paper", action="store_true", help="the paper's configuration instead of chromaseg's")
+    ins.add_argument("--track", action="store_true", help="frames are a video: reuse thresholds and region")
+    ins.add_argument("--set", action="append", metavar="NAME=VALUE",
+                     help="override a parameter of InstrumentParams (JSON value), repeatable")
+    ins.set_defaults(func=instrument_cmd)
     args = parser.parse_args(argv)
     if args.threads is not None:
         set_num_threads(args.threads)

@@ -87,6 +87,10 @@ class InstrumentParams:
         Treat the dark surround connected to the image border (a circular
         optic's black corners) as outside the view: excluded from regions,
         and its boundary counts as image border for ρ.
+    view_margin : int
+        The view is eroded by this many pixels, the image border included,
+        before regions are formed; a region touching the eroded view's
+        boundary touches the border. 0: the paper (no margin).
     half_window, sigma, min_fraction : int, float, float
         Sigma filter on the 8-bit feature (paper: w = 6, σ = 8, 9 %).
     histogram_sigma : float
@@ -94,9 +98,11 @@ class InstrumentParams:
     max_iterations, eta_min, min_pixels, min_peaks : int, float, float, int
         Recursive Otsu stopping rules (paper: 3 iterations; see
         :func:`chromaseg.threshold.recursive_otsu`).
-    core_level : int
+    core_level : int or "auto"
         Index into the thresholds of the one that defines grey cores
-        (-1: the last, the paper's choice).
+        (-1: the last, the paper's choice), or "auto": every level is tried
+        and the one whose best candidate has the lowest ρ wins (ties: the
+        deeper level).
     background_level : int or None
         Index of the threshold above which pixels seed the background for
         region growing (None: grow against the complement of the cores).
@@ -113,8 +119,16 @@ class InstrumentParams:
     select : {"lowest", "all"}
         "lowest": the single candidate of lowest ρ (the paper); "all": every
         candidate passing the rules (several instruments).
+    fallback_lowest : bool
+        When no region passes ``max_border_ratio``, keep the one of lowest ρ
+        among those of at least ``min_area`` and ρ <= 0.6 (a region whose
+        contour lies mostly on the border is the view itself, not an
+        instrument).
     grow : bool
         Run seeded region growing from the chosen cores.
+    fill_holes : float
+        After growing, holes smaller than this fraction of the view are
+        filled (logos, screws, highlights); 0 turns it off (the paper).
     grow_space : {"opponent", "rgb", "feature"}
         Space of the growing distance δ: opponent = (intensity/2,
         R − (G+B)/2, √3/2 (G − B)), RGB, or the filtered feature.
@@ -156,6 +170,7 @@ class InstrumentParams:
     high_intensity: float = 0.9
     dark_level: float | None = 0.05
     use_field_of_view: bool = True
+    view_margin: int = 3
     half_window: int = 6
     sigma: float = 8.0
     min_fraction: float = 0.09
@@ -164,14 +179,16 @@ class InstrumentParams:
     eta_min: float = 0.0
     min_pixels: float = 0.0
     min_peaks: int = 0
-    core_level: int = -1
+    core_level: int | Literal["auto"] = -1
     background_level: int | None = 1
     min_region: float = 0.002
     connectivity: int = 8
     max_border_ratio: float = 0.35
     min_area: float = 0.003
     select: Literal["lowest", "all"] = "all"
+    fallback_lowest: bool = True
     grow: bool = True
+    fill_holes: float = 0.01
     grow_space: Literal["opponent", "rgb", "feature"] = "opponent"
     grow_scale: int = 2
     grow_queue: Literal["heap", "bucket"] = "bucket"
@@ -214,11 +231,14 @@ class InstrumentParams:
         frac("dark_level", self.dark_level, allow_none=True)
         frac("min_region", self.min_region)
         frac("min_area", self.min_area)
+        frac("fill_holes", self.fill_holes)
         frac("max_border_ratio", self.max_border_ratio)
         frac("edge_quantile", self.edge_quantile)
         frac("eta_min", self.eta_min)
         frac("peak_threshold", self.peak_threshold)
         frac("min_fill", self.min_fill)
+        if self.core_level != "auto" and (isinstance(self.core_level, bool) or not isinstance(self.core_level, int)):
+            raise InvalidInputError(f"core_level: expected an int or 'auto', got {self.core_level!r}")
         if self.connectivity not in (4, 8):
             raise InvalidInputError(f"connectivity: expected 4 or 8, got {self.connectivity!r}")
         if self.select not in ("lowest", "all"):
@@ -232,7 +252,7 @@ class InstrumentParams:
             low = 0 if name in ("max_iterations", "half_window", "min_peaks", "max_line_candidates", "min_inliers") else 1
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise InvalidInputError(f"{name}: expected an int >= {low}, got {v!r}")
-        for name in ("band_inner", "band_outer"):
+        for name in ("band_inner", "band_outer", "view_margin"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
@@ -242,12 +262,16 @@ class InstrumentParams:
                 raise InvalidInputError(f"{name}: expected a finite number >= 0, got {v!r}")
 
 
-#: The paper's configuration: purity, no dark rule, the single candidate of
-#: lowest border ratio, grown against the complement of the grey cores.
+#: The paper's configuration: purity, no dark rule, recursion "until no new
+#: peak is found" (at most 3 levels), the single candidate of lowest border
+#: ratio, grown on the purity against the chromatic class, colour edges.
 PAPER = InstrumentParams(
     feature="purity",
+    min_peaks=2,
     dark_level=None,
     use_field_of_view=False,
+    view_margin=0,
+    fill_holes=0.0,
     select="lowest",
     background_level=0,
     grow_space="feature",
@@ -928,6 +952,65 @@ def _expand(m: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
     return out
 
 
+def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: int, view_px: int,
+                      p: InstrumentParams) -> tuple[np.ndarray, np.ndarray, list[int], list[int]]:
+    """Grey components at threshold t: labels, ρ, the kept candidates
+    (ranked by ρ) and every border-touching component (ranked)."""
+    grey = ((filt <= t) | high) & view
+    min_px = int(p.min_region * view_px)
+    if min_px > 0:
+        grey = regions.remove_small_objects(grey, min_px, connectivity=p.connectivity)
+        grey = regions.remove_small_holes(grey, min_px) & view
+    labels = regions.label(grey, connectivity=p.connectivity)
+    rho, border, _ = border_ratios(labels, ~view)
+    areas = np.bincount(labels.ravel(), minlength=rho.size)
+    order = [int(i) for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
+    keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
+    if not keep and p.fallback_lowest:
+        # nothing passes the ratio rule: the paper's choice among the
+        # border regions that are large enough
+        keep = [i for i in order if areas[i] >= p.min_area * view_px and rho[i] <= 0.6][:1]
+    return labels, rho, keep, order
+
+
+def _nearest_label(labels: np.ndarray, filled: np.ndarray) -> np.ndarray:
+    """Give the filled-in pixels the label of the region around them (the
+    label of the first labelled pixel to their left, else above)."""
+    out = labels.copy()
+    holes = filled & (labels == 0)
+    if not holes.any():
+        return out
+    if int(labels.max()) == 1:
+        out[holes] = 1
+        return out
+    # forward-fill along rows: each hole pixel takes the last label seen
+    idx = np.where(labels > 0, np.arange(labels.shape[1])[None, :], 0)
+    np.maximum.accumulate(idx, axis=1, out=idx)
+    left = np.take_along_axis(labels, idx, axis=1)
+    out[holes] = left[holes]
+    still = holes & (out == 0)
+    if still.any():
+        out[still] = labels.max()  # a hole with no region to its left: rare, any label of the frame
+    return out
+
+
+def _shrink_view(view: np.ndarray, margin: int) -> np.ndarray:
+    """The view eroded by ``margin`` px, the image border included (the dim
+    transition rows of a letterbox or an optic's rim are grey, and would
+    join every region along the border)."""
+    v = view.copy()
+    m = min(margin, (min(v.shape) - 1) // 2)
+    if m <= 0:
+        return v
+    v[:m] = False
+    v[-m:] = False
+    v[:, :m] = False
+    v[:, -m:] = False
+    if not view.all():
+        v &= ~filters.binary_dilation(~view, m)
+    return v
+
+
 def _empty(shape: tuple[int, int], reason: str, p: InstrumentParams, clock: _Clock,
            thresholds: tuple[int, ...] = (), etas: tuple[float, ...] = (),
            feat: np.ndarray | None = None) -> InstrumentResult:
@@ -1017,6 +1100,8 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         view = field_of_view(maps.dark)
     else:
         view = np.ones(shape, bool)
+    if p.view_margin > 0:
+        view = _shrink_view(view, p.view_margin)
     clock.lap("field of view")
     feat = maps.feature
     filt = filters.sigma_filter(feat, p.half_window, p.sigma, min_fraction=p.min_fraction)
@@ -1039,18 +1124,23 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     if not ts:
         reason = "feature histogram has a single mode (all-grey or uniform frame)"
         return _wrap(_empty(shape, reason, p, clock, feat=filt), full_shape, r0, c0)
-    core_t = ts[p.core_level] if -len(ts) <= p.core_level < len(ts) else ts[-1]
-    grey = ((filt <= core_t) | high) & view
     view_px = max(int(view.sum()), 1)
-    min_px = int(p.min_region * view_px)
-    if min_px > 0:
-        grey = regions.remove_small_objects(grey, min_px, connectivity=p.connectivity)
-        grey = regions.remove_small_holes(grey, min_px) & view
-    labels = regions.label(grey, connectivity=p.connectivity)
-    rho, border, _ = border_ratios(labels, ~view)
-    areas = np.bincount(labels.ravel(), minlength=rho.size)
-    order = [i for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
-    keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
+    if p.core_level == "auto":
+        levels = list(range(len(ts)))
+    else:
+        lv = int(p.core_level)
+        levels = [lv % len(ts) if -len(ts) <= lv < len(ts) else len(ts) - 1]
+    best_level: tuple[float, int, Any] | None = None
+    for lv in levels:
+        found = _level_candidates(filt, high, view, ts[lv], view_px, p)
+        labels, rho, keep, order = found
+        score = float(rho[keep[0]]) if keep else math.inf
+        # the level whose best candidate lies least on the border; ties: deeper
+        if best_level is None or score <= best_level[0]:
+            best_level = (score, lv, found)
+    assert best_level is not None
+    labels, rho, keep, order = best_level[2]
+    core_t = ts[best_level[1]]
     if p.select == "lowest":
         keep = keep[:1] if keep else order[:1]
     clock.lap("minor region removal and region choice")
@@ -1064,6 +1154,12 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     cores = rank[labels]
     if p.grow:
         cores = _grow(img, filt, cores, view, ts, p)
+    if p.fill_holes > 0:
+        # holes in a grown region are logos, screws and highlights on the shaft
+        filled = regions.remove_small_holes(cores > 0, int(p.fill_holes * view_px)) & view
+        if filled.sum() > (cores > 0).sum():
+            near = _nearest_label(cores, filled)
+            cores = np.where(filled, near, 0).astype(np.uint32)
     clock.lap("region growing")
     cand_labels = cores.astype(np.uint32, copy=False)
     mask = cand_labels > 0
