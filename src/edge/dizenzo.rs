@@ -65,6 +65,7 @@ macro_rules! dispatch {
         }
     }};
 }
+pub(crate) use dispatch;
 
 /// `s = top + 2·mid + bot`, `d = bot − top` (column-wise Sobel parts).
 #[inline(always)]

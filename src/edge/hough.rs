@@ -18,6 +18,7 @@
 //! per-thread copy of the accumulator to sum and counts are exact whatever
 //! the number of threads.
 
+use super::dizenzo::dispatch;
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2};
 
@@ -60,6 +61,12 @@ impl HoughAngles {
         }
         if let Some(v) = theta.iter().chain(&cos).chain(&sin).find(|v| !v.is_finite()) {
             return Err(Error::param("theta", format!("angles must be finite, got {v}")));
+        }
+        if let Some(v) = cos.iter().chain(&sin).find(|v| v.abs() > 1.0) {
+            return Err(Error::param(
+                "theta",
+                format!("cos / sin tables must lie in [-1, 1], got {v}"),
+            ));
         }
         Ok(HoughAngles { theta, cos, sin })
     }
@@ -185,6 +192,12 @@ pub fn hough_line_points(
             return Err(Error::param("orientation", format!("must be finite, got {v}")));
         }
     }
+    if h.saturating_add(w) >= 1 << 30 {
+        return Err(Error::param(
+            "shape",
+            format!("image too large for the Hough transform: {h} × {w}"),
+        ));
+    }
     let xs: Vec<f64> = cols.iter().map(|&c| c as f64).collect();
     let ys: Vec<f64> = rows.iter().map(|&r| r as f64).collect();
     Ok(vote(&xs, &ys, oriented, angles, hough_size(h, w)))
@@ -254,18 +267,18 @@ fn vote(
     let nblocks = nt.div_ceil(ANGLES_PER_TASK);
     let dirs: Option<Vec<f64>> = oriented.map(|o| o.orientation.iter().map(|&v| v as f64).collect());
     let tol = oriented.map_or(0.0, |o| o.tolerance);
-    let blocks: Vec<Vec<u32>> = crate::parallel::map_indices(nblocks, |b| {
+    let mut out: Vec<u64> = Vec::with_capacity(nr * nt);
+    let dst = OutPtr(out.as_mut_ptr());
+    crate::parallel::for_each_index(nblocks, |b| {
         let j0 = b * ANGLES_PER_TASK;
         let j1 = (j0 + ANGLES_PER_TASK).min(nt);
-        let mut local = vec![0u32; (j1 - j0) * nr];
+        let bw = j1 - j0;
+        let mut local = vec![0u32; bw * nr];
         let mut idx = vec![0i32; n];
         let off = d as i32;
         for j in j0..j1 {
             let (c, s) = (angles.cos[j], angles.sin[j]);
-            for ((k, &x), &y) in idx.iter_mut().zip(xs).zip(ys) {
-                let r = c * x + s * y;
-                *k = (r + 0.5f64.copysign(r)) as i32 + off;
-            }
+            dispatch!(bins_body, bins_avx2(c, s, off, xs, ys, &mut idx));
             let acc = &mut local[(j - j0) * nr..(j - j0 + 1) * nr];
             match &dirs {
                 None => {
@@ -283,25 +296,53 @@ fn vote(
                 }
             }
         }
-        local
-    });
-    let mut out = vec![0u64; nr * nt];
-    if let Some(rows) = crate::parallel::PIXELS_PER_TASK.checked_div(nt) {
-        let rows = rows.max(1);
-        crate::parallel::for_each_chunk_mut(&mut out, rows * nt, |i, chunk| {
-            let r0 = i * rows;
-            for (k, row) in chunk.chunks_mut(nt).enumerate() {
-                let rho = r0 + k;
-                for (b, local) in blocks.iter().enumerate() {
-                    let j0 = b * ANGLES_PER_TASK;
-                    for (jj, slot) in row[j0..(j0 + ANGLES_PER_TASK).min(nt)].iter_mut().enumerate() {
-                        *slot = local[jj * nr + rho] as u64;
-                    }
-                }
+        // Write this block's columns j0..j1 of every distance row.
+        let base = dst.get();
+        for rho in 0..nr {
+            for jj in 0..bw {
+                // SAFETY: `out` has capacity nr·nt; blocks partition the
+                // columns, so this (rho, j0 + jj) element is written by this
+                // task only, exactly once; nothing reads `out` before
+                // `set_len` below, after every task has finished.
+                unsafe { base.add(rho * nt + j0 + jj).write(local[jj * nr + rho] as u64) };
             }
-        });
-    }
+        }
+    });
+    // SAFETY: every one of the nr·nt elements was written above (the blocks
+    // cover all columns and each writes all rows); `for_each_index` returns
+    // only after every index ran (a panic propagates before this point).
+    unsafe { out.set_len(nr * nt) };
     Array2::from_shape_vec((nr, nt), out).expect("nr × nt")
+}
+
+/// `idx[i] = round(c·x[i] + s·y[i]) + off`, half away from zero.
+#[inline(always)]
+fn bins_body(c: f64, s: f64, off: i32, xs: &[f64], ys: &[f64], idx: &mut [i32]) {
+    for ((k, &x), &y) in idx.iter_mut().zip(xs).zip(ys) {
+        let r = c * x + s * y;
+        // SAFETY: x, y are pixel coordinates and c, s finite table values
+        // with |c|, |s| ≤ 1 (validated), so r is finite and |r| + 0.5 is
+        // below rows + cols + 1 ≤ 2³⁰ (checked by the caller): the truncation is in range. (The
+        // checked `as` conversion would not vectorise.)
+        *k = unsafe { (r + 0.5f64.copysign(r)).to_int_unchecked::<i32>() } + off;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn bins_avx2(c: f64, s: f64, off: i32, xs: &[f64], ys: &[f64], idx: &mut [i32]) {
+    bins_body(c, s, off, xs, ys, idx)
+}
+
+/// The accumulator's base pointer, shared by the angle-block tasks (each
+/// writes only its own columns).
+struct OutPtr(*mut u64);
+// SAFETY: the tasks write disjoint elements through it (see `vote`).
+unsafe impl Sync for OutPtr {}
+impl OutPtr {
+    fn get(&self) -> *mut u64 {
+        self.0
+    }
 }
 
 /// `|a − b|` modulo π, in `[0, π/2]`.
