@@ -275,6 +275,7 @@ fn vote(
         let bw = j1 - j0;
         let mut local = vec![0u32; bw * nr];
         let mut idx = vec![0i32; n];
+        let mut half = vec![0u32; 2 * nr];
         let off = d as i32;
         for j in j0..j1 {
             let (c, s) = (angles.cos[j], angles.sin[j]);
@@ -282,8 +283,22 @@ fn vote(
             let acc = &mut local[(j - j0) * nr..(j - j0 + 1) * nr];
             match &dirs {
                 None => {
-                    for &k in &idx {
-                        acc[k as usize] += 1;
+                    // Alternate points between two histograms, so that runs
+                    // of points voting in one bin (neighbours along an edge)
+                    // do not chain each increment on the previous store.
+                    let (h0, h1) = half.split_at_mut(nr);
+                    h0.fill(0);
+                    h1.fill(0);
+                    let mut pairs = idx.chunks_exact(2);
+                    for p in &mut pairs {
+                        h0[p[0] as usize] += 1;
+                        h1[p[1] as usize] += 1;
+                    }
+                    for &k in pairs.remainder() {
+                        h0[k as usize] += 1;
+                    }
+                    for ((a, &u), &v) in acc.iter_mut().zip(h0.iter()).zip(h1.iter()) {
+                        *a = u + v;
                     }
                 }
                 Some(phi) => {
