@@ -450,3 +450,12 @@ def test_refine_line_segment_and_inliers(rng) -> None:
     assert refine_line(pts, 1e4, 0.3) is None
     with pytest.raises(InvalidInputError, match="epsilon"):
         refine_line(pts, 1.0, 0.3, epsilon=0)
+
+
+def test_docstring_examples() -> None:
+    import doctest
+
+    import chromaseg.edges
+
+    result = doctest.testmod(chromaseg.edges, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
+    assert result.attempted >= 9 and result.failed == 0

@@ -180,27 +180,39 @@ impl<T: Sample> Source<'_, T> {
                 Vec::with_capacity(w),
             ],
         };
+        // Runs of valid pixels of the rows r0 − 2 ..= r1 + 1 (None: all).
+        let q0 = r0.saturating_sub(2);
+        let runs: Option<Vec<Vec<(usize, usize)>>> = mask.map(|m| {
+            (q0..(r1 + 2).min(h))
+                .map(|q| {
+                    let mut v = Vec::new();
+                    mask_runs(&m[q * w..(q + 1) * w], &mut v);
+                    v
+                })
+                .collect()
+        });
+        let full = [(0usize, w)];
         for r in r0..r1 {
-            let mrow = mask.map(|m| &m[r * w..(r + 1) * w]);
-            if let Some(m) = mrow {
-                if !m.contains(&true) {
-                    continue;
-                }
+            let row_runs: &[(usize, usize)] = match &runs {
+                None => &full,
+                Some(rs) => &rs[r - q0],
+            };
+            if row_runs.is_empty() {
+                continue;
             }
             let (ra, rb) = (r.saturating_sub(1), (r + 1).min(h - 1));
             for q in [ra, r, rb] {
                 if b.loaded[q % 3] != q {
-                    // The columns any output row next to q needs: the mask
+                    // The columns any output row next to q needs: the valid
                     // spans of rows q − 1 ..= q + 1, widened by one.
-                    let (x0, x1) = match mask {
+                    let (x0, x1) = match &runs {
                         None => (0, w),
-                        Some(m) => {
+                        Some(rs) => {
                             let (mut lo, mut hi) = (w, 0);
                             for qq in q.saturating_sub(1)..(q + 2).min(h) {
-                                let mr = &m[qq * w..(qq + 1) * w];
-                                if let Some(a) = mr.iter().position(|&v| v) {
-                                    lo = lo.min(a);
-                                    hi = hi.max(w - mr.iter().rev().position(|&v| v).unwrap_or(0));
+                                if let (Some(a), Some(z)) = (rs[qq - q0].first(), rs[qq - q0].last()) {
+                                    lo = lo.min(a.0);
+                                    hi = hi.max(z.1);
                                 }
                             }
                             (lo.saturating_sub(1), (hi + 1).min(w))
@@ -210,22 +222,8 @@ impl<T: Sample> Source<'_, T> {
                     b.loaded[q % 3] = q;
                 }
             }
-            match mrow {
-                None => self.run(&mut b, ra, r, rb, 0, w, &mut f),
-                Some(m) => {
-                    let mut x = 0;
-                    while x < w {
-                        if !m[x] {
-                            x += 1;
-                            continue;
-                        }
-                        let x0 = x;
-                        while x < w && m[x] {
-                            x += 1;
-                        }
-                        self.run(&mut b, ra, r, rb, x0, x, &mut f);
-                    }
-                }
+            for &(x0, x1) in row_runs {
+                self.run(&mut b, ra, r, rb, x0, x1, &mut f);
             }
         }
     }
@@ -344,6 +342,38 @@ pub(crate) fn source<'a, T: Sample>(
         }
     };
     Ok((Source { data, h, w, c }, mask))
+}
+
+/// The runs `[x0, x1)` of `true` in a mask row, skipping eight pixels at a
+/// time through all-false / all-true words.
+pub(crate) fn mask_runs(m: &[bool], out: &mut Vec<(usize, usize)>) {
+    // SAFETY: `bool` has the size and alignment of `u8`, and every `bool`
+    // is a valid `u8` (0 or 1).
+    let bytes: &[u8] = unsafe { std::slice::from_raw_parts(m.as_ptr().cast::<u8>(), m.len()) };
+    let word = |x: usize| u64::from_ne_bytes(bytes[x..x + 8].try_into().expect("8 bytes"));
+    const ALL: u64 = 0x0101_0101_0101_0101;
+    out.clear();
+    let w = m.len();
+    let mut x = 0;
+    while x < w {
+        while x + 8 <= w && word(x) == 0 {
+            x += 8;
+        }
+        while x < w && !m[x] {
+            x += 1;
+        }
+        if x >= w {
+            break;
+        }
+        let x0 = x;
+        while x + 8 <= w && word(x) == ALL {
+            x += 8;
+        }
+        while x < w && m[x] {
+            x += 1;
+        }
+        out.push((x0, x));
+    }
 }
 
 /// `(√λ+, θ)` from the tensor components.
