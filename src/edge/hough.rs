@@ -265,7 +265,8 @@ fn vote(
     let nr = 2 * d + 1;
     let n = xs.len();
     let nblocks = nt.div_ceil(ANGLES_PER_TASK);
-    let dirs: Option<Vec<f64>> = oriented.map(|o| o.orientation.iter().map(|&v| v as f64).collect());
+    let dirs: Option<Vec<f64>> =
+        oriented.map(|o| o.orientation.iter().map(|&v| reduce_angle(v as f64)).collect());
     let tol = oriented.map_or(0.0, |o| o.tolerance);
     let mut out: Vec<u64> = Vec::with_capacity(nr * nt);
     let dst = OutPtr(out.as_mut_ptr());
@@ -302,9 +303,13 @@ fn vote(
                     }
                 }
                 Some(phi) => {
-                    let t = angles.theta[j];
+                    let t = reduce_angle(angles.theta[j]);
+                    let pi = std::f64::consts::PI;
                     for (&k, &p) in idx.iter().zip(phi) {
-                        if angle_distance(t, p) <= tol {
+                        // Both in [−π/2, π/2): the difference modulo π is
+                        // min(|t − p|, π − |t − p|).
+                        let a = (t - p).abs();
+                        if a.min(pi - a) <= tol {
                             acc[k as usize] += 1;
                         }
                     }
@@ -360,12 +365,16 @@ impl OutPtr {
     }
 }
 
-/// `|a − b|` modulo π, in `[0, π/2]`.
+/// An angle reduced modulo π to `[−π/2, π/2)`.
 #[inline]
-fn angle_distance(a: f64, b: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let d = (a - b).rem_euclid(pi);
-    d.min(pi - d)
+fn reduce_angle(a: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let r = (a + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
+    if r >= FRAC_PI_2 {
+        r - PI
+    } else {
+        r
+    }
 }
 
 /// Peaks of a Hough accumulator, as indices into it.
@@ -555,15 +564,21 @@ fn max_filter_1d(a: &[u64], r: usize, out: &mut Vec<u64>) {
     let p = |j: usize| if j >= r && j - r < n { a[j - r] } else { 0 };
     let mut g = vec![0u64; len];
     let mut hh = vec![0u64; len];
+    // Blocks of k samples start at multiples of k (tracked with a counter,
+    // not a division per sample).
+    let mut phase = 0;
     for j in 0..len {
-        g[j] = if j % k == 0 { p(j) } else { g[j - 1].max(p(j)) };
+        g[j] = if phase == 0 { p(j) } else { g[j - 1].max(p(j)) };
+        phase += 1;
+        if phase == k {
+            phase = 0;
+        }
     }
+    let mut phase = (len - 1) % k;
     for j in (0..len).rev() {
-        hh[j] = if j % k == k - 1 || j == len - 1 {
-            p(j)
-        } else {
-            hh[j + 1].max(p(j))
-        };
+        let block_end = phase == k - 1 || j == len - 1;
+        hh[j] = if block_end { p(j) } else { hh[j + 1].max(p(j)) };
+        phase = if phase == 0 { k - 1 } else { phase - 1 };
     }
     // The window of output i is p[i .. i + k].
     for (i, o) in out.iter_mut().enumerate() {

@@ -163,16 +163,19 @@ fn tls(xs: &[f64], ys: &[f64], w: &[f64]) -> Option<Line> {
     Some(Line { cx, cy, nx, ny })
 }
 
-fn median(v: &mut [f64]) -> f64 {
+/// Median of non-negative finite values given as their bit patterns
+/// (which order like the values), averaging the two middle ones.
+fn median_bits(v: &mut [u64]) -> f64 {
     let n = v.len();
     if n == 0 {
         return 0.0;
     }
-    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, |a, b| a.total_cmp(b));
+    let (_, &mut hi, _) = v.select_nth_unstable(n / 2);
+    let hi = f64::from_bits(hi);
     if n % 2 == 1 {
         hi
     } else {
-        let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let lo = f64::from_bits(v[..n / 2].iter().copied().max().unwrap_or(0));
         0.5 * (lo + hi)
     }
 }
@@ -274,8 +277,8 @@ fn fit_xy(xs: &[f64], ys: &[f64], uw: &[f64], params: &FitParams) -> Result<Line
                 Some(s) => s,
                 None => {
                     absr.clear();
-                    absr.extend((0..n).filter(|&i| uw[i] > 0.0).map(|i| res[i].abs()));
-                    (MAD_FACTOR * median(&mut absr)).max(MIN_SCALE)
+                    absr.extend((0..n).filter(|&i| uw[i] > 0.0).map(|i| res[i].abs().to_bits()));
+                    (MAD_FACTOR * median_bits(&mut absr)).max(MIN_SCALE)
                 }
             };
             let c = cutoff(s);
