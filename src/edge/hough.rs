@@ -238,10 +238,14 @@ pub fn hough_line(
         }
     }
     let (mut rows, mut cols) = (Vec::new(), Vec::new());
-    for ((r, c), &v) in edges.indexed_iter() {
-        if v {
-            rows.push(r);
-            cols.push(c);
+    let std_edges = edges.as_standard_layout();
+    let flat = std_edges.as_slice().expect("standard layout");
+    let mut runs = Vec::new();
+    for r in 0..h {
+        super::dizenzo::mask_runs(&flat[r * w..(r + 1) * w], &mut runs);
+        for &(x0, x1) in &runs {
+            rows.extend(std::iter::repeat_n(r, x1 - x0));
+            cols.extend(x0..x1);
         }
     }
     let dirs: Option<(Vec<f32>, f64)> =
@@ -309,9 +313,9 @@ fn vote(
                         // Both in [−π/2, π/2): the difference modulo π is
                         // min(|t − p|, π − |t − p|).
                         let a = (t - p).abs();
-                        if a.min(pi - a) <= tol {
-                            acc[k as usize] += 1;
-                        }
+                        // Branch-free: a point's vote is as unpredictable as
+                        // its direction.
+                        acc[k as usize] += u32::from(a.min(pi - a) <= tol);
                     }
                 }
             }
