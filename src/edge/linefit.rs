@@ -125,10 +125,10 @@ impl Line {
 /// Weighted TLS; `None` if the weights sum to 0.
 fn tls(xs: &[f64], ys: &[f64], w: &[f64]) -> Option<Line> {
     let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
-    for i in 0..xs.len() {
-        sw += w[i];
-        sx += w[i] * xs[i];
-        sy += w[i] * ys[i];
+    for ((&x, &y), &wi) in xs.iter().zip(ys).zip(w) {
+        sw += wi;
+        sx += wi * x;
+        sy += wi * y;
     }
     // Weights are finite and >= 0, so the sum is either positive or 0.
     if sw <= 0.0 {
@@ -136,11 +136,11 @@ fn tls(xs: &[f64], ys: &[f64], w: &[f64]) -> Option<Line> {
     }
     let (cx, cy) = (sx / sw, sy / sw);
     let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for i in 0..xs.len() {
-        let (dx, dy) = (xs[i] - cx, ys[i] - cy);
-        sxx += w[i] * dx * dx;
-        syy += w[i] * dy * dy;
-        sxy += w[i] * dx * dy;
+    for ((&x, &y), &wi) in xs.iter().zip(ys).zip(w) {
+        let (dx, dy) = (x - cx, y - cy);
+        sxx += wi * dx * dx;
+        syy += wi * dy * dy;
+        sxy += wi * dx * dy;
     }
     // Principal eigenvector without cancellation: (r + a, b) if a ≥ 0,
     // else (b, r − a), with a = s_xx − s_yy, b = 2 s_xy, r = √(a² + b²);
@@ -270,8 +270,8 @@ fn fit_xy(xs: &[f64], ys: &[f64], uw: &[f64], params: &FitParams) -> Result<Line
         let mut tw = vec![0.0; n];
         let mut new_rob = vec![0.0; n];
         for _ in 0..params.max_iter {
-            for i in 0..n {
-                res[i] = line.residual(xs[i], ys[i]);
+            for ((r, &x), &y) in res.iter_mut().zip(xs).zip(ys) {
+                *r = line.residual(x, y);
             }
             let s = match params.scale {
                 Some(s) => s,
@@ -282,27 +282,26 @@ fn fit_xy(xs: &[f64], ys: &[f64], uw: &[f64], params: &FitParams) -> Result<Line
                 }
             };
             let c = cutoff(s);
-            for i in 0..n {
-                let a = res[i].abs();
-                new_rob[i] = match params.loss {
-                    Loss::Huber => {
-                        if a <= c {
-                            1.0
-                        } else {
-                            c / a
-                        }
+            // Branch-free weights (the loops vectorise): Huber c / max(|r|, c)
+            // is exactly 1 for |r| <= c; Tukey max(1 − u², 0)² is 0 for
+            // |r| >= c.
+            let it = new_rob.iter_mut().zip(tw.iter_mut()).zip(res.iter().zip(uw));
+            match params.loss {
+                Loss::Huber => {
+                    for ((nr, t), (&r, &u)) in it {
+                        *nr = c / r.abs().max(c);
+                        *t = u * *nr;
                     }
-                    Loss::Tukey => {
-                        if a < c {
-                            let u = a / c;
-                            (1.0 - u * u) * (1.0 - u * u)
-                        } else {
-                            0.0
-                        }
+                }
+                Loss::Tukey => {
+                    for ((nr, t), (&r, &u)) in it {
+                        let q = r.abs() / c;
+                        let v = (1.0 - q * q).max(0.0);
+                        *nr = v * v;
+                        *t = u * *nr;
                     }
-                    Loss::L2 => 1.0,
-                };
-                tw[i] = uw[i] * new_rob[i];
+                }
+                Loss::L2 => {}
             }
             let Some(next) = tls(xs, ys, &tw) else { break };
             scale = s;
