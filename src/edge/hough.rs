@@ -18,6 +18,7 @@
 //! per-thread copy of the accumulator to sum and counts are exact whatever
 //! the number of threads.
 
+use super::dizenzo::dispatch;
 use crate::error::{Error, Result};
 use ndarray::{Array2, ArrayView2};
 
@@ -60,6 +61,12 @@ impl HoughAngles {
         }
         if let Some(v) = theta.iter().chain(&cos).chain(&sin).find(|v| !v.is_finite()) {
             return Err(Error::param("theta", format!("angles must be finite, got {v}")));
+        }
+        if let Some(v) = cos.iter().chain(&sin).find(|v| v.abs() > 1.0) {
+            return Err(Error::param(
+                "theta",
+                format!("cos / sin tables must lie in [-1, 1], got {v}"),
+            ));
         }
         Ok(HoughAngles { theta, cos, sin })
     }
@@ -185,6 +192,12 @@ pub fn hough_line_points(
             return Err(Error::param("orientation", format!("must be finite, got {v}")));
         }
     }
+    if h.saturating_add(w) >= 1 << 30 {
+        return Err(Error::param(
+            "shape",
+            format!("image too large for the Hough transform: {h} × {w}"),
+        ));
+    }
     let xs: Vec<f64> = cols.iter().map(|&c| c as f64).collect();
     let ys: Vec<f64> = rows.iter().map(|&r| r as f64).collect();
     Ok(vote(&xs, &ys, oriented, angles, hough_size(h, w)))
@@ -225,10 +238,14 @@ pub fn hough_line(
         }
     }
     let (mut rows, mut cols) = (Vec::new(), Vec::new());
-    for ((r, c), &v) in edges.indexed_iter() {
-        if v {
-            rows.push(r);
-            cols.push(c);
+    let std_edges = edges.as_standard_layout();
+    let flat = std_edges.as_slice().expect("standard layout");
+    let mut runs = Vec::new();
+    for r in 0..h {
+        super::dizenzo::mask_runs(&flat[r * w..(r + 1) * w], &mut runs);
+        for &(x0, x1) in &runs {
+            rows.extend(std::iter::repeat_n(r, x1 - x0));
+            cols.extend(x0..x1);
         }
     }
     let dirs: Option<(Vec<f32>, f64)> =
@@ -252,64 +269,116 @@ fn vote(
     let nr = 2 * d + 1;
     let n = xs.len();
     let nblocks = nt.div_ceil(ANGLES_PER_TASK);
-    let dirs: Option<Vec<f64>> = oriented.map(|o| o.orientation.iter().map(|&v| v as f64).collect());
+    let dirs: Option<Vec<f64>> =
+        oriented.map(|o| o.orientation.iter().map(|&v| reduce_angle(v as f64)).collect());
     let tol = oriented.map_or(0.0, |o| o.tolerance);
-    let blocks: Vec<Vec<u32>> = crate::parallel::map_indices(nblocks, |b| {
+    let mut out: Vec<u64> = Vec::with_capacity(nr * nt);
+    let dst = OutPtr(out.as_mut_ptr());
+    crate::parallel::for_each_index(nblocks, |b| {
         let j0 = b * ANGLES_PER_TASK;
         let j1 = (j0 + ANGLES_PER_TASK).min(nt);
-        let mut local = vec![0u32; (j1 - j0) * nr];
+        let bw = j1 - j0;
+        let mut local = vec![0u32; bw * nr];
         let mut idx = vec![0i32; n];
+        let mut half = vec![0u32; 2 * nr];
         let off = d as i32;
         for j in j0..j1 {
             let (c, s) = (angles.cos[j], angles.sin[j]);
-            for ((k, &x), &y) in idx.iter_mut().zip(xs).zip(ys) {
-                let r = c * x + s * y;
-                *k = (r + 0.5f64.copysign(r)) as i32 + off;
-            }
+            dispatch!(bins_body, bins_avx2(c, s, off, xs, ys, &mut idx));
             let acc = &mut local[(j - j0) * nr..(j - j0 + 1) * nr];
             match &dirs {
                 None => {
-                    for &k in &idx {
-                        acc[k as usize] += 1;
+                    // Alternate points between two histograms, so that runs
+                    // of points voting in one bin (neighbours along an edge)
+                    // do not chain each increment on the previous store.
+                    let (h0, h1) = half.split_at_mut(nr);
+                    h0.fill(0);
+                    h1.fill(0);
+                    let mut pairs = idx.chunks_exact(2);
+                    for p in &mut pairs {
+                        h0[p[0] as usize] += 1;
+                        h1[p[1] as usize] += 1;
+                    }
+                    for &k in pairs.remainder() {
+                        h0[k as usize] += 1;
+                    }
+                    for ((a, &u), &v) in acc.iter_mut().zip(h0.iter()).zip(h1.iter()) {
+                        *a = u + v;
                     }
                 }
                 Some(phi) => {
-                    let t = angles.theta[j];
+                    let t = reduce_angle(angles.theta[j]);
+                    let pi = std::f64::consts::PI;
                     for (&k, &p) in idx.iter().zip(phi) {
-                        if angle_distance(t, p) <= tol {
-                            acc[k as usize] += 1;
-                        }
+                        // Both in [−π/2, π/2): the difference modulo π is
+                        // min(|t − p|, π − |t − p|).
+                        let a = (t - p).abs();
+                        // Branch-free: a point's vote is as unpredictable as
+                        // its direction.
+                        acc[k as usize] += u32::from(a.min(pi - a) <= tol);
                     }
                 }
             }
         }
-        local
-    });
-    let mut out = vec![0u64; nr * nt];
-    if let Some(rows) = crate::parallel::PIXELS_PER_TASK.checked_div(nt) {
-        let rows = rows.max(1);
-        crate::parallel::for_each_chunk_mut(&mut out, rows * nt, |i, chunk| {
-            let r0 = i * rows;
-            for (k, row) in chunk.chunks_mut(nt).enumerate() {
-                let rho = r0 + k;
-                for (b, local) in blocks.iter().enumerate() {
-                    let j0 = b * ANGLES_PER_TASK;
-                    for (jj, slot) in row[j0..(j0 + ANGLES_PER_TASK).min(nt)].iter_mut().enumerate() {
-                        *slot = local[jj * nr + rho] as u64;
-                    }
-                }
+        // Write this block's columns j0..j1 of every distance row.
+        let base = dst.get();
+        for rho in 0..nr {
+            for jj in 0..bw {
+                // SAFETY: `out` has capacity nr·nt; blocks partition the
+                // columns, so this (rho, j0 + jj) element is written by this
+                // task only, exactly once; nothing reads `out` before
+                // `set_len` below, after every task has finished.
+                unsafe { base.add(rho * nt + j0 + jj).write(local[jj * nr + rho] as u64) };
             }
-        });
-    }
+        }
+    });
+    // SAFETY: every one of the nr·nt elements was written above (the blocks
+    // cover all columns and each writes all rows); `for_each_index` returns
+    // only after every index ran (a panic propagates before this point).
+    unsafe { out.set_len(nr * nt) };
     Array2::from_shape_vec((nr, nt), out).expect("nr × nt")
 }
 
-/// `|a − b|` modulo π, in `[0, π/2]`.
+/// `idx[i] = round(c·x[i] + s·y[i]) + off`, half away from zero.
+#[inline(always)]
+fn bins_body(c: f64, s: f64, off: i32, xs: &[f64], ys: &[f64], idx: &mut [i32]) {
+    for ((k, &x), &y) in idx.iter_mut().zip(xs).zip(ys) {
+        let r = c * x + s * y;
+        // SAFETY: x, y are pixel coordinates and c, s finite table values
+        // with |c|, |s| ≤ 1 (validated), so r is finite and |r| + 0.5 is
+        // below rows + cols + 1 ≤ 2³⁰ (checked by the caller): the truncation is in range. (The
+        // checked `as` conversion would not vectorise.)
+        *k = unsafe { (r + 0.5f64.copysign(r)).to_int_unchecked::<i32>() } + off;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn bins_avx2(c: f64, s: f64, off: i32, xs: &[f64], ys: &[f64], idx: &mut [i32]) {
+    bins_body(c, s, off, xs, ys, idx)
+}
+
+/// The accumulator's base pointer, shared by the angle-block tasks (each
+/// writes only its own columns).
+struct OutPtr(*mut u64);
+// SAFETY: the tasks write disjoint elements through it (see `vote`).
+unsafe impl Sync for OutPtr {}
+impl OutPtr {
+    fn get(&self) -> *mut u64 {
+        self.0
+    }
+}
+
+/// An angle reduced modulo π to `[−π/2, π/2)`.
 #[inline]
-fn angle_distance(a: f64, b: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let d = (a - b).rem_euclid(pi);
-    d.min(pi - d)
+fn reduce_angle(a: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let r = (a + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
+    if r >= FRAC_PI_2 {
+        r - PI
+    } else {
+        r
+    }
 }
 
 /// Peaks of a Hough accumulator, as indices into it.
@@ -499,15 +568,21 @@ fn max_filter_1d(a: &[u64], r: usize, out: &mut Vec<u64>) {
     let p = |j: usize| if j >= r && j - r < n { a[j - r] } else { 0 };
     let mut g = vec![0u64; len];
     let mut hh = vec![0u64; len];
+    // Blocks of k samples start at multiples of k (tracked with a counter,
+    // not a division per sample).
+    let mut phase = 0;
     for j in 0..len {
-        g[j] = if j % k == 0 { p(j) } else { g[j - 1].max(p(j)) };
+        g[j] = if phase == 0 { p(j) } else { g[j - 1].max(p(j)) };
+        phase += 1;
+        if phase == k {
+            phase = 0;
+        }
     }
+    let mut phase = (len - 1) % k;
     for j in (0..len).rev() {
-        hh[j] = if j % k == k - 1 || j == len - 1 {
-            p(j)
-        } else {
-            hh[j + 1].max(p(j))
-        };
+        let block_end = phase == k - 1 || j == len - 1;
+        hh[j] = if block_end { p(j) } else { hh[j + 1].max(p(j)) };
+        phase = if phase == 0 { k - 1 } else { phase - 1 };
     }
     // The window of output i is p[i .. i + k].
     for (i, o) in out.iter_mut().enumerate() {
