@@ -137,10 +137,12 @@ def line_scores(pair: instrument.LinePair, comps: list[np.ndarray], near: float 
 
     For each fitted segment, the reference is the part of the component's
     boundary (image-border pixels excluded) within ``near`` px of the
-    segment; its direction is the principal axis of those pixels. Angle
-    error: between the segment and that direction (degrees). Distance: mean
-    distance from points sampled every pixel along the segment to the
-    nearest boundary pixel. A segment with fewer than 10 boundary pixels
+    segment; its direction is the principal axis of those pixels. Only the
+    part of the segment alongside the component counts (its projection onto
+    the line): a limb fitted along the whole instrument runs on beside the
+    jaws, which the shaft mask excludes. Angle error: between the segment
+    and that direction (degrees). Distance: mean distance from points
+    sampled every pixel along that part to the nearest boundary pixel. A segment with fewer than 10 boundary pixels
     near it scores 90 degrees. The component chosen is the one with the
     smallest mean distance.
     """
@@ -156,18 +158,26 @@ def line_scores(pair: instrument.LinePair, comps: list[np.ndarray], near: float 
         dist_map = distance_transform_edt(~bnd)
         by = np.argwhere(bnd).astype(np.float64)
         errs, dists = [], []
+        cpts = np.argwhere(comp).astype(np.float64)
         for ln in pair.lines:
-            n = max(int(ln.length), 2)
-            rr = np.linspace(ln.p0[0], ln.p1[0], n)
-            cc = np.linspace(ln.p0[1], ln.p1[1], n)
-            r = np.clip(np.round(rr).astype(int), 0, comp.shape[0] - 1)
-            c = np.clip(np.round(cc).astype(int), 0, comp.shape[1] - 1)
-            dists.append(float(dist_map[r, c].mean()))
             p0 = np.array(ln.p0)
             d = np.array(ln.direction)
+            # only the part of the segment alongside the shaft counts (the
+            # fitted limb may run on along the jaws, which are not shaft)
+            tc = (cpts - p0) @ d
+            lo, hi = max(0.0, float(tc.min())), min(ln.length, float(tc.max()))
+            if hi - lo < 2:
+                dists.append(math.inf)
+                errs.append(90.0)
+                continue
+            n = max(int(hi - lo), 2)
+            ts = np.linspace(lo, hi, n)
+            r = np.clip(np.round(p0[0] + ts * d[0]).astype(int), 0, comp.shape[0] - 1)
+            c = np.clip(np.round(p0[1] + ts * d[1]).astype(int), 0, comp.shape[1] - 1)
+            dists.append(float(dist_map[r, c].mean()))
             t = (by - p0) @ d
             perp = np.abs((by - p0) @ np.array([-d[1], d[0]]))
-            sel = (t >= 0) & (t <= ln.length) & (perp <= near)
+            sel = (t >= lo) & (t <= hi) & (perp <= near)
             if sel.sum() < 10:
                 errs.append(90.0)
                 continue

@@ -4,9 +4,14 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from reference_edges import canny_ref, di_zenzo_ref, hough_oriented_ref, irls_ref
 from skimage.feature import canny as sk_canny
 from skimage.measure import LineModelND

@@ -347,3 +347,23 @@ def test_cli_instrument(tmp_path: "Path") -> None:  # noqa: F821
     assert rows[0]["found"] is True and rows[0]["area"] > 5000
     assert io.imread(out / "frame_mask.png", mode="gray").max() == 255
     assert cli.main(["instrument", str(src), "--output", str(out), "--set", "connectivity=5"]) == 2
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5])
+def test_block_reductions_match_numpy(rng: np.random.Generator, k: int) -> None:
+    from chromaseg import _core
+
+    img = rng.integers(0, 256, (37, 43, 3)).astype(np.uint8)
+    h, w = 37 // k, 43 // k
+    blocks = img[: h * k, : w * k].astype(np.float64).reshape(h, k, w, k, 3).mean(axis=(1, 3))
+    r, g, b = blocks[..., 0], blocks[..., 1], blocks[..., 2]
+    want = np.stack([(r + g + b) / 6, r - 0.5 * (g + b), math.sqrt(3) / 2 * (g - b)], axis=-1) / 512 + 0.5
+    np.testing.assert_allclose(_core.opponent_blocks(img, k), want, atol=1e-6)
+    np.testing.assert_allclose(_core.opponent_blocks((img / 255.0).astype(np.float32), k), want, atol=1e-5)
+    m = rng.random((37, 43)) < 0.4
+    counts = m[: h * k, : w * k].reshape(h, k, w, k).sum(axis=(1, 3))
+    np.testing.assert_array_equal(_core.block_counts(m, k), counts)
+    with pytest.raises(InvalidInputError):
+        _core.block_counts(m, 0)
+    with pytest.raises(InvalidInputError):
+        _core.block_counts(m, 50)

@@ -83,3 +83,31 @@ def test_srm_rgb_real_crop_matches_slow_transcription(shared_data: Path) -> None
         ref_kw = {("small_pass" if k == "small_regions" else k): v for k, v in ref_kw.items()}
         got = regions.srm(crop, 32, **kw)
         np.testing.assert_array_equal(got.labels, ref.srm_slow(crop, 32, **ref_kw))
+
+
+def _instrument_iou(shared_data: Path, name: str, step: int, **params: object) -> float:
+    from chromaseg import instrument
+
+    folder = shared_data / "instrument" / name
+    ious = []
+    for path in _first(folder / "images", 200)[::step]:
+        img = imread(path)
+        gt = imread(folder / "masks" / path.name, mode="gray") > 127
+        r = instrument.segment(img, **params)  # type: ignore[arg-type]
+        assert r.mask.shape == gt.shape and r.mask.dtype == np.bool_
+        assert all(np.isfinite(v) and v >= 0 for v in r.timings.values())
+        union = (r.mask | gt).sum()
+        ious.append((r.mask & gt).sum() / union if union else 1.0)
+    return float(np.mean(ious))
+
+
+def test_instrument_default_beats_the_paper_configuration(shared_data: Path) -> None:
+    """Regression guard on a subset (every 4th frame); the full figures are in
+    docs/evaluation.md (benches/evaluate_instrument.py)."""
+    from chromaseg import instrument
+
+    for name, floor in (("endovis15_rigid", 0.45), ("endovis15_robotic", 0.70)):
+        default = _instrument_iou(shared_data, name, 4)
+        paper = _instrument_iou(shared_data, name, 4, params=instrument.PAPER)
+        assert default >= floor, (name, default)
+        assert default > paper, (name, default, paper)

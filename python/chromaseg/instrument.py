@@ -96,7 +96,8 @@ class InstrumentParams:
     histogram_sigma : float
         Gaussian smoothing of the feature histogram, in bins (paper: 2).
     max_iterations, eta_min, min_pixels, min_peaks : int, float, float, int
-        Recursive Otsu stopping rules (paper: 3 iterations; see
+        Recursive Otsu stopping rules (paper: at most 3 iterations, "until
+        no new peak is found": min_peaks = 2; see
         :func:`chromaseg.threshold.recursive_otsu`).
     core_level : int or "auto"
         Index into the thresholds of the one that defines grey cores
@@ -119,6 +120,11 @@ class InstrumentParams:
     select : {"lowest", "all"}
         "lowest": the single candidate of lowest ρ (the paper); "all": every
         candidate passing the rules (several instruments).
+    max_candidates : int
+        At most this many candidates are kept (ranked by ρ).
+    relative_ratio : float or None
+        Keep only candidates with ρ <= relative_ratio · ρ_best + 0.05
+        (None: no relative rule).
     fallback_lowest : bool
         When no region passes ``max_border_ratio``, keep the one of lowest ρ
         among those of at least ``min_area`` and ρ <= 0.6 (a region whose
@@ -142,7 +148,9 @@ class InstrumentParams:
         boundary where edges are searched (paper: 2 iterations).
     edge_source : {"color", "mask"}
         Hough input: Di Zenzo edges in the band ("color", the paper) or the
-        region's own boundary pixels ("mask").
+        region's own boundary pixels ("mask", chromaseg's default: the grown
+        region's contour is cleaner Hough input than the colour edges of
+        textured tissue; measured in docs/evaluation.md).
     edge_quantile : float
         Colour edges: the hysteresis high threshold is this quantile of the
         Di Zenzo magnitude in the band, the low one half of it.
@@ -163,6 +171,9 @@ class InstrumentParams:
         (:func:`fit_line_pair`).
     max_line_candidates : int
         Line pairs are fitted for this many of the best candidates.
+    refine_distance : float
+        With ``edge_source="mask"``, each line is then moved onto the Di
+        Zenzo colour edges within this many pixels of it (0: off).
     """
 
     deinterlace: Literal["even", "odd"] | None = None
@@ -178,7 +189,7 @@ class InstrumentParams:
     max_iterations: int = 3
     eta_min: float = 0.0
     min_pixels: float = 0.0
-    min_peaks: int = 0
+    min_peaks: int = 2
     core_level: int | Literal["auto"] = -1
     background_level: int | None = 1
     min_region: float = 0.002
@@ -187,6 +198,8 @@ class InstrumentParams:
     min_area: float = 0.003
     select: Literal["lowest", "all"] = "all"
     fallback_lowest: bool = True
+    max_candidates: int = 8
+    relative_ratio: float | None = None
     grow: bool = True
     fill_holes: float = 0.01
     grow_space: Literal["opponent", "rgb", "feature"] = "opponent"
@@ -194,7 +207,7 @@ class InstrumentParams:
     grow_queue: Literal["heap", "bucket"] = "bucket"
     band_inner: int = 2
     band_outer: int = 2
-    edge_source: Literal["color", "mask"] = "color"
+    edge_source: Literal["color", "mask"] = "mask"
     edge_quantile: float = 0.8
     n_theta: int = 180
     num_peaks: int = 8
@@ -206,6 +219,7 @@ class InstrumentParams:
     min_inliers: int = 20
     min_fill: float = 0.7
     max_line_candidates: int = 3
+    refine_distance: float = 6.0
 
     def replace(self, **changes: Any) -> InstrumentParams:
         """A copy with some parameters changed (unknown names raise)."""
@@ -247,7 +261,7 @@ class InstrumentParams:
             raise InvalidInputError(f"grow_space: expected 'opponent', 'rgb' or 'feature', got {self.grow_space!r}")
         if self.edge_source not in ("color", "mask"):
             raise InvalidInputError(f"edge_source: expected 'color' or 'mask', got {self.edge_source!r}")
-        for name in ("max_iterations", "min_peaks", "max_line_candidates", "min_inliers", "grow_scale", "n_theta", "num_peaks", "half_window"):
+        for name in ("max_iterations", "min_peaks", "max_line_candidates", "min_inliers", "max_candidates", "grow_scale", "n_theta", "num_peaks", "half_window"):
             v = getattr(self, name)
             low = 0 if name in ("max_iterations", "half_window", "min_peaks", "max_line_candidates", "min_inliers") else 1
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
@@ -256,7 +270,7 @@ class InstrumentParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
-        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels", "max_gap"):
+        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels", "max_gap", "refine_distance"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
                 raise InvalidInputError(f"{name}: expected a finite number >= 0, got {v!r}")
@@ -267,7 +281,6 @@ class InstrumentParams:
 #: ratio, grown on the purity against the chromatic class, colour edges.
 PAPER = InstrumentParams(
     feature="purity",
-    min_peaks=2,
     dark_level=None,
     use_field_of_view=False,
     view_margin=0,
@@ -276,6 +289,7 @@ PAPER = InstrumentParams(
     background_level=0,
     grow_space="feature",
     grow_scale=1,
+    edge_source="color",
 )
 
 #: chromaseg's default configuration (see the module docstring).
@@ -748,6 +762,7 @@ def fit_line_pair(
     min_inliers: int = 20,
     region: Any = None,
     min_fill: float = 0.7,
+    exact_peaks: bool = False,
 ) -> LinePair | None:
     """The pair of straight lines bounding a cylinder's image (sheet J.3).
 
@@ -782,6 +797,11 @@ def fit_line_pair(
     region : (M, N) array_like of bool, optional
         The region the pair must bound: at least ``min_fill`` of the points
         sampled along the pair's axis must lie in it.
+    exact_peaks : bool
+        Pick peaks with :func:`chromaseg.edges.hough_line_peaks` (exactly
+        scikit-image's rules, a few ms) instead of the greedy picker (the
+        highest cells first, each suppressing a 9-distance × 10-angle
+        window around it, with the angle wrap; about 0.1 ms).
 
     Returns
     -------
@@ -796,7 +816,10 @@ def fit_line_pair(
                                  orientation=orientation)
     hspace = hs[0]
     top = float(hspace.max()) if hspace.size else 0.0
-    _, ang, dist = edges.hough_line_peaks(*hs, num_peaks=num_peaks, threshold=max(peak_threshold * top, 2.0))
+    if exact_peaks:
+        _, ang, dist = edges.hough_line_peaks(*hs, num_peaks=num_peaks, threshold=max(peak_threshold * top, 2.0))
+    else:
+        ang, dist = _greedy_peaks(hspace, hs[1], hs[2], num_peaks, max(peak_threshold * top, 2.0))
     lines: list[Line] = []
     for th, rh in zip(ang, dist):
         ref = edges.refine_line(pts, float(rh), float(th), epsilon=epsilon)
@@ -832,6 +855,43 @@ def fit_line_pair(
     agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
     conf = float(np.clip(density, 0.0, 1.0) * np.clip(agreement, 0.0, 1.0))
     return LinePair((a, b), _bisector(a, b), conf)
+
+
+def _greedy_peaks(hspace: np.ndarray, angles: np.ndarray, dists: np.ndarray, num_peaks: int,
+                  threshold: float, min_distance: int = 9, min_angle: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Highest accumulator cells first, each suppressing its neighbourhood;
+    ties in raster order of (distance, angle). Suppression wraps in angle,
+    mirroring the distance (θ and θ ± π are the same line with -ρ)."""
+    h = np.asarray(hspace)
+    n_d, n_a = h.shape
+    flat = h.ravel()
+    cand = np.flatnonzero(flat >= threshold)
+    if cand.size == 0:
+        return np.zeros(0), np.zeros(0)
+    if cand.size > 4096:
+        part = np.argpartition(-flat[cand], 4096)[:4096]
+        cand = cand[part]
+    order = cand[np.lexsort((cand, -flat[cand]))]
+    chosen_d: list[int] = []
+    chosen_a: list[int] = []
+    rd, ra = min_distance // 2, min_angle // 2
+    for idx in order:
+        d, a = divmod(int(idx), n_a)
+        ok = True
+        for cd, ca in zip(chosen_d, chosen_a):
+            da = abs(a - ca)
+            if da <= ra and abs(d - cd) <= rd:
+                ok = False
+                break
+            if n_a - da <= ra and abs((n_d - 1 - d) - cd) <= rd:  # across the wrap
+                ok = False
+                break
+        if ok:
+            chosen_d.append(d)
+            chosen_a.append(a)
+            if len(chosen_d) >= num_peaks:
+                break
+    return np.asarray(angles)[chosen_a], np.asarray(dists)[chosen_d]
 
 
 def _longest_run(pts: np.ndarray, max_gap: float, epsilon: float) -> Line | None:
@@ -934,9 +994,11 @@ def _reduce(a: np.ndarray, k: int) -> np.ndarray:
 
 
 def _reduce_mask(m: np.ndarray, k: int, need: float) -> np.ndarray:
+    """Blocks of k×k pixels where at least ``need`` of the pixels are set."""
     if k == 1:
         return m
-    return _reduce(m.astype(np.float32), k) >= need
+    counts = _core.block_counts(np.ascontiguousarray(m, dtype=bool), k)
+    return counts >= math.ceil(need * k * k - 1e-9)
 
 
 def _expand(m: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
@@ -1141,6 +1203,10 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     assert best_level is not None
     labels, rho, keep, order = best_level[2]
     core_t = ts[best_level[1]]
+    if keep and p.relative_ratio is not None:
+        limit = p.relative_ratio * float(rho[keep[0]]) + 0.05
+        keep = [i for i in keep if rho[i] <= limit]
+    keep = keep[: p.max_candidates]
     if p.select == "lowest":
         keep = keep[:1] if keep else order[:1]
     clock.lap("minor region removal and region choice")
@@ -1194,10 +1260,13 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     k = p.grow_scale
     n = int(cores.max())
     shape = cores.shape
-    space = _grow_space(img, filt, p.grow_space)
-    small = _reduce(space, k)
-    if small.dtype != np.uint8 and space.dtype == np.uint8:
-        small = small * np.float32(1.0 / 255.0)  # block means of the 8-bit feature
+    if p.grow_space == "opponent":
+        small = _core.opponent_blocks(img, k)
+    else:
+        space = _grow_space(img, filt, p.grow_space)
+        small = _reduce(space, k)
+        if small.dtype != np.uint8 and space.dtype == np.uint8:
+            small = small * np.float32(1.0 / 255.0)  # block means of the 8-bit feature
     seeds = np.zeros(small.shape[:2], np.uint32)
     if p.background_level is not None and -len(ts) <= p.background_level < len(ts):
         bg_t = ts[p.background_level]
@@ -1265,8 +1334,58 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
                                    peak_threshold=p.peak_threshold, max_gap=p.max_gap,
                                    min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill))
     clock.lap("hough transform and robust line fitting")
+    if p.edge_source == "mask" and p.refine_distance > 0 and any(q is not None for q in pairs):
+        pairs = _refine_pairs_with_colour(img, mask, pairs, keep_out, p)
+        clock.lap("colour-edge refinement")
     why = None if any(q is not None for q in pairs) else "no pair of straight lines bounds the region"
     return pairs, why
+
+
+def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[LinePair | None],
+                              keep_out: np.ndarray, p: InstrumentParams) -> list[LinePair | None]:
+    """Move each line of a mask-based pair onto the colour edges next to it.
+
+    Di Zenzo edges (hysteresis at the ``edge_quantile`` of the magnitude in
+    the band, low = high / 2) within ``refine_distance`` px of the line and
+    within its extent are fitted robustly; the refined line replaces the
+    mask line when it keeps at least half of its support and stays within
+    ``refine_distance`` px of it.
+    """
+    d = p.refine_distance
+    r = int(math.ceil(d)) + 1
+    band = filters.boundary_band(mask, r, r) & ~keep_out
+    mag, _ = edges.di_zenzo(img, mask=band)
+    vals = mag[band]
+    if vals.size == 0 or float(vals.max()) <= 0:
+        return pairs
+    high = float(np.quantile(vals, p.edge_quantile))
+    e = edges.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), mask=band)
+    pts = np.argwhere(e).astype(np.float64)
+    if pts.shape[0] < 2:
+        return pairs
+    out: list[LinePair | None] = []
+    for pair in pairs:
+        if pair is None:
+            out.append(None)
+            continue
+        new_lines = []
+        for ln in pair.lines:
+            dist = pts[:, 1] * math.cos(ln.theta) + pts[:, 0] * math.sin(ln.theta) - ln.rho
+            dvec = np.array(ln.direction)
+            t = (pts - np.array(ln.p0)) @ dvec
+            sel = (np.abs(dist) <= d) & (t >= -p.max_gap) & (t <= ln.length + p.max_gap)
+            best = ln
+            if sel.sum() >= max(p.min_inliers, 2):
+                ref = _longest_run(pts[sel], p.max_gap, p.epsilon)
+                if ref is not None and ref.n_inliers >= 0.5 * ln.n_inliers:
+                    mid = 0.5 * (np.array(ref.p0) + np.array(ref.p1))
+                    off = abs(_distance_at(ln, mid[0], mid[1]))
+                    if off <= d and _angle_diff(ref.theta, ln.theta) <= math.radians(5.0):
+                        best = ref
+            new_lines.append(best)
+        a, b = new_lines
+        out.append(LinePair((a, b), _bisector(a, b), pair.confidence))
+    return out
 
 
 def _shift_line(line: Line, r0: int, c0: int) -> Line:

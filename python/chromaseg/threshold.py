@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from . import _core
 from ._validate import as_array, mask_array
 from .errors import InvalidDtypeError, InvalidInputError
 
@@ -43,7 +44,8 @@ def histogram(image: Any, mask: Any = None, *, n_bins: int = 256) -> np.ndarray:
     Returns
     -------
     (n_bins,) ndarray of int64
-        Pixel counts per level.
+        Pixel counts per level (uint8 images are counted in the native
+        core, in parallel; others with ``numpy.bincount``).
 
     Raises
     ------
@@ -66,6 +68,9 @@ def histogram(image: Any, mask: Any = None, *, n_bins: int = 256) -> np.ndarray:
     if not isinstance(n_bins, (int, np.integer)) or isinstance(n_bins, bool) or n_bins < 1:
         raise InvalidInputError(f"n_bins must be a positive int, got {n_bins!r}")
     m = mask_array(mask, a.shape) if mask is not None else None
+    if a.dtype == np.uint8 and n_bins >= 256:
+        counts = _core.masked_histogram(np.ascontiguousarray(a), m).astype(np.int64)
+        return np.concatenate([counts, np.zeros(int(n_bins) - 256, np.int64)]) if n_bins > 256 else counts
     values = a if m is None else a[m]
     counts = np.bincount(values.ravel(), minlength=int(n_bins))
     if counts.size > n_bins:

@@ -270,6 +270,77 @@ fn scene_direction<T: Sample>(
     }
 }
 
+/// Histogram of an 8-bit image over an optional mask: 256 counts.
+///
+/// Counted per row chunk with four interleaved counter sets (no
+/// store-forwarding chains on runs of equal values), combined in row order.
+///
+/// ```
+/// let img = ndarray::array![[0u8, 1, 1], [255, 1, 0]];
+/// let m = ndarray::array![[true, true, false], [true, true, true]];
+/// let h = chromaseg::color::masked_histogram(img.view(), Some(m.view())).unwrap();
+/// assert_eq!((h[0], h[1], h[255]), (2, 2, 1));
+/// ```
+///
+/// # Errors
+/// [`Error::Shape`] when the mask does not match the image.
+pub fn masked_histogram(
+    image: ndarray::ArrayView2<'_, u8>,
+    mask: Option<ndarray::ArrayView2<'_, bool>>,
+) -> Result<Vec<u64>> {
+    let (h, w) = image.dim();
+    if let Some(m) = &mask {
+        if m.dim() != (h, w) {
+            return Err(Error::Shape {
+                what: "mask",
+                expected: format!("({h}, {w})"),
+                got: format!("{:?}", m.dim()),
+            });
+        }
+    }
+    let img = image.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    let mstd = mask.map(|m| m.as_standard_layout().into_owned());
+    let ms = mstd.as_ref().map(|m| m.as_slice().expect("standard layout"));
+    let total = reduce_rows(
+        h,
+        w,
+        vec![0u64; 256],
+        |rows| {
+            let mut c = [[0u32; 256]; 4];
+            let px = &s[rows.start * w..rows.end * w];
+            match ms {
+                None => {
+                    let mut it = px.chunks_exact(4);
+                    for q in &mut it {
+                        c[0][q[0] as usize] += 1;
+                        c[1][q[1] as usize] += 1;
+                        c[2][q[2] as usize] += 1;
+                        c[3][q[3] as usize] += 1;
+                    }
+                    for &v in it.remainder() {
+                        c[0][v as usize] += 1;
+                    }
+                }
+                Some(m) => {
+                    let mk = &m[rows.start * w..rows.end * w];
+                    for (i, (&v, &k)) in px.iter().zip(mk).enumerate() {
+                        c[i & 3][v as usize] += k as u32;
+                    }
+                }
+            }
+            (0..256).map(|b| (c[0][b] + c[1][b] + c[2][b] + c[3][b]) as u64).collect::<Vec<u64>>()
+        },
+        |mut a, b| {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+            a
+        },
+    );
+    Ok(total)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

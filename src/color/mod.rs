@@ -13,7 +13,7 @@ mod pixelwise;
 mod purity;
 
 pub use exponential::{exponential_transform, exponential_transform_into, ExpTransformParams};
-pub use grey::{grey_maps, GreyFeature, GreyMaps, GreyParams};
+pub use grey::{grey_maps, masked_histogram, GreyFeature, GreyMaps, GreyParams};
 pub use invariants::{invariant, invariant_into, ComprehensiveMethod, Invariant, InvariantParams};
 pub use purity::{
     high_intensity_mask, high_intensity_mask_into, luminance, luminance_into, purity, purity_display,
@@ -24,6 +24,11 @@ use crate::error::{fmt_shape, Error, Result};
 use crate::parallel::position_first;
 use crate::sample::Sample;
 use ndarray::{ArrayView2, ArrayView3, CowArray, Ix3};
+
+/// [`rgb_input`] for 3-channel images, for kernels outside this module.
+pub(crate) fn rgb_input_pub<'a, T: Sample>(src: &'a ArrayView3<'a, T>) -> Result<CowArray<'a, T, Ix3>> {
+    rgb_input(src, "image", 3)
+}
 
 /// Validate an RGB image: non-empty, `channels` channels, samples in range.
 /// Returns a C-contiguous view (borrowed when the input already is).

@@ -45,6 +45,37 @@ fn binary_morphology<'py>(
 }
 
 #[pyfunction]
+fn block_counts<'py>(py: Python<'py>, mask: PyReadonlyArray2<'py, bool>, factor: usize) -> PyResult<Bound<'py, PyAny>> {
+    let m = mask.as_array();
+    let out = run(py, || core::block_counts(m, factor))?;
+    Ok(out.into_pyarray(py).into_any())
+}
+
+#[pyfunction]
+fn opponent_blocks<'py>(
+    py: Python<'py>,
+    image: super::convert::Image3<'py>,
+    factor: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(on_image!(py, image, |v| core::opponent_blocks(v, factor))
+        .into_pyarray(py)
+        .into_any())
+}
+
+#[pyfunction]
+#[pyo3(signature = (image, mask=None))]
+fn masked_histogram<'py>(
+    py: Python<'py>,
+    image: numpy::PyReadonlyArray2<'py, u8>,
+    mask: Option<PyReadonlyArray2<'py, bool>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let v = image.as_array();
+    let m = mask.as_ref().map(|m| m.as_array());
+    let out = run(py, || crate::color::masked_histogram(v, m))?;
+    Ok(out.into_pyarray(py).into_any())
+}
+
+#[pyfunction]
 fn boundary_band<'py>(
     py: Python<'py>,
     mask: PyReadonlyArray2<'py, bool>,
@@ -61,5 +92,8 @@ fn boundary_band<'py>(
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(binary_morphology, m)?)?;
     m.add_function(wrap_pyfunction!(boundary_band, m)?)?;
+    m.add_function(wrap_pyfunction!(block_counts, m)?)?;
+    m.add_function(wrap_pyfunction!(opponent_blocks, m)?)?;
+    m.add_function(wrap_pyfunction!(masked_histogram, m)?)?;
     Ok(())
 }
