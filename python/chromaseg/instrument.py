@@ -122,6 +122,14 @@ class InstrumentParams:
         candidate passing the rules (several instruments).
     max_candidates : int
         At most this many candidates are kept (ranked by ρ).
+    min_elongation : float
+        Candidates must be at least this elongated: sqrt(λ1/λ2) of the
+        covariance of their pixel coordinates (a shaft is long and thin,
+        tissue in shadow is not); 0 turns the rule off (the paper).
+    min_contrast : float
+        Candidates must have at least this mean Di Zenzo edge strength
+        (unnormalised Sobel, 8-bit scale) on their contour: metal against
+        tissue has a sharp edge, a shadow does not. 0: off (the paper).
     relative_ratio : float or None
         Keep only candidates with ρ <= relative_ratio · ρ_best + 0.05
         (None: no relative rule).
@@ -199,6 +207,8 @@ class InstrumentParams:
     select: Literal["lowest", "all"] = "all"
     fallback_lowest: bool = True
     max_candidates: int = 8
+    min_elongation: float = 0.0
+    min_contrast: float = 40.0
     relative_ratio: float | None = None
     grow: bool = True
     fill_holes: float = 0.01
@@ -285,6 +295,7 @@ PAPER = InstrumentParams(
     use_field_of_view=False,
     view_margin=0,
     fill_holes=0.0,
+    min_contrast=0.0,
     select="lowest",
     background_level=0,
     grow_space="feature",
@@ -1014,8 +1025,29 @@ def _expand(m: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
     return out
 
 
+def _boundary_contrast(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray) -> np.ndarray:
+    """Mean Di Zenzo edge strength (on the 8-bit scale) on each region's
+    inner contour (pixels with a 4-neighbour outside the region), the image
+    border and the view's edge excluded."""
+    inner = (labels > 0) & ~filters.binary_erosion(labels > 0, 1, shape="cross")
+    inner[0] = inner[-1] = False
+    inner[:, 0] = inner[:, -1] = False
+    if not view.all():
+        inner &= ~filters.binary_dilation(~view, 2)
+    mag, _ = edges.di_zenzo(img, mask=inner)
+    full = 255.0 if img.dtype == np.uint8 else 65535.0 if img.dtype == np.uint16 else 1.0
+    lab = labels[inner]
+    tot = np.bincount(lab, weights=mag[inner].astype(np.float64) * (255.0 / full), minlength=n)
+    cnt = np.bincount(lab, minlength=n)
+    out = np.zeros(n)
+    nz = cnt > 0
+    out[nz] = tot[nz] / cnt[nz]
+    return out
+
+
 def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: int, view_px: int,
-                      p: InstrumentParams) -> tuple[np.ndarray, np.ndarray, list[int], list[int]]:
+                      p: InstrumentParams, img: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, list[int], list[int]]:
     """Grey components at threshold t: labels, ρ, the kept candidates
     (ranked by ρ) and every border-touching component (ranked)."""
     grey = ((filt <= t) | high) & view
@@ -1028,11 +1060,44 @@ def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: i
     areas = np.bincount(labels.ravel(), minlength=rho.size)
     order = [int(i) for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
     keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
+    if keep and p.min_elongation > 0:
+        el = _elongation(labels, rho.size)
+        keep = [i for i in keep if el[i] >= p.min_elongation]
+    if keep and p.min_contrast > 0 and img is not None:
+        con = _boundary_contrast(img, labels, rho.size, view)
+        keep = [i for i in keep if con[i] >= p.min_contrast]
     if not keep and p.fallback_lowest:
         # nothing passes the ratio rule: the paper's choice among the
         # border regions that are large enough
         keep = [i for i in order if areas[i] >= p.min_area * view_px and rho[i] <= 0.6][:1]
     return labels, rho, keep, order
+
+
+_COORDS: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _elongation(labels: np.ndarray, n: int) -> np.ndarray:
+    """sqrt(λ1 / λ2) of each region's pixel-coordinate covariance (1 for a
+    disc or a square, large for a shaft); regions of < 2 px give 1."""
+    key = labels.shape
+    coords = _COORDS.get(key)
+    if coords is None:
+        rr, cc = np.mgrid[0: key[0], 0: key[1]].astype(np.float32)
+        coords = np.stack([rr, cc, rr + cc], axis=-1)
+        _COORDS.clear()
+        _COORDS[key] = coords
+    g = regions.region_graph(labels.astype(np.uint32, copy=False), coords, n_regions=n)
+    var = np.asarray(g.var, dtype=np.float64)
+    vr, vc, vs = var[:, 0], var[:, 1], var[:, 2]
+    cov = 0.5 * (vs - vr - vc)
+    tr = vr + vc
+    det = vr * vc - cov * cov
+    disc = np.sqrt(np.maximum(tr * tr / 4 - det, 0.0))
+    l1 = tr / 2 + disc
+    l2 = np.maximum(tr / 2 - disc, 1e-9)
+    out = np.sqrt(np.maximum(l1, 1e-9) / l2)
+    out[np.asarray(g.area) < 2] = 1.0
+    return out
 
 
 def _nearest_label(labels: np.ndarray, filled: np.ndarray) -> np.ndarray:
@@ -1194,7 +1259,7 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         levels = [lv % len(ts) if -len(ts) <= lv < len(ts) else len(ts) - 1]
     best_level: tuple[float, int, Any] | None = None
     for lv in levels:
-        found = _level_candidates(filt, high, view, ts[lv], view_px, p)
+        found = _level_candidates(filt, high, view, ts[lv], view_px, p, img)
         labels, rho, keep, order = found
         score = float(rho[keep[0]]) if keep else math.inf
         # the level whose best candidate lies least on the border; ties: deeper
