@@ -17,6 +17,8 @@ use crate::error::{fmt_shape, Error, Result};
 use crate::sample::Sample;
 use ndarray::{Array3, ArrayView3};
 
+mod direct;
+
 /// What a pixel with too few in-range neighbours becomes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SigmaFallback {
@@ -147,6 +149,96 @@ fn check(p: &SigmaParams) -> Result<()> {
 
 /// One pass, row blocks in parallel.
 fn pass<T: Sample>(src: &[T], dst: &mut [T], h: usize, w: usize, c: usize, p: &SigmaParams) {
+    let hw = p.half_window.min(h.max(w));
+    let delta8 = p.range_factor * p.sigma;
+    if T::INTEGER && T::FULL == 255.0 {
+        let dl = delta8.floor().min(255.0) as usize;
+        if direct::available(hw, dl) && direct::faster(hw, dl) {
+            return pass_direct(src, dst, h, w, c, p, hw, dl);
+        }
+    }
+    pass_scalar(src, dst, h, w, c, p);
+}
+
+/// The smallest in-range count (centre included) accepted for a window of
+/// `win` pixels, for every `win` in `0..=max_win` (`u32::MAX`: none).
+fn thresholds(p: &SigmaParams, max_win: usize) -> Vec<u32> {
+    (0..=max_win as u64)
+        .map(|win| {
+            let mut n = match p.min_count {
+                Some(k) => (k as u64).saturating_add(1),
+                None => (p.min_fraction * win as f64).ceil() as u64,
+            };
+            // `enough` is monotone in n: settle the f64 rounding both ways.
+            while n > 0 && enough(p, n - 1, win) {
+                n -= 1;
+            }
+            while n <= win && !enough(p, n, win) {
+                n += 1;
+            }
+            if n > win {
+                u32::MAX
+            } else {
+                n as u32
+            }
+        })
+        .collect()
+}
+
+/// One pass of the direct vectorised kernel ([`direct`]), 8-bit samples.
+#[allow(clippy::too_many_arguments)]
+fn pass_direct<T: Sample>(
+    src: &[T],
+    dst: &mut [T],
+    h: usize,
+    w: usize,
+    c: usize,
+    p: &SigmaParams,
+    hw: usize,
+    dl: usize,
+) {
+    let planes = direct::Planes::new(|i| src[i].index() as u8, h, w, c, hw);
+    let thr = thresholds(p, (2 * hw + 1) * (2 * hw + 1));
+    let stride = planes.stride;
+    let rows = crate::parallel::rows_per_task(w * c).max(1);
+    crate::parallel::for_each_chunk_mut(dst, rows * w * c, |i, d| {
+        let r0 = i * rows;
+        let r1 = r0 + d.len() / (w * c);
+        let mut out = vec![0u8; w];
+        let mut fails = Vec::new();
+        for ch in 0..c {
+            let plane = &planes.data[ch * h * stride..(ch + 1) * h * stride];
+            for r in r0..r1 {
+                fails.clear();
+                let job = direct::Row {
+                    plane,
+                    valid: &planes.valid,
+                    stride,
+                    w,
+                    hw,
+                    dl,
+                    r,
+                    rows: r.saturating_sub(hw)..(r + hw + 1).min(h),
+                    thr: &thr,
+                };
+                direct::row(&job, &mut out, &mut fails);
+                let drow = &mut d[(r - r0) * w * c..(r - r0 + 1) * w * c];
+                for (x, &v) in out.iter().enumerate() {
+                    drow[x * c + ch] = T::from_raw(v as u32);
+                }
+                if p.fallback == SigmaFallback::NeighbourMean {
+                    for &x in &fails {
+                        drow[x * c + ch] = store(fallback(src, h, w, c, ch, r, x, p));
+                    }
+                }
+            }
+        }
+    });
+}
+
+/// One pass of the scalar kernels (histograms for 8-bit samples, direct
+/// loops otherwise), row blocks in parallel.
+fn pass_scalar<T: Sample>(src: &[T], dst: &mut [T], h: usize, w: usize, c: usize, p: &SigmaParams) {
     let hw = p.half_window.min(h.max(w));
     let delta8 = p.range_factor * p.sigma;
     let rows = crate::parallel::rows_per_task(w * c).max(1);
@@ -365,6 +457,118 @@ fn strip_u8<T: Sample>(st: &Strip<'_, T>, d: &mut [T], delta8: f64, p: &SigmaPar
                 store(fallback(src, h, w, c, ch, r, x, p))
             };
             d[((r - r0) * w + x) * c + ch] = out;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 64-bit LCG (no `rand` dependency).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> u32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 33) as u32
+        }
+        fn below(&mut self, n: usize) -> usize {
+            self.next() as usize % n
+        }
+    }
+
+    /// Random images: uniform, clustered (many in range) or extreme (0 and
+    /// 255 side by side).
+    fn image(rng: &mut Lcg, len: usize) -> Vec<u8> {
+        let kind = rng.below(3);
+        let centre = rng.below(256) as i32;
+        (0..len)
+            .map(|_| match kind {
+                0 => rng.below(256) as u8,
+                1 => (centre + rng.below(41) as i32 - 20).clamp(0, 255) as u8,
+                _ => [0u8, 255, 1, 254, 128][rng.below(5)],
+            })
+            .collect()
+    }
+
+    #[test]
+    fn direct_pass_matches_the_scalar_passes() {
+        let mut rng = Lcg(42);
+        let mut ran = 0;
+        for trial in 0..600 {
+            // The second half runs the SSE2 kernel.
+            direct::FORCE_SSE2.store(trial >= 300, std::sync::atomic::Ordering::Relaxed);
+            let (h, w, c) = (1 + rng.below(40), 1 + rng.below(80), 1 + rng.below(4));
+            let hw = [0, 1, 2, 3, 6, 7, 8, 12, 16, 60][rng.below(10)];
+            let dl = [0usize, 1, 5, 16, 40, 100, 126][rng.below(7)];
+            let p = SigmaParams {
+                half_window: hw,
+                sigma: dl as f64 + 0.5,
+                range_factor: 1.0,
+                min_fraction: [0.0, 0.09, 0.5, 1.0][rng.below(4)],
+                min_count: [None, Some(0), Some(3), Some(10_000)][rng.below(4)],
+                fallback: [SigmaFallback::Keep, SigmaFallback::NeighbourMean][trial % 2],
+                iterations: 1,
+            };
+            let hw_eff = hw.min(h.max(w));
+            if !direct::available(hw_eff, dl) {
+                continue;
+            }
+            let src = image(&mut rng, h * w * c);
+            let mut want = vec![0u8; src.len()];
+            let mut got = vec![0u8; src.len()];
+            pass_scalar(&src, &mut want, h, w, c, &p);
+            pass_direct(&src, &mut got, h, w, c, &p, hw_eff, dl);
+            ran += 1;
+            if let Some(i) = (0..got.len()).find(|&i| got[i] != want[i]) {
+                panic!(
+                    "trial {trial}: {h}x{w}x{c} hw={hw} dl={dl} {p:?}: sample {i} got {} want {}",
+                    got[i], want[i]
+                );
+            }
+        }
+        direct::FORCE_SSE2.store(false, std::sync::atomic::Ordering::Relaxed);
+        assert!(ran > 300, "{ran} trials ran");
+    }
+
+    #[test]
+    fn f32_mean_is_exact() {
+        // ⌊(2S + n) / 2n⌋ for every n ≤ 400 and every attainable sum.
+        for n in 1i32..=400 {
+            for s in 0..=255 * n {
+                let want = (2 * s + n) / (2 * n);
+                assert_eq!(((2 * s + n) as f32 / (2 * n) as f32) as i32, want, "n={n} s={s}");
+            }
+        }
+        let mut rng = Lcg(7);
+        for _ in 0..1_000_000 {
+            let n = 1 + rng.below(65535) as i64;
+            let s = rng.below(255 * n as usize + 1) as i64;
+            let want = (2 * s + n) / (2 * n);
+            if 2 * s + n < 1 << 24 {
+                assert_eq!(((2 * s + n) as f32 / (2 * n) as f32) as i64, want, "n={n} s={s}");
+            }
+        }
+    }
+
+    #[test]
+    fn thresholds_agree_with_the_rule() {
+        for p in [
+            SigmaParams::default(),
+            SigmaParams { min_fraction: 1.0, ..Default::default() },
+            SigmaParams { min_fraction: 0.0, ..Default::default() },
+            SigmaParams { min_fraction: 0.3, ..Default::default() },
+            SigmaParams { min_count: Some(5), ..Default::default() },
+        ] {
+            let thr = thresholds(&p, 300);
+            for (win, &t) in thr.iter().enumerate() {
+                for n in 0..=win as u64 {
+                    assert_eq!(enough(&p, n, win as u64), n >= t as u64, "{p:?} win={win} n={n}");
+                }
+            }
         }
     }
 }
