@@ -197,14 +197,14 @@ fn pass_direct<T: Sample>(
     hw: usize,
     dl: usize,
 ) {
-    let planes = direct::Planes::new(|i| src[i].index() as u8, h, w, c, hw);
+    let planes = direct::Planes::new(|i| src[i].index() as u8, h, w, c, hw, dl);
     let thr = thresholds(p, (2 * hw + 1) * (2 * hw + 1));
     let stride = planes.stride;
     let rows = crate::parallel::rows_per_task(w * c).max(1);
     crate::parallel::for_each_chunk_mut(dst, rows * w * c, |i, d| {
         let r0 = i * rows;
         let r1 = r0 + d.len() / (w * c);
-        let mut out = vec![0u8; w];
+        let mut out = vec![0u8; w.div_ceil(32) * 32];
         let mut fails = Vec::new();
         for ch in 0..c {
             let plane = &planes.data[ch * h * stride..(ch + 1) * h * stride];
@@ -212,7 +212,7 @@ fn pass_direct<T: Sample>(
                 fails.clear();
                 let job = direct::Row {
                     plane,
-                    valid: &planes.valid,
+                    pad: &planes.pad,
                     stride,
                     w,
                     hw,
@@ -221,12 +221,13 @@ fn pass_direct<T: Sample>(
                     rows: r.saturating_sub(hw)..(r + hw + 1).min(h),
                     thr: &thr,
                 };
-                direct::row(&job, &mut out, &mut fails);
+                let want_fails = p.fallback == SigmaFallback::NeighbourMean;
+                direct::row(&job, &mut out, want_fails, &mut fails);
                 let drow = &mut d[(r - r0) * w * c..(r - r0 + 1) * w * c];
-                for (x, &v) in out.iter().enumerate() {
+                for (x, &v) in out[..w].iter().enumerate() {
                     drow[x * c + ch] = T::from_raw(v as u32);
                 }
-                if p.fallback == SigmaFallback::NeighbourMean {
+                if want_fails {
                     for &x in &fails {
                         drow[x * c + ch] = store(fallback(src, h, w, c, ch, r, x, p));
                     }
@@ -536,21 +537,19 @@ mod tests {
 
     #[test]
     fn f32_mean_is_exact() {
-        // ⌊(2S + n) / 2n⌋ for every n ≤ 400 and every attainable sum.
-        for n in 1i32..=400 {
-            for s in 0..=255 * n {
-                let want = (2 * s + n) / (2 * n);
-                assert_eq!(((2 * s + n) as f32 / (2 * n) as f32) as i32, want, "n={n} s={s}");
+        // The kernel's ⌊st / n + ½⌋ = ⌊(2st + n) / 2n⌋ in f32, for every
+        // n ≤ 300 and st ≤ 252·n, and random n < 2¹⁵, st ≤ 65535.
+        let f = |st: i64, n: i64| ((st as f32 + n as f32 * 0.5) / n as f32) as i64;
+        for n in 1i64..=300 {
+            for st in 0..=252 * n {
+                assert_eq!(f(st, n), (2 * st + n) / (2 * n), "n={n} st={st}");
             }
         }
         let mut rng = Lcg(7);
-        for _ in 0..1_000_000 {
-            let n = 1 + rng.below(65535) as i64;
-            let s = rng.below(255 * n as usize + 1) as i64;
-            let want = (2 * s + n) / (2 * n);
-            if 2 * s + n < 1 << 24 {
-                assert_eq!(((2 * s + n) as f32 / (2 * n) as f32) as i64, want, "n={n} s={s}");
-            }
+        for _ in 0..2_000_000 {
+            let n = 1 + rng.below(32767) as i64;
+            let st = rng.below((252 * n as usize).min(65535) + 1) as i64;
+            assert_eq!(f(st, n), (2 * st + n) / (2 * n), "n={n} st={st}");
         }
     }
 
@@ -567,6 +566,53 @@ mod tests {
             for (win, &t) in thr.iter().enumerate() {
                 for n in 0..=win as u64 {
                     assert_eq!(enough(&p, n, win as u64), n >= t as u64, "{p:?} win={win} n={n}");
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+
+    /// Calibration of `direct::faster` (not a test: prints medians).
+    /// `cargo test --release --lib sigma_calibrate -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn sigma_calibrate() {
+        let (h, w) = (480, 640);
+        let src: Vec<u8> = (0..h * w)
+            .map(|i| ((i % w) / 3 + (i / w) / 4 + (i * 7919 % 9)) as u8)
+            .collect();
+        let mut dst = vec![0u8; src.len()];
+        let med = |f: &mut dyn FnMut()| {
+            let mut t: Vec<f64> = (0..9)
+                .map(|_| {
+                    let t0 = std::time::Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            t[4]
+        };
+        for sse in [false, std::env::var("CAL_SSE").is_ok()] {
+            direct::FORCE_SSE2.store(sse, std::sync::atomic::Ordering::Relaxed);
+            for dl in std::env::var("CAL_DL").map(|s| vec![s.parse::<usize>().unwrap()]).unwrap_or(vec![16usize, 40, 100]) {
+                for hw in std::env::var("CAL_HW").map(|s| s.split(",").map(|v| v.parse::<usize>().unwrap()).collect::<Vec<_>>()).unwrap_or(vec![1usize, 2, 4, 6, 8, 10, 12, 14, 16, 20]) {
+                    if !direct::available(hw, dl) {
+                        continue;
+                    }
+                    let p = SigmaParams {
+                        half_window: hw,
+                        sigma: dl as f64,
+                        range_factor: 1.0,
+                        ..Default::default()
+                    };
+                    let td = med(&mut || pass_direct(&src, &mut dst, h, w, 1, &p, hw, dl));
+                    let th = med(&mut || pass_scalar(&src, &mut dst, h, w, 1, &p));
+                    println!("sse2={sse} dl={dl} hw={hw}: direct {td:.3} ms, hist {th:.3} ms");
                 }
             }
         }

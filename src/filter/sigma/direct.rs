@@ -12,22 +12,25 @@
 //! ```
 //!
 //! for Δ ≤ 126: negative `d + Δ` wraps to `≥ Δ + 128 > 2Δ`, and a saturated
-//! `d` (`|q − p| ≥ 128 > Δ`) stays out of range. So subtraction, addition,
-//! unsigned max and compare give the in-range mask `m`; the count
-//! accumulates `−m` and the sum `t & m`, in bytes, widened to u16 every
-//! `⌊255 / 2Δ⌋` offsets. Then `n = Σ m` and `Σ q = n·p + Σ t − n·Δ`,
-//! exactly. The window is truncated at the top and bottom by the row range,
-//! and at the left and right by a per-column validity mask (the planes carry
-//! `w` padding columns each side); only blocks that touch a side pay for
-//! that mask.
+//! `d` (`|q − p| ≥ 128 > Δ`) stays out of range. The kernel accumulates
+//! `u = min(t, C)`, `C = 2Δ + 1`, and the number of lanes with `u = C`
+//! (out of range): five operations per offset and register (saturating
+//! subtraction, addition, min, add, compare-and-subtract). Bytes are widened
+//! to u16 every `⌊255 / C⌋` offsets. Then `n = offsets − out` and
+//! `Σ_S t = Σ u − C·out`, so `Σ_S q = n·(p − Δ) + Σ_S t`, exactly. The window
+//! is truncated at the top and bottom by the row range, and at the left and
+//! right by padding columns that force `u = C` (the planes carry `w` of them
+//! each side); only blocks that touch a side pay for that (one max).
 //!
-//! The mean `⌊(2Σq + n) / 2n⌋` (round half up) is computed in `f32`, which
-//! is exact here: numerator and denominator are integers below 2²⁴, the
-//! exact quotient `x < 256` is either an integer (returned exactly) or at
-//! least `1/2n ≥ 2⁻¹²` below the next integer, far more than the rounding
-//! error `256·2⁻²⁴`, and correctly rounded division is monotone.
+//! The mean rounded half up, `p − Δ + ⌊Σ_S t / n + ½⌋`, is computed in
+//! `f32`, vectorised, which is exact here: `Σ_S t + n/2` and `n` are exact
+//! (below 2²⁴), the exact quotient `x < 256` is either an integer (returned
+//! exactly) or at least `1/2n ≥ 2⁻¹⁶` below the next integer (n < 2¹⁵), more
+//! than the rounding error `256·2⁻²⁴`, and correctly rounded division is
+//! monotone.
 //!
-//! Applicability: `Δ ≤ 126` and `2Δ·(2w+1)² ≤ 65535` (u16 sums and counts).
+//! Applicability: `Δ ≤ 126`, `(2w+1)² ≤ 32767` and `(2Δ+1)·(2w+1)² ≤ 65535`
+//! (u16 sums and counts, signed u16 compares).
 
 use std::ops::Range;
 
@@ -38,21 +41,20 @@ const MAX_LANES: usize = 32;
 /// range `dl` on this machine.
 pub(super) fn available(hw: usize, dl: usize) -> bool {
     let win = (2 * hw + 1) * (2 * hw + 1);
-    cfg!(target_arch = "x86_64") && dl <= 126 && win <= 65535 && win * 2 * dl <= 65535
+    cfg!(target_arch = "x86_64") && dl <= 126 && win <= 32767 && win * (2 * dl + 1) <= 65535
 }
 
-/// Per-pixel cost of the direct kernel relative to the histogram kernel:
-/// whether the direct kernel is expected to be faster.
-///
-/// Cost model, measured on 640×480 u8 (2-core x86-64 with AVX2, see
-/// `benches/filters.rs`): the direct kernel costs about
-/// `0.1 ns × (2w+1)²` per pixel and channel with AVX2 (twice that with
-/// SSE2), the histogram kernel about `25 ns + 0.1 ns × (2Δ+1)` whatever
-/// `w`. The crossover at Δ = 16 is near w = 16 (AVX2) / w = 10 (SSE2).
+/// Whether the direct kernel is expected to be faster than the sliding
+/// histograms, by a cost model per pixel and channel measured at 640×480
+/// (the `sigma_calibrate` ignored test of `sigma.rs`, 2-core x86-64):
+/// direct ≈ 0.015 ns × (2w+1)² with AVX2 (0.03 ns with SSE2), histograms
+/// ≈ 15 ns + 0.1 ns × (2Δ+1) whatever `w`. At Δ = 16 the direct kernel is
+/// chosen up to w = 16 (AVX2) / w = 11 (SSE2); larger windows keep the
+/// w-independent histograms.
 pub(super) fn faster(hw: usize, dl: usize) -> bool {
     let win = ((2 * hw + 1) * (2 * hw + 1)) as f64;
-    let hist = 25.0 + 0.1 * (2 * dl + 1) as f64;
-    let per = if avx2() { 0.1 } else { 0.2 };
+    let hist = 15.0 + 0.1 * (2 * dl + 1) as f64;
+    let per = if avx2() { 0.015 } else { 0.03 };
     per * win <= hist
 }
 
@@ -82,8 +84,9 @@ fn avx2() -> bool {
 pub(super) struct Planes {
     /// `c` planes of `h` rows of `stride` bytes: the samples `xor 0x80`.
     pub data: Vec<u8>,
-    /// 0xFF for the image columns of a padded row, 0 for the padding.
-    pub valid: Vec<u8>,
+    /// Per padded column: 0 for image columns, `2Δ + 1` (the kernel's "out
+    /// of range" value) for the padding.
+    pub pad: Vec<u8>,
     /// Bytes per padded row.
     pub stride: usize,
 }
@@ -96,6 +99,7 @@ impl Planes {
         w: usize,
         c: usize,
         hw: usize,
+        dl: usize,
     ) -> Planes {
         let stride = w.div_ceil(MAX_LANES) * MAX_LANES + 2 * hw;
         let mut data = vec![0u8; c * h * stride];
@@ -109,11 +113,11 @@ impl Planes {
                 }
             }
         });
-        let mut valid = vec![0u8; stride];
-        valid[hw..hw + w].fill(0xFF);
+        let mut pad = vec![(2 * dl + 1) as u8; stride];
+        pad[hw..hw + w].fill(0);
         Planes {
             data,
-            valid,
+            pad,
             stride,
         }
     }
@@ -123,8 +127,8 @@ impl Planes {
 pub(super) struct Row<'a> {
     /// The channel's plane (`h` rows of `stride` bytes).
     pub plane: &'a [u8],
-    /// See [`Planes::valid`].
-    pub valid: &'a [u8],
+    /// See [`Planes::pad`].
+    pub pad: &'a [u8],
     /// Bytes per padded row.
     pub stride: usize,
     /// Image width.
@@ -142,31 +146,33 @@ pub(super) struct Row<'a> {
     pub thr: &'a [u32],
 }
 
-/// Filter one row: `out[x]` gets the mean, or the centre value when the
-/// count is too small, in which case `x` is also pushed to `fails`.
-pub(super) fn row(job: &Row<'_>, out: &mut [u8], fails: &mut Vec<usize>) {
+/// Filter one row: `out[x]` (for `x < w`; `out` has `round_up(w, 32)`
+/// bytes) gets the mean, or the centre value when the count is too small;
+/// with `want_fails`, such `x` are also pushed to `fails`.
+pub(super) fn row(job: &Row<'_>, out: &mut [u8], want_fails: bool, fails: &mut Vec<usize>) {
     let (w, stride, hw) = (job.w, job.stride, job.hw);
-    // The bounds every unchecked load of the kernels relies on: windows
-    // start at padded column x0 (image column x0 − hw) and read
-    // k − 1 + L bytes, x0 < round_up(w, L) ≤ stride − 2hw.
+    // The bounds every unchecked load and store of the kernels relies on:
+    // windows start at padded column x0 (image column x0 − hw) and read
+    // k − 1 + L bytes, with x0 < round_up(w, L) ≤ stride − 2hw.
     assert!(job.rows.start < job.rows.end && job.r >= job.rows.start && job.r < job.rows.end);
     assert!(job.plane.len() >= job.rows.end * stride);
-    assert!(job.valid.len() == stride && stride >= w.div_ceil(MAX_LANES) * MAX_LANES + 2 * hw);
-    assert!(out.len() == w && job.dl <= 126);
+    assert!(job.pad.len() == stride && stride >= w.div_ceil(MAX_LANES) * MAX_LANES + 2 * hw);
+    assert!(out.len() >= w.div_ceil(MAX_LANES) * MAX_LANES);
+    assert!(available(hw, job.dl) && !job.thr.is_empty());
     #[cfg(target_arch = "x86_64")]
     {
         if avx2() {
             // SAFETY: AVX2 is available (checked at run time); the bounds
             // the kernel relies on are asserted above.
-            unsafe { x86::row_avx2(job, out, fails) }
+            unsafe { x86::row_avx2(job, out, want_fails, fails) }
         } else {
             // SAFETY: SSE2 is part of the x86-64 baseline; bounds as above.
-            unsafe { x86::row_sse2(job, out, fails) }
+            unsafe { x86::row_sse2(job, out, want_fails, fails) }
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (out, fails);
+        let _ = (out, want_fails, fails);
         unreachable!("the direct kernel is only selected on x86-64 (`available`)");
     }
 }
@@ -176,142 +182,389 @@ mod x86 {
     use super::Row;
     use std::arch::x86_64::*;
 
-    /// One row with `L`-lane registers; `$f` are the intrinsics' names.
-    macro_rules! row_kernel {
-        ($name:ident, $feat:literal, $V:ty, $L:literal,
-         $loadu:ident, $storeu:ident, $set1_8:ident, $set1_16:ident, $zero:ident,
-         $subs8:ident, $sub8:ident, $add8:ident, $max8:ident, $eq8:ident, $and:ident,
-         $add16:ident, $srli16:ident) => {
-            /// # Safety
-            /// The CPU must support the feature, and `job` must satisfy the
-            /// bounds asserted by [`super::row`].
-            #[target_feature(enable = $feat)]
-            pub(super) unsafe fn $name(job: &Row<'_>, out: &mut [u8], fails: &mut Vec<usize>) {
-                const L: usize = $L;
-                const H: usize = L / 2;
-                let (w, hw, stride, dl) = (job.w, job.hw, job.stride, job.dl);
-                let k = 2 * hw + 1;
-                let rows_in = job.rows.len();
-                // Offsets per byte-sum flush: Σ t over them stays ≤ 255.
-                let k1 = if dl == 0 { usize::MAX } else { 255 / (2 * dl) };
-                let full_rows = rows_in == k;
-                let thr_full = job.thr[k * k];
-                let base = job.plane.as_ptr();
-                let valid = job.valid.as_ptr();
-                let centre_row = job.r * stride + hw;
-                let vdl = $set1_8(dl as i8);
-                let v2dl = $set1_8((2 * dl) as u8 as i8);
-                let lo = $set1_16(0x00FF);
-                let mut x0 = 0;
-                while x0 < w {
-                    let border = x0 < hw || x0 + L + hw > w;
-                    // SAFETY (all loads below): `row` asserted that rows
-                    // `job.rows` of `stride` bytes lie in the plane, and that
-                    // x0 + k − 1 + L ≤ stride (x0 < round_up(w, L)), so every
-                    // L-byte load at row·stride + x0 + j, j < k, is in bounds;
-                    // `valid` has `stride` bytes.
-                    let p = $loadu(base.add(centre_row + x0) as *const $V);
-                    let (mut c16e, mut c16o, mut s16e, mut s16o) = ($zero(), $zero(), $zero(), $zero());
-                    let (mut c8, mut s8) = ($zero(), $zero());
-                    let (mut c8n, mut s8n) = (0usize, 0usize);
-                    for yy in job.rows.clone() {
-                        if c8n + k > 255 {
-                            c16e = $add16(c16e, $and(c8, lo));
-                            c16o = $add16(c16o, $srli16(c8, 8));
-                            c8 = $zero();
-                            c8n = 0;
-                        }
-                        let q0 = base.add(yy * stride + x0);
-                        let mut dx = 0;
-                        while dx < k {
-                            let end = k.min(dx.saturating_add(k1 - s8n));
-                            if border {
-                                for j in dx..end {
-                                    let q = $loadu(q0.add(j) as *const $V);
-                                    let t = $add8($subs8(q, p), vdl);
-                                    let m = $eq8($max8(t, v2dl), v2dl);
-                                    let m = $and(m, $loadu(valid.add(x0 + j) as *const $V));
-                                    s8 = $add8(s8, $and(m, t));
-                                    c8 = $sub8(c8, m);
-                                }
-                            } else {
-                                for j in dx..end {
-                                    let q = $loadu(q0.add(j) as *const $V);
-                                    let t = $add8($subs8(q, p), vdl);
-                                    let m = $eq8($max8(t, v2dl), v2dl);
-                                    s8 = $add8(s8, $and(m, t));
-                                    c8 = $sub8(c8, m);
-                                }
-                            }
-                            s8n += end - dx;
-                            dx = end;
-                            if s8n == k1 {
-                                s16e = $add16(s16e, $and(s8, lo));
-                                s16o = $add16(s16o, $srli16(s8, 8));
-                                s8 = $zero();
-                                s8n = 0;
-                            }
-                        }
-                        c8n += k;
-                    }
-                    s16e = $add16(s16e, $and(s8, lo));
-                    s16o = $add16(s16o, $srli16(s8, 8));
-                    c16e = $add16(c16e, $and(c8, lo));
-                    c16o = $add16(c16o, $srli16(c8, 8));
-                    // Lane i < H holds pixel x0 + 2i, lane H + i pixel x0 + 2i + 1.
-                    let mut cnt = [0u16; L];
-                    let mut sum = [0u16; L];
-                    $storeu(cnt.as_mut_ptr() as *mut $V, c16e);
-                    $storeu(cnt.as_mut_ptr().add(H) as *mut $V, c16o);
-                    $storeu(sum.as_mut_ptr() as *mut $V, s16e);
-                    $storeu(sum.as_mut_ptr().add(H) as *mut $V, s16o);
-                    let mut pv = [0u8; L];
-                    let mut thr = [thr_full; L];
-                    let prow = &job.plane[centre_row + x0..centre_row + x0 + L];
-                    for i in 0..H {
-                        pv[i] = prow[2 * i] ^ 0x80;
-                        pv[H + i] = prow[2 * i + 1] ^ 0x80;
-                    }
-                    if border || !full_rows {
-                        for i in 0..L {
-                            let x = x0 + if i < H { 2 * i } else { 2 * (i - H) + 1 };
-                            let cols = (x + hw + 1).min(w).saturating_sub(x.saturating_sub(hw));
-                            thr[i] = job.thr[(rows_in * cols).min(job.thr.len() - 1)];
-                        }
-                    }
-                    let mut res = [0u8; L];
-                    let mut ok = [false; L];
-                    for i in 0..L {
-                        let n = cnt[i] as i32;
-                        let total = n * pv[i] as i32 + sum[i] as i32 - n * dl as i32;
-                        let mean = ((2 * total + n) as f32 / (2 * n) as f32) as i32;
-                        ok[i] = cnt[i] as u32 >= thr[i];
-                        res[i] = if ok[i] { mean as u8 } else { pv[i] };
-                    }
-                    for i in 0..L {
-                        let x = x0 + if i < H { 2 * i } else { 2 * (i - H) + 1 };
-                        if x < w {
-                            out[x] = res[i];
-                            if !ok[i] {
-                                fails.push(x);
-                            }
-                        }
-                    }
-                    x0 += L;
-                }
-            }
-        };
+    /// The operations of the kernel on one register of bytes / u16 lanes.
+    /// Every method is `unsafe`: the caller must have the instruction set
+    /// (they are only inlined into the `target_feature` functions below) and
+    /// pointers must be valid for a register's bytes.
+    trait Vector: Copy {
+        const LANES: usize;
+        unsafe fn load(p: *const u8) -> Self;
+        unsafe fn store(self, p: *mut u8);
+        unsafe fn splat8(v: u8) -> Self;
+        unsafe fn splat16(v: u16) -> Self;
+        unsafe fn zero() -> Self;
+        unsafe fn subs_i8(self, o: Self) -> Self;
+        unsafe fn add8(self, o: Self) -> Self;
+        unsafe fn sub8(self, o: Self) -> Self;
+        unsafe fn min_u8(self, o: Self) -> Self;
+        unsafe fn max_u8(self, o: Self) -> Self;
+        unsafe fn eq8(self, o: Self) -> Self;
+        unsafe fn and(self, o: Self) -> Self;
+        unsafe fn or(self, o: Self) -> Self;
+        /// `!self & o`.
+        unsafe fn andnot(self, o: Self) -> Self;
+        unsafe fn add16(self, o: Self) -> Self;
+        unsafe fn sub16(self, o: Self) -> Self;
+        unsafe fn mullo16(self, o: Self) -> Self;
+        unsafe fn gt_i16(self, o: Self) -> Self;
+        unsafe fn shr16_8(self) -> Self;
+        unsafe fn shl16_8(self) -> Self;
+        unsafe fn movemask8(self) -> u32;
+        /// `⌊st / n + ½⌋` per u16 lane (`st`, `n` < 2¹⁵), exact via f32.
+        unsafe fn round_div16(st: Self, n: Self) -> Self;
     }
 
-    row_kernel!(
-        row_avx2, "avx2", __m256i, 32, _mm256_loadu_si256, _mm256_storeu_si256,
-        _mm256_set1_epi8, _mm256_set1_epi16, _mm256_setzero_si256, _mm256_subs_epi8, _mm256_sub_epi8,
-        _mm256_add_epi8, _mm256_max_epu8, _mm256_cmpeq_epi8, _mm256_and_si256,
-        _mm256_add_epi16, _mm256_srli_epi16
-    );
-    row_kernel!(
-        row_sse2, "sse2", __m128i, 16, _mm_loadu_si128, _mm_storeu_si128, _mm_set1_epi8,
-        _mm_set1_epi16, _mm_setzero_si128, _mm_subs_epi8, _mm_sub_epi8, _mm_add_epi8, _mm_max_epu8,
-        _mm_cmpeq_epi8, _mm_and_si128, _mm_add_epi16, _mm_srli_epi16
-    );
+    /// `LANES`-byte registers (AVX2).
+    #[derive(Clone, Copy)]
+    pub(super) struct Avx2(__m256i);
+
+    impl Vector for Avx2 {
+        const LANES: usize = 32;
+        #[inline(always)]
+        unsafe fn load(p: *const u8) -> Self {
+            Avx2(_mm256_loadu_si256(p as *const __m256i))
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut u8) {
+            _mm256_storeu_si256(p as *mut __m256i, self.0)
+        }
+        #[inline(always)]
+        unsafe fn splat8(v: u8) -> Self {
+            Avx2(_mm256_set1_epi8(v as i8))
+        }
+        #[inline(always)]
+        unsafe fn splat16(v: u16) -> Self {
+            Avx2(_mm256_set1_epi16(v as i16))
+        }
+        #[inline(always)]
+        unsafe fn zero() -> Self {
+            Avx2(_mm256_setzero_si256())
+        }
+        #[inline(always)]
+        unsafe fn subs_i8(self, o: Self) -> Self {
+            Avx2(_mm256_subs_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn add8(self, o: Self) -> Self {
+            Avx2(_mm256_add_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn sub8(self, o: Self) -> Self {
+            Avx2(_mm256_sub_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn min_u8(self, o: Self) -> Self {
+            Avx2(_mm256_min_epu8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn max_u8(self, o: Self) -> Self {
+            Avx2(_mm256_max_epu8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn eq8(self, o: Self) -> Self {
+            Avx2(_mm256_cmpeq_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn and(self, o: Self) -> Self {
+            Avx2(_mm256_and_si256(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn or(self, o: Self) -> Self {
+            Avx2(_mm256_or_si256(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn andnot(self, o: Self) -> Self {
+            Avx2(_mm256_andnot_si256(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn add16(self, o: Self) -> Self {
+            Avx2(_mm256_add_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn sub16(self, o: Self) -> Self {
+            Avx2(_mm256_sub_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn mullo16(self, o: Self) -> Self {
+            Avx2(_mm256_mullo_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn gt_i16(self, o: Self) -> Self {
+            Avx2(_mm256_cmpgt_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn shr16_8(self) -> Self {
+            Avx2(_mm256_srli_epi16::<8>(self.0))
+        }
+        #[inline(always)]
+        unsafe fn shl16_8(self) -> Self {
+            Avx2(_mm256_slli_epi16::<8>(self.0))
+        }
+        #[inline(always)]
+        unsafe fn movemask8(self) -> u32 {
+            _mm256_movemask_epi8(self.0) as u32
+        }
+        #[inline(always)]
+        unsafe fn round_div16(st: Self, n: Self) -> Self {
+            let z = _mm256_setzero_si256();
+            let half = _mm256_set1_ps(0.5);
+            let q = |s: __m256i, n: __m256i| {
+                let nf = _mm256_cvtepi32_ps(n);
+                let num = _mm256_add_ps(_mm256_cvtepi32_ps(s), _mm256_mul_ps(nf, half));
+                _mm256_cvttps_epi32(_mm256_div_ps(num, nf))
+            };
+            let lo = q(_mm256_unpacklo_epi16(st.0, z), _mm256_unpacklo_epi16(n.0, z));
+            let hi = q(_mm256_unpackhi_epi16(st.0, z), _mm256_unpackhi_epi16(n.0, z));
+            // In-lane unpacks then an in-lane pack: the lane order is kept.
+            Avx2(_mm256_packs_epi32(lo, hi))
+        }
+    }
+
+    /// `LANES`-byte registers (SSE2).
+    #[derive(Clone, Copy)]
+    pub(super) struct Sse2(__m128i);
+
+    impl Vector for Sse2 {
+        const LANES: usize = 16;
+        #[inline(always)]
+        unsafe fn load(p: *const u8) -> Self {
+            Sse2(_mm_loadu_si128(p as *const __m128i))
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut u8) {
+            _mm_storeu_si128(p as *mut __m128i, self.0)
+        }
+        #[inline(always)]
+        unsafe fn splat8(v: u8) -> Self {
+            Sse2(_mm_set1_epi8(v as i8))
+        }
+        #[inline(always)]
+        unsafe fn splat16(v: u16) -> Self {
+            Sse2(_mm_set1_epi16(v as i16))
+        }
+        #[inline(always)]
+        unsafe fn zero() -> Self {
+            Sse2(_mm_setzero_si128())
+        }
+        #[inline(always)]
+        unsafe fn subs_i8(self, o: Self) -> Self {
+            Sse2(_mm_subs_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn add8(self, o: Self) -> Self {
+            Sse2(_mm_add_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn sub8(self, o: Self) -> Self {
+            Sse2(_mm_sub_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn min_u8(self, o: Self) -> Self {
+            Sse2(_mm_min_epu8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn max_u8(self, o: Self) -> Self {
+            Sse2(_mm_max_epu8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn eq8(self, o: Self) -> Self {
+            Sse2(_mm_cmpeq_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn and(self, o: Self) -> Self {
+            Sse2(_mm_and_si128(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn or(self, o: Self) -> Self {
+            Sse2(_mm_or_si128(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn andnot(self, o: Self) -> Self {
+            Sse2(_mm_andnot_si128(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn add16(self, o: Self) -> Self {
+            Sse2(_mm_add_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn sub16(self, o: Self) -> Self {
+            Sse2(_mm_sub_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn mullo16(self, o: Self) -> Self {
+            Sse2(_mm_mullo_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn gt_i16(self, o: Self) -> Self {
+            Sse2(_mm_cmpgt_epi16(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn shr16_8(self) -> Self {
+            Sse2(_mm_srli_epi16::<8>(self.0))
+        }
+        #[inline(always)]
+        unsafe fn shl16_8(self) -> Self {
+            Sse2(_mm_slli_epi16::<8>(self.0))
+        }
+        #[inline(always)]
+        unsafe fn movemask8(self) -> u32 {
+            _mm_movemask_epi8(self.0) as u32
+        }
+        #[inline(always)]
+        unsafe fn round_div16(st: Self, n: Self) -> Self {
+            let z = _mm_setzero_si128();
+            let half = _mm_set1_ps(0.5);
+            let q = |s: __m128i, n: __m128i| {
+                let nf = _mm_cvtepi32_ps(n);
+                let num = _mm_add_ps(_mm_cvtepi32_ps(s), _mm_mul_ps(nf, half));
+                _mm_cvttps_epi32(_mm_div_ps(num, nf))
+            };
+            let lo = q(_mm_unpacklo_epi16(st.0, z), _mm_unpacklo_epi16(n.0, z));
+            let hi = q(_mm_unpackhi_epi16(st.0, z), _mm_unpackhi_epi16(n.0, z));
+            // In-lane unpacks then an in-lane pack: the lane order is kept.
+            Sse2(_mm_packs_epi32(lo, hi))
+        }
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2 and `job` must satisfy the bounds asserted
+    /// by [`super::row`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn row_avx2(job: &Row<'_>, out: &mut [u8], want_fails: bool, fails: &mut Vec<usize>) {
+        // SAFETY: forwarded from the caller.
+        unsafe { kernel::<Avx2>(job, out, want_fails, fails) }
+    }
+
+    /// # Safety
+    /// `job` must satisfy the bounds asserted by [`super::row`].
+    #[target_feature(enable = "sse2")]
+    pub(super) unsafe fn row_sse2(job: &Row<'_>, out: &mut [u8], want_fails: bool, fails: &mut Vec<usize>) {
+        // SAFETY: forwarded from the caller (SSE2 is baseline on x86-64).
+        unsafe { kernel::<Sse2>(job, out, want_fails, fails) }
+    }
+
+    /// One row with `V::LANES`-lane registers; lane `i < L/2` of a u16
+    /// register holds pixel `x0 + 2i` ("even"), the other register pixel
+    /// `x0 + 2i + 1` ("odd").
+    ///
+    /// # Safety
+    /// As [`row_avx2`] for `V`'s instruction set.
+    #[inline(always)]
+    unsafe fn kernel<V: Vector>(job: &Row<'_>, out: &mut [u8], want_fails: bool, fails: &mut Vec<usize>) {
+        let l = V::LANES;
+        let (w, hw, stride, dl) = (job.w, job.hw, job.stride, job.dl);
+        let k = 2 * hw + 1;
+        let rows_in = job.rows.len();
+        let c = 2 * dl + 1; // the clamp of t: C marks "out of range"
+        // Offsets per byte-sum flush: Σ u ≤ k1·C ≤ 255.
+        let k1 = 255 / c;
+        let full_rows = rows_in == k;
+        let clamp_thr = |t: u32| t.min(i16::MAX as u32) as u16;
+        // SAFETY (whole body): `row` asserted that rows `job.rows` of
+        // `stride` bytes lie in the plane, that x0 + k − 1 + L ≤ stride for
+        // every block start x0 < round_up(w, L), that `pad` has `stride`
+        // bytes and `out` round_up(w, 32) ≥ x0 + L; all loads and stores
+        // below stay within those.
+        unsafe {
+            let base = job.plane.as_ptr();
+            let pad = job.pad.as_ptr();
+            let centre_row = job.r * stride + hw;
+            let vdl = V::splat8(dl as u8);
+            let vc = V::splat8(c as u8);
+            let lo = V::splat16(0x00FF);
+            let vc16 = V::splat16(c as u16);
+            let vdl16 = V::splat16(dl as u16);
+            let offsets = V::splat16((rows_in * k) as u16);
+            let thr_full = V::splat16(clamp_thr(job.thr[(k * k).min(job.thr.len() - 1)]));
+            let mut x0 = 0;
+            while x0 < w {
+                let border = x0 < hw || x0 + l + hw > w;
+                let pb = V::load(base.add(centre_row + x0));
+                let (mut o16e, mut o16o, mut s16e, mut s16o) = (V::zero(), V::zero(), V::zero(), V::zero());
+                let (mut o8, mut s8) = (V::zero(), V::zero());
+                let (mut o8n, mut s8n) = (0usize, 0usize);
+                for yy in job.rows.clone() {
+                    if o8n + k > 255 {
+                        o16e = o16e.add16(o8.and(lo));
+                        o16o = o16o.add16(o8.shr16_8());
+                        o8 = V::zero();
+                        o8n = 0;
+                    }
+                    let q0 = base.add(yy * stride + x0);
+                    let mut dx = 0;
+                    while dx < k {
+                        let end = k.min(dx + (k1 - s8n));
+                        // u = min(d + Δ, C): t = d + Δ ∈ [0, 2Δ] in range,
+                        // C (or more, clamped) out of range.
+                        if border {
+                            for j in dx..end {
+                                let t = V::load(q0.add(j)).subs_i8(pb).add8(vdl);
+                                let u = t.min_u8(vc).max_u8(V::load(pad.add(x0 + j)));
+                                s8 = s8.add8(u);
+                                o8 = o8.sub8(u.eq8(vc));
+                            }
+                        } else {
+                            for j in dx..end {
+                                let u = V::load(q0.add(j)).subs_i8(pb).add8(vdl).min_u8(vc);
+                                s8 = s8.add8(u);
+                                o8 = o8.sub8(u.eq8(vc));
+                            }
+                        }
+                        s8n += end - dx;
+                        dx = end;
+                        if s8n == k1 {
+                            s16e = s16e.add16(s8.and(lo));
+                            s16o = s16o.add16(s8.shr16_8());
+                            s8 = V::zero();
+                            s8n = 0;
+                        }
+                    }
+                    o8n += k;
+                }
+                s16e = s16e.add16(s8.and(lo));
+                s16o = s16o.add16(s8.shr16_8());
+                o16e = o16e.add16(o8.and(lo));
+                o16o = o16o.add16(o8.shr16_8());
+                // n = offsets − out; Σ t over S = Σ u − C·out.
+                let thr = if border || !full_rows {
+                    let mut t = [0u16; 32];
+                    for (i, ti) in t[..l].iter_mut().enumerate() {
+                        let x = x0 + if i < l / 2 { 2 * i } else { 2 * (i - l / 2) + 1 };
+                        let cols = (x + hw + 1).min(w).saturating_sub(x.saturating_sub(hw));
+                        *ti = clamp_thr(job.thr[(rows_in * cols).min(job.thr.len() - 1)]);
+                    }
+                    [V::load(t.as_ptr() as *const u8), V::load(t.as_ptr().add(l / 2) as *const u8)]
+                } else {
+                    [thr_full, thr_full]
+                };
+                let p = pb.add8(V::splat8(0x80)); // unbias
+                let pe = p.and(lo);
+                let po = p.shr16_8();
+                let ne = offsets.sub16(o16e);
+                let no = offsets.sub16(o16o);
+                let se = s16e.sub16(o16e.mullo16(vc16));
+                let so = s16o.sub16(o16o.mullo16(vc16));
+                // mean = p − Δ + ⌊Σt / n + ½⌋ (wrapping u16 in dead lanes).
+                let me = pe.sub16(vdl16).add16(V::round_div16(se, ne));
+                let mo = po.sub16(vdl16).add16(V::round_div16(so, no));
+                let fe = thr[0].gt_i16(ne);
+                let fo = thr[1].gt_i16(no);
+                let re = fe.andnot(me).or(fe.and(pe));
+                let ro = fo.andnot(mo).or(fo.and(po));
+                re.or(ro.shl16_8()).store(out.as_mut_ptr().add(x0));
+                if want_fails {
+                    let f = fe.and(lo).or(fo.shl16_8()).movemask8();
+                    let mut bits = f;
+                    while bits != 0 {
+                        let x = x0 + bits.trailing_zeros() as usize;
+                        if x < w {
+                            fails.push(x);
+                        }
+                        bits &= bits - 1;
+                    }
+                }
+                x0 += l;
+            }
+        }
+    }
 }
