@@ -60,8 +60,8 @@ def sigma_filter(
         besides the centre (Lee's K).
     fallback : {"keep", "neighbour_mean"}
         ``"keep"`` leaves the pixel (the paper); ``"neighbour_mean"`` takes
-        the mean of its in-image 8-neighbours (Lee's spot-noise rule;
-        WhiteboxTools with ``range_factor=1`` and ``min_count=M``).
+        the mean of its in-image 8-neighbours (Lee's spot-noise rule; see
+        Notes for WhiteboxTools).
     iterations : int
         Number of passes.
     channel_axis : int or None, optional
@@ -74,10 +74,23 @@ def sigma_filter(
 
     Notes
     -----
-    uint8 images use sliding column histograms (Huang 1979; Perreault &
-    Hébert 2007): the work per pixel is bounded independently of the window
-    size (pixel updates for small windows, 256-bin column updates for large
-    ones). Other dtypes use the direct O(w²) loop.
+    Two exact kernels serve uint8 images, chosen by a cost model measured
+    on x86-64 (both give identical results): for small windows a direct
+    scan of the (2w+1)² offsets vectorised over 32 (AVX2) or 16 (SSE2)
+    pixels of a row, exact while Δ = ⌊range_factor · sigma⌋ ≤ 126 (about
+    0.6 ms for a 640×480 channel with w = 6 on two cores); for large windows
+    sliding column histograms (Huang 1979; Perreault & Hébert 2007), whose
+    work per pixel does not grow with the window. Other dtypes and other
+    platforms use the direct scalar loop (uint16, float) or the histograms
+    (uint8).
+
+    WhiteboxTools' ``LeeSigmaFilter`` (filter size ``2w+1``, ``sigma``,
+    ``m``) uses the range ``[z - sigma, z + sigma]`` and accepts the mean
+    when more than ``m`` pixels (centre included) are in range, else takes
+    the mean of the 8 immediate in-image neighbours. It is reproduced,
+    rounded half up to the input dtype, by
+    ``sigma_filter(image, w, sigma, range_factor=1.0, min_count=m,
+    fallback="neighbour_mean")``.
 
     References
     ----------

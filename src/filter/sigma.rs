@@ -557,10 +557,22 @@ mod tests {
     fn thresholds_agree_with_the_rule() {
         for p in [
             SigmaParams::default(),
-            SigmaParams { min_fraction: 1.0, ..Default::default() },
-            SigmaParams { min_fraction: 0.0, ..Default::default() },
-            SigmaParams { min_fraction: 0.3, ..Default::default() },
-            SigmaParams { min_count: Some(5), ..Default::default() },
+            SigmaParams {
+                min_fraction: 1.0,
+                ..Default::default()
+            },
+            SigmaParams {
+                min_fraction: 0.0,
+                ..Default::default()
+            },
+            SigmaParams {
+                min_fraction: 0.3,
+                ..Default::default()
+            },
+            SigmaParams {
+                min_count: Some(5),
+                ..Default::default()
+            },
         ] {
             let thr = thresholds(&p, 300);
             for (win, &t) in thr.iter().enumerate() {
@@ -599,8 +611,18 @@ mod timing {
         };
         for sse in [false, std::env::var("CAL_SSE").is_ok()] {
             direct::FORCE_SSE2.store(sse, std::sync::atomic::Ordering::Relaxed);
-            for dl in std::env::var("CAL_DL").map(|s| vec![s.parse::<usize>().unwrap()]).unwrap_or(vec![16usize, 40, 100]) {
-                for hw in std::env::var("CAL_HW").map(|s| s.split(",").map(|v| v.parse::<usize>().unwrap()).collect::<Vec<_>>()).unwrap_or(vec![1usize, 2, 4, 6, 8, 10, 12, 14, 16, 20]) {
+            for dl in std::env::var("CAL_DL")
+                .map(|s| vec![s.parse::<usize>().unwrap()])
+                .unwrap_or(vec![16usize, 40, 100])
+            {
+                for hw in std::env::var("CAL_HW")
+                    .map(|s| {
+                        s.split(",")
+                            .map(|v| v.parse::<usize>().unwrap())
+                            .collect::<Vec<_>>()
+                    })
+                    .unwrap_or(vec![1usize, 2, 4, 6, 8, 10, 12, 14, 16, 20])
+                {
                     if !direct::available(hw, dl) {
                         continue;
                     }

@@ -115,11 +115,7 @@ impl Planes {
         });
         let mut pad = vec![(2 * dl + 1) as u8; stride];
         pad[hw..hw + w].fill(0);
-        Planes {
-            data,
-            pad,
-            stride,
-        }
+        Planes { data, pad, stride }
     }
 }
 
@@ -456,7 +452,7 @@ mod x86 {
         let k = 2 * hw + 1;
         let rows_in = job.rows.len();
         let c = 2 * dl + 1; // the clamp of t: C marks "out of range"
-        // Offsets per byte-sum flush: Σ u ≤ k1·C ≤ 255.
+                            // Offsets per byte-sum flush: Σ u ≤ k1·C ≤ 255.
         let k1 = 255 / c;
         let full_rows = rows_in == k;
         let clamp_thr = |t: u32| t.min(i16::MAX as u32) as u16;
@@ -533,7 +529,10 @@ mod x86 {
                         let cols = (x + hw + 1).min(w).saturating_sub(x.saturating_sub(hw));
                         *ti = clamp_thr(job.thr[(rows_in * cols).min(job.thr.len() - 1)]);
                     }
-                    [V::load(t.as_ptr() as *const u8), V::load(t.as_ptr().add(l / 2) as *const u8)]
+                    [
+                        V::load(t.as_ptr() as *const u8),
+                        V::load(t.as_ptr().add(l / 2) as *const u8),
+                    ]
                 } else {
                     [thr_full, thr_full]
                 };
