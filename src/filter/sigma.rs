@@ -197,7 +197,7 @@ fn pass_direct<T: Sample>(
     hw: usize,
     dl: usize,
 ) {
-    let planes = direct::Planes::new(|i| src[i].index() as u8, h, w, c, hw, dl);
+    let planes = direct::Planes::new(src, h, w, c, hw, dl);
     let thr = thresholds(p, (2 * hw + 1) * (2 * hw + 1));
     let stride = planes.stride;
     let rows = crate::parallel::rows_per_task(w * c).max(1);
@@ -224,8 +224,14 @@ fn pass_direct<T: Sample>(
                 let want_fails = p.fallback == SigmaFallback::NeighbourMean;
                 direct::row(&job, &mut out, want_fails, &mut fails);
                 let drow = &mut d[(r - r0) * w * c..(r - r0 + 1) * w * c];
-                for (x, &v) in out[..w].iter().enumerate() {
-                    drow[x * c + ch] = T::from_raw(v as u32);
+                if c == 1 {
+                    for (d, &v) in drow.iter_mut().zip(&out[..w]) {
+                        *d = T::from_raw(v as u32);
+                    }
+                } else {
+                    for (d, &v) in drow[ch..].iter_mut().step_by(c).zip(&out[..w]) {
+                        *d = T::from_raw(v as u32);
+                    }
                 }
                 if want_fails {
                     for &x in &fails {
@@ -589,7 +595,9 @@ mod timing {
     use super::*;
 
     /// Calibration of `direct::faster` (not a test: prints medians).
-    /// `cargo test --release --lib sigma_calibrate -- --ignored --nocapture`
+    /// `cargo test --release --lib sigma_calibrate -- --ignored --nocapture`;
+    /// `CAL_DL=16 CAL_HW=2,6` restrict Δ and w, `CAL_SSE=1` adds the SSE2
+    /// kernel, `RAYON_NUM_THREADS` sets the threads.
     #[test]
     #[ignore]
     fn sigma_calibrate() {
@@ -609,7 +617,10 @@ mod timing {
             t.sort_by(|a, b| a.partial_cmp(b).unwrap());
             t[4]
         };
-        for sse in [false, std::env::var("CAL_SSE").is_ok()] {
+        for sse in [false, true]
+            .into_iter()
+            .take(1 + std::env::var("CAL_SSE").is_ok() as usize)
+        {
             direct::FORCE_SSE2.store(sse, std::sync::atomic::Ordering::Relaxed);
             for dl in std::env::var("CAL_DL")
                 .map(|s| vec![s.parse::<usize>().unwrap()])

@@ -92,9 +92,9 @@ pub(super) struct Planes {
 }
 
 impl Planes {
-    /// Deinterleave `src` (`h × w × c`, values `0..=255`) into planes.
-    pub fn new(
-        get: impl Fn(usize) -> u8 + Sync,
+    /// Deinterleave `src` (`h × w × c` 8-bit samples) into biased planes.
+    pub fn new<T: crate::sample::Sample>(
+        src: &[T],
         h: usize,
         w: usize,
         c: usize,
@@ -108,8 +108,17 @@ impl Planes {
             for (k, row) in chunk.chunks_mut(stride).enumerate() {
                 let g = i * rows + k;
                 let (ch, r) = (g / h, g % h);
-                for (x, v) in row[hw..hw + w].iter_mut().enumerate() {
-                    *v = get((r * w + x) * c + ch) ^ 0x80;
+                let srow = &src[r * w * c..(r + 1) * w * c];
+                let drow = &mut row[hw..hw + w];
+                if c == 1 {
+                    // Contiguous: a plain zip, which vectorises.
+                    for (d, s) in drow.iter_mut().zip(srow) {
+                        *d = s.index() as u8 ^ 0x80;
+                    }
+                } else {
+                    for (d, s) in drow.iter_mut().zip(srow[ch..].iter().step_by(c)) {
+                        *d = s.index() as u8 ^ 0x80;
+                    }
                 }
             }
         });
