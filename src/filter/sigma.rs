@@ -197,7 +197,7 @@ fn pass_direct<T: Sample>(
     hw: usize,
     dl: usize,
 ) {
-    let planes = direct::Planes::new(src, h, w, c, hw, dl);
+    let planes = direct::Planes::new(src, h, w, c, hw);
     let thr = thresholds(p, (2 * hw + 1) * (2 * hw + 1));
     let stride = planes.stride;
     let rows = crate::parallel::rows_per_task(w * c).max(1);

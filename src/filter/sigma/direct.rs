@@ -14,15 +14,20 @@
 //! for Δ ≤ 126: negative `d + Δ` wraps to `≥ Δ + 128 > 2Δ`, and a saturated
 //! `d` (`|q − p| ≥ 128 > Δ`) stays out of range. The kernel accumulates
 //! `u = min(t, C)`, `C = 2Δ + 1`, and the number of lanes with `u = C`
-//! (out of range): five operations per offset and register (saturating
-//! subtraction, addition, min, add, compare-and-subtract). Bytes are widened
-//! to u16 every `⌊255 / C⌋` offsets. Then `n = offsets − out` and
-//! `Σ_S t = Σ u − C·out`, so `Σ_S q = n·(p − Δ) + Σ_S t`, exactly. The window
-//! is truncated at the top and bottom by the row range, and at the left and
-//! right by padding columns that force `u = C` (the planes carry `w` of them
-//! each side); only blocks that touch a side pay for that (one max).
+//! (out of range). For Δ ≤ 63 (the usual case) the addition is saved: with
+//! `lo = max(p − Δ, 0)` and `hi = min(p + Δ, 255)` per lane,
+//! `t = sat(q − lo)` and `C = hi − lo + 1 ≤ 127`, so that again
+//! `lo ≤ q ≤ hi ⇔ t < C` (negative `t` reads as `≥ 128`, and a saturated
+//! 127 is `≥ C`): five operations per offset and register (saturating
+//! subtraction, min, add, compare, subtract). Bytes are widened to u16
+//! every `⌊255 / (2Δ+1)⌋` offsets. Then `n = offsets − out` and
+//! `Σ_S t = Σ u − C·out`, so `Σ_S q = n·b + Σ_S t` with `b = lo` (or
+//! `p − Δ`), exactly. The window is truncated at the top and bottom by the
+//! row range, and at the left and right by padding columns that force
+//! `u = C` (`min(max(t, 0xFF), C)`; the planes carry `w` of them each
+//! side); only blocks that touch a side pay for that (one max).
 //!
-//! The mean rounded half up, `p − Δ + ⌊Σ_S t / n + ½⌋`, is computed in
+//! The mean rounded half up, `b + ⌊Σ_S t / n + ½⌋`, is computed in
 //! `f32`, vectorised, which is exact here: `Σ_S t + n/2` and `n` are exact
 //! (below 2²⁴), the exact quotient `x < 256` is either an integer (returned
 //! exactly) or at least `1/2n ≥ 2⁻¹⁶` below the next integer (n < 2¹⁵), more
@@ -84,8 +89,8 @@ fn avx2() -> bool {
 pub(super) struct Planes {
     /// `c` planes of `h` rows of `stride` bytes: the samples `xor 0x80`.
     pub data: Vec<u8>,
-    /// Per padded column: 0 for image columns, `2Δ + 1` (the kernel's "out
-    /// of range" value) for the padding.
+    /// Per padded column: 0 for image columns, 0xFF for the padding (the
+    /// kernel's `max` then forces "out of range").
     pub pad: Vec<u8>,
     /// Bytes per padded row.
     pub stride: usize,
@@ -93,14 +98,7 @@ pub(super) struct Planes {
 
 impl Planes {
     /// Deinterleave `src` (`h × w × c` 8-bit samples) into biased planes.
-    pub fn new<T: crate::sample::Sample>(
-        src: &[T],
-        h: usize,
-        w: usize,
-        c: usize,
-        hw: usize,
-        dl: usize,
-    ) -> Planes {
+    pub fn new<T: crate::sample::Sample>(src: &[T], h: usize, w: usize, c: usize, hw: usize) -> Planes {
         let stride = w.div_ceil(MAX_LANES) * MAX_LANES + 2 * hw;
         let mut data = vec![0u8; c * h * stride];
         let rows = crate::parallel::rows_per_task(w).max(1);
@@ -122,7 +120,7 @@ impl Planes {
                 }
             }
         });
-        let mut pad = vec![(2 * dl + 1) as u8; stride];
+        let mut pad = vec![0xFFu8; stride];
         pad[hw..hw + w].fill(0);
         Planes { data, pad, stride }
     }
@@ -199,6 +197,8 @@ mod x86 {
         unsafe fn splat16(v: u16) -> Self;
         unsafe fn zero() -> Self;
         unsafe fn subs_i8(self, o: Self) -> Self;
+        unsafe fn subs_u8(self, o: Self) -> Self;
+        unsafe fn adds_u8(self, o: Self) -> Self;
         unsafe fn add8(self, o: Self) -> Self;
         unsafe fn sub8(self, o: Self) -> Self;
         unsafe fn min_u8(self, o: Self) -> Self;
@@ -248,6 +248,14 @@ mod x86 {
         #[inline(always)]
         unsafe fn subs_i8(self, o: Self) -> Self {
             Avx2(_mm256_subs_epi8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn subs_u8(self, o: Self) -> Self {
+            Avx2(_mm256_subs_epu8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn adds_u8(self, o: Self) -> Self {
+            Avx2(_mm256_adds_epu8(self.0, o.0))
         }
         #[inline(always)]
         unsafe fn add8(self, o: Self) -> Self {
@@ -356,6 +364,14 @@ mod x86 {
             Sse2(_mm_subs_epi8(self.0, o.0))
         }
         #[inline(always)]
+        unsafe fn subs_u8(self, o: Self) -> Self {
+            Sse2(_mm_subs_epu8(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn adds_u8(self, o: Self) -> Self {
+            Sse2(_mm_adds_epu8(self.0, o.0))
+        }
+        #[inline(always)]
         unsafe fn add8(self, o: Self) -> Self {
             Sse2(_mm_add_epi8(self.0, o.0))
         }
@@ -437,7 +453,13 @@ mod x86 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn row_avx2(job: &Row<'_>, out: &mut [u8], want_fails: bool, fails: &mut Vec<usize>) {
         // SAFETY: forwarded from the caller.
-        unsafe { kernel::<Avx2>(job, out, want_fails, fails) }
+        unsafe {
+            if job.dl <= 63 {
+                kernel::<Avx2, true>(job, out, want_fails, fails)
+            } else {
+                kernel::<Avx2, false>(job, out, want_fails, fails)
+            }
+        }
     }
 
     /// # Safety
@@ -445,7 +467,13 @@ mod x86 {
     #[target_feature(enable = "sse2")]
     pub(super) unsafe fn row_sse2(job: &Row<'_>, out: &mut [u8], want_fails: bool, fails: &mut Vec<usize>) {
         // SAFETY: forwarded from the caller (SSE2 is baseline on x86-64).
-        unsafe { kernel::<Sse2>(job, out, want_fails, fails) }
+        unsafe {
+            if job.dl <= 63 {
+                kernel::<Sse2, true>(job, out, want_fails, fails)
+            } else {
+                kernel::<Sse2, false>(job, out, want_fails, fails)
+            }
+        }
     }
 
     /// One row with `V::LANES`-lane registers; lane `i < L/2` of a u16
@@ -455,12 +483,17 @@ mod x86 {
     /// # Safety
     /// As [`row_avx2`] for `V`'s instruction set.
     #[inline(always)]
-    unsafe fn kernel<V: Vector>(job: &Row<'_>, out: &mut [u8], want_fails: bool, fails: &mut Vec<usize>) {
+    unsafe fn kernel<V: Vector, const NARROW: bool>(
+        job: &Row<'_>,
+        out: &mut [u8],
+        want_fails: bool,
+        fails: &mut Vec<usize>,
+    ) {
         let l = V::LANES;
         let (w, hw, stride, dl) = (job.w, job.hw, job.stride, job.dl);
         let k = 2 * hw + 1;
         let rows_in = job.rows.len();
-        let c = 2 * dl + 1; // the clamp of t: C marks "out of range"
+        let c = 2 * dl + 1; // the largest C: u = C marks "out of range"
                             // Offsets per byte-sum flush: Σ u ≤ k1·C ≤ 255.
         let k1 = 255 / c;
         let full_rows = rows_in == k;
@@ -475,16 +508,27 @@ mod x86 {
             let pad = job.pad.as_ptr();
             let centre_row = job.r * stride + hw;
             let vdl = V::splat8(dl as u8);
-            let vc = V::splat8(c as u8);
+
             let lo = V::splat16(0x00FF);
-            let vc16 = V::splat16(c as u16);
             let vdl16 = V::splat16(dl as u16);
+            let bias = V::splat8(0x80);
+            let one = V::splat8(1);
             let offsets = V::splat16((rows_in * k) as u16);
             let thr_full = V::splat16(clamp_thr(job.thr[(k * k).min(job.thr.len() - 1)]));
             let mut x0 = 0;
             while x0 < w {
                 let border = x0 < hw || x0 + l + hw > w;
                 let pb = V::load(base.add(centre_row + x0));
+                let p = pb.add8(bias); // unbiased
+                                       // NARROW (Δ ≤ 63): t = q − lo with lo = max(p − Δ, 0), in
+                                       // range ⇔ t < C = min(p + Δ, 255) − lo + 1 ≤ 127, per lane;
+                                       // otherwise t = d + Δ and C = 2Δ + 1 (module doc).
+                let (lob, vc) = if NARROW {
+                    let lo8 = p.subs_u8(vdl);
+                    (lo8.add8(bias), p.adds_u8(vdl).sub8(lo8).add8(one))
+                } else {
+                    (pb, V::splat8(c as u8))
+                };
                 let (mut o16e, mut o16o, mut s16e, mut s16o) = (V::zero(), V::zero(), V::zero(), V::zero());
                 let (mut o8, mut s8) = (V::zero(), V::zero());
                 let (mut o8n, mut s8n) = (0usize, 0usize);
@@ -503,14 +547,21 @@ mod x86 {
                         // C (or more, clamped) out of range.
                         if border {
                             for j in dx..end {
-                                let t = V::load(q0.add(j)).subs_i8(pb).add8(vdl);
-                                let u = t.min_u8(vc).max_u8(V::load(pad.add(x0 + j)));
+                                let mut t = V::load(q0.add(j)).subs_i8(lob);
+                                if !NARROW {
+                                    t = t.add8(vdl);
+                                }
+                                let u = t.max_u8(V::load(pad.add(x0 + j))).min_u8(vc);
                                 s8 = s8.add8(u);
                                 o8 = o8.sub8(u.eq8(vc));
                             }
                         } else {
                             for j in dx..end {
-                                let u = V::load(q0.add(j)).subs_i8(pb).add8(vdl).min_u8(vc);
+                                let mut t = V::load(q0.add(j)).subs_i8(lob);
+                                if !NARROW {
+                                    t = t.add8(vdl);
+                                }
+                                let u = t.min_u8(vc);
                                 s8 = s8.add8(u);
                                 o8 = o8.sub8(u.eq8(vc));
                             }
@@ -545,16 +596,23 @@ mod x86 {
                 } else {
                     [thr_full, thr_full]
                 };
-                let p = pb.add8(V::splat8(0x80)); // unbias
                 let pe = p.and(lo);
                 let po = p.shr16_8();
+                let (ce, co) = (vc.and(lo), vc.shr16_8());
+                // The value that t = 0 stands for: lo, or p − Δ (wrapping).
+                let (be, bo) = if NARROW {
+                    let l8 = lob.add8(bias);
+                    (l8.and(lo), l8.shr16_8())
+                } else {
+                    (pe.sub16(vdl16), po.sub16(vdl16))
+                };
                 let ne = offsets.sub16(o16e);
                 let no = offsets.sub16(o16o);
-                let se = s16e.sub16(o16e.mullo16(vc16));
-                let so = s16o.sub16(o16o.mullo16(vc16));
-                // mean = p − Δ + ⌊Σt / n + ½⌋ (wrapping u16 in dead lanes).
-                let me = pe.sub16(vdl16).add16(V::round_div16(se, ne));
-                let mo = po.sub16(vdl16).add16(V::round_div16(so, no));
+                let se = s16e.sub16(o16e.mullo16(ce));
+                let so = s16o.sub16(o16o.mullo16(co));
+                // mean = base + ⌊Σt / n + ½⌋ (wrapping u16 in dead lanes).
+                let me = be.add16(V::round_div16(se, ne));
+                let mo = bo.add16(V::round_div16(so, no));
                 let fe = thr[0].gt_i16(ne);
                 let fo = thr[1].gt_i16(no);
                 let re = fe.andnot(me).or(fe.and(pe));
