@@ -510,7 +510,7 @@ mod tests {
             direct::FORCE_SSE2.store(trial >= 300, std::sync::atomic::Ordering::Relaxed);
             let (h, w, c) = (1 + rng.below(40), 1 + rng.below(80), 1 + rng.below(4));
             let hw = [0, 1, 2, 3, 6, 7, 8, 12, 16, 60][rng.below(10)];
-            let dl = [0usize, 1, 5, 16, 40, 100, 126][rng.below(7)];
+            let dl = [0usize, 1, 5, 16, 40, 63, 64, 100, 126][rng.below(9)];
             let p = SigmaParams {
                 half_window: hw,
                 sigma: dl as f64 + 0.5,
