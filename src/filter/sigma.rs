@@ -224,13 +224,16 @@ fn pass_direct<T: Sample>(
                 let want_fails = p.fallback == SigmaFallback::NeighbourMean;
                 direct::row(&job, &mut out, want_fails, &mut fails);
                 let drow = &mut d[(r - r0) * w * c..(r - r0 + 1) * w * c];
-                if c == 1 {
-                    for (d, &v) in drow.iter_mut().zip(&out[..w]) {
-                        *d = T::from_raw(v as u32);
-                    }
-                } else {
-                    for (d, &v) in drow[ch..].iter_mut().step_by(c).zip(&out[..w]) {
-                        *d = T::from_raw(v as u32);
+                let o = &out[..w];
+                match c {
+                    1 => direct::scatter::<T, 1>(o, ch, drow),
+                    2 => direct::scatter::<T, 2>(o, ch, drow),
+                    3 => direct::scatter::<T, 3>(o, ch, drow),
+                    4 => direct::scatter::<T, 4>(o, ch, drow),
+                    _ => {
+                        for (px, &v) in drow.chunks_exact_mut(c).zip(o) {
+                            px[ch] = T::from_raw(v as u32);
+                        }
                     }
                 }
                 if want_fails {

@@ -108,14 +108,15 @@ impl Planes {
                 let (ch, r) = (g / h, g % h);
                 let srow = &src[r * w * c..(r + 1) * w * c];
                 let drow = &mut row[hw..hw + w];
-                if c == 1 {
-                    // Contiguous: a plain zip, which vectorises.
-                    for (d, s) in drow.iter_mut().zip(srow) {
-                        *d = s.index() as u8 ^ 0x80;
-                    }
-                } else {
-                    for (d, s) in drow.iter_mut().zip(srow[ch..].iter().step_by(c)) {
-                        *d = s.index() as u8 ^ 0x80;
+                match c {
+                    1 => gather::<T, 1>(srow, ch, drow),
+                    2 => gather::<T, 2>(srow, ch, drow),
+                    3 => gather::<T, 3>(srow, ch, drow),
+                    4 => gather::<T, 4>(srow, ch, drow),
+                    _ => {
+                        for (d, px) in drow.iter_mut().zip(srow.chunks_exact(c)) {
+                            *d = px[ch].index() as u8 ^ 0x80;
+                        }
                     }
                 }
             }
@@ -123,6 +124,23 @@ impl Planes {
         let mut pad = vec![0xFFu8; stride];
         pad[hw..hw + w].fill(0);
         Planes { data, pad, stride }
+    }
+}
+
+/// Channel `ch` of a row of `C`-channel pixels, biased, into `dst` (a
+/// constant `C` lets the loop vectorise).
+#[inline]
+fn gather<T: crate::sample::Sample, const C: usize>(src: &[T], ch: usize, dst: &mut [u8]) {
+    for (d, px) in dst.iter_mut().zip(src.chunks_exact(C)) {
+        *d = px[ch].index() as u8 ^ 0x80;
+    }
+}
+
+/// Channel `ch` of a row of `C`-channel pixels from `src`.
+#[inline]
+pub(super) fn scatter<T: crate::sample::Sample, const C: usize>(src: &[u8], ch: usize, dst: &mut [T]) {
+    for (px, &v) in dst.chunks_exact_mut(C).zip(src) {
+        px[ch] = T::from_raw(v as u32);
     }
 }
 
