@@ -128,20 +128,48 @@ impl Planes {
 }
 
 /// Channel `ch` of a row of `C`-channel pixels, biased, into `dst` (a
-/// constant `C` lets the loop vectorise).
-#[inline]
+/// constant `C` lets the loop vectorise; with AVX2 when available).
 fn gather<T: crate::sample::Sample, const C: usize>(src: &[T], ch: usize, dst: &mut [u8]) {
-    for (d, px) in dst.iter_mut().zip(src.chunks_exact(C)) {
-        *d = px[ch].index() as u8 ^ 0x80;
+    #[inline(always)]
+    fn body<T: crate::sample::Sample, const C: usize>(src: &[T], ch: usize, dst: &mut [u8]) {
+        for (d, px) in dst.iter_mut().zip(src.chunks_exact(C)) {
+            *d = px[ch].index() as u8 ^ 0x80;
+        }
     }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn with_avx2<T: crate::sample::Sample, const C: usize>(src: &[T], ch: usize, dst: &mut [u8]) {
+        body::<T, C>(src, ch, dst)
+    }
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: AVX2 is available (checked at run time); the function is
+        // safe code otherwise.
+        return unsafe { with_avx2::<T, C>(src, ch, dst) };
+    }
+    body::<T, C>(src, ch, dst)
 }
 
-/// Channel `ch` of a row of `C`-channel pixels from `src`.
-#[inline]
+/// Channel `ch` of a row of `C`-channel pixels from `src` (vectorised as
+/// [`gather`]).
 pub(super) fn scatter<T: crate::sample::Sample, const C: usize>(src: &[u8], ch: usize, dst: &mut [T]) {
-    for (px, &v) in dst.chunks_exact_mut(C).zip(src) {
-        px[ch] = T::from_raw(v as u32);
+    #[inline(always)]
+    fn body<T: crate::sample::Sample, const C: usize>(src: &[u8], ch: usize, dst: &mut [T]) {
+        for (px, &v) in dst.chunks_exact_mut(C).zip(src) {
+            px[ch] = T::from_raw(v as u32);
+        }
     }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn with_avx2<T: crate::sample::Sample, const C: usize>(src: &[u8], ch: usize, dst: &mut [T]) {
+        body::<T, C>(src, ch, dst)
+    }
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: AVX2 is available (checked at run time).
+        return unsafe { with_avx2::<T, C>(src, ch, dst) };
+    }
+    body::<T, C>(src, ch, dst)
 }
 
 /// Everything one row of one channel needs.
