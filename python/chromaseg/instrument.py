@@ -546,6 +546,7 @@ def border_ratios(labels: Any, outside: Any = None) -> tuple[np.ndarray, np.ndar
     labels : (M, N) array_like of int
         0 = background, 1..n regions.
     outside : (M, N) array_like of bool, optional
+        Pixels outside the view; they belong to no region.
 
     Returns
     -------
@@ -565,21 +566,33 @@ def border_ratios(labels: Any, outside: Any = None) -> tuple[np.ndarray, np.ndar
     out = np.zeros(lab.shape, bool) if outside is None else np.asarray(outside, dtype=bool)
     if out.shape != lab.shape:
         raise InvalidInputError(f"outside: expected shape {lab.shape}, got {out.shape}")
-    g = regions.region_graph(lab.astype(np.uint32, copy=False), n_regions=n + 1)
-    perimeter = np.asarray(g.perimeter, dtype=np.int64).copy()
-    border = np.asarray(g.border_length, dtype=np.int64).copy()
+    rho, border, perimeter, _ = _border_stats(lab, out, n)
+    return rho, border, perimeter
+
+
+def _border_stats(lab: np.ndarray, out: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """ρ, border sides, perimeter and area of regions 0..n in one region
+    graph pass: the outside pixels become region n + 1, and their shared
+    boundary with a region counts as border."""
     if out.any():
-        # sides between a region pixel and an outside pixel
-        inside = lab.astype(np.int64)
-        for a, b in ((inside[:, :-1], out[:, 1:]), (inside[:, 1:], out[:, :-1]),
-                     (inside[:-1], out[1:]), (inside[1:], out[:-1])):
-            sel = b & (a > 0)
-            border += np.bincount(a[sel], minlength=n + 1)
+        lab = np.where(out, n + 1, lab).astype(np.uint32)
+        g = regions.region_graph(lab, n_regions=n + 2)
+        perimeter = np.asarray(g.perimeter, dtype=np.int64)[: n + 1].copy()
+        border = np.asarray(g.border_length, dtype=np.int64)[: n + 1].copy()
+        e = np.asarray(g.edges)
+        length = np.asarray(g.edge_length, dtype=np.int64)
+        sel = e[:, 1] == n + 1
+        np.add.at(border, e[sel, 0], length[sel])
+    else:
+        g = regions.region_graph(lab.astype(np.uint32, copy=False), n_regions=n + 1)
+        perimeter = np.asarray(g.perimeter, dtype=np.int64).copy()
+        border = np.asarray(g.border_length, dtype=np.int64).copy()
+    area = np.asarray(g.area, dtype=np.int64)[: n + 1]
     rho = np.zeros(n + 1)
     nz = perimeter > 0
     rho[nz] = border[nz] / perimeter[nz]
     rho[0] = 0.0
-    return rho, border, perimeter
+    return rho, border, perimeter, area
 
 
 @dataclass(frozen=True)
@@ -1015,13 +1028,13 @@ def _reduce_mask(m: np.ndarray, k: int, need: float) -> np.ndarray:
 def _expand(m: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
     if k == 1:
         return m
-    big = np.repeat(np.repeat(m, k, axis=0), k, axis=1)
-    out = np.zeros(shape, dtype=m.dtype)
-    out[: big.shape[0], : big.shape[1]] = big
-    if big.shape[0] < shape[0]:
-        out[big.shape[0]:, : big.shape[1]] = big[-1:]
-    if big.shape[1] < shape[1]:
-        out[:, big.shape[1]:] = out[:, big.shape[1] - 1: big.shape[1]]
+    hb, wb = m.shape
+    out = np.empty(shape, dtype=m.dtype)
+    out[: hb * k, : wb * k].reshape(hb, k, wb, k)[...] = m[:, None, :, None]
+    if hb * k < shape[0]:
+        out[hb * k:, : wb * k] = out[hb * k - 1: hb * k, : wb * k]
+    if wb * k < shape[1]:
+        out[:, wb * k:] = out[:, wb * k - 1: wb * k]
     return out
 
 
@@ -1055,9 +1068,8 @@ def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: i
     if min_px > 0:
         grey = regions.remove_small_objects(grey, min_px, connectivity=p.connectivity)
         grey = regions.remove_small_holes(grey, min_px) & view
-    labels = regions.label(grey, connectivity=p.connectivity)
-    rho, border, _ = border_ratios(labels, ~view)
-    areas = np.bincount(labels.ravel(), minlength=rho.size)
+    labels, n_lab = regions.label(grey, connectivity=p.connectivity, return_num=True)
+    rho, border, _, areas = _border_stats(labels, ~view, int(n_lab))
     order = [int(i) for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
     keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
     if keep and p.min_elongation > 0:
@@ -1300,7 +1312,7 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         bb = tuple(int(v) for v in np.asarray(g.bbox)[r])
         cen = tuple(float(v) for v in np.asarray(g.centroid)[r])
         cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
-    pairs, why = _lines(img, cand_labels, len(keep), view, p, clock)
+    pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock)
     cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
     found = [q for q in pairs if q is not None]
     # the best supported pair is the shaft the result reports
@@ -1341,9 +1353,12 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     # each background component is its own region: the background is multi-modal
     bgl = regions.label(bg, connectivity=p.connectivity)
     seeds[bg] = bgl[bg] + n
-    for r in range(1, n + 1):
-        c = _reduce_mask(cores == r, k, 1.0)
-        seeds[c] = r
+    # a block entirely inside the cores lies in one core (a fully covered
+    # block is connected), so its top-left pixel's label is the block's
+    full = _reduce_mask(cores > 0, k, 1.0)
+    hb, wb = full.shape
+    corner = cores[: hb * k: k, : wb * k: k] if k > 1 else cores
+    seeds[full] = corner[full]
     outside = _reduce_mask(~view, k, 0.5)
     grown = regions.seeded_region_growing(small, seeds, mask=~outside, connectivity=p.connectivity, queue=p.grow_queue)
     grown = np.where(grown <= n, grown, 0).astype(np.uint32)
@@ -1355,15 +1370,24 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
 
 
 def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
-           clock: _Clock) -> tuple[list[LinePair | None], str | None]:
-    """Line pairs of the first ``p.max_line_candidates`` candidates."""
+           clock: _Clock, box: tuple[int, int, int, int], frame: tuple[int, int]
+           ) -> tuple[list[LinePair | None], str | None]:
+    """Line pairs of the largest ``p.max_line_candidates`` candidates, in
+    the box ``box`` = (r0, c0, r1, c1) of a frame of shape ``frame``."""
     mask = labels > 0
     # the contour on the image border or on the optic's surround is not an
     # edge of the instrument: keep the band away from both
     margin = p.band_outer + 2
     keep_out = np.zeros(mask.shape, bool)
-    keep_out[:margin] = keep_out[-margin:] = True
-    keep_out[:, :margin] = keep_out[:, -margin:] = True
+    r0, c0, r1, c1 = box
+    if r0 == 0:
+        keep_out[:margin] = True
+    if r1 == frame[0]:
+        keep_out[-margin:] = True
+    if c0 == 0:
+        keep_out[:, :margin] = True
+    if c1 == frame[1]:
+        keep_out[:, -margin:] = True
     if not view.all():
         keep_out |= filters.binary_dilation(~view, margin)
     band = filters.boundary_band(mask, p.band_inner, p.band_outer) & ~keep_out
@@ -1404,6 +1428,36 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
         clock.lap("colour-edge refinement")
     why = None if any(q is not None for q in pairs) else "no pair of straight lines bounds the region"
     return pairs, why
+
+
+def _lines_in_box(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
+                  clock: _Clock) -> tuple[list[LinePair | None], str | None]:
+    """:func:`_lines` on the bounding box of the candidates (plus a margin),
+    with the results moved back to frame coordinates. The image border and
+    the view's edge keep their meaning: the box is cut only where the
+    frame has more pixels."""
+    rows = np.flatnonzero(labels.any(axis=1))
+    cols = np.flatnonzero(labels.any(axis=0))
+    if rows.size == 0:
+        return [None] * n, "no region"
+    m = max(p.band_outer, int(math.ceil(p.refine_distance))) + 4
+    h, w = labels.shape
+    r0, r1 = max(int(rows[0]) - m, 0), min(int(rows[-1]) + 1 + m, h)
+    c0, c1 = max(int(cols[0]) - m, 0), min(int(cols[-1]) + 1 + m, w)
+    if (r0, c0, r1, c1) == (0, 0, h, w):
+        return _lines(img, labels, n, view, p, clock, (0, 0, h, w), (h, w))
+    sub = np.ascontiguousarray(img[r0:r1, c0:c1])
+    pairs, why = _lines(sub, np.ascontiguousarray(labels[r0:r1, c0:c1]), n,
+                        np.ascontiguousarray(view[r0:r1, c0:c1]), p, clock, (r0, c0, r1, c1), (h, w))
+    out: list[LinePair | None] = []
+    for q in pairs:
+        if q is None:
+            out.append(None)
+            continue
+        a, b = q.lines
+        out.append(LinePair((_shift_line(a, r0, c0), _shift_line(b, r0, c0)), _shift_line(q.axis, r0, c0),
+                            q.confidence))
+    return out, why
 
 
 def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[LinePair | None],
