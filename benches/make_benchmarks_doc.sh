@@ -13,9 +13,12 @@ tmp=$(mktemp -d)
 cargo bench --bench color > "$tmp/criterion.log" 2>&1
 cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
 cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
+cargo bench --bench grow > "$tmp/criterion-grow.log" 2>&1
+cargo bench --bench edges > "$tmp/criterion-edges.log" 2>&1
 "$PY" benches/criterion_table.py > "$tmp/criterion.md"
 "$PY" benches/compare_peers.py --repeats 30 --markdown "$tmp/peers.md" > "$tmp/peers.log" 2>&1
 "$PY" benches/compare_regions.py --repeats 20 --markdown "$tmp/regions.md" > "$tmp/regions.log" 2>&1
+"$PY" benches/compare_instrument.py --repeats 15 --markdown "$tmp/instrument.md" > "$tmp/instrument.log" 2>&1
 
 {
   echo "# Benchmarks"
@@ -30,7 +33,7 @@ cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
   echo
   echo "## Rust kernels (criterion)"
   echo
-  echo "\`cargo bench --bench color\`, \`--bench regions\` and \`--bench filters\`: medians over 20 samples (10 for filters), chromaseg's"
+  echo "\`cargo bench --bench color\`, \`--bench regions\`, \`--bench filters\`, \`--bench grow\` and \`--bench edges\`: medians over 20 samples (10 for filters), chromaseg's"
   echo "default thread count (all cores). Colour kernels: outputs preallocated (the \`_into\` forms),"
   echo "a deterministic pseudo-random uint8 RGB image. Region kernels (\`srm\`, \`region_graph\`,"
   echo "\`region_histograms\`): outputs allocated, a deterministic procedural scene (flat shapes on a"
@@ -49,5 +52,13 @@ cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
   echo "label image is chromaseg's SRM (RGB, Q = 32) of the same frame."
   echo
   sed 's/^## chromaseg region kernels vs dpm-srm, scikit-image and numpy$//' "$tmp/regions.md"
+  echo
+  echo "## Instrument pipeline per stage (the paper's Table I), against OpenCV and scikit-image"
+  echo
+  echo "\`python benches/compare_instrument.py\`: each stage's chromaseg kernel on the intermediate"
+  echo "images the pipeline gives it, next to the nearest OpenCV / scikit-image call (rows described"
+  echo "in the script's docstring), and the whole frame against an OpenCV-composed pipeline."
+  echo
+  sed 's/^## Instrument pipeline, per stage.*$//' "$tmp/instrument.md"
 } > "$out"
 echo "wrote $out"

@@ -92,7 +92,9 @@ class InstrumentParams:
         before regions are formed; a region touching the eroded view's
         boundary touches the border. 0: the paper (no margin).
     half_window, sigma, min_fraction : int, float, float
-        Sigma filter on the 8-bit feature (paper: w = 6, σ = 8, 9 %).
+        Sigma filter on the 8-bit feature (paper: w = 6, σ = 8, 9 %;
+        chromaseg's default w = 4, σ = 12, measured better on the scene
+        chroma feature).
     histogram_sigma : float
         Gaussian smoothing of the feature histogram, in bins (paper: 2).
     max_iterations, eta_min, min_pixels, min_peaks : int, float, float, int
@@ -190,8 +192,8 @@ class InstrumentParams:
     dark_level: float | None = 0.05
     use_field_of_view: bool = True
     view_margin: int = 3
-    half_window: int = 6
-    sigma: float = 8.0
+    half_window: int = 4
+    sigma: float = 12.0
     min_fraction: float = 0.09
     histogram_sigma: float = 2.0
     max_iterations: int = 3
@@ -291,6 +293,8 @@ class InstrumentParams:
 #: ratio, grown on the purity against the chromatic class, colour edges.
 PAPER = InstrumentParams(
     feature="purity",
+    half_window=6,
+    sigma=8.0,
     dark_level=None,
     use_field_of_view=False,
     view_margin=0,
@@ -1271,12 +1275,12 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         levels = [lv % len(ts) if -len(ts) <= lv < len(ts) else len(ts) - 1]
     best_level: tuple[float, int, Any] | None = None
     for lv in levels:
-        found = _level_candidates(filt, high, view, ts[lv], view_px, p, img)
-        labels, rho, keep, order = found
+        level = _level_candidates(filt, high, view, ts[lv], view_px, p, img)
+        labels, rho, keep, order = level
         score = float(rho[keep[0]]) if keep else math.inf
         # the level whose best candidate lies least on the border; ties: deeper
         if best_level is None or score <= best_level[0]:
-            best_level = (score, lv, found)
+            best_level = (score, lv, level)
     assert best_level is not None
     labels, rho, keep, order = best_level[2]
     core_t = ts[best_level[1]]
@@ -1314,9 +1318,9 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
     pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock)
     cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
-    found = [q for q in pairs if q is not None]
+    with_lines = [q for q in pairs if q is not None]
     # the best supported pair is the shaft the result reports
-    lines = max(found, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if found else None
+    lines = max(with_lines, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if with_lines else None
     return _wrap(InstrumentResult(
         mask=mask,
         labels=cand_labels,

@@ -2,12 +2,12 @@
 //! feature that is thresholded (purity or scene chroma), and the
 //! high-intensity and dark masks of the pixels whose feature means nothing.
 
+use super::pixelwise::map_rgb;
 use super::rgb_input;
 use crate::error::{Error, Result};
+use crate::parallel::reduce_rows;
 use crate::sample::Sample;
 use ndarray::{Array2, ArrayView3};
-use super::pixelwise::map_rgb;
-use crate::parallel::reduce_rows;
 
 /// Which grey-ness measure [`grey_maps`] computes (low = grey).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -183,12 +183,18 @@ pub fn grey_maps<T: Sample>(src: ArrayView3<'_, T>, params: &GreyParams) -> Resu
     }
     if T::INTEGER {
         let t3 = t3 as f32;
-        map_rgb(s, w, hs, move |r, g, b| [r.to_f32() + g.to_f32() + b.to_f32() > t3]);
+        map_rgb(s, w, hs, move |r, g, b| {
+            [r.to_f32() + g.to_f32() + b.to_f32() > t3]
+        });
     } else {
-        map_rgb(s, w, hs, move |r, g, b| [r.to_f64() + g.to_f64() + b.to_f64() > t3]);
+        map_rgb(s, w, hs, move |r, g, b| {
+            [r.to_f64() + g.to_f64() + b.to_f64() > t3]
+        });
     }
     if let Some(t) = t_dark {
-        map_rgb(s, w, ds, move |r, g, b| [max3(r.to_f64(), g.to_f64(), b.to_f64()) < t]);
+        map_rgb(s, w, ds, move |r, g, b| {
+            [max3(r.to_f64(), g.to_f64(), b.to_f64()) < t]
+        });
     }
     Ok(GreyMaps {
         feature,
@@ -259,7 +265,11 @@ fn scene_direction<T: Sample>(
         return (1.0, 0.0);
     }
     let scale = 255.0 / T::FULL;
-    let (sa, sb) = if T::INTEGER { (ia as f64, ib as f64) } else { (fa, fb) };
+    let (sa, sb) = if T::INTEGER {
+        (ia as f64, ib as f64)
+    } else {
+        (fa, fb)
+    };
     let m1 = 0.5 * sa / n as f64 * scale;
     let m2 = HALF_SQRT3 * sb / n as f64 * scale;
     let norm = m1.hypot(m2);
@@ -329,7 +339,9 @@ pub fn masked_histogram(
                     }
                 }
             }
-            (0..256).map(|b| (c[0][b] + c[1][b] + c[2][b] + c[3][b]) as u64).collect::<Vec<u64>>()
+            (0..256)
+                .map(|b| (c[0][b] + c[1][b] + c[2][b] + c[3][b]) as u64)
+                .collect::<Vec<u64>>()
         },
         |mut a, b| {
             for (x, y) in a.iter_mut().zip(b) {

@@ -100,7 +100,11 @@ pub fn opponent_blocks<T: Sample>(src: ArrayView3<'_, T>, k: usize) -> Result<Ar
             }
             let o = &mut dst[i * 3 * bw..(i + 1) * 3 * bw];
             for bx in 0..bw {
-                let (r, g, b) = (acc[3 * bx] * scale, acc[3 * bx + 1] * scale, acc[3 * bx + 2] * scale);
+                let (r, g, b) = (
+                    acc[3 * bx] * scale,
+                    acc[3 * bx + 1] * scale,
+                    acc[3 * bx + 2] * scale,
+                );
                 let v = [(r + g + b) / 6.0, r - 0.5 * (g + b), HALF_SQRT3 * (g - b)];
                 for c in 0..3 {
                     o[3 * bx + c] = (v[c] / 512.0 + 0.5) as f32;

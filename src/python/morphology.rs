@@ -45,7 +45,11 @@ fn binary_morphology<'py>(
 }
 
 #[pyfunction]
-fn block_counts<'py>(py: Python<'py>, mask: PyReadonlyArray2<'py, bool>, factor: usize) -> PyResult<Bound<'py, PyAny>> {
+fn block_counts<'py>(
+    py: Python<'py>,
+    mask: PyReadonlyArray2<'py, bool>,
+    factor: usize,
+) -> PyResult<Bound<'py, PyAny>> {
     let m = mask.as_array();
     let out = run(py, || core::block_counts(m, factor))?;
     Ok(out.into_pyarray(py).into_any())
