@@ -1,7 +1,7 @@
 # Type stubs for the native module chromaseg._core (src/python/).
 # Checked against the compiled module by `python -m mypy.stubtest chromaseg._core`.
-# The public, documented API is in chromaseg.color, chromaseg.io and
-# chromaseg.regions; these
+# The public, documented API is in chromaseg.color, chromaseg.io,
+# chromaseg.regions, chromaseg.filters, chromaseg.edges and chromaseg.instrument; these
 # functions expect arrays already validated and made C-contiguous there.
 
 import os
@@ -221,7 +221,9 @@ def refine_line(
     max_iter: int,
 ) -> dict[str, Any] | None: ...
 
-# --- instrument pipeline helpers (block reductions, masked histogram)
+# --- instrument pipeline helpers (grey-ness maps, block reductions, masked histogram)
+__all__ += ["grey_maps", "block_counts", "opponent_blocks", "masked_histogram"]
+
 def block_counts(mask: npt.NDArray[np.bool_], factor: int) -> npt.NDArray[np.uint16]: ...
 def opponent_blocks(image: npt.NDArray[np.generic], factor: int) -> npt.NDArray[np.float32]: ...
 def masked_histogram(image: npt.NDArray[np.uint8], mask: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.uint64]: ...
