@@ -790,6 +790,7 @@ def fit_line_pair(
     min_inliers: int = 20,
     region: Any = None,
     min_fill: float = 0.7,
+    max_outside_fill: float = 0.5,
     exact_peaks: bool = False,
 ) -> LinePair | None:
     """The pair of straight lines bounding a cylinder's image (sheet J.3).
@@ -824,7 +825,10 @@ def fit_line_pair(
         Lines with fewer inliers in their run are dropped.
     region : (M, N) array_like of bool, optional
         The region the pair must bound: at least ``min_fill`` of the points
-        sampled along the pair's axis must lie in it.
+        sampled along the pair's axis must lie in it, and at most
+        ``max_outside_fill`` of the points 5 px outside each line.
+    max_outside_fill : float
+        See ``region``: rejects pairs of lines inside the region.
     exact_peaks : bool
         Pick peaks with :func:`chromaseg.edges.hough_line_peaks` (exactly
         scikit-image's rules, a few ms) instead of the greedy picker (the
@@ -872,6 +876,8 @@ def fit_line_pair(
             if not _overlap(a, b):
                 continue
             if reg is not None and _fill(a, b, reg) < min_fill:
+                continue
+            if reg is not None and _outside_fill(a, b, reg) > max_outside_fill:
                 continue
             score = a.n_inliers + b.n_inliers
             if best is None or score > best[0]:
@@ -963,6 +969,38 @@ def _fill(a: Line, b: Line, region: np.ndarray, n: int = 24) -> float:
     r = np.clip(np.round(pts[:, 0]).astype(int), 0, region.shape[0] - 1)
     c = np.clip(np.round(pts[:, 1]).astype(int), 0, region.shape[1] - 1)
     return float(region[r, c].mean())
+
+
+def _fill_all_holes(mask: np.ndarray) -> np.ndarray:
+    """The mask with every hole filled: background components (4-connected)
+    that do not touch the image border."""
+    lab = regions.label(~mask, connectivity=4)
+    edge = np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]])
+    outer = np.zeros(int(lab.max()) + 1, bool)
+    outer[edge] = True
+    outer[0] = True  # label 0 is the mask itself
+    return mask | ~outer[lab]
+
+
+def _outside_fill(a: Line, b: Line, region: np.ndarray, offset: float = 5.0, n: int = 24) -> float:
+    """Share of points just outside the pair (``offset`` px beyond each line,
+    away from the other one) that lie in the region: low for the two limbs
+    of a region, high for two lines inside it (highlights, logos)."""
+    h, w = region.shape
+    vals = []
+    for ln, other in ((a, b), (b, a)):
+        nrm = np.array([math.sin(ln.theta), math.cos(ln.theta)])  # (row, col) of the normal
+        mid_o = 0.5 * (np.array(other.p0) + np.array(other.p1))
+        if float(np.dot(mid_o - np.array(ln.p0), nrm)) > 0:
+            nrm = -nrm  # point away from the other line
+        s = np.linspace(0.1, 0.9, n)[:, None]
+        q = np.array(ln.p0) + (np.array(ln.p1) - np.array(ln.p0)) * s + offset * nrm
+        r = np.round(q[:, 0]).astype(int)
+        c = np.round(q[:, 1]).astype(int)
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        if inside.any():
+            vals.append(region[r[inside], c[inside]])
+    return float(np.concatenate(vals).mean()) if vals else 0.0
 
 
 def _same_side(a: Line, b: Line) -> float:
@@ -1397,7 +1435,10 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
     band = filters.boundary_band(mask, p.band_inner, p.band_outer) & ~keep_out
     clock.lap("erosion and dilation")
     if p.edge_source == "mask":
-        e = mask & ~filters.binary_erosion(mask, 1, shape="cross") & ~keep_out
+        # the outer contour only: holes (logos, highlights) have straight
+        # edges inside the shaft
+        solid = _fill_all_holes(mask)
+        e = solid & ~filters.binary_erosion(solid, 1, shape="cross") & ~keep_out
         direction = None
     else:
         mag, direction = edges.di_zenzo(img, mask=band)
