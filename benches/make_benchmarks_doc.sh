@@ -10,6 +10,25 @@ PY=${PYTHON:-python3}
 out=docs/benchmarks.md
 tmp=$(mktemp -d)
 
+# `ONLY=instrument bash benches/make_benchmarks_doc.sh` reruns only the
+# instrument section (compare_instrument.py) and replaces it in place.
+if [ "${ONLY:-}" = "instrument" ]; then
+  "$PY" benches/compare_instrument.py --repeats 15 --markdown "$tmp/instrument.md" > "$tmp/instrument.log" 2>&1
+  "$PY" - "$out" "$tmp/instrument.md" <<'PYEOF'
+import re, sys
+doc, new = open(sys.argv[1]).read(), open(sys.argv[2]).read()
+head = "## Instrument pipeline per stage"
+i = doc.index(head)
+j = doc.find("\n## ", i + len(head))
+body = re.sub(r"^## Instrument pipeline, per stage.*$", "", new, flags=re.M)
+section = doc[i:doc.index("\n\n", doc.index("whole frame against an OpenCV-composed pipeline.")) + 2]
+doc = doc[:i] + section + body + ("" if j < 0 else doc[j:])
+open(sys.argv[1], "w").write(doc)
+PYEOF
+  echo "updated the instrument section of $out"
+  exit 0
+fi
+
 cargo bench --bench color > "$tmp/criterion.log" 2>&1
 cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
 cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1

@@ -125,6 +125,13 @@ def _hist(hist: Any) -> np.ndarray:
     return h
 
 
+def _nonempty_hist(hist: Any) -> np.ndarray:
+    h = _hist(hist)
+    if h.sum() <= 0:
+        raise InvalidInputError("hist is empty (all counts are 0)")
+    return h
+
+
 def _otsu(h: np.ndarray) -> tuple[int, float, np.ndarray]:
     """k*, η and η(t) for a histogram h (float64, non-negative, nonzero sum)."""
     total = h.sum()
@@ -167,10 +174,7 @@ def otsu_threshold(hist: Any) -> int:
     >>> otsu_threshold([5, 5, 0, 0, 5, 5])
     1
     """
-    h = _hist(hist)
-    if h.sum() <= 0:
-        raise InvalidInputError("hist is empty (all counts are 0)")
-    return _otsu(h)[0]
+    return _otsu(_nonempty_hist(hist))[0]
 
 
 def separability(hist: Any) -> np.ndarray:
@@ -191,10 +195,7 @@ def separability(hist: Any) -> np.ndarray:
     >>> separability([1, 0, 1]).round(3)
     array([1., 0., 0.])
     """
-    h = _hist(hist)
-    if h.sum() <= 0:
-        raise InvalidInputError("hist is empty (all counts are 0)")
-    return np.clip(_otsu(h)[2], 0.0, 1.0)
+    return np.clip(_otsu(_nonempty_hist(hist))[2], 0.0, 1.0)
 
 
 def count_peaks(hist: Any) -> int:
