@@ -118,7 +118,8 @@ class InstrumentParams:
         Candidates must have 0 < ρ <= this (they must touch the border,
         the instrument enters through the trocar).
     min_area : float
-        Candidates smaller than this fraction of the view are dropped.
+        Candidates smaller than this fraction of the view are dropped
+        (default 1 %, measured; the paper has no such rule).
     select : {"lowest", "all"}
         "lowest": the single candidate of lowest ρ (the paper); "all": every
         candidate passing the rules (several instruments).
@@ -205,7 +206,7 @@ class InstrumentParams:
     min_region: float = 0.002
     connectivity: int = 8
     max_border_ratio: float = 0.35
-    min_area: float = 0.003
+    min_area: float = 0.01
     select: Literal["lowest", "all"] = "all"
     fallback_lowest: bool = True
     max_candidates: int = 8
@@ -295,6 +296,8 @@ PAPER = InstrumentParams(
     feature="purity",
     half_window=6,
     sigma=8.0,
+    min_area=0.0,
+    max_border_ratio=1.0,
     dark_level=None,
     use_field_of_view=False,
     view_margin=0,
