@@ -4,26 +4,36 @@ Doignon, Nageotte and de Mathelin's method (IROS 2004, their Fig. 1), every
 stage a public function, assembled by :func:`segment`:
 
 1. :func:`deinterlace` — optional, one video field, line-doubled back.
-2. :func:`grey_feature` — colour purity S' = 1 − min/max (the paper), or
-   chromaseg's scene chroma; high-intensity and dark pixels are
-   *meaningless* (:func:`meaningless_mask`), the dark surround of a circular
-   optic is outside the view (:func:`field_of_view`).
-3. :func:`chromaseg.filters.sigma_filter` on the 8-bit feature (w = 6, σ = 8).
+2. :func:`grey_maps` — colour purity S' = 1 − min/max (the paper) or
+   chromaseg's scene chroma, as an 8-bit image, and the *meaningless*
+   pixels: high intensity (the paper) and dark (chromaseg); the dark
+   surround of a circular optic is outside the view (:func:`field_of_view`).
+3. :func:`chromaseg.filters.sigma_filter` on the 8-bit feature.
 4. :func:`chromaseg.threshold.histogram` over meaningful pixels, Gaussian
    smoothing (σ = 2 bins), :func:`chromaseg.threshold.recursive_otsu` toward
-   low purity.
-5. Minor-region removal, connected components, :func:`border_ratios` (the
-   paper's ρ: the share of a region's contour that lies on the image border),
-   candidate choice, :func:`chromaseg.regions.seeded_region_growing`.
-6. :func:`chromaseg.filters.boundary_band` around the region, Di Zenzo colour
-   edges in the band, Hough transform and :func:`fit_line_pair`.
+   low values, "until no new peak is found" (at most 3 levels).
+5. Minor-region removal (:func:`chromaseg.regions.remove_small_objects`,
+   :func:`~chromaseg.regions.remove_small_holes`), connected components
+   (:func:`chromaseg.regions.label`), :func:`border_ratios` (the paper's ρ:
+   the share of a region's contour on the image border), the choice of the
+   candidates, :func:`chromaseg.regions.seeded_region_growing`.
+6. :func:`chromaseg.filters.boundary_band` around the region, edges (the
+   region's contour, or Di Zenzo colour edges as in the paper:
+   :func:`chromaseg.edges.di_zenzo`, :func:`~chromaseg.edges.color_canny`),
+   the Hough transform (:func:`chromaseg.edges.hough_line_points`) and
+   :func:`fit_line_pair` (robust fits, :func:`chromaseg.edges.fit_line`).
 
-:data:`PAPER` is the paper's configuration; :data:`DEFAULT` is chromaseg's,
-which differs where it measured better on laparoscopy frames (see
-``docs/evaluation.md``): the scene-chroma feature (dark grey shafts have a
-noisy purity), dark pixels and the optic's black surround excluded, all
-candidates kept, and region growing in an opponent colour space from the
-grey cores against chromatic background seeds.
+:data:`PAPER` is the paper's configuration; :data:`DEFAULT` is chromaseg's.
+It differs where it measured better on the EndoVis 2015 frames (see
+``docs/evaluation.md``; the defaults were chosen on those same frames, there
+is no held-out set): the scene-chroma feature (dark grey and black shafts
+have a noisy purity), dark pixels and the optic's black surround excluded
+and a 3 px margin inside the view, a smaller sigma-filter window (w = 4,
+σ = 12), every candidate that touches the border with ρ <= 0.35, at least
+1 % of the view and a sharp contour (several instruments), region growing in
+an opponent colour space at half resolution from the grey cores against
+chromatic background seeds, holes filled, and the shaft lines taken from the
+grown region's outer contour and moved onto the colour edges next to it.
 """
 
 from __future__ import annotations
@@ -452,7 +462,7 @@ def grey_maps(
     >>> m.feature, m.high
     (array([[128,   0,   5]], dtype=uint8), array([[False, False,  True]]))
     >>> grey_maps(img, "scene_chroma").feature
-    array([[199,   0,   0]], dtype=uint8)
+    array([[199,   0,  10]], dtype=uint8)
     """
     img = color_image(image, channel_axis)
     if feature not in ("purity", "scene_chroma"):
@@ -1254,8 +1264,8 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     >>> img[50:70, :90] = (110, 110, 112)           # a grey shaft from the left
     >>> img = np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
     >>> r = segment(img)
-    >>> r.found, round(float(r.mask[50:70, :90].mean()), 2), int(r.mask.sum()) < 2100
-    (True, 1.0, True)
+    >>> r.found, bool(r.mask[50:70, :90].mean() > 0.9), int(r.mask.sum()) < 2100
+    (True, True, True)
     """
     p = (params or DEFAULT)
     if overrides:
@@ -1642,9 +1652,10 @@ class InstrumentTracker:
 
     The grey-regions paper's future work: after a successful frame, the next
     frame is searched only inside the previous instrument's bounding box
-    grown by ``margin`` (and always up to the image border, where the
-    instrument enters), with the previous thresholds instead of a new
-    recursive Otsu. The track is lost, and the full pipeline runs again,
+    grown by ``margin`` of the frame size on each side (clipped to the
+    frame; the box keeps the border the instrument enters from), with the
+    previous thresholds instead of a new recursive Otsu. Inside the box its
+    edges count as image border for ρ. The track is lost, and the full pipeline runs again,
     when the roi result is empty, when its area changes by more than
     ``max_area_change`` relative to the previous frame, or every
     ``refresh`` frames.

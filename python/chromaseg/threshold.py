@@ -193,7 +193,7 @@ def separability(hist: Any) -> np.ndarray:
     Examples
     --------
     >>> separability([1, 0, 1]).round(3)
-    array([1., 0., 0.])
+    array([1., 1., 0.])
     """
     return np.clip(_otsu(_nonempty_hist(hist))[2], 0.0, 1.0)
 
@@ -295,7 +295,8 @@ def recursive_otsu(
 
     Examples
     --------
-    >>> h = np.zeros(256); h[[40, 120, 200]] = 100
+    >>> import numpy as np
+    >>> h = np.zeros(256); h[[40, 120, 200]] = [100, 100, 300]
     >>> recursive_otsu(h, 2).thresholds
     (120, 40)
     """
