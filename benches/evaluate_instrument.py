@@ -137,10 +137,12 @@ def line_scores(pair: instrument.LinePair, comps: list[np.ndarray], near: float 
 
     For each fitted segment, the reference is the part of the component's
     boundary (image-border pixels excluded) within ``near`` px of the
-    segment; its direction is the principal axis of those pixels. Angle
-    error: between the segment and that direction (degrees). Distance: mean
-    distance from points sampled every pixel along the segment to the
-    nearest boundary pixel. A segment with fewer than 10 boundary pixels
+    segment; its direction is the principal axis of those pixels. Only the
+    part of the segment alongside the component counts (its projection onto
+    the line): a limb fitted along the whole instrument runs on beside the
+    jaws, which the shaft mask excludes. Angle error: between the segment
+    and that direction (degrees). Distance: mean distance from points
+    sampled every pixel along that part to the nearest boundary pixel. A segment with fewer than 10 boundary pixels
     near it scores 90 degrees. The component chosen is the one with the
     smallest mean distance.
     """
@@ -156,18 +158,26 @@ def line_scores(pair: instrument.LinePair, comps: list[np.ndarray], near: float 
         dist_map = distance_transform_edt(~bnd)
         by = np.argwhere(bnd).astype(np.float64)
         errs, dists = [], []
+        cpts = np.argwhere(comp).astype(np.float64)
         for ln in pair.lines:
-            n = max(int(ln.length), 2)
-            rr = np.linspace(ln.p0[0], ln.p1[0], n)
-            cc = np.linspace(ln.p0[1], ln.p1[1], n)
-            r = np.clip(np.round(rr).astype(int), 0, comp.shape[0] - 1)
-            c = np.clip(np.round(cc).astype(int), 0, comp.shape[1] - 1)
-            dists.append(float(dist_map[r, c].mean()))
             p0 = np.array(ln.p0)
             d = np.array(ln.direction)
+            # only the part of the segment alongside the shaft counts (the
+            # fitted limb may run on along the jaws, which are not shaft)
+            tc = (cpts - p0) @ d
+            lo, hi = max(0.0, float(tc.min())), min(ln.length, float(tc.max()))
+            if hi - lo < 2:
+                dists.append(math.inf)
+                errs.append(90.0)
+                continue
+            n = max(int(hi - lo), 2)
+            ts = np.linspace(lo, hi, n)
+            r = np.clip(np.round(p0[0] + ts * d[0]).astype(int), 0, comp.shape[0] - 1)
+            c = np.clip(np.round(p0[1] + ts * d[1]).astype(int), 0, comp.shape[1] - 1)
+            dists.append(float(dist_map[r, c].mean()))
             t = (by - p0) @ d
             perp = np.abs((by - p0) @ np.array([-d[1], d[0]]))
-            sel = (t >= 0) & (t <= ln.length) & (perp <= near)
+            sel = (t >= lo) & (t <= hi) & (perp <= near)
             if sel.sum() < 10:
                 errs.append(90.0)
                 continue
@@ -251,9 +261,80 @@ def evaluate(data: Path, args: argparse.Namespace) -> dict[str, dict[str, dict[s
     return out
 
 
-def markdown(res: dict[str, dict[str, dict[str, float]]], args: argparse.Namespace) -> str:
+def evaluate_tracker(data: Path) -> dict[str, float]:
+    """The tracker over each robotic video's frames in order (frames 25
+    apart, about 1 s), against the full pipeline on the same frames."""
+    folder = data / "endovis15_robotic"
+    if not folder.is_dir():
+        return {}
+    files = sorted((folder / "images").glob("*.png"))
+    videos: dict[str, list[Path]] = {}
+    for f in files:
+        videos.setdefault(f.name.split("_")[0], []).append(f)
+    t_full, t_track, iou_full, iou_track = [], [], [], []
+    n_full = n_tracked = 0
+    for frames in videos.values():
+        frames.sort(key=lambda f: int(f.stem.split("_f")[-1]))
+        imgs = [io.imread(f) for f in frames]
+        gts = [io.imread(folder / "masks" / f.name, mode="gray") > 127 for f in frames]
+        tracker = instrument.InstrumentTracker()
+        for img, gt in zip(imgs, gts):
+            t0 = time.perf_counter()
+            full = instrument.segment(img)
+            t1 = time.perf_counter()
+            tr = tracker.update(img)
+            t2 = time.perf_counter()
+            t_full.append(t1 - t0)
+            t_track.append(t2 - t1)
+            iou_full.append(mask_scores(full.mask, gt)[0])
+            iou_track.append(mask_scores(tr.mask, gt)[0])
+        n_full += tracker.n_full
+        n_tracked += tracker.n_tracked
+    out = {
+        "frames": float(len(t_full)),
+        "full_ms": 1000 * float(np.median(t_full)),
+        "track_ms": 1000 * float(np.median(t_track)),
+        "full_mean_ms": 1000 * float(np.mean(t_full)),
+        "track_mean_ms": 1000 * float(np.mean(t_track)),
+        "iou_full": float(np.mean(iou_full)),
+        "iou_track": float(np.mean(iou_track)),
+        "n_full": float(n_full),
+        "n_tracked": float(n_tracked),
+    }
+    print("tracker", {k: round(v, 3) for k, v in out.items()}, flush=True)
+    return out
+
+
+def markdown(res: dict[str, dict[str, dict[str, float]]], args: argparse.Namespace,
+             tracker: dict[str, float] | None = None) -> str:
     lines = [
         "<!-- generated by benches/evaluate_instrument.py; do not edit by hand -->",
+        "# Evaluation: grey-region instrument detection on EndoVis 2015 frames",
+        "",
+        "`chromaseg.instrument.segment` with chromaseg's default configuration and with the paper's",
+        "(`instrument.PAPER`: purity S', no dark rule, the single lowest-ρ region, growing on the",
+        "purity, colour edges), against three baselines computed by the script without chromaseg.",
+        "",
+        "**Data** (read in place from `../shared/data/instrument/`, research evaluation only, never",
+        "copied here): MICCAI 2015 Endoscopic Vision challenge, instrument segmentation sub-challenge",
+        "(Bodenstedt et al., *Comparative evaluation of instrument segmentation and tracking methods",
+        "in minimally invasive surgery*, arXiv:1805.02475), via the snapshot",
+        "`MahBadran93/Laparoscopic-Tools-Processing@5cc19bf`. `endovis15_rigid`: in-vivo colorectal",
+        "laparoscopy, 640×480, hand-drawn masks. `endovis15_robotic`: ex-vivo da Vinci frames,",
+        "720×576, masks generated from the robot's kinematics (the organisers note offsets of a few",
+        "pixels from the true edges, which bounds the line-distance figures).",
+        "",
+        "**Metrics.** Mask: per-image IoU, Dice, precision, recall (means over frames; an empty",
+        "prediction has precision 0) and the pooled IoU over all pixels of the set; the instrument",
+        "is shaft + manipulator (`masks/`). Lines, on frames with a shaft component of at least",
+        f"{args.min_shaft} px in `masks_shaft/`: the best-supported line pair is compared with the",
+        "boundary of the nearest shaft component, only along the part of each segment beside the",
+        "shaft (the limbs continue along the jaws). Angle error: between a segment and the",
+        "principal direction of the shaft boundary within 8 px of it; distance: mean distance from",
+        "the segment to the boundary. A pair scores its worse line; *found* means a pair was returned",
+        f"with both lines within {args.found_angle:g}° and {args.found_distance:g} px. Medians of angle",
+        "and distance are over the frames where a pair was returned. Times are single-frame",
+        "wall-clock medians of the whole call, on the 2-core evaluation machine.",
         "",
         f"Command: `python benches/evaluate_instrument.py --markdown {args.markdown}`  ",
         f"chromaseg {chromaseg.__version__}, Python {platform.python_version()}, "
@@ -283,6 +364,17 @@ def markdown(res: dict[str, dict[str, dict[str, float]]], args: argparse.Namespa
                 pv = rows["paper configuration"].get(k, math.nan)
                 lines.append(f"| {k[6:]} | {rows['chromaseg default'][k]:.2f} | {pv:.2f} |")
             lines.append("")
+    if tracker:
+        lines += ["### InstrumentTracker on the robotic videos", "",
+                  f"The {int(tracker['frames'])} robotic frames in video order (4 videos, frames 25 apart,",
+                  "about 1 s); each frame is segmented by the full pipeline and by the tracker (previous",
+                  "thresholds, region of interest around the previous mask, full pipeline when the track",
+                  f"is lost or every 30 frames). The tracker ran the full pipeline on {int(tracker['n_full'])}",
+                  f"frames and the tracked one on {int(tracker['n_tracked'])}.", "",
+                  "| | median ms | mean ms | mean IoU |", "|---|---|---|---|",
+                  f"| full pipeline | {tracker['full_ms']:.1f} | {tracker['full_mean_ms']:.1f} | {tracker['iou_full']:.3f} |",
+                  f"| tracker | {tracker['track_ms']:.1f} | {tracker['track_mean_ms']:.1f} | {tracker['iou_track']:.3f} |",
+                  ""]
     return "\n".join(lines)
 
 
@@ -297,8 +389,9 @@ def main() -> None:
     ap.add_argument("--found-distance", type=float, default=5.0)
     args = ap.parse_args()
     res = evaluate(args.data, args)
+    tracker = evaluate_tracker(args.data) if not args.limit else {}
     if args.markdown:
-        Path(args.markdown).write_text(markdown(res, args) + "\n")
+        Path(args.markdown).write_text(markdown(res, args, tracker) + "\n")
 
 
 if __name__ == "__main__":

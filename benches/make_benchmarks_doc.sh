@@ -10,12 +10,34 @@ PY=${PYTHON:-python3}
 out=docs/benchmarks.md
 tmp=$(mktemp -d)
 
+# `ONLY=instrument bash benches/make_benchmarks_doc.sh` reruns only the
+# instrument section (compare_instrument.py) and replaces it in place.
+if [ "${ONLY:-}" = "instrument" ]; then
+  "$PY" benches/compare_instrument.py --repeats 15 --markdown "$tmp/instrument.md" > "$tmp/instrument.log" 2>&1
+  "$PY" - "$out" "$tmp/instrument.md" <<'PYEOF'
+import re, sys
+doc, new = open(sys.argv[1]).read(), open(sys.argv[2]).read()
+head = "## Instrument pipeline per stage"
+i = doc.index(head)
+j = doc.find("\n## ", i + len(head))
+body = re.sub(r"^## Instrument pipeline, per stage.*$", "", new, flags=re.M)
+section = doc[i:doc.index("\n\n", doc.index("whole frame against an OpenCV-composed pipeline.")) + 2]
+doc = doc[:i] + section + body + ("" if j < 0 else doc[j:])
+open(sys.argv[1], "w").write(doc)
+PYEOF
+  echo "updated the instrument section of $out"
+  exit 0
+fi
+
 cargo bench --bench color > "$tmp/criterion.log" 2>&1
 cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
 cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
+cargo bench --bench grow > "$tmp/criterion-grow.log" 2>&1
+cargo bench --bench edges > "$tmp/criterion-edges.log" 2>&1
 "$PY" benches/criterion_table.py > "$tmp/criterion.md"
 "$PY" benches/compare_peers.py --repeats 30 --markdown "$tmp/peers.md" > "$tmp/peers.log" 2>&1
 "$PY" benches/compare_regions.py --repeats 20 --markdown "$tmp/regions.md" > "$tmp/regions.log" 2>&1
+"$PY" benches/compare_instrument.py --repeats 15 --markdown "$tmp/instrument.md" > "$tmp/instrument.log" 2>&1
 
 {
   echo "# Benchmarks"
@@ -30,7 +52,7 @@ cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
   echo
   echo "## Rust kernels (criterion)"
   echo
-  echo "\`cargo bench --bench color\`, \`--bench regions\` and \`--bench filters\`: medians over 20 samples (10 for filters), chromaseg's"
+  echo "\`cargo bench --bench color\`, \`--bench regions\`, \`--bench filters\`, \`--bench grow\` and \`--bench edges\`: medians over 20 samples (10 for filters), chromaseg's"
   echo "default thread count (all cores). Colour kernels: outputs preallocated (the \`_into\` forms),"
   echo "a deterministic pseudo-random uint8 RGB image. Region kernels (\`srm\`, \`region_graph\`,"
   echo "\`region_histograms\`): outputs allocated, a deterministic procedural scene (flat shapes on a"
@@ -49,5 +71,13 @@ cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
   echo "label image is chromaseg's SRM (RGB, Q = 32) of the same frame."
   echo
   sed 's/^## chromaseg region kernels vs dpm-srm, scikit-image and numpy$//' "$tmp/regions.md"
+  echo
+  echo "## Instrument pipeline per stage (the paper's Table I), against OpenCV and scikit-image"
+  echo
+  echo "\`python benches/compare_instrument.py\`: each stage's chromaseg kernel on the intermediate"
+  echo "images the pipeline gives it, next to the nearest OpenCV / scikit-image call (rows described"
+  echo "in the script's docstring), and the whole frame against an OpenCV-composed pipeline."
+  echo
+  sed 's/^## Instrument pipeline, per stage.*$//' "$tmp/instrument.md"
 } > "$out"
 echo "wrote $out"

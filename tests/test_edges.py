@@ -4,9 +4,14 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from reference_edges import canny_ref, di_zenzo_ref, hough_oriented_ref, irls_ref
 from skimage.feature import canny as sk_canny
 from skimage.measure import LineModelND
@@ -450,3 +455,12 @@ def test_refine_line_segment_and_inliers(rng) -> None:
     assert refine_line(pts, 1e4, 0.3) is None
     with pytest.raises(InvalidInputError, match="epsilon"):
         refine_line(pts, 1.0, 0.3, epsilon=0)
+
+
+def test_docstring_examples() -> None:
+    import doctest
+
+    import chromaseg.edges
+
+    result = doctest.testmod(chromaseg.edges, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
+    assert result.attempted >= 9 and result.failed == 0

@@ -4,26 +4,36 @@ Doignon, Nageotte and de Mathelin's method (IROS 2004, their Fig. 1), every
 stage a public function, assembled by :func:`segment`:
 
 1. :func:`deinterlace` — optional, one video field, line-doubled back.
-2. :func:`grey_feature` — colour purity S' = 1 − min/max (the paper), or
-   chromaseg's scene chroma; high-intensity and dark pixels are
-   *meaningless* (:func:`meaningless_mask`), the dark surround of a circular
-   optic is outside the view (:func:`field_of_view`).
-3. :func:`chromaseg.filters.sigma_filter` on the 8-bit feature (w = 6, σ = 8).
+2. :func:`grey_maps` — colour purity S' = 1 − min/max (the paper) or
+   chromaseg's scene chroma, as an 8-bit image, and the *meaningless*
+   pixels: high intensity (the paper) and dark (chromaseg); the dark
+   surround of a circular optic is outside the view (:func:`field_of_view`).
+3. :func:`chromaseg.filters.sigma_filter` on the 8-bit feature.
 4. :func:`chromaseg.threshold.histogram` over meaningful pixels, Gaussian
    smoothing (σ = 2 bins), :func:`chromaseg.threshold.recursive_otsu` toward
-   low purity.
-5. Minor-region removal, connected components, :func:`border_ratios` (the
-   paper's ρ: the share of a region's contour that lies on the image border),
-   candidate choice, :func:`chromaseg.regions.seeded_region_growing`.
-6. :func:`chromaseg.filters.boundary_band` around the region, Di Zenzo colour
-   edges in the band, Hough transform and :func:`fit_line_pair`.
+   low values, "until no new peak is found" (at most 3 levels).
+5. Minor-region removal (:func:`chromaseg.regions.remove_small_objects`,
+   :func:`~chromaseg.regions.remove_small_holes`), connected components
+   (:func:`chromaseg.regions.label`), :func:`border_ratios` (the paper's ρ:
+   the share of a region's contour on the image border), the choice of the
+   candidates, :func:`chromaseg.regions.seeded_region_growing`.
+6. :func:`chromaseg.filters.boundary_band` around the region, edges (the
+   region's contour, or Di Zenzo colour edges as in the paper:
+   :func:`chromaseg.edges.di_zenzo`, :func:`~chromaseg.edges.color_canny`),
+   the Hough transform (:func:`chromaseg.edges.hough_line_points`) and
+   :func:`fit_line_pair` (robust fits, :func:`chromaseg.edges.fit_line`).
 
-:data:`PAPER` is the paper's configuration; :data:`DEFAULT` is chromaseg's,
-which differs where it measured better on laparoscopy frames (see
-``docs/evaluation.md``): the scene-chroma feature (dark grey shafts have a
-noisy purity), dark pixels and the optic's black surround excluded, all
-candidates kept, and region growing in an opponent colour space from the
-grey cores against chromatic background seeds.
+:data:`PAPER` is the paper's configuration; :data:`DEFAULT` is chromaseg's.
+It differs where it measured better on the EndoVis 2015 frames (see
+``docs/evaluation.md``; the defaults were chosen on those same frames, there
+is no held-out set): the scene-chroma feature (dark grey and black shafts
+have a noisy purity), dark pixels and the optic's black surround excluded
+and a 3 px margin inside the view, a smaller sigma-filter window (w = 4,
+σ = 12), every candidate that touches the border with ρ <= 0.35, at least
+1 % of the view and a sharp contour (several instruments), region growing in
+an opponent colour space at half resolution from the grey cores against
+chromatic background seeds, holes filled, and the shaft lines taken from the
+grown region's outer contour and moved onto the colour edges next to it.
 """
 
 from __future__ import annotations
@@ -87,16 +97,25 @@ class InstrumentParams:
         Treat the dark surround connected to the image border (a circular
         optic's black corners) as outside the view: excluded from regions,
         and its boundary counts as image border for ρ.
+    view_margin : int
+        The view is eroded by this many pixels, the image border included,
+        before regions are formed; a region touching the eroded view's
+        boundary touches the border. 0: the paper (no margin).
     half_window, sigma, min_fraction : int, float, float
-        Sigma filter on the 8-bit feature (paper: w = 6, σ = 8, 9 %).
+        Sigma filter on the 8-bit feature (paper: w = 6, σ = 8, 9 %;
+        chromaseg's default w = 4, σ = 12, measured better on the scene
+        chroma feature).
     histogram_sigma : float
         Gaussian smoothing of the feature histogram, in bins (paper: 2).
     max_iterations, eta_min, min_pixels, min_peaks : int, float, float, int
-        Recursive Otsu stopping rules (paper: 3 iterations; see
+        Recursive Otsu stopping rules (paper: at most 3 iterations, "until
+        no new peak is found": min_peaks = 2; see
         :func:`chromaseg.threshold.recursive_otsu`).
-    core_level : int
+    core_level : int or "auto"
         Index into the thresholds of the one that defines grey cores
-        (-1: the last, the paper's choice).
+        (-1: the last, the paper's choice), or "auto": every level is tried
+        and the one whose best candidate has the lowest ρ wins (ties: the
+        deeper level).
     background_level : int or None
         Index of the threshold above which pixels seed the background for
         region growing (None: grow against the complement of the cores).
@@ -109,12 +128,34 @@ class InstrumentParams:
         Candidates must have 0 < ρ <= this (they must touch the border,
         the instrument enters through the trocar).
     min_area : float
-        Candidates smaller than this fraction of the view are dropped.
+        Candidates smaller than this fraction of the view are dropped
+        (default 1 %, measured; the paper has no such rule).
     select : {"lowest", "all"}
         "lowest": the single candidate of lowest ρ (the paper); "all": every
         candidate passing the rules (several instruments).
+    max_candidates : int
+        At most this many candidates are kept (ranked by ρ).
+    min_elongation : float
+        Candidates must be at least this elongated: sqrt(λ1/λ2) of the
+        covariance of their pixel coordinates (a shaft is long and thin,
+        tissue in shadow is not); 0 turns the rule off (the paper).
+    min_contrast : float
+        Candidates must have at least this mean Di Zenzo edge strength
+        (unnormalised Sobel, 8-bit scale) on their contour: metal against
+        tissue has a sharp edge, a shadow does not. 0: off (the paper).
+    relative_ratio : float or None
+        Keep only candidates with ρ <= relative_ratio · ρ_best + 0.05
+        (None: no relative rule).
+    fallback_lowest : bool
+        When no region passes ``max_border_ratio``, keep the one of lowest ρ
+        among those of at least ``min_area`` and ρ <= 0.6 (a region whose
+        contour lies mostly on the border is the view itself, not an
+        instrument).
     grow : bool
         Run seeded region growing from the chosen cores.
+    fill_holes : float
+        After growing, holes smaller than this fraction of the view are
+        filled (logos, screws, highlights); 0 turns it off (the paper).
     grow_space : {"opponent", "rgb", "feature"}
         Space of the growing distance δ: opponent = (intensity/2,
         R − (G+B)/2, √3/2 (G − B)), RGB, or the filtered feature.
@@ -128,7 +169,9 @@ class InstrumentParams:
         boundary where edges are searched (paper: 2 iterations).
     edge_source : {"color", "mask"}
         Hough input: Di Zenzo edges in the band ("color", the paper) or the
-        region's own boundary pixels ("mask").
+        region's own boundary pixels ("mask", chromaseg's default: the grown
+        region's contour is cleaner Hough input than the colour edges of
+        textured tissue; measured in docs/evaluation.md).
     edge_quantile : float
         Colour edges: the hysteresis high threshold is this quantile of the
         Di Zenzo magnitude in the band, the low one half of it.
@@ -149,6 +192,9 @@ class InstrumentParams:
         (:func:`fit_line_pair`).
     max_line_candidates : int
         Line pairs are fitted for this many of the best candidates.
+    refine_distance : float
+        With ``edge_source="mask"``, each line is then moved onto the Di
+        Zenzo colour edges within this many pixels of it (0: off).
     """
 
     deinterlace: Literal["even", "odd"] | None = None
@@ -156,28 +202,35 @@ class InstrumentParams:
     high_intensity: float = 0.9
     dark_level: float | None = 0.05
     use_field_of_view: bool = True
-    half_window: int = 6
-    sigma: float = 8.0
+    view_margin: int = 3
+    half_window: int = 4
+    sigma: float = 12.0
     min_fraction: float = 0.09
     histogram_sigma: float = 2.0
     max_iterations: int = 3
     eta_min: float = 0.0
     min_pixels: float = 0.0
-    min_peaks: int = 0
-    core_level: int = -1
+    min_peaks: int = 2
+    core_level: int | Literal["auto"] = -1
     background_level: int | None = 1
     min_region: float = 0.002
     connectivity: int = 8
     max_border_ratio: float = 0.35
-    min_area: float = 0.003
+    min_area: float = 0.01
     select: Literal["lowest", "all"] = "all"
+    fallback_lowest: bool = True
+    max_candidates: int = 8
+    min_elongation: float = 0.0
+    min_contrast: float = 40.0
+    relative_ratio: float | None = None
     grow: bool = True
+    fill_holes: float = 0.01
     grow_space: Literal["opponent", "rgb", "feature"] = "opponent"
     grow_scale: int = 2
     grow_queue: Literal["heap", "bucket"] = "bucket"
     band_inner: int = 2
     band_outer: int = 2
-    edge_source: Literal["color", "mask"] = "color"
+    edge_source: Literal["color", "mask"] = "mask"
     edge_quantile: float = 0.8
     n_theta: int = 180
     num_peaks: int = 8
@@ -189,6 +242,7 @@ class InstrumentParams:
     min_inliers: int = 20
     min_fill: float = 0.7
     max_line_candidates: int = 3
+    refine_distance: float = 6.0
 
     def replace(self, **changes: Any) -> InstrumentParams:
         """A copy with some parameters changed (unknown names raise)."""
@@ -214,11 +268,14 @@ class InstrumentParams:
         frac("dark_level", self.dark_level, allow_none=True)
         frac("min_region", self.min_region)
         frac("min_area", self.min_area)
+        frac("fill_holes", self.fill_holes)
         frac("max_border_ratio", self.max_border_ratio)
         frac("edge_quantile", self.edge_quantile)
         frac("eta_min", self.eta_min)
         frac("peak_threshold", self.peak_threshold)
         frac("min_fill", self.min_fill)
+        if self.core_level != "auto" and (isinstance(self.core_level, bool) or not isinstance(self.core_level, int)):
+            raise InvalidInputError(f"core_level: expected an int or 'auto', got {self.core_level!r}")
         if self.connectivity not in (4, 8):
             raise InvalidInputError(f"connectivity: expected 4 or 8, got {self.connectivity!r}")
         if self.select not in ("lowest", "all"):
@@ -227,31 +284,40 @@ class InstrumentParams:
             raise InvalidInputError(f"grow_space: expected 'opponent', 'rgb' or 'feature', got {self.grow_space!r}")
         if self.edge_source not in ("color", "mask"):
             raise InvalidInputError(f"edge_source: expected 'color' or 'mask', got {self.edge_source!r}")
-        for name in ("max_iterations", "min_peaks", "max_line_candidates", "min_inliers", "grow_scale", "n_theta", "num_peaks", "half_window"):
+        for name in ("max_iterations", "min_peaks", "max_line_candidates", "min_inliers", "max_candidates", "grow_scale", "n_theta", "num_peaks", "half_window"):
             v = getattr(self, name)
             low = 0 if name in ("max_iterations", "half_window", "min_peaks", "max_line_candidates", "min_inliers") else 1
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise InvalidInputError(f"{name}: expected an int >= {low}, got {v!r}")
-        for name in ("band_inner", "band_outer"):
+        for name in ("band_inner", "band_outer", "view_margin"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
-        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels", "max_gap"):
+        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels", "max_gap", "refine_distance"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
                 raise InvalidInputError(f"{name}: expected a finite number >= 0, got {v!r}")
 
 
-#: The paper's configuration: purity, no dark rule, the single candidate of
-#: lowest border ratio, grown against the complement of the grey cores.
+#: The paper's configuration: purity, no dark rule, recursion "until no new
+#: peak is found" (at most 3 levels), the single candidate of lowest border
+#: ratio, grown on the purity against the chromatic class, colour edges.
 PAPER = InstrumentParams(
     feature="purity",
+    half_window=6,
+    sigma=8.0,
+    min_area=0.0,
+    max_border_ratio=1.0,
     dark_level=None,
     use_field_of_view=False,
+    view_margin=0,
+    fill_holes=0.0,
+    min_contrast=0.0,
     select="lowest",
     background_level=0,
     grow_space="feature",
     grow_scale=1,
+    edge_source="color",
 )
 
 #: chromaseg's default configuration (see the module docstring).
@@ -396,7 +462,7 @@ def grey_maps(
     >>> m.feature, m.high
     (array([[128,   0,   5]], dtype=uint8), array([[False, False,  True]]))
     >>> grey_maps(img, "scene_chroma").feature
-    array([[199,   0,   0]], dtype=uint8)
+    array([[199,   0,  10]], dtype=uint8)
     """
     img = color_image(image, channel_axis)
     if feature not in ("purity", "scene_chroma"):
@@ -497,6 +563,7 @@ def border_ratios(labels: Any, outside: Any = None) -> tuple[np.ndarray, np.ndar
     labels : (M, N) array_like of int
         0 = background, 1..n regions.
     outside : (M, N) array_like of bool, optional
+        Pixels outside the view; they belong to no region.
 
     Returns
     -------
@@ -516,21 +583,33 @@ def border_ratios(labels: Any, outside: Any = None) -> tuple[np.ndarray, np.ndar
     out = np.zeros(lab.shape, bool) if outside is None else np.asarray(outside, dtype=bool)
     if out.shape != lab.shape:
         raise InvalidInputError(f"outside: expected shape {lab.shape}, got {out.shape}")
-    g = regions.region_graph(lab.astype(np.uint32, copy=False), n_regions=n + 1)
-    perimeter = np.asarray(g.perimeter, dtype=np.int64).copy()
-    border = np.asarray(g.border_length, dtype=np.int64).copy()
+    rho, border, perimeter, _ = _border_stats(lab, out, n)
+    return rho, border, perimeter
+
+
+def _border_stats(lab: np.ndarray, out: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """ρ, border sides, perimeter and area of regions 0..n in one region
+    graph pass: the outside pixels become region n + 1, and their shared
+    boundary with a region counts as border."""
     if out.any():
-        # sides between a region pixel and an outside pixel
-        inside = lab.astype(np.int64)
-        for a, b in ((inside[:, :-1], out[:, 1:]), (inside[:, 1:], out[:, :-1]),
-                     (inside[:-1], out[1:]), (inside[1:], out[:-1])):
-            sel = b & (a > 0)
-            border += np.bincount(a[sel], minlength=n + 1)
+        lab = np.where(out, n + 1, lab).astype(np.uint32)
+        g = regions.region_graph(lab, n_regions=n + 2)
+        perimeter = np.asarray(g.perimeter, dtype=np.int64)[: n + 1].copy()
+        border = np.asarray(g.border_length, dtype=np.int64)[: n + 1].copy()
+        e = np.asarray(g.edges)
+        length = np.asarray(g.edge_length, dtype=np.int64)
+        sel = e[:, 1] == n + 1
+        np.add.at(border, e[sel, 0], length[sel])
+    else:
+        g = regions.region_graph(lab.astype(np.uint32, copy=False), n_regions=n + 1)
+        perimeter = np.asarray(g.perimeter, dtype=np.int64).copy()
+        border = np.asarray(g.border_length, dtype=np.int64).copy()
+    area = np.asarray(g.area, dtype=np.int64)[: n + 1]
     rho = np.zeros(n + 1)
     nz = perimeter > 0
     rho[nz] = border[nz] / perimeter[nz]
     rho[0] = 0.0
-    return rho, border, perimeter
+    return rho, border, perimeter, area
 
 
 @dataclass(frozen=True)
@@ -724,6 +803,8 @@ def fit_line_pair(
     min_inliers: int = 20,
     region: Any = None,
     min_fill: float = 0.7,
+    max_outside_fill: float = 0.5,
+    exact_peaks: bool = False,
 ) -> LinePair | None:
     """The pair of straight lines bounding a cylinder's image (sheet J.3).
 
@@ -757,7 +838,15 @@ def fit_line_pair(
         Lines with fewer inliers in their run are dropped.
     region : (M, N) array_like of bool, optional
         The region the pair must bound: at least ``min_fill`` of the points
-        sampled along the pair's axis must lie in it.
+        sampled along the pair's axis must lie in it, and at most
+        ``max_outside_fill`` of the points 5 px outside each line.
+    max_outside_fill : float
+        See ``region``: rejects pairs of lines inside the region.
+    exact_peaks : bool
+        Pick peaks with :func:`chromaseg.edges.hough_line_peaks` (exactly
+        scikit-image's rules, a few ms) instead of the greedy picker (the
+        highest cells first, each suppressing a 9-distance × 10-angle
+        window around it, with the angle wrap; about 0.1 ms).
 
     Returns
     -------
@@ -772,7 +861,10 @@ def fit_line_pair(
                                  orientation=orientation)
     hspace = hs[0]
     top = float(hspace.max()) if hspace.size else 0.0
-    _, ang, dist = edges.hough_line_peaks(*hs, num_peaks=num_peaks, threshold=max(peak_threshold * top, 2.0))
+    if exact_peaks:
+        _, ang, dist = edges.hough_line_peaks(*hs, num_peaks=num_peaks, threshold=max(peak_threshold * top, 2.0))
+    else:
+        ang, dist = _greedy_peaks(hspace, hs[1], hs[2], num_peaks, max(peak_threshold * top, 2.0))
     lines: list[Line] = []
     for th, rh in zip(ang, dist):
         ref = edges.refine_line(pts, float(rh), float(th), epsilon=epsilon)
@@ -798,6 +890,8 @@ def fit_line_pair(
                 continue
             if reg is not None and _fill(a, b, reg) < min_fill:
                 continue
+            if reg is not None and _outside_fill(a, b, reg) > max_outside_fill:
+                continue
             score = a.n_inliers + b.n_inliers
             if best is None or score > best[0]:
                 best = (score, i, j)
@@ -808,6 +902,43 @@ def fit_line_pair(
     agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
     conf = float(np.clip(density, 0.0, 1.0) * np.clip(agreement, 0.0, 1.0))
     return LinePair((a, b), _bisector(a, b), conf)
+
+
+def _greedy_peaks(hspace: np.ndarray, angles: np.ndarray, dists: np.ndarray, num_peaks: int,
+                  threshold: float, min_distance: int = 9, min_angle: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Highest accumulator cells first, each suppressing its neighbourhood;
+    ties in raster order of (distance, angle). Suppression wraps in angle,
+    mirroring the distance (θ and θ ± π are the same line with -ρ)."""
+    h = np.asarray(hspace)
+    n_d, n_a = h.shape
+    flat = h.ravel()
+    cand = np.flatnonzero(flat >= threshold)
+    if cand.size == 0:
+        return np.zeros(0), np.zeros(0)
+    if cand.size > 4096:
+        part = np.argpartition(-flat[cand], 4096)[:4096]
+        cand = cand[part]
+    order = cand[np.lexsort((cand, -flat[cand]))]
+    chosen_d: list[int] = []
+    chosen_a: list[int] = []
+    rd, ra = min_distance // 2, min_angle // 2
+    for idx in order:
+        d, a = divmod(int(idx), n_a)
+        ok = True
+        for cd, ca in zip(chosen_d, chosen_a):
+            da = abs(a - ca)
+            if da <= ra and abs(d - cd) <= rd:
+                ok = False
+                break
+            if n_a - da <= ra and abs((n_d - 1 - d) - cd) <= rd:  # across the wrap
+                ok = False
+                break
+        if ok:
+            chosen_d.append(d)
+            chosen_a.append(a)
+            if len(chosen_d) >= num_peaks:
+                break
+    return np.asarray(angles)[chosen_a], np.asarray(dists)[chosen_d]
 
 
 def _longest_run(pts: np.ndarray, max_gap: float, epsilon: float) -> Line | None:
@@ -851,6 +982,38 @@ def _fill(a: Line, b: Line, region: np.ndarray, n: int = 24) -> float:
     r = np.clip(np.round(pts[:, 0]).astype(int), 0, region.shape[0] - 1)
     c = np.clip(np.round(pts[:, 1]).astype(int), 0, region.shape[1] - 1)
     return float(region[r, c].mean())
+
+
+def _fill_all_holes(mask: np.ndarray) -> np.ndarray:
+    """The mask with every hole filled: background components (4-connected)
+    that do not touch the image border."""
+    lab = regions.label(~mask, connectivity=4)
+    edge = np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]])
+    outer = np.zeros(int(lab.max()) + 1, bool)
+    outer[edge] = True
+    outer[0] = True  # label 0 is the mask itself
+    return mask | ~outer[lab]
+
+
+def _outside_fill(a: Line, b: Line, region: np.ndarray, offset: float = 5.0, n: int = 24) -> float:
+    """Share of points just outside the pair (``offset`` px beyond each line,
+    away from the other one) that lie in the region: low for the two limbs
+    of a region, high for two lines inside it (highlights, logos)."""
+    h, w = region.shape
+    vals = []
+    for ln, other in ((a, b), (b, a)):
+        nrm = np.array([math.sin(ln.theta), math.cos(ln.theta)])  # (row, col) of the normal
+        mid_o = 0.5 * (np.array(other.p0) + np.array(other.p1))
+        if float(np.dot(mid_o - np.array(ln.p0), nrm)) > 0:
+            nrm = -nrm  # point away from the other line
+        s = np.linspace(0.1, 0.9, n)[:, None]
+        q = np.array(ln.p0) + (np.array(ln.p1) - np.array(ln.p0)) * s + offset * nrm
+        r = np.round(q[:, 0]).astype(int)
+        c = np.round(q[:, 1]).astype(int)
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        if inside.any():
+            vals.append(region[r[inside], c[inside]])
+    return float(np.concatenate(vals).mean()) if vals else 0.0
 
 
 def _same_side(a: Line, b: Line) -> float:
@@ -910,22 +1073,136 @@ def _reduce(a: np.ndarray, k: int) -> np.ndarray:
 
 
 def _reduce_mask(m: np.ndarray, k: int, need: float) -> np.ndarray:
+    """Blocks of k×k pixels where at least ``need`` of the pixels are set."""
     if k == 1:
         return m
-    return _reduce(m.astype(np.float32), k) >= need
+    counts = _core.block_counts(np.ascontiguousarray(m, dtype=bool), k)
+    return counts >= math.ceil(need * k * k - 1e-9)
 
 
 def _expand(m: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
     if k == 1:
         return m
-    big = np.repeat(np.repeat(m, k, axis=0), k, axis=1)
-    out = np.zeros(shape, dtype=m.dtype)
-    out[: big.shape[0], : big.shape[1]] = big
-    if big.shape[0] < shape[0]:
-        out[big.shape[0]:, : big.shape[1]] = big[-1:]
-    if big.shape[1] < shape[1]:
-        out[:, big.shape[1]:] = out[:, big.shape[1] - 1: big.shape[1]]
+    hb, wb = m.shape
+    out = np.empty(shape, dtype=m.dtype)
+    out[: hb * k, : wb * k].reshape(hb, k, wb, k)[...] = m[:, None, :, None]
+    if hb * k < shape[0]:
+        out[hb * k:, : wb * k] = out[hb * k - 1: hb * k, : wb * k]
+    if wb * k < shape[1]:
+        out[:, wb * k:] = out[:, wb * k - 1: wb * k]
     return out
+
+
+def _boundary_contrast(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray) -> np.ndarray:
+    """Mean Di Zenzo edge strength (on the 8-bit scale) on each region's
+    inner contour (pixels with a 4-neighbour outside the region), the image
+    border and the view's edge excluded."""
+    inner = (labels > 0) & ~filters.binary_erosion(labels > 0, 1, shape="cross")
+    inner[0] = inner[-1] = False
+    inner[:, 0] = inner[:, -1] = False
+    if not view.all():
+        inner &= ~filters.binary_dilation(~view, 2)
+    mag, _ = edges.di_zenzo(img, mask=inner)
+    full = 255.0 if img.dtype == np.uint8 else 65535.0 if img.dtype == np.uint16 else 1.0
+    lab = labels[inner]
+    tot = np.bincount(lab, weights=mag[inner].astype(np.float64) * (255.0 / full), minlength=n)
+    cnt = np.bincount(lab, minlength=n)
+    out = np.zeros(n)
+    nz = cnt > 0
+    out[nz] = tot[nz] / cnt[nz]
+    return out
+
+
+def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: int, view_px: int,
+                      p: InstrumentParams, img: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, list[int], list[int]]:
+    """Grey components at threshold t: labels, ρ, the kept candidates
+    (ranked by ρ) and every border-touching component (ranked)."""
+    grey = ((filt <= t) | high) & view
+    min_px = int(p.min_region * view_px)
+    if min_px > 0:
+        grey = regions.remove_small_objects(grey, min_px, connectivity=p.connectivity)
+        grey = regions.remove_small_holes(grey, min_px) & view
+    labels, n_lab = regions.label(grey, connectivity=p.connectivity, return_num=True)
+    rho, border, _, areas = _border_stats(labels, ~view, int(n_lab))
+    order = [int(i) for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
+    keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
+    if keep and p.min_elongation > 0:
+        el = _elongation(labels, rho.size)
+        keep = [i for i in keep if el[i] >= p.min_elongation]
+    if keep and p.min_contrast > 0 and img is not None:
+        con = _boundary_contrast(img, labels, rho.size, view)
+        keep = [i for i in keep if con[i] >= p.min_contrast]
+    if not keep and p.fallback_lowest:
+        # nothing passes the ratio rule: the paper's choice among the
+        # border regions that are large enough
+        keep = [i for i in order if areas[i] >= p.min_area * view_px and rho[i] <= 0.6][:1]
+    return labels, rho, keep, order
+
+
+_COORDS: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _elongation(labels: np.ndarray, n: int) -> np.ndarray:
+    """sqrt(λ1 / λ2) of each region's pixel-coordinate covariance (1 for a
+    disc or a square, large for a shaft); regions of < 2 px give 1."""
+    key = labels.shape
+    coords = _COORDS.get(key)
+    if coords is None:
+        rr, cc = np.mgrid[0: key[0], 0: key[1]].astype(np.float32)
+        coords = np.stack([rr, cc, rr + cc], axis=-1)
+        _COORDS.clear()
+        _COORDS[key] = coords
+    g = regions.region_graph(labels.astype(np.uint32, copy=False), coords, n_regions=n)
+    var = np.asarray(g.var, dtype=np.float64)
+    vr, vc, vs = var[:, 0], var[:, 1], var[:, 2]
+    cov = 0.5 * (vs - vr - vc)
+    tr = vr + vc
+    det = vr * vc - cov * cov
+    disc = np.sqrt(np.maximum(tr * tr / 4 - det, 0.0))
+    l1 = tr / 2 + disc
+    l2 = np.maximum(tr / 2 - disc, 1e-9)
+    out = np.sqrt(np.maximum(l1, 1e-9) / l2)
+    out[np.asarray(g.area) < 2] = 1.0
+    return out
+
+
+def _nearest_label(labels: np.ndarray, filled: np.ndarray) -> np.ndarray:
+    """Give the filled-in pixels the label of the region around them (the
+    label of the first labelled pixel to their left, else above)."""
+    out = labels.copy()
+    holes = filled & (labels == 0)
+    if not holes.any():
+        return out
+    if int(labels.max()) == 1:
+        out[holes] = 1
+        return out
+    # forward-fill along rows: each hole pixel takes the last label seen
+    idx = np.where(labels > 0, np.arange(labels.shape[1])[None, :], 0)
+    np.maximum.accumulate(idx, axis=1, out=idx)
+    left = np.take_along_axis(labels, idx, axis=1)
+    out[holes] = left[holes]
+    still = holes & (out == 0)
+    if still.any():
+        out[still] = labels.max()  # a hole with no region to its left: rare, any label of the frame
+    return out
+
+
+def _shrink_view(view: np.ndarray, margin: int) -> np.ndarray:
+    """The view eroded by ``margin`` px, the image border included (the dim
+    transition rows of a letterbox or an optic's rim are grey, and would
+    join every region along the border)."""
+    v = view.copy()
+    m = min(margin, (min(v.shape) - 1) // 2)
+    if m <= 0:
+        return v
+    v[:m] = False
+    v[-m:] = False
+    v[:, :m] = False
+    v[:, -m:] = False
+    if not view.all():
+        v &= ~filters.binary_dilation(~view, m)
+    return v
 
 
 def _empty(shape: tuple[int, int], reason: str, p: InstrumentParams, clock: _Clock,
@@ -987,8 +1264,8 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     >>> img[50:70, :90] = (110, 110, 112)           # a grey shaft from the left
     >>> img = np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
     >>> r = segment(img)
-    >>> r.found, round(float(r.mask[50:70, :90].mean()), 2), int(r.mask.sum()) < 2100
-    (True, 1.0, True)
+    >>> r.found, bool(r.mask[50:70, :90].mean() > 0.9), int(r.mask.sum()) < 2100
+    (True, True, True)
     """
     p = (params or DEFAULT)
     if overrides:
@@ -1017,6 +1294,8 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         view = field_of_view(maps.dark)
     else:
         view = np.ones(shape, bool)
+    if p.view_margin > 0:
+        view = _shrink_view(view, p.view_margin)
     clock.lap("field of view")
     feat = maps.feature
     filt = filters.sigma_filter(feat, p.half_window, p.sigma, min_fraction=p.min_fraction)
@@ -1039,18 +1318,27 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     if not ts:
         reason = "feature histogram has a single mode (all-grey or uniform frame)"
         return _wrap(_empty(shape, reason, p, clock, feat=filt), full_shape, r0, c0)
-    core_t = ts[p.core_level] if -len(ts) <= p.core_level < len(ts) else ts[-1]
-    grey = ((filt <= core_t) | high) & view
     view_px = max(int(view.sum()), 1)
-    min_px = int(p.min_region * view_px)
-    if min_px > 0:
-        grey = regions.remove_small_objects(grey, min_px, connectivity=p.connectivity)
-        grey = regions.remove_small_holes(grey, min_px) & view
-    labels = regions.label(grey, connectivity=p.connectivity)
-    rho, border, _ = border_ratios(labels, ~view)
-    areas = np.bincount(labels.ravel(), minlength=rho.size)
-    order = [i for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
-    keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
+    if p.core_level == "auto":
+        levels = list(range(len(ts)))
+    else:
+        lv = int(p.core_level)
+        levels = [lv % len(ts) if -len(ts) <= lv < len(ts) else len(ts) - 1]
+    best_level: tuple[float, int, Any] | None = None
+    for lv in levels:
+        level = _level_candidates(filt, high, view, ts[lv], view_px, p, img)
+        labels, rho, keep, order = level
+        score = float(rho[keep[0]]) if keep else math.inf
+        # the level whose best candidate lies least on the border; ties: deeper
+        if best_level is None or score <= best_level[0]:
+            best_level = (score, lv, level)
+    assert best_level is not None
+    labels, rho, keep, order = best_level[2]
+    core_t = ts[best_level[1]]
+    if keep and p.relative_ratio is not None:
+        limit = p.relative_ratio * float(rho[keep[0]]) + 0.05
+        keep = [i for i in keep if rho[i] <= limit]
+    keep = keep[: p.max_candidates]
     if p.select == "lowest":
         keep = keep[:1] if keep else order[:1]
     clock.lap("minor region removal and region choice")
@@ -1064,6 +1352,12 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     cores = rank[labels]
     if p.grow:
         cores = _grow(img, filt, cores, view, ts, p)
+    if p.fill_holes > 0:
+        # holes in a grown region are logos, screws and highlights on the shaft
+        filled = regions.remove_small_holes(cores > 0, int(p.fill_holes * view_px)) & view
+        if filled.sum() > (cores > 0).sum():
+            near = _nearest_label(cores, filled)
+            cores = np.where(filled, near, 0).astype(np.uint32)
     clock.lap("region growing")
     cand_labels = cores.astype(np.uint32, copy=False)
     mask = cand_labels > 0
@@ -1073,11 +1367,11 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         bb = tuple(int(v) for v in np.asarray(g.bbox)[r])
         cen = tuple(float(v) for v in np.asarray(g.centroid)[r])
         cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
-    pairs, why = _lines(img, cand_labels, len(keep), view, p, clock)
+    pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock)
     cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
-    found = [q for q in pairs if q is not None]
+    with_lines = [q for q in pairs if q is not None]
     # the best supported pair is the shaft the result reports
-    lines = max(found, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if found else None
+    lines = max(with_lines, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if with_lines else None
     return _wrap(InstrumentResult(
         mask=mask,
         labels=cand_labels,
@@ -1098,10 +1392,13 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     k = p.grow_scale
     n = int(cores.max())
     shape = cores.shape
-    space = _grow_space(img, filt, p.grow_space)
-    small = _reduce(space, k)
-    if small.dtype != np.uint8 and space.dtype == np.uint8:
-        small = small * np.float32(1.0 / 255.0)  # block means of the 8-bit feature
+    if p.grow_space == "opponent":
+        small = _core.opponent_blocks(img, k)
+    else:
+        space = _grow_space(img, filt, p.grow_space)
+        small = _reduce(space, k)
+        if small.dtype != np.uint8 and space.dtype == np.uint8:
+            small = small * np.float32(1.0 / 255.0)  # block means of the 8-bit feature
     seeds = np.zeros(small.shape[:2], np.uint32)
     if p.background_level is not None and -len(ts) <= p.background_level < len(ts):
         bg_t = ts[p.background_level]
@@ -1111,9 +1408,12 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     # each background component is its own region: the background is multi-modal
     bgl = regions.label(bg, connectivity=p.connectivity)
     seeds[bg] = bgl[bg] + n
-    for r in range(1, n + 1):
-        c = _reduce_mask(cores == r, k, 1.0)
-        seeds[c] = r
+    # a block entirely inside the cores lies in one core (a fully covered
+    # block is connected), so its top-left pixel's label is the block's
+    full = _reduce_mask(cores > 0, k, 1.0)
+    hb, wb = full.shape
+    corner = cores[: hb * k: k, : wb * k: k] if k > 1 else cores
+    seeds[full] = corner[full]
     outside = _reduce_mask(~view, k, 0.5)
     grown = regions.seeded_region_growing(small, seeds, mask=~outside, connectivity=p.connectivity, queue=p.grow_queue)
     grown = np.where(grown <= n, grown, 0).astype(np.uint32)
@@ -1125,21 +1425,33 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
 
 
 def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
-           clock: _Clock) -> tuple[list[LinePair | None], str | None]:
-    """Line pairs of the first ``p.max_line_candidates`` candidates."""
+           clock: _Clock, box: tuple[int, int, int, int], frame: tuple[int, int]
+           ) -> tuple[list[LinePair | None], str | None]:
+    """Line pairs of the largest ``p.max_line_candidates`` candidates, in
+    the box ``box`` = (r0, c0, r1, c1) of a frame of shape ``frame``."""
     mask = labels > 0
     # the contour on the image border or on the optic's surround is not an
     # edge of the instrument: keep the band away from both
     margin = p.band_outer + 2
     keep_out = np.zeros(mask.shape, bool)
-    keep_out[:margin] = keep_out[-margin:] = True
-    keep_out[:, :margin] = keep_out[:, -margin:] = True
+    r0, c0, r1, c1 = box
+    if r0 == 0:
+        keep_out[:margin] = True
+    if r1 == frame[0]:
+        keep_out[-margin:] = True
+    if c0 == 0:
+        keep_out[:, :margin] = True
+    if c1 == frame[1]:
+        keep_out[:, -margin:] = True
     if not view.all():
         keep_out |= filters.binary_dilation(~view, margin)
     band = filters.boundary_band(mask, p.band_inner, p.band_outer) & ~keep_out
     clock.lap("erosion and dilation")
     if p.edge_source == "mask":
-        e = mask & ~filters.binary_erosion(mask, 1, shape="cross") & ~keep_out
+        # the outer contour only: holes (logos, highlights) have straight
+        # edges inside the shaft
+        solid = _fill_all_holes(mask)
+        e = solid & ~filters.binary_erosion(solid, 1, shape="cross") & ~keep_out
         direction = None
     else:
         mag, direction = edges.di_zenzo(img, mask=band)
@@ -1169,8 +1481,88 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
                                    peak_threshold=p.peak_threshold, max_gap=p.max_gap,
                                    min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill))
     clock.lap("hough transform and robust line fitting")
+    if p.edge_source == "mask" and p.refine_distance > 0 and any(q is not None for q in pairs):
+        pairs = _refine_pairs_with_colour(img, mask, pairs, keep_out, p)
+        clock.lap("colour-edge refinement")
     why = None if any(q is not None for q in pairs) else "no pair of straight lines bounds the region"
     return pairs, why
+
+
+def _lines_in_box(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
+                  clock: _Clock) -> tuple[list[LinePair | None], str | None]:
+    """:func:`_lines` on the bounding box of the candidates (plus a margin),
+    with the results moved back to frame coordinates. The image border and
+    the view's edge keep their meaning: the box is cut only where the
+    frame has more pixels."""
+    rows = np.flatnonzero(labels.any(axis=1))
+    cols = np.flatnonzero(labels.any(axis=0))
+    if rows.size == 0:
+        return [None] * n, "no region"
+    m = max(p.band_outer, int(math.ceil(p.refine_distance))) + 4
+    h, w = labels.shape
+    r0, r1 = max(int(rows[0]) - m, 0), min(int(rows[-1]) + 1 + m, h)
+    c0, c1 = max(int(cols[0]) - m, 0), min(int(cols[-1]) + 1 + m, w)
+    if (r0, c0, r1, c1) == (0, 0, h, w):
+        return _lines(img, labels, n, view, p, clock, (0, 0, h, w), (h, w))
+    sub = np.ascontiguousarray(img[r0:r1, c0:c1])
+    pairs, why = _lines(sub, np.ascontiguousarray(labels[r0:r1, c0:c1]), n,
+                        np.ascontiguousarray(view[r0:r1, c0:c1]), p, clock, (r0, c0, r1, c1), (h, w))
+    out: list[LinePair | None] = []
+    for q in pairs:
+        if q is None:
+            out.append(None)
+            continue
+        a, b = q.lines
+        out.append(LinePair((_shift_line(a, r0, c0), _shift_line(b, r0, c0)), _shift_line(q.axis, r0, c0),
+                            q.confidence))
+    return out, why
+
+
+def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[LinePair | None],
+                              keep_out: np.ndarray, p: InstrumentParams) -> list[LinePair | None]:
+    """Move each line of a mask-based pair onto the colour edges next to it.
+
+    Di Zenzo edges (hysteresis at the ``edge_quantile`` of the magnitude in
+    the band, low = high / 2) within ``refine_distance`` px of the line and
+    within its extent are fitted robustly; the refined line replaces the
+    mask line when it keeps at least half of its support and stays within
+    ``refine_distance`` px of it.
+    """
+    d = p.refine_distance
+    r = int(math.ceil(d)) + 1
+    band = filters.boundary_band(mask, r, r) & ~keep_out
+    mag, _ = edges.di_zenzo(img, mask=band)
+    vals = mag[band]
+    if vals.size == 0 or float(vals.max()) <= 0:
+        return pairs
+    high = float(np.quantile(vals, p.edge_quantile))
+    e = edges.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), mask=band)
+    pts = np.argwhere(e).astype(np.float64)
+    if pts.shape[0] < 2:
+        return pairs
+    out: list[LinePair | None] = []
+    for pair in pairs:
+        if pair is None:
+            out.append(None)
+            continue
+        new_lines = []
+        for ln in pair.lines:
+            dist = pts[:, 1] * math.cos(ln.theta) + pts[:, 0] * math.sin(ln.theta) - ln.rho
+            dvec = np.array(ln.direction)
+            t = (pts - np.array(ln.p0)) @ dvec
+            sel = (np.abs(dist) <= d) & (t >= -p.max_gap) & (t <= ln.length + p.max_gap)
+            best = ln
+            if sel.sum() >= max(p.min_inliers, 2):
+                ref = _longest_run(pts[sel], p.max_gap, p.epsilon)
+                if ref is not None and ref.n_inliers >= 0.5 * ln.n_inliers:
+                    mid = 0.5 * (np.array(ref.p0) + np.array(ref.p1))
+                    off = abs(_distance_at(ln, mid[0], mid[1]))
+                    if off <= d and _angle_diff(ref.theta, ln.theta) <= math.radians(5.0):
+                        best = ref
+            new_lines.append(best)
+        a, b = new_lines
+        out.append(LinePair((a, b), _bisector(a, b), pair.confidence))
+    return out
 
 
 def _shift_line(line: Line, r0: int, c0: int) -> Line:
@@ -1260,9 +1652,10 @@ class InstrumentTracker:
 
     The grey-regions paper's future work: after a successful frame, the next
     frame is searched only inside the previous instrument's bounding box
-    grown by ``margin`` (and always up to the image border, where the
-    instrument enters), with the previous thresholds instead of a new
-    recursive Otsu. The track is lost, and the full pipeline runs again,
+    grown by ``margin`` of the frame size on each side (clipped to the
+    frame; the box keeps the border the instrument enters from), with the
+    previous thresholds instead of a new recursive Otsu. Inside the box its
+    edges count as image border for ρ. The track is lost, and the full pipeline runs again,
     when the roi result is empty, when its area changes by more than
     ``max_area_change`` relative to the previous frame, or every
     ``refresh`` frames.

@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from . import _core
 from ._validate import as_array, mask_array
 from .errors import InvalidDtypeError, InvalidInputError
 
@@ -43,7 +44,8 @@ def histogram(image: Any, mask: Any = None, *, n_bins: int = 256) -> np.ndarray:
     Returns
     -------
     (n_bins,) ndarray of int64
-        Pixel counts per level.
+        Pixel counts per level (uint8 images are counted in the native
+        core, in parallel; others with ``numpy.bincount``).
 
     Raises
     ------
@@ -66,6 +68,9 @@ def histogram(image: Any, mask: Any = None, *, n_bins: int = 256) -> np.ndarray:
     if not isinstance(n_bins, (int, np.integer)) or isinstance(n_bins, bool) or n_bins < 1:
         raise InvalidInputError(f"n_bins must be a positive int, got {n_bins!r}")
     m = mask_array(mask, a.shape) if mask is not None else None
+    if a.dtype == np.uint8 and n_bins >= 256:
+        counts = _core.masked_histogram(np.ascontiguousarray(a), m).astype(np.int64)
+        return np.concatenate([counts, np.zeros(int(n_bins) - 256, np.int64)]) if n_bins > 256 else counts
     values = a if m is None else a[m]
     counts = np.bincount(values.ravel(), minlength=int(n_bins))
     if counts.size > n_bins:
@@ -120,6 +125,13 @@ def _hist(hist: Any) -> np.ndarray:
     return h
 
 
+def _nonempty_hist(hist: Any) -> np.ndarray:
+    h = _hist(hist)
+    if h.sum() <= 0:
+        raise InvalidInputError("hist is empty (all counts are 0)")
+    return h
+
+
 def _otsu(h: np.ndarray) -> tuple[int, float, np.ndarray]:
     """k*, η and η(t) for a histogram h (float64, non-negative, nonzero sum)."""
     total = h.sum()
@@ -162,10 +174,7 @@ def otsu_threshold(hist: Any) -> int:
     >>> otsu_threshold([5, 5, 0, 0, 5, 5])
     1
     """
-    h = _hist(hist)
-    if h.sum() <= 0:
-        raise InvalidInputError("hist is empty (all counts are 0)")
-    return _otsu(h)[0]
+    return _otsu(_nonempty_hist(hist))[0]
 
 
 def separability(hist: Any) -> np.ndarray:
@@ -184,12 +193,9 @@ def separability(hist: Any) -> np.ndarray:
     Examples
     --------
     >>> separability([1, 0, 1]).round(3)
-    array([1., 0., 0.])
+    array([1., 1., 0.])
     """
-    h = _hist(hist)
-    if h.sum() <= 0:
-        raise InvalidInputError("hist is empty (all counts are 0)")
-    return np.clip(_otsu(h)[2], 0.0, 1.0)
+    return np.clip(_otsu(_nonempty_hist(hist))[2], 0.0, 1.0)
 
 
 def count_peaks(hist: Any) -> int:
@@ -289,7 +295,8 @@ def recursive_otsu(
 
     Examples
     --------
-    >>> h = np.zeros(256); h[[40, 120, 200]] = 100
+    >>> import numpy as np
+    >>> h = np.zeros(256); h[[40, 120, 200]] = [100, 100, 300]
     >>> recursive_otsu(h, 2).thresholds
     (120, 40)
     """

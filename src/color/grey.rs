@@ -2,12 +2,12 @@
 //! feature that is thresholded (purity or scene chroma), and the
 //! high-intensity and dark masks of the pixels whose feature means nothing.
 
+use super::pixelwise::map_rgb;
 use super::rgb_input;
 use crate::error::{Error, Result};
+use crate::parallel::reduce_rows;
 use crate::sample::Sample;
 use ndarray::{Array2, ArrayView3};
-use super::pixelwise::map_rgb;
-use crate::parallel::reduce_rows;
 
 /// Which grey-ness measure [`grey_maps`] computes (low = grey).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -183,12 +183,18 @@ pub fn grey_maps<T: Sample>(src: ArrayView3<'_, T>, params: &GreyParams) -> Resu
     }
     if T::INTEGER {
         let t3 = t3 as f32;
-        map_rgb(s, w, hs, move |r, g, b| [r.to_f32() + g.to_f32() + b.to_f32() > t3]);
+        map_rgb(s, w, hs, move |r, g, b| {
+            [r.to_f32() + g.to_f32() + b.to_f32() > t3]
+        });
     } else {
-        map_rgb(s, w, hs, move |r, g, b| [r.to_f64() + g.to_f64() + b.to_f64() > t3]);
+        map_rgb(s, w, hs, move |r, g, b| {
+            [r.to_f64() + g.to_f64() + b.to_f64() > t3]
+        });
     }
     if let Some(t) = t_dark {
-        map_rgb(s, w, ds, move |r, g, b| [max3(r.to_f64(), g.to_f64(), b.to_f64()) < t]);
+        map_rgb(s, w, ds, move |r, g, b| {
+            [max3(r.to_f64(), g.to_f64(), b.to_f64()) < t]
+        });
     }
     Ok(GreyMaps {
         feature,
@@ -259,7 +265,11 @@ fn scene_direction<T: Sample>(
         return (1.0, 0.0);
     }
     let scale = 255.0 / T::FULL;
-    let (sa, sb) = if T::INTEGER { (ia as f64, ib as f64) } else { (fa, fb) };
+    let (sa, sb) = if T::INTEGER {
+        (ia as f64, ib as f64)
+    } else {
+        (fa, fb)
+    };
     let m1 = 0.5 * sa / n as f64 * scale;
     let m2 = HALF_SQRT3 * sb / n as f64 * scale;
     let norm = m1.hypot(m2);
@@ -268,6 +278,79 @@ fn scene_direction<T: Sample>(
     } else {
         (m1 / norm, m2 / norm)
     }
+}
+
+/// Histogram of an 8-bit image over an optional mask: 256 counts.
+///
+/// Counted per row chunk with four interleaved counter sets (no
+/// store-forwarding chains on runs of equal values), combined in row order.
+///
+/// ```
+/// let img = ndarray::array![[0u8, 1, 1], [255, 1, 0]];
+/// let m = ndarray::array![[true, true, false], [true, true, true]];
+/// let h = chromaseg::color::masked_histogram(img.view(), Some(m.view())).unwrap();
+/// assert_eq!((h[0], h[1], h[255]), (2, 2, 1));
+/// ```
+///
+/// # Errors
+/// [`Error::Shape`] when the mask does not match the image.
+pub fn masked_histogram(
+    image: ndarray::ArrayView2<'_, u8>,
+    mask: Option<ndarray::ArrayView2<'_, bool>>,
+) -> Result<Vec<u64>> {
+    let (h, w) = image.dim();
+    if let Some(m) = &mask {
+        if m.dim() != (h, w) {
+            return Err(Error::Shape {
+                what: "mask",
+                expected: format!("({h}, {w})"),
+                got: format!("{:?}", m.dim()),
+            });
+        }
+    }
+    let img = image.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    let mstd = mask.map(|m| m.as_standard_layout().into_owned());
+    let ms = mstd.as_ref().map(|m| m.as_slice().expect("standard layout"));
+    let total = reduce_rows(
+        h,
+        w,
+        vec![0u64; 256],
+        |rows| {
+            let mut c = [[0u32; 256]; 4];
+            let px = &s[rows.start * w..rows.end * w];
+            match ms {
+                None => {
+                    let mut it = px.chunks_exact(4);
+                    for q in &mut it {
+                        c[0][q[0] as usize] += 1;
+                        c[1][q[1] as usize] += 1;
+                        c[2][q[2] as usize] += 1;
+                        c[3][q[3] as usize] += 1;
+                    }
+                    for &v in it.remainder() {
+                        c[0][v as usize] += 1;
+                    }
+                }
+                Some(m) => {
+                    let mk = &m[rows.start * w..rows.end * w];
+                    for (i, (&v, &k)) in px.iter().zip(mk).enumerate() {
+                        c[i & 3][v as usize] += k as u32;
+                    }
+                }
+            }
+            (0..256)
+                .map(|b| (c[0][b] + c[1][b] + c[2][b] + c[3][b]) as u64)
+                .collect::<Vec<u64>>()
+        },
+        |mut a, b| {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+            a
+        },
+    );
+    Ok(total)
 }
 
 #[cfg(test)]
