@@ -619,8 +619,8 @@ thread_local! {
 /// [`Error::Parameter`] for the reserved seed label `u32::MAX` or a bucket step that is
 /// not positive or gives more than 2²⁴ buckets, [`Error::OutOfRange`] /
 /// [`Error::NonFinite`] for float samples outside `[0, 1]`,
-/// [`Error::LabelOverflow`] for images of more than 2³² padded pixels or
-/// 2³¹ − 2 distinct seed labels.
+/// [`Error::LabelOverflow`] for images of more than 2³² padded pixels (the
+/// bucket queue: 2³² / 9 pixels) or 2³¹ − 2 distinct seed labels.
 ///
 /// # Example
 /// ```
@@ -691,6 +691,14 @@ pub fn seeded_region_growing<T: Sample>(
                 "bucket_step",
                 format!("must be positive and give at most 2^24 buckets, got {step}"),
             ));
+        }
+        // Entries are u32 pool indices: at most one initial push and one
+        // per neighbour join per pixel.
+        if (h * w) as u64 * 9 >= u32::MAX as u64 {
+            return Err(Error::LabelOverflow(format!(
+                "{h} × {w} pixels: the bucket queue holds at most {} entries",
+                u32::MAX
+            )));
         }
         n as usize + 2
     } else {
