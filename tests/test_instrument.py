@@ -367,3 +367,21 @@ def test_block_reductions_match_numpy(rng: np.random.Generator, k: int) -> None:
         _core.block_counts(m, 0)
     with pytest.raises(InvalidInputError):
         _core.block_counts(m, 50)
+
+
+def test_given_thresholds_and_roi() -> None:
+    img, truth = _scene()
+    full = segment(img)
+    again = segment(img, thresholds=full.thresholds)
+    np.testing.assert_array_equal(again.mask, full.mask)
+    assert again.etas == tuple(0.0 for _ in full.thresholds)
+    part = segment(img, roi=(60, 0, 200, 260), thresholds=full.thresholds)
+    assert part.mask.shape == img.shape[:2]
+    assert not part.mask[:60].any() and not part.mask[200:].any()
+    assert _iou(part.mask, truth) > 0.85
+    if part.lines is not None:  # lines come back in frame coordinates
+        assert all(60 <= ln.p0[0] <= 200 for ln in part.lines.lines)
+    with pytest.raises(InvalidInputError, match="thresholds"):
+        segment(img, thresholds=(300,))
+    with pytest.raises(InvalidInputError, match="thresholds"):
+        segment(img, thresholds=("a",))  # type: ignore[arg-type]

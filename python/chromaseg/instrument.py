@@ -1241,7 +1241,8 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         Only this rectangle is searched (the tracker's region of interest);
         results are in full-frame coordinates.
     thresholds : tuple of int, optional
-        Skip recursive Otsu and use these thresholds (the tracker's reuse).
+        Skip recursive Otsu and use these thresholds (levels 0-255 of the
+        8-bit feature; the tracker's reuse). Their η are reported as 0.
     **overrides
         Fields of :class:`InstrumentParams`.
 
@@ -1313,8 +1314,13 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         ts, etas = rec.thresholds, rec.etas
         clock.lap("iterative thresholding")
     else:
-        ts, etas = tuple(int(t) for t in thresholds), tuple(math.nan for _ in thresholds)
-        etas = tuple(0.0 for _ in thresholds)
+        try:
+            ts = tuple(int(t) for t in thresholds)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"thresholds: expected a sequence of ints, got {thresholds!r}") from None
+        if any(not 0 <= t <= 255 for t in ts):
+            raise InvalidInputError(f"thresholds: levels must lie in [0, 255], got {ts}")
+        etas = tuple(0.0 for _ in ts)  # not recomputed
     if not ts:
         reason = "feature histogram has a single mode (all-grey or uniform frame)"
         return _wrap(_empty(shape, reason, p, clock, feat=filt), full_shape, r0, c0)
