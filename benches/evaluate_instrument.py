@@ -300,6 +300,7 @@ def evaluate_tracker(data: Path) -> dict[str, float]:
         "iou_track": float(np.mean(iou_track)),
         "n_full": float(n_full),
         "n_tracked": float(n_tracked),
+        "videos": float(len(videos)),
     }
     print("tracker", {k: round(v, 3) for k, v in out.items()}, flush=True)
     return out
@@ -349,8 +350,8 @@ def markdown(res: dict[str, dict[str, dict[str, float]]], args: argparse.Namespa
         for name, r in rows.items():
             if "found" in r:
                 sh = f"{100 * r['found']:.0f} % of {int(r['shaft_frames'])}"
-                ang = f"{r['angle_median']:.2f}"
-                dist = f"{r['distance_median']:.2f}"
+                ang = "—" if math.isnan(r["angle_median"]) else f"{r['angle_median']:.2f}"
+                dist = "—" if math.isnan(r["distance_median"]) else f"{r['distance_median']:.2f}"
             else:
                 sh = ang = dist = "—"
             lines.append(f"| {name} | {r['iou']:.3f} | {r['pooled_iou']:.3f} | {r['dice']:.3f} | {r['precision']:.3f} | "
@@ -362,11 +363,12 @@ def markdown(res: dict[str, dict[str, dict[str, float]]], args: argparse.Namespa
                       "| stage | default | paper |", "|---|---|---|"]
             for k in stages:
                 pv = rows["paper configuration"].get(k, math.nan)
-                lines.append(f"| {k[6:]} | {rows['chromaseg default'][k]:.2f} | {pv:.2f} |")
+                pcell = "—" if math.isnan(pv) else f"{pv:.2f}"
+                lines.append(f"| {k[6:]} | {rows['chromaseg default'][k]:.2f} | {pcell} |")
             lines.append("")
     if tracker:
         lines += ["### InstrumentTracker on the robotic videos", "",
-                  f"The {int(tracker['frames'])} robotic frames in video order (4 videos, frames 25 apart,",
+                  f"The {int(tracker['frames'])} robotic frames in video order ({int(tracker['videos'])} videos, frames 25 apart,",
                   "about 1 s); each frame is segmented by the full pipeline and by the tracker (previous",
                   "thresholds, region of interest around the previous mask, full pipeline when the track",
                   f"is lost or every 30 frames). The tracker ran the full pipeline on {int(tracker['n_full'])}",
