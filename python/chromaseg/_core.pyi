@@ -134,8 +134,7 @@ def sigma_filter(
 __all__ += [
     "SRG_BOUNDARY",
     "label_components",
-    "remove_small_objects",
-    "remove_small_holes",
+    "remove_small_components",
     "seeded_region_growing",
     "binary_morphology",
     "boundary_band",
@@ -144,8 +143,9 @@ SRG_BOUNDARY: int
 def label_components(
     mask: npt.NDArray[np.bool_], connectivity: int
 ) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint64], npt.NDArray[np.uint32]]: ...
-def remove_small_objects(mask: npt.NDArray[np.bool_], max_size: int, connectivity: int) -> npt.NDArray[np.bool_]: ...
-def remove_small_holes(mask: npt.NDArray[np.bool_], max_size: int, connectivity: int) -> npt.NDArray[np.bool_]: ...
+def remove_small_components(
+    mask: npt.NDArray[np.bool_], max_size: int, connectivity: int, holes: bool
+) -> npt.NDArray[np.bool_]: ...
 def seeded_region_growing(
     image: npt.NDArray[np.generic],
     seeds: npt.NDArray[np.uint32],

@@ -834,7 +834,7 @@ def remove_small_objects(mask: Any, min_size: int | None = None, *, max_size: in
     """
     m = _bool_mask(mask)
     t = _size_threshold(min_size, max_size, "min_size")
-    return _core.remove_small_objects(m, t, _connectivity(connectivity))
+    return _core.remove_small_components(m, t, _connectivity(connectivity), False)
 
 
 def remove_small_holes(mask: Any, area_threshold: int | None = None, *, max_size: int | None = None,
@@ -881,7 +881,7 @@ def remove_small_holes(mask: Any, area_threshold: int | None = None, *, max_size
     """
     m = _bool_mask(mask)
     t = _size_threshold(area_threshold, max_size, "area_threshold")
-    return _core.remove_small_holes(m, t, _connectivity(connectivity))
+    return _core.remove_small_components(m, t, _connectivity(connectivity), True)
 
 
 def seeded_region_growing(

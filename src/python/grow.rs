@@ -41,32 +41,26 @@ fn label_components<'py>(
     ))
 }
 
+/// `remove_small_components(mask, max_size, connectivity, holes)`: small
+/// objects (`holes=False`) or small holes (`holes=True`) removed.
 #[pyfunction]
-fn remove_small_objects<'py>(
+fn remove_small_components<'py>(
     py: Python<'py>,
     mask: PyReadonlyArray2<'py, bool>,
     max_size: u64,
     connectivity: u32,
+    holes: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let conn = self::connectivity(connectivity).map_err(|e| to_py(py, e))?;
     let m = mask.as_array();
-    Ok(run(py, || core::remove_small_objects(m, conn, max_size))?
-        .into_pyarray(py)
-        .into_any())
-}
-
-#[pyfunction]
-fn remove_small_holes<'py>(
-    py: Python<'py>,
-    mask: PyReadonlyArray2<'py, bool>,
-    max_size: u64,
-    connectivity: u32,
-) -> PyResult<Bound<'py, PyAny>> {
-    let conn = self::connectivity(connectivity).map_err(|e| to_py(py, e))?;
-    let m = mask.as_array();
-    Ok(run(py, || core::remove_small_holes(m, conn, max_size))?
-        .into_pyarray(py)
-        .into_any())
+    let out = run(py, || {
+        if holes {
+            core::remove_small_holes(m, conn, max_size)
+        } else {
+            core::remove_small_objects(m, conn, max_size)
+        }
+    })?;
+    Ok(out.into_pyarray(py).into_any())
 }
 
 #[pyfunction]
@@ -117,8 +111,7 @@ fn seeded_region_growing<'py>(
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(label_components, m)?)?;
-    m.add_function(wrap_pyfunction!(remove_small_objects, m)?)?;
-    m.add_function(wrap_pyfunction!(remove_small_holes, m)?)?;
+    m.add_function(wrap_pyfunction!(remove_small_components, m)?)?;
     m.add_function(wrap_pyfunction!(seeded_region_growing, m)?)?;
     m.add("SRG_BOUNDARY", core::SRG_BOUNDARY)?;
     Ok(())
