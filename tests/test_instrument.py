@@ -197,8 +197,10 @@ def test_line_pair_on_the_synthetic_shaft() -> None:
     mid = np.mean([a.p0, a.p1, b.p0, b.p1], axis=0)
     da = mid[1] * math.cos(a.theta) + mid[0] * math.sin(a.theta) - a.rho
     db = mid[1] * math.cos(b.theta) + mid[0] * math.sin(b.theta) - b.rho
-    sep = abs(abs(da) + abs(db)) if da * db < 0 else abs(da - db)
-    assert 36 < sep * math.cos(math.atan(0.15)) / math.cos(math.atan(0.15)) < 44
+    # perpendicular separation of the two edges: the bar is 40 px tall, i.e.
+    # 40 cos(atan 0.15) = 39.6 px across (signed distances, normals may differ)
+    sep = abs(da) + abs(db) if da * db < 0 else abs(da - db)
+    assert 37 < sep < 42
     assert 0 < r.lines.confidence <= 1
     axis = r.lines.axis
     assert abs(axis.theta - 0.5 * (a.theta + b.theta)) < 0.02
@@ -379,8 +381,9 @@ def test_given_thresholds_and_roi() -> None:
     assert part.mask.shape == img.shape[:2]
     assert not part.mask[:60].any() and not part.mask[200:].any()
     assert _iou(part.mask, truth) > 0.85
-    if part.lines is not None:  # lines come back in frame coordinates
-        assert all(60 <= ln.p0[0] <= 200 for ln in part.lines.lines)
+    assert part.lines is not None  # and in frame coordinates
+    assert all(60 <= ln.p0[0] <= 200 and 60 <= ln.p1[0] <= 200 for ln in part.lines.lines)
+    assert _iou(part.mask, full.mask) > 0.95
     with pytest.raises(InvalidInputError, match="thresholds"):
         segment(img, thresholds=(300,))
     with pytest.raises(InvalidInputError, match="thresholds"):

@@ -1045,21 +1045,11 @@ class _Clock:
 
 
 def _grow_space(img: np.ndarray, feat: np.ndarray, space: str) -> np.ndarray:
+    """The full-resolution growing image for the "feature" and "rgb" spaces
+    (the opponent space is built reduced, by ``_core.opponent_blocks``)."""
     if space == "feature":
         return feat
-    f, _ = _unit_rgb(img)
-    if space == "rgb":
-        return f * np.float32(1.0 / 255.0)
-    r, g, b = f[..., 0], f[..., 1], f[..., 2]
-    # (I/2, c1, c2) on the 8-bit scale, mapped to [0, 1] by one common affine
-    # map (x / 512 + 1/2) so that Euclidean distances keep their ratios
-    out = np.empty(f.shape, np.float32)
-    out[..., 0] = (r + g + b) * np.float32(1.0 / 6.0)
-    out[..., 1] = r - np.float32(0.5) * (g + b)
-    out[..., 2] = np.float32(math.sqrt(3.0) / 2.0) * (g - b)
-    out *= np.float32(1.0 / 512.0)
-    out += np.float32(0.5)
-    return out
+    return _unit_rgb(img)[0] * np.float32(1.0 / 255.0)
 
 
 def _reduce(a: np.ndarray, k: int) -> np.ndarray:
@@ -1340,7 +1330,6 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
             best_level = (score, lv, level)
     assert best_level is not None
     labels, rho, keep, order = best_level[2]
-    core_t = ts[best_level[1]]
     if keep and p.relative_ratio is not None:
         limit = p.relative_ratio * float(rho[keep[0]]) + 0.05
         keep = [i for i in keep if rho[i] <= limit]
