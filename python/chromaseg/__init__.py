@@ -8,12 +8,17 @@ color
 edges
     Di Zenzo colour edges, colour Canny, Hough lines and robust line fits.
 filters
-    Lee's sigma filter.
+    Lee's sigma filter and binary morphology.
+instrument
+    The grey-region surgical-instrument pipeline (segment, overlay,
+    InstrumentTracker) and its stages.
 io
     PNG / JPEG / TIFF reading and PNG writing.
 regions
-    Statistical Region Merging, the region adjacency graph and per-region
-    histograms.
+    Statistical Region Merging, the region adjacency graph, per-region
+    histograms, connected components and seeded region growing.
+threshold
+    Histograms, Otsu, separability and recursive Otsu.
 
 Threads
 -------
@@ -50,6 +55,8 @@ __all__ = [
     "InternalError",
     "color",
     "edges",
+    "instrument",
+    "threshold",
     "filters",
     "io",
     "regions",
@@ -95,4 +102,4 @@ def get_num_threads() -> int:
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_core._after_fork_child)
 
-from . import color, edges, filters, io, regions  # noqa: E402  (after the fork hook)
+from . import color, edges, filters, instrument, io, regions, threshold  # noqa: E402  (after the fork hook)

@@ -1,4 +1,5 @@
-"""Filters: Lee's sigma filter.
+"""Filters: Lee's sigma filter, and binary morphology on ``(M, N)`` boolean
+masks (erosion, dilation, the boundary band).
 
 Images are ``(M, N)`` or ``(M, N, C)`` arrays (keyword-only ``channel_axis``
 for other layouts), uint8 (0-255), uint16 (0-65535) or float (0-1); outputs

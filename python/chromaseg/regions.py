@@ -1,9 +1,12 @@
 """Region kernels: Statistical Region Merging, the region adjacency graph,
-merging on the graph, and per-region histograms.
+merging on the graph, per-region histograms, connected components,
+minor-region removal and seeded region growing.
 
-Label images are ``(M, N)`` integer arrays; every value ``0..R-1`` is a
-region (there is no background label: exclude pixels with ``mask``
-instead). Labels may have gaps: a label that does not occur is a region of
+Label images are ``(M, N)`` integer arrays. For the segmentation kernels
+(SRM, the graph, histograms) every value ``0..R-1`` is a region (there is
+no background label: exclude pixels with ``mask`` instead). The labels of
+:func:`label` and :func:`seeded_region_growing` keep scikit-image's
+convention instead: 0 is background (unlabelled), 1.. the components. Labels may have gaps: a label that does not occur is a region of
 area 0 with zero statistics and an all-zero histogram. Outputs are
 ``uint32`` labels, ``int64``/``uint64`` counts and ``float64`` statistics;
 histogram matrices are ``float32``. The work runs in chromaseg's thread
