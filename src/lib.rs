@@ -39,6 +39,7 @@
 pub mod color;
 pub mod edge;
 pub mod error;
+pub mod exposure;
 pub mod filter;
 pub mod io;
 pub mod parallel;

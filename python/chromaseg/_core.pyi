@@ -227,3 +227,29 @@ __all__ += ["grey_maps", "block_counts", "opponent_blocks", "masked_histogram"]
 def block_counts(mask: npt.NDArray[np.bool_], factor: int) -> npt.NDArray[np.uint16]: ...
 def opponent_blocks(image: npt.NDArray[np.generic], factor: int) -> npt.NDArray[np.float32]: ...
 def masked_histogram(image: npt.NDArray[np.uint8], mask: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.uint64]: ...
+
+# --- exposure (saturation classes, fusion weights, channel histograms) -------
+__all__ += ["saturation_classes", "fusion_weights", "channel_histograms", "apply_lut"]
+
+def saturation_classes(
+    luma: npt.NDArray[np.float32],
+    activity: npt.NDArray[np.float32],
+    threshold: float,
+    normalised: bool,
+    high: float,
+    low: float,
+    clip_high: float,
+    clip_low: float,
+) -> tuple[npt.NDArray[np.uint8], int, int, float]: ...
+def fusion_weights(
+    luma_primary: npt.NDArray[np.float32],
+    luma_secondary: npt.NDArray[np.float32],
+    activity_primary: npt.NDArray[np.float32],
+    activity_secondary: npt.NDArray[np.float32],
+    sigma: float,
+    floor: float,
+    clip_high: float,
+    clip_low: float,
+) -> npt.NDArray[np.float32]: ...
+def channel_histograms(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint64]: ...
+def apply_lut(image: npt.NDArray[np.uint8], lut: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...

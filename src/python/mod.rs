@@ -14,6 +14,7 @@ mod convert;
 mod color;
 mod edge;
 mod errors;
+mod exposure;
 mod filter;
 mod grow;
 mod io;
@@ -31,6 +32,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     io::register(m)?;
     region::register(m)?;
     filter::register(m)?;
+    exposure::register(m)?;
     grow::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;

@@ -1,0 +1,420 @@
+//! Per-pixel kernels of the saturation-detection and exposure-fusion
+//! pipeline (Kim & Kim; algorithm sheet H): the saturation classes of a
+//! frame from its luma and pixel activity, the fusion weights of two
+//! exposures, and per-channel histograms for the radiometric alignment.
+//!
+//! The pixel activity itself, the median filter and the pyramids are in
+//! [`crate::fusion`]; these kernels take their outputs.
+
+use crate::error::{Error, Result};
+use crate::parallel::{for_each_dst_chunk, reduce_rows};
+use ndarray::{Array2, ArrayView2, ArrayView3};
+
+/// Saturation class of a pixel in [`saturation_classes`]' output.
+pub mod class {
+    /// Properly exposed (or not saturated).
+    pub const NONE: u8 = 0;
+    /// Over-exposed.
+    pub const OVER: u8 = 1;
+    /// Under-exposed.
+    pub const UNDER: u8 = 2;
+}
+
+/// Parameters of [`saturation_classes`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SaturationParams {
+    /// Near-zero activity threshold (the paper's 0.1).
+    pub threshold: f32,
+    /// `true`: the threshold applies to |a| / max |a| over the frame (sheet
+    /// H.1's reading of the paper); `false`: to the raw |a|.
+    pub normalised: bool,
+    /// A low-activity pixel is over-exposed when its luma is at least this.
+    pub high: f32,
+    /// A low-activity pixel is under-exposed when its luma is at most this.
+    pub low: f32,
+    /// Clipped pixels are over-exposed whatever their activity (luma at
+    /// least this); `> 1` disables the rule.
+    pub clip_high: f32,
+    /// Clipped dark pixels are under-exposed whatever their activity (luma
+    /// at most this); `< 0` disables the rule.
+    pub clip_low: f32,
+}
+
+impl Default for SaturationParams {
+    fn default() -> Self {
+        SaturationParams {
+            threshold: 0.1,
+            normalised: true,
+            high: 0.85,
+            low: 0.15,
+            clip_high: 0.97,
+            clip_low: 0.03,
+        }
+    }
+}
+
+/// Saturation classes and their counts.
+#[derive(Clone, Debug)]
+pub struct SaturationClasses {
+    /// `(M, N)` classes, see [`class`].
+    pub classes: Array2<u8>,
+    /// Number of over-exposed pixels.
+    pub over: u64,
+    /// Number of under-exposed pixels.
+    pub under: u64,
+    /// max |a| over the frame (the normaliser).
+    pub max_activity: f32,
+}
+
+fn same_shape(what: &'static str, a: (usize, usize), b: (usize, usize)) -> Result<()> {
+    if a != b {
+        return Err(Error::Shape {
+            what,
+            expected: format!("{b:?} (the shape of the luma)"),
+            got: format!("{a:?}"),
+        });
+    }
+    Ok(())
+}
+
+fn max_abs(s: &[f32], h: usize, w: usize) -> f32 {
+    reduce_rows(
+        h,
+        w,
+        0.0f32,
+        |rows| {
+            s[rows.start * w..rows.end * w]
+                .iter()
+                .fold(0.0f32, |m, &v| m.max(v.abs()))
+        },
+        f32::max,
+    )
+}
+
+/// Classify each pixel as over-exposed, under-exposed or neither from its
+/// luma `f` (unit scale) and its (enhanced) activity `a`.
+///
+/// A pixel is *low-activity* when |a| ≤ t·max|a| (or |a| ≤ t in raw mode).
+/// It is over-exposed when it is low-activity with f ≥ `high`, or clipped
+/// (f ≥ `clip_high`); under-exposed when low-activity with f ≤ `low`, or
+/// f ≤ `clip_low`. Over wins when both hold (only possible with crossed
+/// levels). A frame whose activity is zero everywhere (constant) is
+/// low-activity everywhere.
+///
+/// # Errors
+/// [`Error::Shape`] when `a` and `f` differ in shape.
+///
+/// # Example
+/// ```
+/// use chromaseg::exposure::{saturation_classes, SaturationParams, class};
+/// let f = ndarray::array![[1.0f32, 0.5], [0.0, 0.5]];
+/// let a = ndarray::array![[0.0f32, 1.0], [0.0, 0.05]];
+/// let c = saturation_classes(f.view(), a.view(), &SaturationParams::default()).unwrap();
+/// assert_eq!(c.classes, ndarray::array![[class::OVER, class::NONE], [class::UNDER, class::NONE]]);
+/// ```
+pub fn saturation_classes(
+    f: ArrayView2<'_, f32>,
+    a: ArrayView2<'_, f32>,
+    p: &SaturationParams,
+) -> Result<SaturationClasses> {
+    same_shape("activity", a.dim(), f.dim())?;
+    let (h, w) = f.dim();
+    let fs = f.as_standard_layout();
+    let as_ = a.as_standard_layout();
+    let fs = fs.as_slice().expect("standard layout");
+    let av = as_.as_slice().expect("standard layout");
+    let amax = max_abs(av, h, w);
+    let lim = if p.normalised {
+        p.threshold * amax
+    } else {
+        p.threshold
+    };
+    let mut out = vec![0u8; h * w];
+    for_each_dst_chunk(&mut out, w, w, |rows, d| {
+        let off = rows.start * w;
+        for (i, o) in d.iter_mut().enumerate() {
+            let v = fs[off + i];
+            let low_act = av[off + i].abs() <= lim;
+            *o = if (low_act && v >= p.high) || v >= p.clip_high {
+                class::OVER
+            } else if (low_act && v <= p.low) || v <= p.clip_low {
+                class::UNDER
+            } else {
+                class::NONE
+            };
+        }
+    });
+    let (over, under) = reduce_rows(
+        h,
+        w,
+        (0u64, 0u64),
+        |rows| {
+            let mut c = (0u64, 0u64);
+            for &v in &out[rows.start * w..rows.end * w] {
+                c.0 += (v == class::OVER) as u64;
+                c.1 += (v == class::UNDER) as u64;
+            }
+            c
+        },
+        |x, y| (x.0 + y.0, x.1 + y.1),
+    );
+    let classes = Array2::from_shape_vec((h, w), out).expect("length matches");
+    Ok(SaturationClasses {
+        classes,
+        over,
+        under,
+        max_activity: amax,
+    })
+}
+
+/// Parameters of [`fusion_weights`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WeightParams {
+    /// Width σ of the well-exposedness term exp(−(f − ½)² / 2σ²).
+    pub sigma: f32,
+    /// Floor added to the normalised activity, so that flat, well-exposed
+    /// pixels keep a weight.
+    pub floor: f32,
+    /// Clip rule: where one exposure is clipped (luma ≥ `clip_high` or
+    /// ≤ `clip_low`) and the other is not, the weight goes wholly to the
+    /// other. Disabled with `clip_high > 1` and `clip_low < 0`.
+    pub clip_high: f32,
+    /// See `clip_high`.
+    pub clip_low: f32,
+}
+
+impl Default for WeightParams {
+    fn default() -> Self {
+        WeightParams {
+            sigma: 0.2,
+            floor: 0.02,
+            clip_high: 0.97,
+            clip_low: 0.03,
+        }
+    }
+}
+
+/// Steps of the well-exposedness table on [0, 1].
+const TABLE_STEPS: usize = 1024;
+
+/// exp(−(v − ½)² / 2σ²) sampled at v = i / 1024, i = 0..=1024, plus one
+/// guard entry.
+fn exposedness_table(sigma: f32) -> Vec<f32> {
+    let k = -0.5 / (f64::from(sigma) * f64::from(sigma)).max(1e-12);
+    let mut t: Vec<f32> = (0..=TABLE_STEPS)
+        .map(|i| {
+            let v = i as f64 / TABLE_STEPS as f64 - 0.5;
+            (k * v * v).exp() as f32
+        })
+        .collect();
+    t.push(t[TABLE_STEPS]);
+    t
+}
+
+/// The table linearly interpolated at `v` (clamped into [0, 1]); the
+/// relative error against the exact exponential is below 1e-3 for σ ≥ 0.1.
+#[inline]
+fn exposedness(t: &[f32], v: f32) -> f32 {
+    let x = v.clamp(0.0, 1.0) * TABLE_STEPS as f32;
+    let i = (x as usize).min(TABLE_STEPS);
+    let r = x - i as f32;
+    t[i] + r * (t[i + 1] - t[i])
+}
+
+/// The weight of the secondary exposure at each pixel, from the luma and
+/// (enhanced) activity of both exposures.
+///
+/// wₓ = (|aₓ| / A + floor) · exp(−(fₓ − ½)² / 2σ²) with A the largest |a|
+/// over both frames (the exponential is read from a 1024-step table,
+/// linearly interpolated), and M = w_s / (w_p + w_s) (½ when both are zero), then
+/// the clip rule of [`WeightParams`]. M = 1 takes the secondary. This is the
+/// soft form of the paper's saturation mask: the secondary wins where the
+/// primary has lost its activity (information) and its exposure.
+///
+/// # Errors
+/// [`Error::Shape`] when the four maps differ in shape.
+///
+/// # Example
+/// ```
+/// use chromaseg::exposure::{fusion_weights, WeightParams};
+/// let fp = ndarray::array![[1.0f32, 0.5]];
+/// let fs = ndarray::array![[0.6f32, 0.5]];
+/// let a = ndarray::array![[0.0f32, 0.1]];
+/// let m = fusion_weights(fp.view(), fs.view(), a.view(), a.view(), &WeightParams::default()).unwrap();
+/// assert_eq!(m[[0, 0]], 1.0); // primary clipped, secondary not
+/// assert_eq!(m[[0, 1]], 0.5); // identical exposures
+/// ```
+pub fn fusion_weights(
+    fp: ArrayView2<'_, f32>,
+    fs: ArrayView2<'_, f32>,
+    ap: ArrayView2<'_, f32>,
+    as_: ArrayView2<'_, f32>,
+    p: &WeightParams,
+) -> Result<Array2<f32>> {
+    let dim = fp.dim();
+    same_shape("secondary luma", fs.dim(), dim)?;
+    same_shape("primary activity", ap.dim(), dim)?;
+    same_shape("secondary activity", as_.dim(), dim)?;
+    let (h, w) = dim;
+    let fp = fp.as_standard_layout();
+    let fs = fs.as_standard_layout();
+    let ap = ap.as_standard_layout();
+    let as_ = as_.as_standard_layout();
+    let (fp, fs, ap, as_) = (
+        fp.as_slice().expect("std"),
+        fs.as_slice().expect("std"),
+        ap.as_slice().expect("std"),
+        as_.as_slice().expect("std"),
+    );
+    let amax = max_abs(ap, h, w).max(max_abs(as_, h, w));
+    let inv = if amax > 0.0 { 1.0 / amax } else { 0.0 };
+    let table = exposedness_table(p.sigma);
+    let mut out = vec![0f32; h * w];
+    for_each_dst_chunk(&mut out, w, w, |rows, d| {
+        let off = rows.start * w;
+        for (i, o) in d.iter_mut().enumerate() {
+            let j = off + i;
+            let (vp, vs) = (fp[j], fs[j]);
+            let wp = (ap[j].abs() * inv + p.floor) * exposedness(&table, vp);
+            let ws = (as_[j].abs() * inv + p.floor) * exposedness(&table, vs);
+            let sum = wp + ws;
+            let mut m = if sum > 0.0 { ws / sum } else { 0.5 };
+            let cp = vp >= p.clip_high || vp <= p.clip_low;
+            let cs = vs >= p.clip_high || vs <= p.clip_low;
+            if cp && !cs {
+                m = 1.0;
+            } else if cs && !cp {
+                m = 0.0;
+            }
+            *o = m;
+        }
+    });
+    Ok(Array2::from_shape_vec((h, w), out).expect("length matches"))
+}
+
+/// Histograms of each channel of an `(M, N, C)` u8 image: a `C × 256`
+/// table of counts, row c for channel c.
+///
+/// # Example
+/// ```
+/// let img = ndarray::Array3::<u8>::from_shape_vec((1, 2, 2), vec![0, 255, 0, 7]).unwrap();
+/// let h = chromaseg::exposure::channel_histograms(img.view());
+/// assert_eq!((h[[0, 0]], h[[1, 255]], h[[1, 7]]), (2, 1, 1));
+/// ```
+pub fn channel_histograms(image: ArrayView3<'_, u8>) -> Array2<u64> {
+    let (h, w, c) = image.dim();
+    let img = image.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    let row = w * c;
+    let v = reduce_rows(
+        h,
+        w,
+        vec![0u64; 256 * c],
+        |rows| {
+            let mut t = vec![0u32; 256 * c];
+            for px in s[rows.start * row..rows.end * row].chunks_exact(c.max(1)) {
+                for (ch, &x) in px.iter().enumerate() {
+                    t[ch * 256 + x as usize] += 1;
+                }
+            }
+            t.into_iter().map(u64::from).collect()
+        },
+        |mut a, b| {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+            a
+        },
+    );
+    Array2::from_shape_vec((c, 256), v).expect("length matches")
+}
+
+/// Map each sample of an `(M, N, C)` u8 image through its channel's row of
+/// a `C × 256` (or `1 × 256`, shared) table: out[y, x, c] = lut[c, v].
+///
+/// # Errors
+/// [`Error::Shape`] when the table is not `C × 256` or `1 × 256`.
+///
+/// # Example
+/// ```
+/// let img = ndarray::Array3::<u8>::from_shape_vec((1, 1, 2), vec![1, 2]).unwrap();
+/// let lut = ndarray::Array2::<f32>::from_shape_fn((2, 256), |(c, v)| (c * 1000 + v) as f32);
+/// let out = chromaseg::exposure::apply_lut(img.view(), lut.view()).unwrap();
+/// assert_eq!(out.into_raw_vec_and_offset().0, vec![1.0, 1002.0]);
+/// ```
+pub fn apply_lut(image: ArrayView3<'_, u8>, lut: ArrayView2<'_, f32>) -> Result<ndarray::Array3<f32>> {
+    let (h, w, c) = image.dim();
+    let rows = lut.dim().0;
+    if lut.dim().1 != 256 || (rows != c && rows != 1) {
+        return Err(Error::Shape {
+            what: "lut",
+            expected: format!("({c}, 256) or (1, 256)"),
+            got: format!("{:?}", lut.dim()),
+        });
+    }
+    let img = image.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    let t = lut.as_standard_layout();
+    let t = t.as_slice().expect("standard layout");
+    let row = w * c;
+    let mut out = vec![0f32; h * row];
+    for_each_dst_chunk(&mut out, row, w, |rows_, d| {
+        let src = &s[rows_.start * row..rows_.end * row];
+        if rows == 1 {
+            for (o, &v) in d.iter_mut().zip(src) {
+                *o = t[v as usize];
+            }
+        } else {
+            for (op, sp) in d.chunks_exact_mut(c).zip(src.chunks_exact(c)) {
+                for (ch, (o, &v)) in op.iter_mut().zip(sp).enumerate() {
+                    *o = t[ch * 256 + v as usize];
+                }
+            }
+        }
+    });
+    Ok(ndarray::Array3::from_shape_vec((h, w, c), out).expect("length matches"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+
+    #[test]
+    fn constant_frame_is_low_activity() {
+        let f = Array2::from_elem((3, 4), 1.0f32);
+        let a = Array2::zeros((3, 4));
+        let c = saturation_classes(f.view(), a.view(), &SaturationParams::default()).unwrap();
+        assert_eq!(c.over, 12);
+        let f = Array2::from_elem((3, 4), 0.5f32);
+        let c = saturation_classes(f.view(), a.view(), &SaturationParams::default()).unwrap();
+        assert_eq!((c.over, c.under), (0, 0));
+    }
+
+    #[test]
+    fn shapes_are_checked() {
+        let f = Array2::<f32>::zeros((3, 4));
+        let a = Array2::<f32>::zeros((4, 3));
+        assert!(saturation_classes(f.view(), a.view(), &SaturationParams::default()).is_err());
+        assert!(fusion_weights(f.view(), f.view(), f.view(), a.view(), &WeightParams::default()).is_err());
+    }
+
+    #[test]
+    fn weights_favour_the_active_well_exposed_frame() {
+        let fp = ndarray::array![[0.9f32]];
+        let fs = ndarray::array![[0.5f32]];
+        let ap = ndarray::array![[0.0f32]];
+        let as_ = ndarray::array![[1.0f32]];
+        let p = WeightParams::default();
+        let m = fusion_weights(fp.view(), fs.view(), ap.view(), as_.view(), &p).unwrap();
+        let wp = 0.02 * (-(0.4f32 * 0.4) / (2.0 * 0.04)).exp();
+        let ws = 1.02f32;
+        assert!((m[[0, 0]] - ws / (ws + wp)).abs() < 1e-6);
+        let t = exposedness_table(0.1);
+        for i in 0..1000 {
+            let v = i as f32 / 999.0;
+            let e = (-(v - 0.5) * (v - 0.5) / 0.02).exp();
+            assert!((exposedness(&t, v) - e).abs() <= 1e-3 * e, "{v}");
+        }
+    }
+}
