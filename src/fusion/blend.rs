@@ -1,0 +1,269 @@
+//! Laplacian pyramid blending (Burt & Adelson 1983) and `f32 → u8`.
+
+use super::pyramid::{down_len, pyr_down_raw, pyr_up_raw, reshape_like};
+use super::{geom, samples, FusionSample, Geom};
+use crate::error::fmt_shape;
+use crate::parallel::{for_each_dst_chunk, position_first};
+use crate::{Error, Result};
+use ndarray::{Array, ArrayView, ArrayView2, ArrayViewD, Dimension};
+
+/// The largest useful number of pyramid levels for an `h × w` image: one
+/// more than the number of REDUCE steps until both sides are 1 (further
+/// levels would all be the same 1 × 1 image).
+///
+/// ```
+/// assert_eq!(chromaseg::fusion::max_levels(480, 640), 11);
+/// assert_eq!(chromaseg::fusion::max_levels(1, 1), 1);
+/// assert_eq!(chromaseg::fusion::max_levels(1, 3), 3);
+/// ```
+pub fn max_levels(h: usize, w: usize) -> usize {
+    let (mut h, mut w, mut n) = (h.max(1), w.max(1), 1);
+    while h > 1 || w > 1 {
+        h = down_len(h);
+        w = down_len(w);
+        n += 1;
+    }
+    n
+}
+
+/// Laplacian pyramid blend of `a` and `b` under `mask` (1 = take `a`).
+///
+/// `a`, `b`: the same shape `(H, W)` or `(H, W, C)`, both `u8` or both
+/// `f32`; `mask`: `f32` `(H, W)` in `[0, 1]`, shared by the channels;
+/// `levels ≥ 1`: pyramid levels including the base (1 is the per-pixel
+/// mix `M·A + (1 − M)·B`), capped at [`max_levels`]`(H, W)`. `lut_a`
+/// (`u8` input only): `f32` table of shape `(256,)` or `(C, 256)` applied
+/// to `a` per channel before blending (`A = lut[a]`, values may exceed
+/// 255), for the radiometric alignment of a secondary exposure.
+///
+/// The result equals Burt–Adelson's `LS_l = G^M_l·L^A_l + (1 − G^M_l)·L^B_l`
+/// collapsed with EXPAND, where the pyramids are those of
+/// [`pyr_down`](super::pyr_down) / [`pyr_up`](super::pyr_up) (OpenCV's).
+/// By linearity it is computed as `B + collapse(G^M_l · L^{A−B}_l)`: one
+/// Laplacian pyramid of `D = A − B` instead of two, equal to the textbook
+/// formula to float rounding. The output is `f32` for both input types
+/// (for `u8`, on the 0–255 scale and not clamped; see [`to_u8`]).
+///
+/// # Errors
+/// [`Error::Shape`] for mismatched shapes or a bad table shape,
+/// [`Error::Empty`] for no pixel, [`Error::Parameter`] for `levels = 0`
+/// or a table with `f32` input, [`Error::OutOfRange`] /
+/// [`Error::NonFinite`] for mask values outside `[0, 1]`.
+///
+/// ```
+/// use chromaseg::fusion::laplacian_blend;
+/// let a = ndarray::Array2::<u8>::from_elem((4, 6), 200);
+/// let b = ndarray::Array2::<u8>::from_elem((4, 6), 100);
+/// let m = ndarray::Array2::<f32>::from_elem((4, 6), 0.25);
+/// let out = laplacian_blend(a.view(), b.view(), m.view(), 3, None).unwrap();
+/// assert!(out.iter().all(|&v| (v - 125.0).abs() < 1e-3));
+/// ```
+pub fn laplacian_blend<T: FusionSample, D: Dimension>(
+    a: ArrayView<'_, T, D>,
+    b: ArrayView<'_, T, D>,
+    mask: ArrayView2<'_, f32>,
+    levels: usize,
+    lut_a: Option<ArrayViewD<'_, f32>>,
+) -> Result<Array<f32, D>> {
+    let g = geom(a.shape(), "a")?;
+    if b.shape() != a.shape() {
+        return Err(Error::Shape {
+            what: "b",
+            expected: fmt_shape(a.shape()),
+            got: fmt_shape(b.shape()),
+        });
+    }
+    if mask.shape() != [g.h, g.w] {
+        return Err(Error::Shape {
+            what: "mask",
+            expected: fmt_shape(&[g.h, g.w]),
+            got: fmt_shape(mask.shape()),
+        });
+    }
+    if levels == 0 {
+        return Err(Error::param("levels", "must be >= 1, got 0"));
+    }
+    let levels = levels.min(max_levels(g.h, g.w));
+    let lut = match lut_a {
+        None => None,
+        Some(_) if !T::IS_U8 => {
+            return Err(Error::param("lut_a", "a lookup table applies to uint8 images only"))
+        }
+        Some(t) => Some(table(&t, g.c)?),
+    };
+    let m = samples(&mask);
+    if let Some(i) = position_first(&m, |v| !(0.0..=1.0).contains(v)) {
+        let v = m[i] as f64;
+        return Err(if v.is_finite() {
+            Error::OutOfRange {
+                what: "mask",
+                value: v,
+                index: i,
+            }
+        } else {
+            Error::NonFinite {
+                what: "mask",
+                value: v,
+                index: i,
+            }
+        });
+    }
+    let (sa, sb) = (samples(&a), samples(&b));
+    let (row, c, w) = (g.row(), g.c, g.w);
+    // D = A − B (A through the table).
+    let mut d = vec![0.0f32; g.len()];
+    for_each_dst_chunk(&mut d, row, w, |rows, out| {
+        let (s, e) = (rows.start * row, rows.end * row);
+        let (ra, rb) = (&sa[s..e], &sb[s..e]);
+        match &lut {
+            None => {
+                for ((o, &x), &y) in out.iter_mut().zip(ra).zip(rb) {
+                    *o = x.to_f32() - y.to_f32();
+                }
+            }
+            Some(t) => {
+                for ((o, x), y) in out.chunks_exact_mut(c).zip(ra.chunks_exact(c)).zip(rb.chunks_exact(c)) {
+                    for ch in 0..c {
+                        o[ch] = t[ch * 256 + x[ch].index()] - y[ch].to_f32();
+                    }
+                }
+            }
+        }
+    });
+    // Gaussian pyramids of D and of the mask.
+    let mut gd: Vec<(Vec<f32>, Geom)> = vec![(d, g)];
+    let mg = Geom { h: g.h, w: g.w, c: 1 };
+    let mut gm: Vec<(Vec<f32>, Geom)> = Vec::with_capacity(levels);
+    for l in 1..levels {
+        let next = pyr_down_raw(&gd[l - 1].0, gd[l - 1].1);
+        gd.push(next);
+        let next = if l == 1 {
+            pyr_down_raw(&m, mg)
+        } else {
+            pyr_down_raw(&gm[l - 2].0, gm[l - 2].1)
+        };
+        gm.push(next);
+    }
+    let mask_at = |l: usize| -> &[f32] {
+        if l == 0 {
+            &m
+        } else {
+            &gm[l - 1].0
+        }
+    };
+    // S_top = M_top · G_top; then S_l = M_l · (G_l − EXPAND G_{l+1}) + EXPAND S_{l+1},
+    // the base adding B.
+    let top = levels - 1;
+    let (gt, gtg) = (&gd[top].0, gd[top].1);
+    let mut s = mixed(gt, gtg, mask_at(top));
+    if top == 0 {
+        for_each_dst_chunk(&mut s, row, w, |rows, out| {
+            let base = &sb[rows.start * row..rows.end * row];
+            for (o, &y) in out.iter_mut().zip(base) {
+                *o += y.to_f32();
+            }
+        });
+        return reshape_like(a.raw_dim(), g, s);
+    }
+    for l in (0..top).rev() {
+        let (gl, gg) = (&gd[l].0, gd[l].1);
+        let (gn, gng) = (&gd[l + 1].0, gd[l + 1].1);
+        let ml = mask_at(l);
+        let (lrow, lw) = (gg.row(), gg.w);
+        // P_l = M_l · (G_l − EXPAND G_{l+1}).
+        let p = pyr_up_raw(gn, gng, gg.h, gg.w, |y, o| {
+            let (gr, mr) = (&gl[y * lrow..(y + 1) * lrow], &ml[y * lw..(y + 1) * lw]);
+            for ((o, gp), &mv) in o.chunks_exact_mut(c).zip(gr.chunks_exact(c)).zip(mr) {
+                for ch in 0..c {
+                    o[ch] = mv * (gp[ch] - o[ch]);
+                }
+            }
+        });
+        let sg = Geom {
+            h: gng.h,
+            w: gng.w,
+            c,
+        };
+        s = pyr_up_raw(&s, sg, gg.h, gg.w, |y, o| {
+            let pr = &p[y * lrow..(y + 1) * lrow];
+            if l == 0 {
+                let br = &sb[y * lrow..(y + 1) * lrow];
+                for ((o, &pv), &bv) in o.iter_mut().zip(pr).zip(br) {
+                    *o += pv + bv.to_f32();
+                }
+            } else {
+                for (o, &pv) in o.iter_mut().zip(pr) {
+                    *o += pv;
+                }
+            }
+        });
+    }
+    reshape_like(a.raw_dim(), g, s)
+}
+
+/// `M · G` with the mask broadcast over channels.
+fn mixed(gv: &[f32], g: Geom, m: &[f32]) -> Vec<f32> {
+    let mut out = vec![0.0f32; g.len()];
+    let (row, c, w) = (g.row(), g.c, g.w);
+    for_each_dst_chunk(&mut out, row, w, |rows, o| {
+        let gr = &gv[rows.start * row..rows.end * row];
+        let mr = &m[rows.start * w..rows.end * w];
+        for ((o, gp), &mv) in o.chunks_exact_mut(c).zip(gr.chunks_exact(c)).zip(mr) {
+            for ch in 0..c {
+                o[ch] = mv * gp[ch];
+            }
+        }
+    });
+    out
+}
+
+/// A `(C, 256)` table from `(256,)` (shared) or `(C, 256)`.
+fn table(t: &ArrayViewD<'_, f32>, c: usize) -> Result<Vec<f32>> {
+    let ok = match t.shape() {
+        [256] => true,
+        [n, 256] => *n == c,
+        _ => false,
+    };
+    if !ok {
+        return Err(Error::Shape {
+            what: "lut_a",
+            expected: format!("(256,) or ({c}, 256)"),
+            got: fmt_shape(t.shape()),
+        });
+    }
+    if let Some(v) = t.iter().find(|v| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            what: "lut_a",
+            value: *v as f64,
+            index: t.iter().position(|x| !x.is_finite()).unwrap_or(0),
+        });
+    }
+    let flat: Vec<f32> = t.iter().copied().collect();
+    Ok(if t.ndim() == 1 {
+        flat.iter().copied().cycle().take(256 * c).collect()
+    } else {
+        flat
+    })
+}
+
+/// `f32 → u8` for any shape: round half away from zero, clamp to 0–255,
+/// NaN → 0. Parallel over chunks.
+///
+/// ```
+/// let x = ndarray::array![[-3.0f32, 0.5, 1.49], [254.5, 300.0, f32::NAN]];
+/// let y = chromaseg::fusion::to_u8(x.view());
+/// assert_eq!(y, ndarray::array![[0u8, 1, 1], [255, 255, 0]]);
+/// ```
+pub fn to_u8<D: Dimension>(x: ArrayView<'_, f32, D>) -> Array<u8, D> {
+    let src = samples(&x);
+    let mut out = vec![0u8; src.len()];
+    let len = 3 * crate::parallel::PIXELS_PER_TASK;
+    crate::parallel::for_each_chunk_mut(&mut out, len, |i, o| {
+        let s = &src[i * len..i * len + o.len()];
+        for (o, &v) in o.iter_mut().zip(s) {
+            // `as` saturates (and maps NaN to 0).
+            *o = v.round() as u8;
+        }
+    });
+    Array::from_shape_vec(x.raw_dim(), out).unwrap_or_else(|_| Array::zeros(x.raw_dim()))
+}

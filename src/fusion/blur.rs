@@ -1,0 +1,156 @@
+//! Separable Gaussian blur with scipy's "reflect" border.
+
+use super::{geom, reflect, samples, FusionSample, Geom};
+use crate::parallel::for_each_dst_chunk;
+use crate::{Error, Result};
+use ndarray::{Array, ArrayView, Dimension};
+
+/// Parameters of [`gaussian_blur`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlurParams {
+    /// Standard deviation in pixels (same on both axes); 0 copies.
+    pub sigma: f64,
+    /// The kernel radius is `floor(truncate · sigma + 0.5)` (scipy's rule).
+    pub truncate: f64,
+}
+
+impl Default for BlurParams {
+    fn default() -> Self {
+        BlurParams {
+            sigma: 1.0,
+            truncate: 4.0,
+        }
+    }
+}
+
+/// The normalised sampled Gaussian `exp(−x²/2σ²)`, `x = −r..=r`, with
+/// `r = floor(truncate · σ + 0.5)` as `scipy.ndimage.gaussian_filter`
+/// computes it (weights in `f64`, normalised to sum 1, then rounded to
+/// `f32`). `σ = 0` gives `[1.0]`.
+///
+/// ```
+/// let k = chromaseg::fusion::gaussian_kernel(1.0, 4.0).unwrap();
+/// assert_eq!(k.len(), 9);
+/// assert!((k.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+/// ```
+pub fn gaussian_kernel(sigma: f64, truncate: f64) -> Result<Vec<f32>> {
+    if !(sigma.is_finite() && sigma >= 0.0) {
+        return Err(Error::param("sigma", format!("must be finite and >= 0, got {sigma}")));
+    }
+    if !(truncate.is_finite() && truncate > 0.0) {
+        return Err(Error::param("truncate", format!("must be finite and > 0, got {truncate}")));
+    }
+    if sigma == 0.0 {
+        return Ok(vec![1.0]);
+    }
+    let rf = (truncate * sigma + 0.5).floor();
+    if rf > 1.0e6 {
+        return Err(Error::param(
+            "sigma",
+            format!("truncate · sigma = {} gives a kernel radius above 10^6", truncate * sigma),
+        ));
+    }
+    let r = rf as isize;
+    let w: Vec<f64> = (-r..=r)
+        .map(|x| (-0.5 * (x as f64 / sigma).powi(2)).exp())
+        .collect();
+    let s: f64 = w.iter().sum();
+    Ok(w.iter().map(|v| (v / s) as f32).collect())
+}
+
+/// Separable symmetric convolution of `src` (geometry `g`) with the odd
+/// kernel `k` on both axes, border half-sample symmetric. `post(y, src_row,
+/// out_row)` runs on every finished output row.
+pub(crate) fn separable<T, P>(src: &[T], g: Geom, k: &[f32], post: P) -> Vec<f32>
+where
+    T: FusionSample,
+    P: Fn(usize, &[T], &mut [f32]) + Sync,
+{
+    let r = k.len() / 2;
+    let (h, w, c) = (g.h, g.w, g.c);
+    let row = g.row();
+    let mut dst = vec![0.0f32; g.len()];
+    for_each_dst_chunk(&mut dst, row, w, |rows, out| {
+        let mut tmp = vec![0.0f32; row];
+        let mut pad = vec![0.0f32; (w + 2 * r) * c];
+        for (j, y) in rows.enumerate() {
+            let src_row = |dy: isize| {
+                let sy = reflect(y as isize + dy, h);
+                &src[sy * row..(sy + 1) * row]
+            };
+            // Vertical pass into tmp, pairing the symmetric taps.
+            let centre = src_row(0);
+            let kc = k[r];
+            for (t, &s) in tmp.iter_mut().zip(centre) {
+                *t = kc * s.to_f32();
+            }
+            for d in 1..=r {
+                let kd = k[r + d];
+                let (a, b) = (src_row(-(d as isize)), src_row(d as isize));
+                for ((t, &a), &b) in tmp.iter_mut().zip(a).zip(b) {
+                    *t += kd * (a.to_f32() + b.to_f32());
+                }
+            }
+            // Horizontal pass: pad tmp by reflection, then the same pairing.
+            pad[r * c..(r + w) * c].copy_from_slice(&tmp);
+            for p in (0..r).chain(r + w..w + 2 * r) {
+                let sx = reflect(p as isize - r as isize, w);
+                pad.copy_within(
+                    (r + sx) * c..(r + sx + 1) * c,
+                    p * c,
+                );
+            }
+            let o = &mut out[j * row..(j + 1) * row];
+            for (o, &v) in o.iter_mut().zip(&pad[r * c..]) {
+                *o = kc * v;
+            }
+            for d in 1..=r {
+                let kd = k[r + d];
+                let a = &pad[(r - d) * c..];
+                let b = &pad[(r + d) * c..];
+                for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {
+                    *o += kd * (a + b);
+                }
+            }
+            post(y, centre, o);
+        }
+    });
+    dst
+}
+
+/// Gaussian blur of an `f32` image of shape `(H, W)` or `(H, W, C)`
+/// (channels filtered independently), equal to
+/// `scipy.ndimage.gaussian_filter(image, (σ, σ[, 0]), mode="reflect",
+/// truncate=truncate)` to float rounding.
+///
+/// The kernel is [`gaussian_kernel`]; the border is half-sample symmetric
+/// (`d c b a | a b c d`), repeated when the radius exceeds the image.
+/// `σ = 0` returns a copy. Vertical then horizontal pass per output row,
+/// in `f32`.
+///
+/// # Errors
+/// [`Error::Shape`] for other dimensions, [`Error::Empty`] for no pixel,
+/// [`Error::Parameter`] for a negative or non-finite `sigma` or a
+/// non-positive `truncate`.
+///
+/// ```
+/// use chromaseg::fusion::{gaussian_blur, BlurParams};
+/// let img = ndarray::array![[0.0f32, 0.0, 0.0], [0.0, 9.0, 0.0], [0.0, 0.0, 0.0]];
+/// let out = gaussian_blur(img.view(), &BlurParams { sigma: 1.0, truncate: 4.0 }).unwrap();
+/// assert!((out.sum() - 9.0).abs() < 1e-4); // reflection keeps the mass
+/// assert!(out[[1, 1]] > out[[0, 1]] && out[[0, 1]] > out[[0, 0]]);
+/// ```
+pub fn gaussian_blur<D: Dimension>(
+    image: ArrayView<'_, f32, D>,
+    params: &BlurParams,
+) -> Result<Array<f32, D>> {
+    let g = geom(image.shape(), "image")?;
+    let k = gaussian_kernel(params.sigma, params.truncate)?;
+    let src = samples(&image);
+    let out = if k.len() == 1 {
+        src.to_vec()
+    } else {
+        separable(&src, g, &k, |_, _, _| {})
+    };
+    Array::from_shape_vec(image.raw_dim(), out).map_err(|e| Error::Unsupported(e.to_string()))
+}
