@@ -1,7 +1,7 @@
 //! Laplacian pyramid blending (Burt & Adelson 1983) and `f32 → u8`.
 
-use super::pyramid::{down_len, pyr_down_raw, pyr_up_raw, reshape_like};
-use super::{geom, samples, FusionSample, Geom};
+use super::pyramid::{down_len, pyr_down_raw, pyr_up2_raw, reshape_like};
+use super::{geom, samples, wide, FusionSample, Geom};
 use crate::error::fmt_shape;
 use crate::parallel::{for_each_dst_chunk, position_first};
 use crate::{Error, Result};
@@ -112,7 +112,7 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
     let (row, c, w) = (g.row(), g.c, g.w);
     // D = A − B (A through the table).
     let mut d = vec![0.0f32; g.len()];
-    for_each_dst_chunk(&mut d, row, w, |rows, out| {
+    for_each_dst_chunk(&mut d, row, w, |rows, out| wide(#[inline(always)] || {
         let (s, e) = (rows.start * row, rows.end * row);
         let (ra, rb) = (&sa[s..e], &sb[s..e]);
         match &lut {
@@ -129,7 +129,7 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
                 }
             }
         }
-    });
+    }));
     // Gaussian pyramids of D and of the mask.
     let mut gd: Vec<(Vec<f32>, Geom)> = vec![(d, g)];
     let mg = Geom { h: g.h, w: g.w, c: 1 };
@@ -170,30 +170,22 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
         let (gn, gng) = (&gd[l + 1].0, gd[l + 1].1);
         let ml = mask_at(l);
         let (lrow, lw) = (gg.row(), gg.w);
-        // P_l = M_l · (G_l − EXPAND G_{l+1}).
-        let p = pyr_up_raw(gn, gng, gg.h, gg.w, |y, o| {
+        // One pass per level: EXPAND of G_{l+1} (u) and of S_{l+1} (o).
+        s = pyr_up2_raw(gn, &s, gng, gg.h, gg.w, |y, u, o| {
             let (gr, mr) = (&gl[y * lrow..(y + 1) * lrow], &ml[y * lw..(y + 1) * lw]);
-            for ((o, gp), &mv) in o.chunks_exact_mut(c).zip(gr.chunks_exact(c)).zip(mr) {
-                for ch in 0..c {
-                    o[ch] = mv * (gp[ch] - o[ch]);
-                }
-            }
-        });
-        let sg = Geom {
-            h: gng.h,
-            w: gng.w,
-            c,
-        };
-        s = pyr_up_raw(&s, sg, gg.h, gg.w, |y, o| {
-            let pr = &p[y * lrow..(y + 1) * lrow];
+            let it = o.chunks_exact_mut(c).zip(u.chunks_exact(c)).zip(gr.chunks_exact(c)).zip(mr);
             if l == 0 {
                 let br = &sb[y * lrow..(y + 1) * lrow];
-                for ((o, &pv), &bv) in o.iter_mut().zip(pr).zip(br) {
-                    *o += pv + bv.to_f32();
+                for ((((o, u), gp), &mv), bp) in it.zip(br.chunks_exact(c)) {
+                    for ch in 0..c {
+                        o[ch] += mv * (gp[ch] - u[ch]) + bp[ch].to_f32();
+                    }
                 }
             } else {
-                for (o, &pv) in o.iter_mut().zip(pr) {
-                    *o += pv;
+                for (((o, u), gp), &mv) in it {
+                    for ch in 0..c {
+                        o[ch] += mv * (gp[ch] - u[ch]);
+                    }
                 }
             }
         });
@@ -258,12 +250,18 @@ pub fn to_u8<D: Dimension>(x: ArrayView<'_, f32, D>) -> Array<u8, D> {
     let src = samples(&x);
     let mut out = vec![0u8; src.len()];
     let len = 3 * crate::parallel::PIXELS_PER_TASK;
-    crate::parallel::for_each_chunk_mut(&mut out, len, |i, o| {
+    crate::parallel::for_each_chunk_mut(&mut out, len, |i, o| wide(#[inline(always)] || {
         let s = &src[i * len..i * len + o.len()];
         for (o, &v) in o.iter_mut().zip(s) {
-            // `as` saturates (and maps NaN to 0).
-            *o = v.round() as u8;
+            // NaN fails the comparison and becomes 0; then round half away
+            // from zero of a value in [0, 255] (x − trunc x is exact).
+            let c = if v > 0.0 { v } else { 0.0 };
+            let c = if c < 255.0 { c } else { 255.0 };
+            // SAFETY: c is finite and in [0, 255], so it fits an i32.
+            let t = unsafe { c.to_int_unchecked::<i32>() };
+            let r = t + ((c - t as f32) >= 0.5) as i32;
+            *o = r as u8;
         }
-    });
+    }));
     Array::from_shape_vec(x.raw_dim(), out).unwrap_or_else(|_| Array::zeros(x.raw_dim()))
 }

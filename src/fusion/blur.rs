@@ -1,6 +1,6 @@
 //! Separable Gaussian blur with scipy's "reflect" border.
 
-use super::{geom, reflect, samples, FusionSample, Geom};
+use super::{geom, reflect, samples, wide, FusionSample, Geom};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array, ArrayView, Dimension};
@@ -70,7 +70,7 @@ where
     let (h, w, c) = (g.h, g.w, g.c);
     let row = g.row();
     let mut dst = vec![0.0f32; g.len()];
-    for_each_dst_chunk(&mut dst, row, w, |rows, out| {
+    for_each_dst_chunk(&mut dst, row, w, |rows, out| wide(#[inline(always)] || {
         let mut tmp = vec![0.0f32; row];
         let mut pad = vec![0.0f32; (w + 2 * r) * c];
         for (j, y) in rows.enumerate() {
@@ -114,7 +114,7 @@ where
             }
             post(y, centre, o);
         }
-    });
+    }));
     dst
 }
 

@@ -1,6 +1,6 @@
 //! Median filter on `f32` with replicated borders.
 
-use super::{clamp_index, geom, samples};
+use super::{clamp_index, geom, samples, wide};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array2, ArrayView2};
@@ -63,7 +63,7 @@ pub fn median_filter(image: ArrayView2<'_, f32>, size: usize) -> Result<Array2<f
     }
     let r = size / 2;
     let mut dst = vec![0.0f32; h * w];
-    for_each_dst_chunk(&mut dst, w, w, |rows, out| {
+    for_each_dst_chunk(&mut dst, w, w, |rows, out| wide(#[inline(always)] || {
         // The `size` source rows of an output row, padded by replication.
         let pw = w + 2 * r;
         let mut padded = vec![0.0f32; size * pw];
@@ -85,11 +85,12 @@ pub fn median_filter(image: ArrayView2<'_, f32>, size: usize) -> Result<Array2<f
                 _ => median_generic_row(&padded, pw, size, &mut scratch, o),
             }
         }
-    });
+    }));
     Array2::from_shape_vec((h, w), dst).map_err(|e| Error::Unsupported(e.to_string()))
 }
 
 /// 3 × 3: sort each padded column, then med3(max3 lo, med3 mid, min3 hi).
+#[inline(always)]
 fn median3_row(padded: &[f32], pw: usize, cols: &mut [f32], o: &mut [f32]) {
     let w = o.len();
     let (r0, rest) = padded.split_at(pw);
@@ -179,6 +180,7 @@ fn network25() -> &'static [Cmp] {
 
 /// 5 × 5 on blocks of [`LANES`] columns; the last block overlaps the
 /// previous one (requires `w >= LANES`).
+#[inline(always)]
 fn median5_row(padded: &[f32], pw: usize, o: &mut [f32]) {
     let w = o.len();
     let net = network25();

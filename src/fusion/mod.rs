@@ -25,6 +25,27 @@ use crate::{Error, Result};
 use ndarray::{ArrayView, Dimension};
 use std::borrow::Cow;
 
+/// Run `f`, compiled for AVX2 when the CPU has it. Results are the same
+/// either way: only the vector width changes (no FMA contraction, the
+/// order of every sum is fixed by the source).
+#[inline(always)]
+pub(crate) fn wide<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { wide_avx2(f) };
+        }
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn wide_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 /// Sample types the fusion kernels read (converted to `f32` on load).
 pub trait FusionSample: Copy + Send + Sync + 'static {
     /// Whether the type is `u8` (a lookup table may then apply).

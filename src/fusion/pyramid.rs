@@ -1,6 +1,6 @@
 //! OpenCV-compatible REDUCE (`pyrDown`) and EXPAND (`pyrUp`) on `f32`.
 
-use super::{geom, reflect101, samples, Geom};
+use super::{geom, reflect101, samples, wide, Geom};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array, ArrayView, Dimension, IxDyn};
@@ -23,8 +23,9 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
     let row = g.row();
     let drow = d.row();
     let mut dst = vec![0.0f32; d.len()];
-    for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
+    for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| wide(#[inline(always)] || {
         let mut pad = vec![0.0f32; (w + 4) * c];
+        let mut full = vec![0.0f32; row];
         for (j, y) in rows.enumerate() {
             let r = |dy: isize| {
                 let sy = reflect101(2 * y as isize + dy, h);
@@ -41,35 +42,41 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
                 let sx = reflect101(p as isize - 2, w);
                 pad.copy_within((sx + 2) * c..(sx + 3) * c, p * c);
             }
+            // Horizontal filter at full resolution (contiguous, vectorised),
+            // then every second pixel kept.
+            {
+                let (p0, p1, p2, p3, p4) = (
+                    &pad[..row],
+                    &pad[c..c + row],
+                    &pad[2 * c..2 * c + row],
+                    &pad[3 * c..3 * c + row],
+                    &pad[4 * c..4 * c + row],
+                );
+                for i in 0..row {
+                    full[i] = ((p0[i] + p4[i]) + 4.0 * (p1[i] + p3[i]) + 6.0 * p2[i]) * S;
+                }
+            }
             let o = &mut out[j * drow..(j + 1) * drow];
             match c {
-                1 => down_row::<1>(&pad, o),
-                3 => down_row::<3>(&pad, o),
-                _ => down_row_dyn(&pad, c, o),
+                1 => decimate::<1>(&full, o),
+                3 => decimate::<3>(&full, o),
+                _ => {
+                    for (x, o) in o.chunks_exact_mut(c).enumerate() {
+                        o.copy_from_slice(&full[2 * x * c..2 * x * c + c]);
+                    }
+                }
             }
         }
-    });
+    }));
     (dst, d)
 }
 
-#[inline(always)]
-fn down_row<const C: usize>(pad: &[f32], o: &mut [f32]) {
-    const S: f32 = 1.0 / 256.0;
-    for (x, o) in o.chunks_exact_mut(C).enumerate() {
-        let p = &pad[2 * x * C..2 * x * C + 5 * C];
-        for ch in 0..C {
-            o[ch] = ((p[ch] + p[4 * C + ch]) + 4.0 * (p[C + ch] + p[3 * C + ch]) + 6.0 * p[2 * C + ch]) * S;
-        }
-    }
-}
+const S: f32 = 1.0 / 256.0;
 
-fn down_row_dyn(pad: &[f32], c: usize, o: &mut [f32]) {
-    const S: f32 = 1.0 / 256.0;
-    for (x, o) in o.chunks_exact_mut(c).enumerate() {
-        let p = &pad[2 * x * c..2 * x * c + 5 * c];
-        for ch in 0..c {
-            o[ch] = ((p[ch] + p[4 * c + ch]) + 4.0 * (p[c + ch] + p[3 * c + ch]) + 6.0 * p[2 * c + ch]) * S;
-        }
+#[inline(always)]
+fn decimate<const C: usize>(full: &[f32], o: &mut [f32]) {
+    for (o, f) in o.chunks_exact_mut(C).zip(full.chunks(2 * C)) {
+        o.copy_from_slice(&f[..C]);
     }
 }
 
@@ -80,105 +87,130 @@ pub(crate) fn up_len_ok(src: usize, dst: usize) -> bool {
     dst >= 1 && dst.abs_diff(2 * src) <= dst % 2
 }
 
+/// Scratch rows of one EXPAND worker.
+pub(crate) struct UpScratch {
+    pad: Vec<f32>,
+    even: Vec<f32>,
+    odd: Vec<f32>,
+}
+
+impl UpScratch {
+    pub(crate) fn new(g: Geom) -> Self {
+        UpScratch {
+            pad: vec![0.0; (g.w + 2) * g.c],
+            even: vec![0.0; g.row()],
+            odd: vec![0.0; g.row()],
+        }
+    }
+}
+
+/// Output row `y` (of `o.len() / c` columns) of EXPAND of `src`.
+#[inline(always)]
+pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut [f32]) {
+    const S: f32 = 1.0 / 64.0;
+    let (h, w, c) = (g.h, g.w, g.c);
+    let row = g.row();
+    // Source row of virtual row k of the zero-inserted 2h grid (OpenCV:
+    // borderInterpolate(2k, 2h, REFLECT_101) / 2); columns likewise.
+    let vr = |k: isize| reflect101(2 * k, 2 * h) / 2;
+    let sy = (y / 2) as isize;
+    {
+        let t = &mut s.pad[c..(w + 1) * c];
+        if y % 2 == 0 {
+            let (a, m, b) = (vr(sy - 1), vr(sy), vr(sy + 1));
+            let (a, m, b) = (&src[a * row..][..row], &src[m * row..][..row], &src[b * row..][..row]);
+            for i in 0..row {
+                t[i] = (a[i] + b[i]) + 6.0 * m[i];
+            }
+        } else {
+            let (m, b) = (vr(sy), vr(sy + 1));
+            let (m, b) = (&src[m * row..][..row], &src[b * row..][..row]);
+            for i in 0..row {
+                t[i] = 4.0 * (m[i] + b[i]);
+            }
+        }
+    }
+    let (l, r) = (reflect101(-2, 2 * w) / 2, reflect101(2 * w as isize, 2 * w) / 2);
+    let pad = &mut s.pad;
+    pad.copy_within((l + 1) * c..(l + 2) * c, 0);
+    pad.copy_within((r + 1) * c..(r + 2) * c, (w + 1) * c);
+    // Even and odd output columns of every source column, contiguous.
+    {
+        let (p0, p1, p2) = (&pad[..row], &pad[c..c + row], &pad[2 * c..2 * c + row]);
+        let (e, od) = (&mut s.even[..row], &mut s.odd[..row]);
+        for i in 0..row {
+            e[i] = ((p0[i] + p2[i]) + 6.0 * p1[i]) * S;
+            od[i] = (4.0 * (p1[i] + p2[i])) * S;
+        }
+    }
+    let dw = o.len() / c;
+    let pairs = dw.min(2 * w) / 2;
+    let (head, rest) = o.split_at_mut(pairs * 2 * c);
+    match c {
+        1 => interleave::<1>(&s.even, &s.odd, head),
+        3 => interleave::<3>(&s.even, &s.odd, head),
+        _ => {
+            for (x, o) in head.chunks_exact_mut(2 * c).enumerate() {
+                o[..c].copy_from_slice(&s.even[x * c..(x + 1) * c]);
+                o[c..].copy_from_slice(&s.odd[x * c..(x + 1) * c]);
+            }
+        }
+    }
+    if !rest.is_empty() {
+        // dw = 2w − 1 ends on the even column of source column w − 1;
+        // dw = 2w + 1 repeats column 2w − 1 (the odd one), as OpenCV does.
+        let from = if pairs < w { &s.even } else { &s.odd };
+        rest.copy_from_slice(&from[(w - 1) * c..w * c]);
+    }
+}
+
+#[inline(always)]
+fn interleave<const C: usize>(e: &[f32], od: &[f32], o: &mut [f32]) {
+    for ((o, e), od) in o.chunks_exact_mut(2 * C).zip(e.chunks_exact(C)).zip(od.chunks_exact(C)) {
+        o[..C].copy_from_slice(e);
+        o[C..].copy_from_slice(od);
+    }
+}
+
 /// EXPAND on raw samples to `dh × dw` (valid sizes assumed), OpenCV's
 /// semantics; `post(y, out_row)` runs on every finished output row.
 pub(crate) fn pyr_up_raw<P>(src: &[f32], g: Geom, dh: usize, dw: usize, post: P) -> Vec<f32>
 where
     P: Fn(usize, &mut [f32]) + Sync,
 {
-    let (h, w, c) = (g.h, g.w, g.c);
-    let row = g.row();
-    let drow = dw * c;
-    // Source row of virtual row k of the zero-inserted 2h grid (OpenCV:
-    // borderInterpolate(2k, 2h, REFLECT_101) / 2).
-    let vr = |k: isize| reflect101(2 * k, 2 * h) / 2;
+    let drow = dw * g.c;
     let mut dst = vec![0.0f32; dh * drow];
-    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
-        let mut pad = vec![0.0f32; (w + 2) * c];
+    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| wide(#[inline(always)] || {
+        let mut s = UpScratch::new(g);
         for (j, y) in rows.enumerate() {
-            let sy = (y / 2) as isize;
-            let t = &mut pad[c..(w + 1) * c];
-            if y % 2 == 0 {
-                let (a, m, b) = (vr(sy - 1), vr(sy), vr(sy + 1));
-                let (a, m, b) = (&src[a * row..][..row], &src[m * row..][..row], &src[b * row..][..row]);
-                for i in 0..row {
-                    t[i] = (a[i] + b[i]) + 6.0 * m[i];
-                }
-            } else {
-                let (m, b) = (vr(sy), vr(sy + 1));
-                let (m, b) = (&src[m * row..][..row], &src[b * row..][..row]);
-                for i in 0..row {
-                    t[i] = 4.0 * (m[i] + b[i]);
-                }
-            }
-            // Virtual columns −1 and w of the 2w grid, as for rows.
-            let (l, r) = (reflect101(-2, 2 * w) / 2, reflect101(2 * w as isize, 2 * w) / 2);
-            pad.copy_within((l + 1) * c..(l + 2) * c, 0);
-            pad.copy_within((r + 1) * c..(r + 2) * c, (w + 1) * c);
             let o = &mut out[j * drow..(j + 1) * drow];
-            match c {
-                1 => up_row::<1>(&pad, w, o),
-                3 => up_row::<3>(&pad, w, o),
-                _ => up_row_dyn(&pad, w, c, o),
-            }
+            up_row(src, g, y, &mut s, o);
             post(y, o);
         }
-    });
+    }));
     dst
 }
 
-#[inline(always)]
-fn up_row<const C: usize>(pad: &[f32], w: usize, o: &mut [f32]) {
-    const S: f32 = 1.0 / 64.0;
-    let dw = o.len() / C;
-    let full = dw.min(2 * w) / 2;
-    let (pairs, rest) = o.split_at_mut(full * 2 * C);
-    for (x, o) in pairs.chunks_exact_mut(2 * C).enumerate() {
-        let p = &pad[x * C..x * C + 3 * C];
-        for ch in 0..C {
-            o[ch] = ((p[ch] + p[2 * C + ch]) + 6.0 * p[C + ch]) * S;
-            o[C + ch] = (4.0 * (p[C + ch] + p[2 * C + ch])) * S;
+/// EXPAND of two images of the same geometry in one pass:
+/// `post(y, row_of_expand_a, row_of_expand_b)` turns the second row into
+/// the output row.
+pub(crate) fn pyr_up2_raw<P>(a: &[f32], b: &[f32], g: Geom, dh: usize, dw: usize, post: P) -> Vec<f32>
+where
+    P: Fn(usize, &[f32], &mut [f32]) + Sync,
+{
+    let drow = dw * g.c;
+    let mut dst = vec![0.0f32; dh * drow];
+    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| wide(#[inline(always)] || {
+        let mut s = UpScratch::new(g);
+        let mut ra = vec![0.0f32; drow];
+        for (j, y) in rows.enumerate() {
+            let o = &mut out[j * drow..(j + 1) * drow];
+            up_row(a, g, y, &mut s, &mut ra);
+            up_row(b, g, y, &mut s, o);
+            post(y, &ra, o);
         }
-    }
-    up_tail(pad, w, C, full, rest);
-}
-
-fn up_row_dyn(pad: &[f32], w: usize, c: usize, o: &mut [f32]) {
-    const S: f32 = 1.0 / 64.0;
-    let dw = o.len() / c;
-    let full = dw.min(2 * w) / 2;
-    let (pairs, rest) = o.split_at_mut(full * 2 * c);
-    for (x, o) in pairs.chunks_exact_mut(2 * c).enumerate() {
-        let p = &pad[x * c..x * c + 3 * c];
-        for ch in 0..c {
-            o[ch] = ((p[ch] + p[2 * c + ch]) + 6.0 * p[c + ch]) * S;
-            o[c + ch] = (4.0 * (p[c + ch] + p[2 * c + ch])) * S;
-        }
-    }
-    up_tail(pad, w, c, full, rest);
-}
-
-/// The last column(s) after the full pairs: `dw = 2w − 1` leaves one even
-/// column (source column w − 1); `dw = 2w + 1` repeats column 2w − 1, as
-/// OpenCV does.
-#[inline(always)]
-fn up_tail(pad: &[f32], w: usize, c: usize, full: usize, rest: &mut [f32]) {
-    const S: f32 = 1.0 / 64.0;
-    if rest.is_empty() {
-        return;
-    }
-    if full < w {
-        // dw = 2w − 1: even column 2(w − 1).
-        let p = &pad[(w - 1) * c..(w + 2) * c];
-        for ch in 0..c {
-            rest[ch] = ((p[ch] + p[2 * c + ch]) + 6.0 * p[c + ch]) * S;
-        }
-    } else {
-        let p = &pad[(w - 1) * c..(w + 2) * c];
-        for ch in 0..c {
-            rest[ch] = (4.0 * (p[c + ch] + p[2 * c + ch])) * S;
-        }
-    }
+    }));
+    dst
 }
 
 /// REDUCE, exactly `cv2.pyrDown` on `float32` (to float rounding): the
