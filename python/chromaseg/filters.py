@@ -17,7 +17,7 @@ from . import _core
 from ._validate import as_array, channels_last, int_param, restore_channel_axis, sample_dtype
 from .errors import InvalidDtypeError, InvalidInputError
 
-__all__ = ["sigma_filter", "binary_erosion", "binary_dilation", "boundary_band"]
+__all__ = ["sigma_filter", "gaussian_blur", "median_filter", "binary_erosion", "binary_dilation", "boundary_band"]
 
 
 def sigma_filter(
@@ -128,6 +128,135 @@ def sigma_filter(
     if two_d:
         return out[:, :, 0]
     return restore_channel_axis(out, -1 if channel_axis is None else channel_axis)
+
+
+# ------------------------------------------------------- blur and median
+
+
+def gaussian_blur(image: Any, sigma: float, *, truncate: float = 4.0, channel_axis: int | None = None) -> np.ndarray:
+    """Gaussian blur with scipy's "reflect" border, channel by channel.
+
+    Parameters
+    ----------
+    image : (M, N) or (M, N, C) array_like
+        Any real dtype; the values are blurred as they are (no rescaling).
+    sigma : float
+        Standard deviation in pixels, the same on both axes (>= 0; 0 copies).
+    truncate : float
+        The kernel radius is ``int(truncate * sigma + 0.5)``, as in scipy.
+    channel_axis : int or None, optional
+        Channel axis of a 3-D image (keyword-only); ``None`` requires a 2-D
+        image.
+
+    Returns
+    -------
+    ndarray of float32
+        Same shape as ``image``. Unlike :func:`sigma_filter` the dtype is
+        always float32 (a blur of integers is not an integer; float64 input
+        is computed in float32).
+
+    Raises
+    ------
+    InvalidInputError
+        Not 2-D / 3-D, empty, non-finite samples, a negative or non-finite
+        ``sigma``, a non-positive ``truncate``, or a 3-D image without
+        ``channel_axis``.
+    InvalidDtypeError
+        A non-numeric dtype.
+
+    Notes
+    -----
+    Equal to ``scipy.ndimage.gaussian_filter(image, sigma, mode="reflect",
+    truncate=truncate)`` (σ = 0 along the channel axis) to float32
+    rounding: the sampled kernel ``exp(-x**2 / (2 sigma**2))`` normalised to
+    sum 1, the half-sample symmetric border ``d c b a | a b c d``, repeated
+    when the radius exceeds the image. Separable, vertical then horizontal
+    per output row.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.filters import gaussian_blur
+    >>> img = np.zeros((5, 5), np.float32); img[2, 2] = 1
+    >>> out = gaussian_blur(img, 1.0)
+    >>> round(float(out.sum()), 5), bool(out[2, 2] > out[2, 1] > out[2, 0])
+    (1.0, True)
+    """
+    arr = as_array(image, "image")
+    two_d = arr.ndim == 2
+    a = channels_last(arr, channel_axis)
+    if a.size == 0:
+        raise InvalidInputError(f"image: the image is empty (shape {arr.shape})")
+    a = np.ascontiguousarray(a, dtype=np.float32)
+    if not np.isfinite(a).all():
+        raise InvalidInputError("image: samples must be finite (found NaN or infinity)")
+    out = _core.gaussian_blur_f32(a[:, :, 0] if two_d else a, _float_param("sigma", sigma), _float_param("truncate", truncate))
+    if two_d:
+        return out
+    return restore_channel_axis(out, -1 if channel_axis is None else channel_axis)
+
+
+def _float_param(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidInputError(f"{name}: expected a number, got {value!r}")
+    return float(value)
+
+
+def median_filter(image: Any, size: int = 3) -> np.ndarray:
+    """Median over the ``size × size`` square, border replicated.
+
+    Parameters
+    ----------
+    image : (M, N) array_like
+        A grey image, any real dtype, finite.
+    size : int
+        Odd window side (>= 1; 1 copies).
+
+    Returns
+    -------
+    (M, N) ndarray
+        uint8, uint16 and integers of at most 16 bits keep their dtype (the
+        median is one of the window's values, exact in float32); other
+        input gives float32.
+
+    Raises
+    ------
+    InvalidInputError
+        Not a non-empty 2-D image, non-finite samples, an even or
+        non-positive ``size``.
+    InvalidDtypeError
+        A non-numeric dtype.
+
+    Notes
+    -----
+    Equal to ``scipy.ndimage.median_filter(image, size, mode="nearest")``
+    (exactly, on the float32 values). Sizes 3 and 5 use branch-free min/max
+    networks vectorised across columns; other sizes select the middle of the
+    gathered window. ``cv2.medianBlur`` gives the same result for 3 and 5
+    on float32 (it also replicates the border).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.filters import median_filter
+    >>> img = np.full((4, 4), 10, np.uint8); img[1, 1] = 255
+    >>> median_filter(img)[1, 1]
+    np.uint8(10)
+    """
+    arr = as_array(image, "image")
+    if arr.ndim != 2 or arr.size == 0:
+        raise InvalidInputError(f"image: expected a non-empty (M, N) image, got shape {arr.shape} and dtype {arr.dtype}")
+    if arr.dtype == np.bool_ or arr.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"image: expected an integer or float dtype, got {arr.dtype}")
+    size = int_param("size", size, 1)
+    if size % 2 == 0:
+        raise InvalidInputError(f"size: expected an odd int >= 1, got {size}")
+    keep = arr.dtype.kind in "ui" and arr.dtype.itemsize <= 2
+    a = np.ascontiguousarray(arr, dtype=np.float32)
+    if not keep and not np.isfinite(a).all():
+        raise InvalidInputError("image: samples must be finite (found NaN or infinity)")
+    out = _core.median_filter_f32(a, size)
+    return out.astype(arr.dtype) if keep else out
 
 
 # ------------------------------------------------------- binary morphology
