@@ -54,10 +54,16 @@ pub fn activity_spatial<T: FusionSample>(
 ) -> Result<Array2<f32>> {
     let g = geom(image.shape(), "image")?;
     if !(params.n.is_finite() && params.n >= 0.0) {
-        return Err(Error::param("n", format!("must be finite and >= 0, got {}", params.n)));
+        return Err(Error::param(
+            "n",
+            format!("must be finite and >= 0, got {}", params.n),
+        ));
     }
     if !params.scale.is_finite() {
-        return Err(Error::param("scale", format!("must be finite, got {}", params.scale)));
+        return Err(Error::param(
+            "scale",
+            format!("must be finite, got {}", params.scale),
+        ));
     }
     let k = gaussian_kernel((2.0 * params.n).sqrt(), params.truncate)?;
     let src = samples(&image);

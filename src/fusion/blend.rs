@@ -87,7 +87,10 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
     let lut = match lut_a {
         None => None,
         Some(_) if !T::IS_U8 => {
-            return Err(Error::param("lut_a", "a lookup table applies to uint8 images only"))
+            return Err(Error::param(
+                "lut_a",
+                "a lookup table applies to uint8 images only",
+            ))
         }
         Some(t) => Some(table(&t, g.c)?),
     };
@@ -112,24 +115,33 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
     let (row, c, w) = (g.row(), g.c, g.w);
     // D = A − B (A through the table).
     let mut d = vec![0.0f32; g.len()];
-    for_each_dst_chunk(&mut d, row, w, |rows, out| wide(#[inline(always)] || {
-        let (s, e) = (rows.start * row, rows.end * row);
-        let (ra, rb) = (&sa[s..e], &sb[s..e]);
-        match &lut {
-            None => {
-                for ((o, &x), &y) in out.iter_mut().zip(ra).zip(rb) {
-                    *o = x.to_f32() - y.to_f32();
-                }
-            }
-            Some(t) => {
-                for ((o, x), y) in out.chunks_exact_mut(c).zip(ra.chunks_exact(c)).zip(rb.chunks_exact(c)) {
-                    for ch in 0..c {
-                        o[ch] = t[ch * 256 + x[ch].index()] - y[ch].to_f32();
+    for_each_dst_chunk(&mut d, row, w, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                let (s, e) = (rows.start * row, rows.end * row);
+                let (ra, rb) = (&sa[s..e], &sb[s..e]);
+                match &lut {
+                    None => {
+                        for ((o, &x), &y) in out.iter_mut().zip(ra).zip(rb) {
+                            *o = x.to_f32() - y.to_f32();
+                        }
+                    }
+                    Some(t) => {
+                        for ((o, x), y) in out
+                            .chunks_exact_mut(c)
+                            .zip(ra.chunks_exact(c))
+                            .zip(rb.chunks_exact(c))
+                        {
+                            for ch in 0..c {
+                                o[ch] = t[ch * 256 + x[ch].index()] - y[ch].to_f32();
+                            }
+                        }
                     }
                 }
-            }
-        }
-    }));
+            },
+        )
+    });
     // Gaussian pyramids of D and of the mask.
     let mut gd: Vec<(Vec<f32>, Geom)> = vec![(d, g)];
     let mg = Geom { h: g.h, w: g.w, c: 1 };
@@ -173,7 +185,11 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
         // One pass per level: EXPAND of G_{l+1} (u) and of S_{l+1} (o).
         s = pyr_up2_raw(gn, &s, gng, gg.h, gg.w, |y, u, o| {
             let (gr, mr) = (&gl[y * lrow..(y + 1) * lrow], &ml[y * lw..(y + 1) * lw]);
-            let it = o.chunks_exact_mut(c).zip(u.chunks_exact(c)).zip(gr.chunks_exact(c)).zip(mr);
+            let it = o
+                .chunks_exact_mut(c)
+                .zip(u.chunks_exact(c))
+                .zip(gr.chunks_exact(c))
+                .zip(mr);
             if l == 0 {
                 let br = &sb[y * lrow..(y + 1) * lrow];
                 for ((((o, u), gp), &mv), bp) in it.zip(br.chunks_exact(c)) {
@@ -250,18 +266,23 @@ pub fn to_u8<D: Dimension>(x: ArrayView<'_, f32, D>) -> Array<u8, D> {
     let src = samples(&x);
     let mut out = vec![0u8; src.len()];
     let len = 3 * crate::parallel::PIXELS_PER_TASK;
-    crate::parallel::for_each_chunk_mut(&mut out, len, |i, o| wide(#[inline(always)] || {
-        let s = &src[i * len..i * len + o.len()];
-        for (o, &v) in o.iter_mut().zip(s) {
-            // NaN fails the comparison and becomes 0; then round half away
-            // from zero of a value in [0, 255] (x − trunc x is exact).
-            let c = if v > 0.0 { v } else { 0.0 };
-            let c = if c < 255.0 { c } else { 255.0 };
-            // SAFETY: c is finite and in [0, 255], so it fits an i32.
-            let t = unsafe { c.to_int_unchecked::<i32>() };
-            let r = t + ((c - t as f32) >= 0.5) as i32;
-            *o = r as u8;
-        }
-    }));
+    crate::parallel::for_each_chunk_mut(&mut out, len, |i, o| {
+        wide(
+            #[inline(always)]
+            || {
+                let s = &src[i * len..i * len + o.len()];
+                for (o, &v) in o.iter_mut().zip(s) {
+                    // NaN fails the comparison and becomes 0; then round half away
+                    // from zero of a value in [0, 255] (x − trunc x is exact).
+                    let c = if v > 0.0 { v } else { 0.0 };
+                    let c = if c < 255.0 { c } else { 255.0 };
+                    // SAFETY: c is finite and in [0, 255], so it fits an i32.
+                    let t = unsafe { c.to_int_unchecked::<i32>() };
+                    let r = t + ((c - t as f32) >= 0.5) as i32;
+                    *o = r as u8;
+                }
+            },
+        )
+    });
     Array::from_shape_vec(x.raw_dim(), out).unwrap_or_else(|_| Array::zeros(x.raw_dim()))
 }

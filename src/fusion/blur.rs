@@ -35,10 +35,16 @@ impl Default for BlurParams {
 /// ```
 pub fn gaussian_kernel(sigma: f64, truncate: f64) -> Result<Vec<f32>> {
     if !(sigma.is_finite() && sigma >= 0.0) {
-        return Err(Error::param("sigma", format!("must be finite and >= 0, got {sigma}")));
+        return Err(Error::param(
+            "sigma",
+            format!("must be finite and >= 0, got {sigma}"),
+        ));
     }
     if !(truncate.is_finite() && truncate > 0.0) {
-        return Err(Error::param("truncate", format!("must be finite and > 0, got {truncate}")));
+        return Err(Error::param(
+            "truncate",
+            format!("must be finite and > 0, got {truncate}"),
+        ));
     }
     if sigma == 0.0 {
         return Ok(vec![1.0]);
@@ -47,7 +53,10 @@ pub fn gaussian_kernel(sigma: f64, truncate: f64) -> Result<Vec<f32>> {
     if rf > 1.0e6 {
         return Err(Error::param(
             "sigma",
-            format!("truncate · sigma = {} gives a kernel radius above 10^6", truncate * sigma),
+            format!(
+                "truncate · sigma = {} gives a kernel radius above 10^6",
+                truncate * sigma
+            ),
         ));
     }
     let r = rf as isize;
@@ -70,51 +79,53 @@ where
     let (h, w, c) = (g.h, g.w, g.c);
     let row = g.row();
     let mut dst = vec![0.0f32; g.len()];
-    for_each_dst_chunk(&mut dst, row, w, |rows, out| wide(#[inline(always)] || {
-        let mut tmp = vec![0.0f32; row];
-        let mut pad = vec![0.0f32; (w + 2 * r) * c];
-        for (j, y) in rows.enumerate() {
-            let src_row = |dy: isize| {
-                let sy = reflect(y as isize + dy, h);
-                &src[sy * row..(sy + 1) * row]
-            };
-            // Vertical pass into tmp, pairing the symmetric taps.
-            let centre = src_row(0);
-            let kc = k[r];
-            for (t, &s) in tmp.iter_mut().zip(centre) {
-                *t = kc * s.to_f32();
-            }
-            for d in 1..=r {
-                let kd = k[r + d];
-                let (a, b) = (src_row(-(d as isize)), src_row(d as isize));
-                for ((t, &a), &b) in tmp.iter_mut().zip(a).zip(b) {
-                    *t += kd * (a.to_f32() + b.to_f32());
+    for_each_dst_chunk(&mut dst, row, w, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                let mut tmp = vec![0.0f32; row];
+                let mut pad = vec![0.0f32; (w + 2 * r) * c];
+                for (j, y) in rows.enumerate() {
+                    let src_row = |dy: isize| {
+                        let sy = reflect(y as isize + dy, h);
+                        &src[sy * row..(sy + 1) * row]
+                    };
+                    // Vertical pass into tmp, pairing the symmetric taps.
+                    let centre = src_row(0);
+                    let kc = k[r];
+                    for (t, &s) in tmp.iter_mut().zip(centre) {
+                        *t = kc * s.to_f32();
+                    }
+                    for d in 1..=r {
+                        let kd = k[r + d];
+                        let (a, b) = (src_row(-(d as isize)), src_row(d as isize));
+                        for ((t, &a), &b) in tmp.iter_mut().zip(a).zip(b) {
+                            *t += kd * (a.to_f32() + b.to_f32());
+                        }
+                    }
+                    // Horizontal pass: pad tmp by reflection, then the same pairing.
+                    pad[r * c..(r + w) * c].copy_from_slice(&tmp);
+                    for p in (0..r).chain(r + w..w + 2 * r) {
+                        let sx = reflect(p as isize - r as isize, w);
+                        pad.copy_within((r + sx) * c..(r + sx + 1) * c, p * c);
+                    }
+                    let o = &mut out[j * row..(j + 1) * row];
+                    for (o, &v) in o.iter_mut().zip(&pad[r * c..]) {
+                        *o = kc * v;
+                    }
+                    for d in 1..=r {
+                        let kd = k[r + d];
+                        let a = &pad[(r - d) * c..];
+                        let b = &pad[(r + d) * c..];
+                        for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {
+                            *o += kd * (a + b);
+                        }
+                    }
+                    post(y, centre, o);
                 }
-            }
-            // Horizontal pass: pad tmp by reflection, then the same pairing.
-            pad[r * c..(r + w) * c].copy_from_slice(&tmp);
-            for p in (0..r).chain(r + w..w + 2 * r) {
-                let sx = reflect(p as isize - r as isize, w);
-                pad.copy_within(
-                    (r + sx) * c..(r + sx + 1) * c,
-                    p * c,
-                );
-            }
-            let o = &mut out[j * row..(j + 1) * row];
-            for (o, &v) in o.iter_mut().zip(&pad[r * c..]) {
-                *o = kc * v;
-            }
-            for d in 1..=r {
-                let kd = k[r + d];
-                let a = &pad[(r - d) * c..];
-                let b = &pad[(r + d) * c..];
-                for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {
-                    *o += kd * (a + b);
-                }
-            }
-            post(y, centre, o);
-        }
-    }));
+            },
+        )
+    });
     dst
 }
 

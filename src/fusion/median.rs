@@ -58,34 +58,38 @@ pub fn median_filter(image: ArrayView2<'_, f32>, size: usize) -> Result<Array2<f
     let src = samples(&image);
     let (h, w) = (g.h, g.w);
     if size == 1 {
-        return Array2::from_shape_vec((h, w), src.to_vec())
-            .map_err(|e| Error::Unsupported(e.to_string()));
+        return Array2::from_shape_vec((h, w), src.to_vec()).map_err(|e| Error::Unsupported(e.to_string()));
     }
     let r = size / 2;
     let mut dst = vec![0.0f32; h * w];
-    for_each_dst_chunk(&mut dst, w, w, |rows, out| wide(#[inline(always)] || {
-        // The `size` source rows of an output row, padded by replication.
-        let pw = w + 2 * r;
-        let mut padded = vec![0.0f32; size * pw];
-        let mut scratch = vec![0.0f32; size * size];
-        let mut cols = vec![0.0f32; 3 * pw];
-        for (j, y) in rows.enumerate() {
-            for dy in 0..size {
-                let sy = clamp_index(y as isize + dy as isize - r as isize, h);
-                let s = &src[sy * w..(sy + 1) * w];
-                let p = &mut padded[dy * pw..(dy + 1) * pw];
-                p[r..r + w].copy_from_slice(s);
-                p[..r].fill(s[0]);
-                p[r + w..].fill(s[w - 1]);
-            }
-            let o = &mut out[j * w..(j + 1) * w];
-            match size {
-                3 => median3_row(&padded, pw, &mut cols, o),
-                5 if w >= LANES => median5_row(&padded, pw, o),
-                _ => median_generic_row(&padded, pw, size, &mut scratch, o),
-            }
-        }
-    }));
+    for_each_dst_chunk(&mut dst, w, w, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                // The `size` source rows of an output row, padded by replication.
+                let pw = w + 2 * r;
+                let mut padded = vec![0.0f32; size * pw];
+                let mut scratch = vec![0.0f32; size * size];
+                let mut cols = vec![0.0f32; 3 * pw];
+                for (j, y) in rows.enumerate() {
+                    for dy in 0..size {
+                        let sy = clamp_index(y as isize + dy as isize - r as isize, h);
+                        let s = &src[sy * w..(sy + 1) * w];
+                        let p = &mut padded[dy * pw..(dy + 1) * pw];
+                        p[r..r + w].copy_from_slice(s);
+                        p[..r].fill(s[0]);
+                        p[r + w..].fill(s[w - 1]);
+                    }
+                    let o = &mut out[j * w..(j + 1) * w];
+                    match size {
+                        3 => median3_row(&padded, pw, &mut cols, o),
+                        5 if w >= LANES => median5_row(&padded, pw, o),
+                        _ => median_generic_row(&padded, pw, size, &mut scratch, o),
+                    }
+                }
+            },
+        )
+    });
     Array2::from_shape_vec((h, w), dst).map_err(|e| Error::Unsupported(e.to_string()))
 }
 
@@ -241,7 +245,9 @@ mod tests {
             let mut v = [[0.0f32; LANES]; 25];
             for wire in v.iter_mut() {
                 for l in wire.iter_mut() {
-                    s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    s = s
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
                     *l = ((s >> 40) % 17) as f32;
                 }
             }

@@ -23,51 +23,56 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
     let row = g.row();
     let drow = d.row();
     let mut dst = vec![0.0f32; d.len()];
-    for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| wide(#[inline(always)] || {
-        let mut pad = vec![0.0f32; (w + 4) * c];
-        let mut full = vec![0.0f32; row];
-        for (j, y) in rows.enumerate() {
-            let r = |dy: isize| {
-                let sy = reflect101(2 * y as isize + dy, h);
-                &src[sy * row..(sy + 1) * row]
-            };
-            let (a, b, m, e, f) = (r(-2), r(-1), r(0), r(1), r(2));
-            {
-                let t = &mut pad[2 * c..(w + 2) * c];
-                for i in 0..row {
-                    t[i] = (a[i] + f[i]) + 4.0 * (b[i] + e[i]) + 6.0 * m[i];
-                }
-            }
-            for p in [0usize, 1, w + 2, w + 3] {
-                let sx = reflect101(p as isize - 2, w);
-                pad.copy_within((sx + 2) * c..(sx + 3) * c, p * c);
-            }
-            // Horizontal filter at full resolution (contiguous, vectorised),
-            // then every second pixel kept.
-            {
-                let (p0, p1, p2, p3, p4) = (
-                    &pad[..row],
-                    &pad[c..c + row],
-                    &pad[2 * c..2 * c + row],
-                    &pad[3 * c..3 * c + row],
-                    &pad[4 * c..4 * c + row],
-                );
-                for i in 0..row {
-                    full[i] = ((p0[i] + p4[i]) + 4.0 * (p1[i] + p3[i]) + 6.0 * p2[i]) * S;
-                }
-            }
-            let o = &mut out[j * drow..(j + 1) * drow];
-            match c {
-                1 => decimate::<1>(&full, o),
-                3 => decimate::<3>(&full, o),
-                _ => {
-                    for (x, o) in o.chunks_exact_mut(c).enumerate() {
-                        o.copy_from_slice(&full[2 * x * c..2 * x * c + c]);
+    for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                let mut pad = vec![0.0f32; (w + 4) * c];
+                let mut full = vec![0.0f32; row];
+                for (j, y) in rows.enumerate() {
+                    let r = |dy: isize| {
+                        let sy = reflect101(2 * y as isize + dy, h);
+                        &src[sy * row..(sy + 1) * row]
+                    };
+                    let (a, b, m, e, f) = (r(-2), r(-1), r(0), r(1), r(2));
+                    {
+                        let t = &mut pad[2 * c..(w + 2) * c];
+                        for i in 0..row {
+                            t[i] = (a[i] + f[i]) + 4.0 * (b[i] + e[i]) + 6.0 * m[i];
+                        }
+                    }
+                    for p in [0usize, 1, w + 2, w + 3] {
+                        let sx = reflect101(p as isize - 2, w);
+                        pad.copy_within((sx + 2) * c..(sx + 3) * c, p * c);
+                    }
+                    // Horizontal filter at full resolution (contiguous, vectorised),
+                    // then every second pixel kept.
+                    {
+                        let (p0, p1, p2, p3, p4) = (
+                            &pad[..row],
+                            &pad[c..c + row],
+                            &pad[2 * c..2 * c + row],
+                            &pad[3 * c..3 * c + row],
+                            &pad[4 * c..4 * c + row],
+                        );
+                        for i in 0..row {
+                            full[i] = ((p0[i] + p4[i]) + 4.0 * (p1[i] + p3[i]) + 6.0 * p2[i]) * S;
+                        }
+                    }
+                    let o = &mut out[j * drow..(j + 1) * drow];
+                    match c {
+                        1 => decimate::<1>(&full, o),
+                        3 => decimate::<3>(&full, o),
+                        _ => {
+                            for (x, o) in o.chunks_exact_mut(c).enumerate() {
+                                o.copy_from_slice(&full[2 * x * c..2 * x * c + c]);
+                            }
+                        }
                     }
                 }
-            }
-        }
-    }));
+            },
+        )
+    });
     (dst, d)
 }
 
@@ -118,7 +123,11 @@ pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut 
         let t = &mut s.pad[c..(w + 1) * c];
         if y % 2 == 0 {
             let (a, m, b) = (vr(sy - 1), vr(sy), vr(sy + 1));
-            let (a, m, b) = (&src[a * row..][..row], &src[m * row..][..row], &src[b * row..][..row]);
+            let (a, m, b) = (
+                &src[a * row..][..row],
+                &src[m * row..][..row],
+                &src[b * row..][..row],
+            );
             for i in 0..row {
                 t[i] = (a[i] + b[i]) + 6.0 * m[i];
             }
@@ -166,7 +175,11 @@ pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut 
 
 #[inline(always)]
 fn interleave<const C: usize>(e: &[f32], od: &[f32], o: &mut [f32]) {
-    for ((o, e), od) in o.chunks_exact_mut(2 * C).zip(e.chunks_exact(C)).zip(od.chunks_exact(C)) {
+    for ((o, e), od) in o
+        .chunks_exact_mut(2 * C)
+        .zip(e.chunks_exact(C))
+        .zip(od.chunks_exact(C))
+    {
         o[..C].copy_from_slice(e);
         o[C..].copy_from_slice(od);
     }
@@ -180,14 +193,19 @@ where
 {
     let drow = dw * g.c;
     let mut dst = vec![0.0f32; dh * drow];
-    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| wide(#[inline(always)] || {
-        let mut s = UpScratch::new(g);
-        for (j, y) in rows.enumerate() {
-            let o = &mut out[j * drow..(j + 1) * drow];
-            up_row(src, g, y, &mut s, o);
-            post(y, o);
-        }
-    }));
+    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                let mut s = UpScratch::new(g);
+                for (j, y) in rows.enumerate() {
+                    let o = &mut out[j * drow..(j + 1) * drow];
+                    up_row(src, g, y, &mut s, o);
+                    post(y, o);
+                }
+            },
+        )
+    });
     dst
 }
 
@@ -200,16 +218,21 @@ where
 {
     let drow = dw * g.c;
     let mut dst = vec![0.0f32; dh * drow];
-    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| wide(#[inline(always)] || {
-        let mut s = UpScratch::new(g);
-        let mut ra = vec![0.0f32; drow];
-        for (j, y) in rows.enumerate() {
-            let o = &mut out[j * drow..(j + 1) * drow];
-            up_row(a, g, y, &mut s, &mut ra);
-            up_row(b, g, y, &mut s, o);
-            post(y, &ra, o);
-        }
-    }));
+    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                let mut s = UpScratch::new(g);
+                let mut ra = vec![0.0f32; drow];
+                for (j, y) in rows.enumerate() {
+                    let o = &mut out[j * drow..(j + 1) * drow];
+                    up_row(a, g, y, &mut s, &mut ra);
+                    up_row(b, g, y, &mut s, o);
+                    post(y, &ra, o);
+                }
+            },
+        )
+    });
     dst
 }
 

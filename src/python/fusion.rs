@@ -39,11 +39,17 @@ fn activity_spatial<'py>(
     let p = ActivityParams { n, scale, truncate };
     let out = match &image {
         U8OrF32::U8(a) => {
-            let v = a.as_array().into_dimensionality().map_err(|_| not_2d(py, a.ndim()))?;
+            let v = a
+                .as_array()
+                .into_dimensionality()
+                .map_err(|_| not_2d(py, a.ndim()))?;
             run(py, || core::activity_spatial::<u8>(v, &p))?
         }
         U8OrF32::F32(a) => {
-            let v = a.as_array().into_dimensionality().map_err(|_| not_2d(py, a.ndim()))?;
+            let v = a
+                .as_array()
+                .into_dimensionality()
+                .map_err(|_| not_2d(py, a.ndim()))?;
             run(py, || core::activity_spatial::<f32>(v, &p))?
         }
     };
