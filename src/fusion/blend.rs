@@ -3,7 +3,7 @@
 use super::pyramid::{down_len, pyr_down_raw, pyr_up2_raw, reshape_like};
 use super::{geom, samples, wide, FusionSample, Geom};
 use crate::error::fmt_shape;
-use crate::parallel::{for_each_dst_chunk, position_first};
+use crate::parallel::{for_each_dst_chunk, map_indices};
 use crate::{Error, Result};
 use ndarray::{Array, ArrayView, ArrayView2, ArrayViewD, Dimension};
 
@@ -95,7 +95,7 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
         Some(t) => Some(table(&t, g.c)?),
     };
     let m = samples(&mask);
-    if let Some(i) = position_first(&m, |v| !(0.0..=1.0).contains(v)) {
+    if let Some(i) = first_outside_unit(&m) {
         let v = m[i] as f64;
         return Err(if v.is_finite() {
             Error::OutOfRange {
@@ -127,6 +127,18 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
                             *o = x.to_f32() - y.to_f32();
                         }
                     }
+                    Some(t) if c == 3 => {
+                        let (t0, t1, t2) = (&t[..256], &t[256..512], &t[512..768]);
+                        for ((o, x), y) in out
+                            .chunks_exact_mut(3)
+                            .zip(ra.chunks_exact(3))
+                            .zip(rb.chunks_exact(3))
+                        {
+                            o[0] = t0[x[0].index() & 255] - y[0].to_f32();
+                            o[1] = t1[x[1].index() & 255] - y[1].to_f32();
+                            o[2] = t2[x[2].index() & 255] - y[2].to_f32();
+                        }
+                    }
                     Some(t) => {
                         for ((o, x), y) in out
                             .chunks_exact_mut(c)
@@ -134,7 +146,7 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
                             .zip(rb.chunks_exact(c))
                         {
                             for ch in 0..c {
-                                o[ch] = t[ch * 256 + x[ch].index()] - y[ch].to_f32();
+                                o[ch] = t[ch * 256 + (x[ch].index() & 255)] - y[ch].to_f32();
                             }
                         }
                     }
@@ -185,25 +197,20 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
         // One pass per level: EXPAND of G_{l+1} (u) and of S_{l+1} (o).
         s = pyr_up2_raw(gn, &s, gng, gg.h, gg.w, |y, u, o| {
             let (gr, mr) = (&gl[y * lrow..(y + 1) * lrow], &ml[y * lw..(y + 1) * lw]);
-            let it = o
-                .chunks_exact_mut(c)
-                .zip(u.chunks_exact(c))
-                .zip(gr.chunks_exact(c))
-                .zip(mr);
-            if l == 0 {
-                let br = &sb[y * lrow..(y + 1) * lrow];
-                for ((((o, u), gp), &mv), bp) in it.zip(br.chunks_exact(c)) {
-                    for ch in 0..c {
-                        o[ch] += mv * (gp[ch] - u[ch]) + bp[ch].to_f32();
+            MEXP.with(|cell| {
+                let mut me = cell.borrow_mut();
+                let me = expand_mask(mr, c, &mut me);
+                if l == 0 {
+                    let br = &sb[y * lrow..(y + 1) * lrow];
+                    for ((((o, &u), &gp), &mv), &bv) in o.iter_mut().zip(u).zip(gr).zip(me).zip(br) {
+                        *o += mv * (gp - u) + bv.to_f32();
+                    }
+                } else {
+                    for (((o, &u), &gp), &mv) in o.iter_mut().zip(u).zip(gr).zip(me) {
+                        *o += mv * (gp - u);
                     }
                 }
-            } else {
-                for (((o, u), gp), &mv) in it {
-                    for ch in 0..c {
-                        o[ch] += mv * (gp[ch] - u[ch]);
-                    }
-                }
-            }
+            });
         });
     }
     reshape_like(a.raw_dim(), g, s)
@@ -216,13 +223,63 @@ fn mixed(gv: &[f32], g: Geom, m: &[f32]) -> Vec<f32> {
     for_each_dst_chunk(&mut out, row, w, |rows, o| {
         let gr = &gv[rows.start * row..rows.end * row];
         let mr = &m[rows.start * w..rows.end * w];
-        for ((o, gp), &mv) in o.chunks_exact_mut(c).zip(gr.chunks_exact(c)).zip(mr) {
-            for ch in 0..c {
-                o[ch] = mv * gp[ch];
+        MEXP.with(|cell| {
+            let mut me = cell.borrow_mut();
+            let me = expand_mask(mr, c, &mut me);
+            for ((o, &gp), &mv) in o.iter_mut().zip(gr).zip(me) {
+                *o = mv * gp;
             }
-        }
+        });
     });
     out
+}
+
+thread_local! {
+    /// A mask row repeated per channel (scratch of the row kernels).
+    static MEXP: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The mask values `m` repeated `c` times each (into `buf`), so that the
+/// per-sample loops run over contiguous slices.
+#[inline(always)]
+fn expand_mask<'b>(m: &[f32], c: usize, buf: &'b mut Vec<f32>) -> &'b [f32] {
+    buf.resize(m.len() * c, 0.0);
+    match c {
+        1 => buf.copy_from_slice(m),
+        3 => {
+            for (o, &v) in buf.chunks_exact_mut(3).zip(m) {
+                o[0] = v;
+                o[1] = v;
+                o[2] = v;
+            }
+        }
+        _ => {
+            for (o, &v) in buf.chunks_exact_mut(c).zip(m) {
+                o.fill(v);
+            }
+        }
+    }
+    &buf[..]
+}
+
+/// Index of the first value outside `[0, 1]` (or NaN), checked per chunk
+/// with a branch-free test first.
+fn first_outside_unit(m: &[f32]) -> Option<usize> {
+    let len = 4 * crate::parallel::PIXELS_PER_TASK;
+    map_indices(m.len().div_ceil(len), |i| {
+        let ch = &m[i * len..((i + 1) * len).min(m.len())];
+        let ok = ch.iter().fold(true, |acc, &v| acc & (v >= 0.0) & (v <= 1.0));
+        if ok {
+            None
+        } else {
+            ch.iter()
+                .position(|v| !(0.0..=1.0).contains(v))
+                .map(|p| i * len + p)
+        }
+    })
+    .into_iter()
+    .flatten()
+    .next()
 }
 
 /// A `(C, 256)` table from `(256,)` (shared) or `(C, 256)`.

@@ -67,6 +67,42 @@ pub fn gaussian_kernel(sigma: f64, truncate: f64) -> Result<Vec<f32>> {
     Ok(w.iter().map(|v| (v / s) as f32).collect())
 }
 
+/// Samples accumulated in registers per block of a row.
+const BLK: usize = 32;
+
+/// `out[i] = k[r]·c[i] + Σ_{d=1..r} k[r+d]·(lo_d[i] + hi_d[i])` for the
+/// `2r + 1` input rows `taps` (`taps[r]` the centre), accumulated per
+/// block of [`BLK`] samples in a fixed order (so the blocking changes no
+/// result).
+#[inline(always)]
+fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32]) {
+    let r = k.len() / 2;
+    let n = out.len();
+    let full = n / BLK * BLK;
+    for base in (0..full).step_by(BLK) {
+        let mut acc = [0.0f32; BLK];
+        let c = &taps[r][base..base + BLK];
+        for i in 0..BLK {
+            acc[i] = k[r] * c[i].to_f32();
+        }
+        for d in 1..=r {
+            let (a, b) = (&taps[r - d][base..base + BLK], &taps[r + d][base..base + BLK]);
+            let kd = k[r + d];
+            for i in 0..BLK {
+                acc[i] += kd * (a[i].to_f32() + b[i].to_f32());
+            }
+        }
+        out[base..base + BLK].copy_from_slice(&acc);
+    }
+    for i in full..n {
+        let mut acc = k[r] * taps[r][i].to_f32();
+        for d in 1..=r {
+            acc += k[r + d] * (taps[r - d][i].to_f32() + taps[r + d][i].to_f32());
+        }
+        out[i] = acc;
+    }
+}
+
 /// Separable symmetric convolution of `src` (geometry `g`) with the odd
 /// kernel `k` on both axes, border half-sample symmetric. `post(y, src_row,
 /// out_row)` runs on every finished output row.
@@ -86,42 +122,25 @@ where
                 let mut tmp = vec![0.0f32; row];
                 let mut pad = vec![0.0f32; (w + 2 * r) * c];
                 for (j, y) in rows.enumerate() {
-                    let src_row = |dy: isize| {
-                        let sy = reflect(y as isize + dy, h);
-                        &src[sy * row..(sy + 1) * row]
-                    };
-                    // Vertical pass into tmp, pairing the symmetric taps.
-                    let centre = src_row(0);
-                    let kc = k[r];
-                    for (t, &s) in tmp.iter_mut().zip(centre) {
-                        *t = kc * s.to_f32();
-                    }
-                    for d in 1..=r {
-                        let kd = k[r + d];
-                        let (a, b) = (src_row(-(d as isize)), src_row(d as isize));
-                        for ((t, &a), &b) in tmp.iter_mut().zip(a).zip(b) {
-                            *t += kd * (a.to_f32() + b.to_f32());
-                        }
-                    }
-                    // Horizontal pass: pad tmp by reflection, then the same pairing.
+                    // Vertical pass into tmp.
+                    let taps: Vec<&[T]> = (0..=2 * r)
+                        .map(|t| {
+                            let sy = reflect(y as isize + t as isize - r as isize, h);
+                            &src[sy * row..(sy + 1) * row]
+                        })
+                        .collect();
+                    sym_rows(&taps, k, &mut tmp);
+                    // Horizontal pass: pad tmp by reflection, then the same
+                    // pairing on shifted views of the padded row.
                     pad[r * c..(r + w) * c].copy_from_slice(&tmp);
                     for p in (0..r).chain(r + w..w + 2 * r) {
                         let sx = reflect(p as isize - r as isize, w);
                         pad.copy_within((r + sx) * c..(r + sx + 1) * c, p * c);
                     }
+                    let shifted: Vec<&[f32]> = (0..=2 * r).map(|t| &pad[t * c..t * c + row]).collect();
                     let o = &mut out[j * row..(j + 1) * row];
-                    for (o, &v) in o.iter_mut().zip(&pad[r * c..]) {
-                        *o = kc * v;
-                    }
-                    for d in 1..=r {
-                        let kd = k[r + d];
-                        let a = &pad[(r - d) * c..];
-                        let b = &pad[(r + d) * c..];
-                        for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {
-                            *o += kd * (a + b);
-                        }
-                    }
-                    post(y, centre, o);
+                    sym_rows(&shifted, k, o);
+                    post(y, taps[r], o);
                 }
             },
         )
