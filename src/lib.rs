@@ -41,6 +41,7 @@ pub mod edge;
 pub mod error;
 pub mod exposure;
 pub mod filter;
+pub mod fusion;
 pub mod io;
 pub mod parallel;
 pub mod region;

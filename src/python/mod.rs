@@ -16,6 +16,7 @@ mod edge;
 mod errors;
 mod exposure;
 mod filter;
+mod fusion;
 mod grow;
 mod io;
 mod morphology;
@@ -33,6 +34,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     region::register(m)?;
     filter::register(m)?;
     exposure::register(m)?;
+    fusion::register(m)?;
     grow::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;
