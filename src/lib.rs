@@ -40,6 +40,7 @@ pub mod color;
 pub mod edge;
 pub mod error;
 pub mod filter;
+pub mod geometry;
 pub mod io;
 pub mod parallel;
 pub mod region;

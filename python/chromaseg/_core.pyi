@@ -227,3 +227,15 @@ __all__ += ["grey_maps", "block_counts", "opponent_blocks", "masked_histogram"]
 def block_counts(mask: npt.NDArray[np.bool_], factor: int) -> npt.NDArray[np.uint16]: ...
 def opponent_blocks(image: npt.NDArray[np.generic], factor: int) -> npt.NDArray[np.float32]: ...
 def masked_histogram(image: npt.NDArray[np.uint8], mask: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.uint64]: ...
+
+# --- geometry: homography warp (feat-mefssim) --------------------------------
+__all__ += ["warp_homography"]
+
+def warp_homography(
+    image: npt.NDArray[np.generic],
+    matrix: list[list[float]],
+    out_h: int,
+    out_w: int,
+    border: str,
+    return_valid: bool,
+) -> tuple[npt.NDArray[np.generic], npt.NDArray[np.bool_] | None]: ...

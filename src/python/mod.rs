@@ -15,6 +15,7 @@ mod color;
 mod edge;
 mod errors;
 mod filter;
+mod geometry;
 mod grow;
 mod io;
 mod morphology;
@@ -31,6 +32,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     io::register(m)?;
     region::register(m)?;
     filter::register(m)?;
+    geometry::register(m)?;
     grow::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;
