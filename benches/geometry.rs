@@ -21,12 +21,11 @@ fn homography(h: usize, w: usize) -> [[f64; 3]; 3] {
     let (s, c) = 10f64.to_radians().sin_cos();
     let p = [1.0e-4, -0.5e-4];
     // T(c) · R · T(−c), then the perspective row.
-    let m = [
+    [
         [c, -s, cx - c * cx + s * cy],
         [s, c, cy - s * cx - c * cy],
         [p[0], p[1], 1.0 - p[0] * cx - p[1] * cy],
-    ];
-    m
+    ]
 }
 
 fn bench_warp(c: &mut Criterion) {
