@@ -185,6 +185,23 @@ def test_layouts(rng) -> None:
         np.testing.assert_array_equal(out[:, :, k], warp_homography(wide[:, :, k], m, output_shape=(9, 8)))
 
 
+def test_threads_identical(rng) -> None:
+    import chromaseg
+
+    img = rng.integers(0, 256, (301, 257, 3)).astype(np.uint8)
+    m = homographies(rng, 301, 257)["perspective"]
+    outs = []
+    try:
+        for n in (1, 2, 3, 7):
+            chromaseg.set_num_threads(n)
+            outs.append(warp_homography(img, m, output_shape=(290, 270), border="replicate", return_valid=True))
+    finally:
+        chromaseg.set_num_threads(None)
+    for o, v in outs[1:]:
+        np.testing.assert_array_equal(o, outs[0][0])
+        np.testing.assert_array_equal(v, outs[0][1])
+
+
 def test_bad_input(rng) -> None:
     img = rng.integers(0, 256, (10, 10)).astype(np.uint8)
     with pytest.raises(InvalidInputError, match="singular"):
