@@ -42,6 +42,7 @@ pub mod error;
 pub mod exposure;
 pub mod filter;
 pub mod fusion;
+pub mod geometry;
 pub mod io;
 pub mod parallel;
 pub mod region;

@@ -280,3 +280,15 @@ def laplacian_blend(
     lut_a: npt.NDArray[np.float32] | None = None,
 ) -> npt.NDArray[np.float32]: ...
 def to_u8(image: npt.NDArray[np.float32]) -> npt.NDArray[np.uint8]: ...
+
+# --- geometry: homography warp (feat-mefssim) --------------------------------
+__all__ += ["warp_homography"]
+
+def warp_homography(
+    image: npt.NDArray[np.generic],
+    matrix: list[list[float]],
+    out_h: int,
+    out_w: int,
+    border: str,
+    return_valid: bool,
+) -> tuple[npt.NDArray[np.generic], npt.NDArray[np.bool_] | None]: ...

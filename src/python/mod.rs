@@ -17,6 +17,7 @@ mod errors;
 mod exposure;
 mod filter;
 mod fusion;
+mod geometry;
 mod grow;
 mod io;
 mod morphology;
@@ -35,6 +36,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     filter::register(m)?;
     exposure::register(m)?;
     fusion::register(m)?;
+    geometry::register(m)?;
     grow::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;
