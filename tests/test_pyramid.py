@@ -243,3 +243,30 @@ def test_blend_bad_input() -> None:
     # The native entry point refuses mixed dtypes too.
     with pytest.raises(InvalidInputError, match="same dtype"):
         _core.laplacian_blend(a, a.astype(np.float32), m, 3)
+
+
+def test_results_do_not_depend_on_thread_count() -> None:
+    a = RNG.integers(0, 256, (97, 131, 3), dtype=np.uint8)
+    b = RNG.integers(0, 256, (97, 131, 3), dtype=np.uint8)
+    m = RNG.random((97, 131)).astype(np.float32)
+    g = a[..., 0].copy()
+    f = RNG.random((97, 131)).astype(np.float32)
+
+    def run() -> list[np.ndarray]:
+        return [
+            _core.laplacian_blend(a, b, m, 5),
+            _core.activity_spatial(g, 5.0, 1 / 255, 4.0),
+            _core.median_filter_f32(f, 5),
+            _core.gaussian_blur_f32(a.astype(np.float32), 2.0, 4.0),
+            _core.pyr_up_f32(_core.pyr_down_f32(f), 97, 131),
+        ]
+
+    try:
+        _core.set_num_threads(1)
+        one = run()
+        _core.set_num_threads(3)
+        three = run()
+    finally:
+        _core.set_num_threads(0)
+    for x, y in zip(one, three):
+        np.testing.assert_array_equal(x, y)

@@ -268,7 +268,7 @@ fn first_outside_unit(m: &[f32]) -> Option<usize> {
     let len = 4 * crate::parallel::PIXELS_PER_TASK;
     map_indices(m.len().div_ceil(len), |i| {
         let ch = &m[i * len..((i + 1) * len).min(m.len())];
-        let ok = ch.iter().fold(true, |acc, &v| acc & (v >= 0.0) & (v <= 1.0));
+        let ok = ch.iter().fold(true, |acc, v| acc & (0.0..=1.0).contains(v));
         if ok {
             None
         } else {

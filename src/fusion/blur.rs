@@ -106,6 +106,10 @@ fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32]) {
 /// Separable symmetric convolution of `src` (geometry `g`) with the odd
 /// kernel `k` on both axes, border half-sample symmetric. `post(y, src_row,
 /// out_row)` runs on every finished output row.
+///
+/// Two parallel passes: each source row is converted to `f32` once,
+/// padded and filtered horizontally into an intermediate image; then each
+/// output row is the vertical filter of that image, finished by `post`.
 pub(crate) fn separable<T, P>(src: &[T], g: Geom, k: &[f32], post: P) -> Vec<f32>
 where
     T: FusionSample,
@@ -114,33 +118,42 @@ where
     let r = k.len() / 2;
     let (h, w, c) = (g.h, g.w, g.c);
     let row = g.row();
-    let mut dst = vec![0.0f32; g.len()];
-    for_each_dst_chunk(&mut dst, row, w, |rows, out| {
+    let mut horiz = vec![0.0f32; g.len()];
+    for_each_dst_chunk(&mut horiz, row, w, |rows, out| {
         wide(
             #[inline(always)]
             || {
-                let mut tmp = vec![0.0f32; row];
                 let mut pad = vec![0.0f32; (w + 2 * r) * c];
                 for (j, y) in rows.enumerate() {
-                    // Vertical pass into tmp.
-                    let taps: Vec<&[T]> = (0..=2 * r)
-                        .map(|t| {
-                            let sy = reflect(y as isize + t as isize - r as isize, h);
-                            &src[sy * row..(sy + 1) * row]
-                        })
-                        .collect();
-                    sym_rows(&taps, k, &mut tmp);
-                    // Horizontal pass: pad tmp by reflection, then the same
-                    // pairing on shifted views of the padded row.
-                    pad[r * c..(r + w) * c].copy_from_slice(&tmp);
+                    let s = &src[y * row..(y + 1) * row];
+                    for (p, &v) in pad[r * c..(r + w) * c].iter_mut().zip(s) {
+                        *p = v.to_f32();
+                    }
                     for p in (0..r).chain(r + w..w + 2 * r) {
                         let sx = reflect(p as isize - r as isize, w);
                         pad.copy_within((r + sx) * c..(r + sx + 1) * c, p * c);
                     }
                     let shifted: Vec<&[f32]> = (0..=2 * r).map(|t| &pad[t * c..t * c + row]).collect();
+                    sym_rows(&shifted, k, &mut out[j * row..(j + 1) * row]);
+                }
+            },
+        )
+    });
+    let mut dst = vec![0.0f32; g.len()];
+    for_each_dst_chunk(&mut dst, row, w, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                let mut taps: Vec<&[f32]> = Vec::with_capacity(2 * r + 1);
+                for (j, y) in rows.enumerate() {
+                    taps.clear();
+                    taps.extend((0..=2 * r).map(|t| {
+                        let sy = reflect(y as isize + t as isize - r as isize, h);
+                        &horiz[sy * row..(sy + 1) * row]
+                    }));
                     let o = &mut out[j * row..(j + 1) * row];
-                    sym_rows(&shifted, k, o);
-                    post(y, taps[r], o);
+                    sym_rows(&taps, k, o);
+                    post(y, &src[y * row..(y + 1) * row], o);
                 }
             },
         )
