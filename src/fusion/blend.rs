@@ -1,6 +1,6 @@
 //! Laplacian pyramid blending (Burt & Adelson 1983) and `f32 → u8`.
 
-use super::pyramid::{down_len, pyr_down_raw, pyr_up2_raw, reshape_like};
+use super::pyramid::{down_len, pyr_down_gen, pyr_down_raw, pyr_up2_raw, reshape_like};
 use super::{geom, samples, wide, FusionSample, Geom};
 use crate::error::fmt_shape;
 use crate::parallel::{for_each_dst_chunk, map_indices};
@@ -113,53 +113,60 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
     }
     let (sa, sb) = (samples(&a), samples(&b));
     let (row, c, w) = (g.row(), g.c, g.w);
-    // D = A − B (A through the table).
-    let mut d = vec![0.0f32; g.len()];
-    for_each_dst_chunk(&mut d, row, w, |rows, out| {
-        wide(
-            #[inline(always)]
-            || {
-                let (s, e) = (rows.start * row, rows.end * row);
-                let (ra, rb) = (&sa[s..e], &sb[s..e]);
-                match &lut {
-                    None => {
-                        for ((o, &x), &y) in out.iter_mut().zip(ra).zip(rb) {
-                            *o = x.to_f32() - y.to_f32();
-                        }
-                    }
-                    Some(t) if c == 3 => {
-                        let (t0, t1, t2) = (&t[..256], &t[256..512], &t[512..768]);
-                        for ((o, x), y) in out
-                            .chunks_exact_mut(3)
-                            .zip(ra.chunks_exact(3))
-                            .zip(rb.chunks_exact(3))
-                        {
-                            o[0] = t0[x[0].index() & 255] - y[0].to_f32();
-                            o[1] = t1[x[1].index() & 255] - y[1].to_f32();
-                            o[2] = t2[x[2].index() & 255] - y[2].to_f32();
-                        }
-                    }
-                    Some(t) => {
-                        for ((o, x), y) in out
-                            .chunks_exact_mut(c)
-                            .zip(ra.chunks_exact(c))
-                            .zip(rb.chunks_exact(c))
-                        {
-                            for ch in 0..c {
-                                o[ch] = t[ch * 256 + (x[ch].index() & 255)] - y[ch].to_f32();
-                            }
-                        }
-                    }
+    // D = A − B (A through the table), one row range at a time.
+    let diff = |ra: &[T], rb: &[T], out: &mut [f32]| match &lut {
+        None => {
+            for ((o, &x), &y) in out.iter_mut().zip(ra).zip(rb) {
+                *o = x.to_f32() - y.to_f32();
+            }
+        }
+        Some(t) if c == 3 => {
+            let (t0, t1, t2) = (&t[..256], &t[256..512], &t[512..768]);
+            for ((o, x), y) in out
+                .chunks_exact_mut(3)
+                .zip(ra.chunks_exact(3))
+                .zip(rb.chunks_exact(3))
+            {
+                o[0] = t0[x[0].index() & 255] - y[0].to_f32();
+                o[1] = t1[x[1].index() & 255] - y[1].to_f32();
+                o[2] = t2[x[2].index() & 255] - y[2].to_f32();
+            }
+        }
+        Some(t) => {
+            for ((o, x), y) in out
+                .chunks_exact_mut(c)
+                .zip(ra.chunks_exact(c))
+                .zip(rb.chunks_exact(c))
+            {
+                for ch in 0..c {
+                    o[ch] = t[ch * 256 + (x[ch].index() & 255)] - y[ch].to_f32();
                 }
-            },
-        )
-    });
+            }
+        }
+    };
+    let d = if levels == 1 {
+        let mut d = vec![0.0f32; g.len()];
+        for_each_dst_chunk(&mut d, row, w, |rows, out| {
+            let (s, e) = (rows.start * row, rows.end * row);
+            wide(|| diff(&sa[s..e], &sb[s..e], out))
+        });
+        d
+    } else {
+        // Made row by row where needed (REDUCE of level 0, the last pass).
+        Vec::new()
+    };
     // Gaussian pyramids of D and of the mask.
     let mut gd: Vec<(Vec<f32>, Geom)> = vec![(d, g)];
     let mg = Geom { h: g.h, w: g.w, c: 1 };
     let mut gm: Vec<(Vec<f32>, Geom)> = Vec::with_capacity(levels);
     for l in 1..levels {
-        let next = pyr_down_raw(&gd[l - 1].0, gd[l - 1].1);
+        let next = if l == 1 {
+            pyr_down_gen(g, |sy, buf| {
+                diff(&sa[sy * row..(sy + 1) * row], &sb[sy * row..(sy + 1) * row], buf)
+            })
+        } else {
+            pyr_down_raw(&gd[l - 1].0, gd[l - 1].1)
+        };
         gd.push(next);
         let next = if l == 1 {
             pyr_down_raw(&m, mg)
@@ -196,15 +203,26 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
         let (lrow, lw) = (gg.row(), gg.w);
         // One pass per level: EXPAND of G_{l+1} (u) and of S_{l+1} (o).
         s = pyr_up2_raw(gn, &s, gng, gg.h, gg.w, |y, u, o| {
-            let (gr, mr) = (&gl[y * lrow..(y + 1) * lrow], &ml[y * lw..(y + 1) * lw]);
+            let mr = &ml[y * lw..(y + 1) * lw];
+            let gr = if l == 0 {
+                &[][..]
+            } else {
+                &gl[y * lrow..(y + 1) * lrow]
+            };
             MEXP.with(|cell| {
                 let mut me = cell.borrow_mut();
                 let me = expand_mask(mr, c, &mut me);
                 if l == 0 {
-                    let br = &sb[y * lrow..(y + 1) * lrow];
-                    for ((((o, &u), &gp), &mv), &bv) in o.iter_mut().zip(u).zip(gr).zip(me).zip(br) {
-                        *o += mv * (gp - u) + bv.to_f32();
-                    }
+                    let (ar, br) = (&sa[y * lrow..(y + 1) * lrow], &sb[y * lrow..(y + 1) * lrow]);
+                    DROW.with(|dc| {
+                        let mut dr = dc.borrow_mut();
+                        dr.resize(lrow, 0.0);
+                        diff(ar, br, &mut dr);
+                        for ((((o, &u), &dv), &mv), &bv) in o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br)
+                        {
+                            *o += mv * (dv - u) + bv.to_f32();
+                        }
+                    });
                 } else {
                     for (((o, &u), &gp), &mv) in o.iter_mut().zip(u).zip(gr).zip(me) {
                         *o += mv * (gp - u);
@@ -226,9 +244,11 @@ fn mixed(gv: &[f32], g: Geom, m: &[f32]) -> Vec<f32> {
         MEXP.with(|cell| {
             let mut me = cell.borrow_mut();
             let me = expand_mask(mr, c, &mut me);
-            for ((o, &gp), &mv) in o.iter_mut().zip(gr).zip(me) {
-                *o = mv * gp;
-            }
+            wide(|| {
+                for ((o, &gp), &mv) in o.iter_mut().zip(gr).zip(me) {
+                    *o = mv * gp;
+                }
+            })
         });
     });
     out
@@ -237,6 +257,8 @@ fn mixed(gv: &[f32], g: Geom, m: &[f32]) -> Vec<f32> {
 thread_local! {
     /// A mask row repeated per channel (scratch of the row kernels).
     static MEXP: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// A row of D = A − B (scratch of the last blend pass).
+    static DROW: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The mask values `m` repeated `c` times each (into `buf`), so that the

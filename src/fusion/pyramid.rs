@@ -41,34 +41,7 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
                             t[i] = (a[i] + f[i]) + 4.0 * (b[i] + e[i]) + 6.0 * m[i];
                         }
                     }
-                    for p in [0usize, 1, w + 2, w + 3] {
-                        let sx = reflect101(p as isize - 2, w);
-                        pad.copy_within((sx + 2) * c..(sx + 3) * c, p * c);
-                    }
-                    // Horizontal filter at full resolution (contiguous, vectorised),
-                    // then every second pixel kept.
-                    {
-                        let (p0, p1, p2, p3, p4) = (
-                            &pad[..row],
-                            &pad[c..c + row],
-                            &pad[2 * c..2 * c + row],
-                            &pad[3 * c..3 * c + row],
-                            &pad[4 * c..4 * c + row],
-                        );
-                        for i in 0..row {
-                            full[i] = ((p0[i] + p4[i]) + 4.0 * (p1[i] + p3[i]) + 6.0 * p2[i]) * S;
-                        }
-                    }
-                    let o = &mut out[j * drow..(j + 1) * drow];
-                    match c {
-                        1 => decimate::<1>(&full, o),
-                        3 => decimate::<3>(&full, o),
-                        _ => {
-                            for (x, o) in o.chunks_exact_mut(c).enumerate() {
-                                o.copy_from_slice(&full[2 * x * c..2 * x * c + c]);
-                            }
-                        }
-                    }
+                    down_horizontal(&mut pad, &mut full, w, c, &mut out[j * drow..(j + 1) * drow]);
                 }
             },
         )
@@ -77,6 +50,92 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
 }
 
 const S: f32 = 1.0 / 256.0;
+
+/// Horizontal half of REDUCE: `pad` holds the vertically filtered row at
+/// offset `2c`; its reflected borders are filled, the row filtered at full
+/// resolution (contiguous) and every second pixel written to `o`.
+#[inline(always)]
+fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mut [f32]) {
+    let row = w * c;
+    for p in [0usize, 1, w + 2, w + 3] {
+        let sx = reflect101(p as isize - 2, w);
+        pad.copy_within((sx + 2) * c..(sx + 3) * c, p * c);
+    }
+    {
+        let (p0, p1, p2, p3, p4) = (
+            &pad[..row],
+            &pad[c..c + row],
+            &pad[2 * c..2 * c + row],
+            &pad[3 * c..3 * c + row],
+            &pad[4 * c..4 * c + row],
+        );
+        for i in 0..row {
+            full[i] = ((p0[i] + p4[i]) + 4.0 * (p1[i] + p3[i]) + 6.0 * p2[i]) * S;
+        }
+    }
+    match c {
+        1 => decimate::<1>(full, o),
+        3 => decimate::<3>(full, o),
+        _ => {
+            for (x, o) in o.chunks_exact_mut(c).enumerate() {
+                o.copy_from_slice(&full[2 * x * c..2 * x * c + c]);
+            }
+        }
+    }
+}
+
+/// REDUCE of an image whose rows are produced on demand:
+/// `make_row(sy, buf)` writes source row `sy` (geometry `g`). Each worker
+/// keeps the last five rows in a ring, so a row is made about once per
+/// chunk of output rows instead of being stored as a full image.
+pub(crate) fn pyr_down_gen<F>(g: Geom, make_row: F) -> (Vec<f32>, Geom)
+where
+    F: Fn(usize, &mut [f32]) + Sync,
+{
+    let (h, w, c) = (g.h, g.w, g.c);
+    let d = Geom {
+        h: down_len(h),
+        w: down_len(w),
+        c,
+    };
+    let row = g.row();
+    let drow = d.row();
+    let mut dst = vec![0.0f32; d.len()];
+    for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
+        wide(
+            #[inline(always)]
+            || {
+                let mut pad = vec![0.0f32; (w + 4) * c];
+                let mut full = vec![0.0f32; row];
+                // Five consecutive (reflected) rows are distinct modulo 5.
+                let mut ring = vec![0.0f32; 5 * row];
+                let mut tag = [usize::MAX; 5];
+                for (j, y) in rows.enumerate() {
+                    let mut slots = [0usize; 5];
+                    for (k, dy) in (-2isize..=2).enumerate() {
+                        let sy = reflect101(2 * y as isize + dy, h);
+                        let slot = sy % 5;
+                        if tag[slot] != sy {
+                            make_row(sy, &mut ring[slot * row..(slot + 1) * row]);
+                            tag[slot] = sy;
+                        }
+                        slots[k] = slot;
+                    }
+                    {
+                        let r = |k: usize| &ring[slots[k] * row..(slots[k] + 1) * row];
+                        let (a, b, m, e, f) = (r(0), r(1), r(2), r(3), r(4));
+                        let t = &mut pad[2 * c..(w + 2) * c];
+                        for i in 0..row {
+                            t[i] = (a[i] + f[i]) + 4.0 * (b[i] + e[i]) + 6.0 * m[i];
+                        }
+                    }
+                    down_horizontal(&mut pad, &mut full, w, c, &mut out[j * drow..(j + 1) * drow]);
+                }
+            },
+        )
+    });
+    (dst, d)
+}
 
 #[inline(always)]
 fn decimate<const C: usize>(full: &[f32], o: &mut [f32]) {
@@ -95,16 +154,14 @@ pub(crate) fn up_len_ok(src: usize, dst: usize) -> bool {
 /// Scratch rows of one EXPAND worker.
 pub(crate) struct UpScratch {
     pad: Vec<f32>,
-    even: Vec<f32>,
-    odd: Vec<f32>,
+    zero: Vec<f32>,
 }
 
 impl UpScratch {
     pub(crate) fn new(g: Geom) -> Self {
         UpScratch {
             pad: vec![0.0; (g.w + 2) * g.c],
-            even: vec![0.0; g.row()],
-            odd: vec![0.0; g.row()],
+            zero: vec![0.0; (2 * g.w + 4) * g.c],
         }
     }
 }
@@ -139,49 +196,50 @@ pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut 
             }
         }
     }
+    // The zero-inserted row of the 2w grid, from virtual column −2 to
+    // 2w + 1: source samples on the even slots (odd slots stay 0), the
+    // BORDER_REFLECT_101 slots −2 and 2w copied in.
     let (l, r) = (reflect101(-2, 2 * w) / 2, reflect101(2 * w as isize, 2 * w) / 2);
-    let pad = &mut s.pad;
-    pad.copy_within((l + 1) * c..(l + 2) * c, 0);
-    pad.copy_within((r + 1) * c..(r + 2) * c, (w + 1) * c);
-    // Even and odd output columns of every source column, contiguous.
-    {
-        let (p0, p1, p2) = (&pad[..row], &pad[c..c + row], &pad[2 * c..2 * c + row]);
-        let (e, od) = (&mut s.even[..row], &mut s.odd[..row]);
-        for i in 0..row {
-            e[i] = ((p0[i] + p2[i]) + 6.0 * p1[i]) * S;
-            od[i] = (4.0 * (p1[i] + p2[i])) * S;
-        }
-    }
-    let dw = o.len() / c;
-    let pairs = dw.min(2 * w) / 2;
-    let (head, rest) = o.split_at_mut(pairs * 2 * c);
+    let t = &s.pad[c..(w + 1) * c];
+    let z = &mut s.zero;
     match c {
-        1 => interleave::<1>(&s.even, &s.odd, head),
-        3 => interleave::<3>(&s.even, &s.odd, head),
+        1 => scatter::<1>(t, &mut z[2..]),
+        3 => scatter::<3>(t, &mut z[6..]),
         _ => {
-            for (x, o) in head.chunks_exact_mut(2 * c).enumerate() {
-                o[..c].copy_from_slice(&s.even[x * c..(x + 1) * c]);
-                o[c..].copy_from_slice(&s.odd[x * c..(x + 1) * c]);
+            for (x, v) in t.chunks_exact(c).enumerate() {
+                z[(2 * x + 2) * c..(2 * x + 3) * c].copy_from_slice(v);
             }
         }
     }
-    if !rest.is_empty() {
-        // dw = 2w − 1 ends on the even column of source column w − 1;
-        // dw = 2w + 1 repeats column 2w − 1 (the odd one), as OpenCV does.
-        let from = if pairs < w { &s.even } else { &s.odd };
-        rest.copy_from_slice(&from[(w - 1) * c..w * c]);
+    z.copy_within((2 * l + 2) * c..(2 * l + 3) * c, 0);
+    z.copy_within((2 * r + 2) * c..(2 * r + 3) * c, (2 * w + 2) * c);
+    // The 5-tap [1 4 6 4 1] on the zero-inserted row, contiguous: even
+    // columns get (t[x−1] + t[x+1]) + 6·t[x], odd ones 4·(t[x] + t[x+1]).
+    let dw = o.len() / c;
+    let n = dw.min(2 * w) * c;
+    {
+        let (z0, z1, z2, z3, z4) = (
+            &z[..n],
+            &z[c..c + n],
+            &z[2 * c..2 * c + n],
+            &z[3 * c..3 * c + n],
+            &z[4 * c..4 * c + n],
+        );
+        let o = &mut o[..n];
+        for i in 0..n {
+            o[i] = (((z0[i] + z4[i]) + 4.0 * (z1[i] + z3[i])) + 6.0 * z2[i]) * S;
+        }
+    }
+    if dw > 2 * w {
+        // dw = 2w + 1 repeats column 2w − 1, as OpenCV does.
+        o.copy_within((2 * w - 1) * c..2 * w * c, 2 * w * c);
     }
 }
 
 #[inline(always)]
-fn interleave<const C: usize>(e: &[f32], od: &[f32], o: &mut [f32]) {
-    for ((o, e), od) in o
-        .chunks_exact_mut(2 * C)
-        .zip(e.chunks_exact(C))
-        .zip(od.chunks_exact(C))
-    {
-        o[..C].copy_from_slice(e);
-        o[C..].copy_from_slice(od);
+fn scatter<const C: usize>(t: &[f32], z: &mut [f32]) {
+    for (zz, v) in z.chunks_exact_mut(2 * C).zip(t.chunks_exact(C)) {
+        zz[..C].copy_from_slice(v);
     }
 }
 
