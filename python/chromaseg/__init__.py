@@ -7,13 +7,22 @@ color
     invariants and the exponential transform.
 edges
     Di Zenzo colour edges, colour Canny, Hough lines and robust line fits.
+exposure
+    Saturation detection and two-exposure fusion (fuse, ExposureFuser,
+    activity, saturation_mask, intensity_mapping, exposure-value helpers).
 filters
-    Lee's sigma filter and binary morphology.
+    Lee's sigma filter, Gaussian blur, median filter and binary morphology.
+geometry
+    Homography warp.
 instrument
     The grey-region surgical-instrument pipeline (segment, overlay,
     InstrumentTracker) and its stages.
 io
     PNG / JPEG / TIFF reading and PNG writing.
+metrics
+    MEF-SSIM (single and multi-scale).
+pyramid
+    Burt–Adelson Gaussian and Laplacian pyramids and Laplacian blending.
 regions
     Statistical Region Merging, the region adjacency graph, per-region
     histograms, connected components and seeded region growing.
@@ -55,7 +64,11 @@ __all__ = [
     "InternalError",
     "color",
     "edges",
+    "exposure",
+    "geometry",
     "instrument",
+    "metrics",
+    "pyramid",
     "threshold",
     "filters",
     "io",
@@ -102,4 +115,4 @@ def get_num_threads() -> int:
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_core._after_fork_child)
 
-from . import color, edges, filters, instrument, io, regions, threshold  # noqa: E402  (after the fork hook)
+from . import color, edges, exposure, filters, geometry, instrument, io, metrics, pyramid, regions, threshold  # noqa: E402  (after the fork hook)

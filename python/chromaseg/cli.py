@@ -1,7 +1,8 @@
 """The ``chromaseg`` command.
 
 ``chromaseg demo`` runs the colour kernels on a real photo and writes PNG
-results; ``chromaseg instrument`` segments surgical instruments in frames.
+results; ``chromaseg instrument`` segments surgical instruments in frames;
+``chromaseg fuse`` restores saturated regions from a second exposure.
 """
 
 from __future__ import annotations
@@ -143,6 +144,84 @@ def instrument_cmd(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides(items: list[str] | None, prog: str) -> dict[str, object] | None:
+    import json
+
+    out: dict[str, object] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not key or not sep:
+            print(f"chromaseg {prog}: --set expects NAME=VALUE, got {item!r}", file=sys.stderr)
+            return None
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def fuse_cmd(args: argparse.Namespace) -> int:
+    """Restore the saturated regions of primary frames from secondary ones."""
+    import json
+
+    from . import exposure
+
+    params = exposure.PAPER if args.paper else exposure.DEFAULT
+    overrides = _overrides(args.set, "fuse")
+    if overrides is None:
+        return 2
+    if isinstance(overrides.get("exposure_values"), list):
+        overrides["exposure_values"] = tuple(overrides["exposure_values"])  # type: ignore[arg-type]
+    try:
+        params = params.replace(**overrides)
+        params.validate()
+    except ValueError as exc:
+        print(f"chromaseg fuse: {exc}", file=sys.stderr)
+        return 2
+    if len(args.primary) != len(args.secondary):
+        print(f"chromaseg fuse: {len(args.primary)} primary frame(s) but {len(args.secondary)} secondary",
+              file=sys.stderr)
+        return 2
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    fuser = exposure.ExposureFuser(params, skip_below=args.skip_below)
+    rows = []
+    for pname, sname in zip(args.primary, args.secondary):
+        try:
+            prim, sec = io.imread(pname), io.imread(sname)
+        except (OSError, ValueError) as exc:
+            print(f"chromaseg fuse: {exc}", file=sys.stderr)
+            return 1
+        t0 = time.perf_counter()
+        try:
+            res = fuser.process(prim, sec)
+        except ValueError as exc:
+            print(f"chromaseg fuse: {pname}: {exc}", file=sys.stderr)
+            return 1
+        dt = time.perf_counter() - t0
+        stem = Path(pname).stem
+        io.imwrite(out / f"{stem}_fused.png", res.image)
+        if args.masks:
+            io.imwrite(out / f"{stem}_saturation.png", (res.saturation.mask * 255).astype(np.uint8))
+            if res.weights is not None:
+                io.imwrite(out / f"{stem}_weights.png", _to_u8(res.weights, 0.0, 1.0))
+        row = {
+            "primary": str(pname),
+            "secondary": str(sname),
+            "restored": res.restored,
+            "saturated": round(res.saturation.fraction, 5),
+            "over": round(res.saturation.over_fraction, 5),
+            "under": round(res.saturation.under_fraction, 5),
+            "ratio": round(res.ratio, 4),
+            "ms": round(1000 * dt, 2),
+        }
+        rows.append(row)
+        print(f"{Path(pname).name}: {'restored' if res.restored else 'kept'} "
+              f"saturated={100 * res.saturation.fraction:.2f}% ratio={row['ratio']} {row['ms']} ms")
+    (out / "results.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="chromaseg", description=__doc__)
     parser.add_argument("--version", action="version", version=f"chromaseg {__version__}")
@@ -160,6 +239,17 @@ def main(argv: list[str] | None = None) -> int:
     ins.add_argument("--set", action="append", metavar="NAME=VALUE",
                      help="override a parameter of InstrumentParams (JSON value), repeatable")
     ins.set_defaults(func=instrument_cmd)
+    fu = sub.add_parser("fuse", help="restore saturated regions of primary frames from a second exposure")
+    fu.add_argument("--primary", nargs="+", required=True, help="primary-camera frames, in order")
+    fu.add_argument("--secondary", nargs="+", required=True, help="second-camera frames, same count and order")
+    fu.add_argument("--output", default="chromaseg-fuse", help="output folder")
+    fu.add_argument("--paper", action="store_true", help="the paper's configuration instead of chromaseg's")
+    fu.add_argument("--masks", action="store_true", help="also write the saturation mask and weights")
+    fu.add_argument("--skip-below", type=float, default=0.001,
+                    help="skip frames with fewer clipped pixels than this fraction (0: never skip)")
+    fu.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="override a parameter of FusionParams (JSON value), repeatable")
+    fu.set_defaults(func=fuse_cmd)
     args = parser.parse_args(argv)
     if args.threads is not None:
         set_num_threads(args.threads)

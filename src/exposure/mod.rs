@@ -53,6 +53,11 @@ impl Default for SaturationParams {
     }
 }
 
+/// |a| at or below this is zero activity in the normalised mode: the
+/// float32 activity of a flat frame is rounding noise of ~1e-8, which must
+/// not be normalised into structure.
+pub const ZERO_ACTIVITY: f32 = 1e-6;
+
 /// Saturation classes and their counts.
 #[derive(Clone, Debug)]
 pub struct SaturationClasses {
@@ -94,7 +99,8 @@ fn max_abs(s: &[f32], h: usize, w: usize) -> f32 {
 /// Classify each pixel as over-exposed, under-exposed or neither from its
 /// luma `f` (unit scale) and its (enhanced) activity `a`.
 ///
-/// A pixel is *low-activity* when |a| ≤ t·max|a| (or |a| ≤ t in raw mode).
+/// A pixel is *low-activity* when |a| ≤ max(t·max|a|, [`ZERO_ACTIVITY`])
+/// (or |a| ≤ t in raw mode).
 /// It is over-exposed when it is low-activity with f ≥ `high`, or clipped
 /// (f ≥ `clip_high`); under-exposed when low-activity with f ≤ `low`, or
 /// f ≤ `clip_low`. Over wins when both hold (only possible with crossed
@@ -267,7 +273,7 @@ pub fn fusion_weights(
         as_.as_slice().expect("std"),
     );
     let amax = max_abs(ap, h, w).max(max_abs(as_, h, w));
-    let inv = if amax > 0.0 { 1.0 / amax } else { 0.0 };
+    let inv = if amax > ZERO_ACTIVITY { 1.0 / amax } else { 0.0 };
     let table = exposedness_table(p.sigma);
     let mut out = vec![0f32; h * w];
     for_each_dst_chunk(&mut out, w, w, |rows, d| {
