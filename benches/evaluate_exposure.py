@@ -61,7 +61,8 @@ def load(path: Path) -> np.ndarray:
 
 
 def scenes(root: Path) -> list[tuple[str, str, list[Path]]]:
-    rows = list(csv.DictReader(open(root / "manifest.csv")))
+    with open(root / "manifest.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
     by: dict[tuple[str, str], list[dict[str, str]]] = defaultdict(list)
     for r in rows:
         by[(r["source"], r["scene"])].append(r)
@@ -127,15 +128,17 @@ def chroma(params: exposure.FusionParams) -> Callable[[np.ndarray, np.ndarray], 
     return lambda p, s: exposure.fuse(p, s, params).image
 
 
-def pairs(files: list[Path]) -> list[tuple[str, int, int, int | None]]:
-    """(kind, low rank, high rank, middle rank or None)."""
+def pairs(files: list[Path]) -> list[tuple[str, int, int, list[int]]]:
+    """(kind, low rank, high rank, the ranks between them used as ORB
+    references): the extreme pair against the middle exposure, a near pair
+    against every exposure between its two."""
     n = len(files)
-    out: list[tuple[str, int, int, int | None]] = [("extreme", 0, n - 1, n // 2 if n >= 3 else None)]
+    out: list[tuple[str, int, int, list[int]]] = [("extreme", 0, n - 1, [n // 2] if n >= 3 else [])]
     if n >= 4:
         gap = 3 if n >= 5 else 2
         lo = max(0, (n - 1) // 2 - gap // 2)
         hi = min(n - 1, lo + gap)
-        out.append(("near", lo, hi, lo + 1))
+        out.append(("near", lo, hi, list(range(lo + 1, hi))))
     return out
 
 
@@ -165,9 +168,9 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, list[tuple[float, 
         methods = {k: v for k, v in methods.items() if any(o in k for o in args.only)}
     res: dict[str, dict[str, list[tuple[float, ...]]]] = defaultdict(lambda: defaultdict(list))
     for src, scene, files in scenes(Path(args.data)):
-        for kind, lo, hi, mid in pairs(files):
+        for kind, lo, hi, mids in pairs(files):
             dark, bright = load(files[lo]), load(files[hi])
-            ref = load(files[mid]) if mid is not None and mid not in (lo, hi) else None
+            refs = [load(files[m]) for m in mids]
             prim, sec = (bright, dark) if args.primary == "bright" else (dark, bright)
             for name, fn in methods.items():
                 t0 = time.perf_counter()
@@ -177,7 +180,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, list[tuple[float, 
                 qm = metrics.mef_ms_ssim([dark, bright], out)
                 sat = saturated(out)
                 fewer = float(sat < min(saturated(dark), saturated(bright)) or sat == 0.0)
-                orb = float(orb_inliers(out, ref)) if ref is not None else float("nan")
+                orb = float(np.mean([orb_inliers(out, r) for r in refs])) if refs else float("nan")
                 res[kind][name].append((q, qm, orb, sat, fewer, dt, consistency(out, prim)))
             if args.verbose:
                 d = res[kind]["chromaseg DEFAULT"][-1] if "chromaseg DEFAULT" in res[kind] else None
@@ -230,9 +233,10 @@ def markdown(res: dict[str, dict[str, list[tuple[float, ...]]]], args: argparse.
         "**Pairs.** *extreme*: the darkest and brightest exposures of every scene; *near*: two",
         "exposures 2–3 ranks apart around the middle of the scenes with at least 4 exposures.",
         "**Metrics.** MEF-SSIM and its 3-scale form against the two inputs, as the authors' MATLAB",
-        "computes them (`chromaseg.metrics`); ORB (2000 features, ratio test 0.75) matches with an",
-        "exposure ranked between the two inputs that are inliers of a RANSAC homography (3 px), on",
-        "the scenes that have one; saturated pixels: Rec. 601 luma ≥ 0.98 or ≤ 0.02; *fewer*: the",
+        "computes them (`chromaseg.metrics`); ORB (2000 features, ratio test 0.75) matches that are",
+        "inliers of a RANSAC homography (3 px), with the middle exposure (extreme pairs of scenes with",
+        "3 or more exposures) or averaged over every exposure between the two (near pairs);",
+        "saturated pixels: Rec. 601 luma ≥ 0.98 or ≤ 0.02; *fewer*: the",
         "result has fewer saturated pixels than both inputs (or none); Δ primary: mean absolute change",
         "(8-bit levels) of the primary's well-exposed pixels (luma 0.1–0.9), the photometric",
         "consistency a direct method needs (0 for the primary itself). Times: single-pair wall clock,",

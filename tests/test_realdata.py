@@ -111,3 +111,46 @@ def test_instrument_default_beats_the_paper_configuration(shared_data: Path) -> 
         paper = _instrument_iou(shared_data, name, 4, params=instrument.PAPER)
         assert default >= floor, (name, default)
         assert default > paper, (name, default, paper)
+
+
+def _bracket_ends(shared_data: Path, source: str, scene: str) -> tuple[np.ndarray, np.ndarray]:
+    import csv
+
+    root = shared_data / "exposure"
+    with open(root / "manifest.csv", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["source"] == source and r["scene"] == scene]
+    rows.sort(key=lambda r: int(r["exposure_rank"]))
+    dark = imread(root / source / scene / rows[0]["file"])
+    bright = imread(root / source / scene / rows[-1]["file"])
+    return bright, dark
+
+
+def _saturated(img: np.ndarray) -> float:
+    y = (0.299 * img[..., 0] + 0.587 * img[..., 1] + 0.114 * img[..., 2]) / 255.0
+    return float(((y >= 0.98) | (y <= 0.02)).mean())
+
+
+@pytest.mark.parametrize("scene", [("pmef-dataset4-mefdb", "Office"), ("pmef-dataset4-mefdb", "House"),
+                                   ("mefb", "Lake1"), ("merianos-ist2016", "SeaRock")])
+def test_fusion_on_real_brackets(shared_data: Path, scene: tuple[str, str]) -> None:
+    """Regression guard on four darkest/brightest pairs; the full figures are
+    in docs/evaluation.md (benches/evaluate_exposure.py)."""
+    from chromaseg import exposure, metrics
+
+    bright, dark = _bracket_ends(shared_data, *scene)
+    r = exposure.fuse(bright, dark)
+    paper = exposure.fuse(bright, dark, exposure.PAPER)
+    assert r.restored and r.image.shape == bright.shape and r.image.dtype == np.uint8
+    q = metrics.mef_ssim([dark, bright], r.image)
+    assert q >= 0.96, (scene, q)
+    assert q > metrics.mef_ssim([dark, bright], bright)
+    assert q >= metrics.mef_ssim([dark, bright], paper.image) - 0.005
+    assert _saturated(r.image) < min(_saturated(bright), _saturated(dark)), scene
+    # photometric consistency: the primary's well-exposed pixels barely move
+    y = (0.299 * bright[..., 0] + 0.587 * bright[..., 1] + 0.114 * bright[..., 2]) / 255.0
+    good = (y >= 0.1) & (y <= 0.9)
+    assert np.abs(r.image[good].astype(int) - bright[good]).mean() < 30  # set mean: ~11 levels
+    # the spatial activity is the FFT one on a real frame
+    g = bright[..., 1]
+    a_fft = exposure.activity(g, 5.0, method="fft")
+    assert np.abs(exposure.activity(g, 5.0) - a_fft).max() <= 1e-3 * np.abs(a_fft).max()

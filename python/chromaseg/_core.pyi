@@ -229,7 +229,7 @@ def opponent_blocks(image: npt.NDArray[np.generic], factor: int) -> npt.NDArray[
 def masked_histogram(image: npt.NDArray[np.uint8], mask: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.uint64]: ...
 
 # --- exposure (saturation classes, fusion weights, channel histograms) -------
-__all__ += ["saturation_classes", "fusion_weights", "channel_histograms", "apply_lut"]
+__all__ += ["saturation_classes", "fusion_weights", "channel_histograms", "apply_lut", "finish_u8"]
 
 def saturation_classes(
     luma: npt.NDArray[np.float32],
@@ -253,6 +253,11 @@ def fusion_weights(
 ) -> npt.NDArray[np.float32]: ...
 def channel_histograms(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint64]: ...
 def apply_lut(image: npt.NDArray[np.uint8], lut: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
+def finish_u8(
+    image: npt.NDArray[np.float32],
+    weights: npt.NDArray[np.float32] | None = None,
+    protect: tuple[float, float, bool] | None = None,
+) -> npt.NDArray[np.uint8]: ...
 
 # --- fusion kernels (blur, activity, median, pyramids, Laplacian blending)
 __all__ += [

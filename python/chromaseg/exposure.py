@@ -124,6 +124,7 @@ def _luma(a: np.ndarray) -> np.ndarray:
 
 
 _UNIT_LUT = (np.arange(256, dtype=np.float32) / np.float32(255.0))[None, :].copy()
+_IDENTITY_LUT = np.arange(256, dtype=np.float32)[None, :].copy()
 
 
 def _as_u8(a: np.ndarray) -> np.ndarray:
@@ -869,8 +870,8 @@ def intensity_mapping(
             fallback = np.mean(good, axis=0)
         g = np.stack([r if r is not None else fallback for r in rows])
     # the gain at the secondary's median level, before the roll-off
-    med = float(np.median(s8))
-    lvl = int(min(max(round(med), 1), 255))
+    hist = _core.channel_histograms(np.ascontiguousarray(s8)).sum(axis=0)
+    lvl = int(min(max(int(np.searchsorted(np.cumsum(hist), hist.sum() / 2.0)), 1), 255))
     ratio = float(np.mean(g[:, lvl]) / lvl)
     if knee is not None:
         g = _rolloff(g, 255.0 * float(knee), 255.0 * float(white))
@@ -1190,9 +1191,10 @@ def fuse(
             a_img = s3
             lut_a = np.ascontiguousarray((1 - lam) * ident + lam * lut, dtype=np.float32)
         else:
-            diff = _core.apply_lut(s3, np.ascontiguousarray(lut - ident, dtype=np.float32))
-            a_img = s3.astype(np.float32) + np.float32(lam) * _lowpass(diff, p.alignment_level)
-            b_img = b_img.astype(np.float32)
+            diff = _core.apply_lut(s3, np.ascontiguousarray(lam * (lut - ident), dtype=np.float32))
+            low = _lowpass(diff, p.alignment_level)
+            a_img = np.add(_core.apply_lut(s3, _IDENTITY_LUT), low, out=low)
+            b_img = _core.apply_lut(np.ascontiguousarray(b_img), _IDENTITY_LUT)
     else:
         # uint16 / float frames: blend on the 8-bit scale in float32, the
         # table interpolated between its levels
@@ -1235,14 +1237,20 @@ def fuse(
         blended = _core.laplacian_blend(
             np.ascontiguousarray(a_img, dtype=np.float32), np.ascontiguousarray(b_img, dtype=np.float32), w, int(p.levels), None
         )
+    protect = None
     if p.protect is not None and lut is not None and (exceeds or darkens):
         # roll restored values off instead of clipping them, in proportion
         # to the secondary's weight (the primary's own pixels are untouched)
-        top = p.protect + 0.6 * (1.0 - p.protect)
-        soft = _soft_clip(blended, 255.0 * p.protect, 255.0 * top, highlights=exceeds)
-        wk = w[:, :, None] if blended.ndim == 3 else w
-        blended = (blended + wk * (soft - blended)).astype(np.float32)
-    image = _output(blended, prim)
+        protect = (255.0 * p.protect, 255.0 * (p.protect + 0.6 * (1.0 - p.protect)), exceeds)
+    if prim.dtype == np.uint8:
+        b3 = blended if blended.ndim == 3 else blended[:, :, None]
+        image = _core.finish_u8(np.ascontiguousarray(b3), w, protect).reshape(prim.shape)
+    else:
+        if protect is not None:
+            soft = _soft_clip(blended, protect[0], protect[1], highlights=protect[2])
+            wk = w[:, :, None] if blended.ndim == 3 else w
+            blended = (blended + wk * (soft - blended)).astype(np.float32)
+        image = _output(blended, prim)
     t3 = time.perf_counter()
     return FusionResult(
         image=image,

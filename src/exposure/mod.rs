@@ -367,8 +367,22 @@ pub fn apply_lut(image: ArrayView3<'_, u8>, lut: ArrayView2<'_, f32>) -> Result<
     for_each_dst_chunk(&mut out, row, w, |rows_, d| {
         let src = &s[rows_.start * row..rows_.end * row];
         if rows == 1 {
+            let t: &[f32; 256] = t[..256].try_into().expect("256 entries");
             for (o, &v) in d.iter_mut().zip(src) {
                 *o = t[v as usize];
+            }
+        } else if c == 3 {
+            let (t0, rest) = t.split_at(256);
+            let (t1, t2) = rest.split_at(256);
+            let (t0, t1, t2): (&[f32; 256], &[f32; 256], &[f32; 256]) = (
+                t0.try_into().expect("256"),
+                t1.try_into().expect("256"),
+                t2[..256].try_into().expect("256"),
+            );
+            for (op, sp) in d.chunks_exact_mut(3).zip(src.chunks_exact(3)) {
+                op[0] = t0[sp[0] as usize];
+                op[1] = t1[sp[1] as usize];
+                op[2] = t2[sp[2] as usize];
             }
         } else {
             for (op, sp) in d.chunks_exact_mut(c).zip(src.chunks_exact(c)) {
@@ -381,10 +395,163 @@ pub fn apply_lut(image: ArrayView3<'_, u8>, lut: ArrayView2<'_, f32>) -> Result<
     Ok(ndarray::Array3::from_shape_vec((h, w, c), out).expect("length matches"))
 }
 
+/// The roll-off of restored values applied by [`finish_u8`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Protect {
+    /// Values beyond this level (8-bit scale) are rolled off: above it for
+    /// highlights, below `255 − knee` for shadows.
+    pub knee: f32,
+    /// The level the roll-off tends to (`255 − top` for shadows).
+    pub top: f32,
+    /// Highlights (`true`) or shadows.
+    pub highlights: bool,
+}
+
+#[inline]
+fn soft(x: f32, p: &Protect) -> f32 {
+    let span = p.top - p.knee;
+    if p.highlights {
+        if x > p.knee {
+            return p.knee + span * (1.0 - (-(x - p.knee) / span).exp());
+        }
+    } else {
+        let toe = 255.0 - p.knee;
+        if x < toe {
+            return toe - span * (1.0 - (-(toe - x) / span).exp());
+        }
+    }
+    x
+}
+
+/// Turn a blended float image (8-bit scale, `(M, N, C)`) into u8: values
+/// are optionally rolled off in proportion to the per-pixel weight `w`
+/// (y = x + w·(soft(x) − x), see [`Protect`]), then rounded half away from
+/// zero and clamped to 0–255; NaN becomes 0.
+///
+/// # Errors
+/// [`Error::Shape`] when `w` is not `(M, N)`; [`Error::Parameter`] when
+/// `top ≤ knee`.
+///
+/// # Example
+/// ```
+/// let x = ndarray::Array3::<f32>::from_shape_vec((1, 2, 1), vec![100.4, 300.0]).unwrap();
+/// let out = chromaseg::exposure::finish_u8(x.view(), None, None).unwrap();
+/// assert_eq!(out.into_raw_vec_and_offset().0, vec![100, 255]);
+/// ```
+pub fn finish_u8(
+    x: ArrayView3<'_, f32>,
+    w: Option<ArrayView2<'_, f32>>,
+    protect: Option<Protect>,
+) -> Result<ndarray::Array3<u8>> {
+    let (h, wd, c) = x.dim();
+    if let Some(p) = &protect {
+        if !(p.top > p.knee) {
+            return Err(Error::param(
+                "protect",
+                format!("top ({}) must exceed knee ({})", p.top, p.knee),
+            ));
+        }
+    }
+    let ws = match &w {
+        Some(m) => {
+            if m.dim() != (h, wd) {
+                return Err(Error::Shape {
+                    what: "weights",
+                    expected: format!("({h}, {wd})"),
+                    got: format!("{:?}", m.dim()),
+                });
+            }
+            Some(m.as_standard_layout().into_owned())
+        }
+        None => None,
+    };
+    let xs = x.as_standard_layout();
+    let xs = xs.as_slice().expect("standard layout");
+    let wsl = ws.as_ref().map(|m| m.as_slice().expect("standard layout"));
+    let row = wd * c;
+    let mut out = vec![0u8; h * row];
+    let q = |v: f32| -> u8 {
+        if v.is_nan() {
+            0
+        } else {
+            (v + 0.5).clamp(0.0, 255.0) as u8
+        }
+    };
+    for_each_dst_chunk(&mut out, row, wd, |rows, d| {
+        let off = rows.start * row;
+        match (&protect, wsl) {
+            (Some(p), Some(wv)) => {
+                let wrow = &wv[rows.start * wd..rows.end * wd];
+                let src = &xs[off..off + d.len()];
+                for ((op, sp), &k) in d.chunks_exact_mut(c).zip(src.chunks_exact(c)).zip(wrow) {
+                    for (o, &v) in op.iter_mut().zip(sp) {
+                        *o = if k > 0.0 {
+                            q(v + k * (soft(v, p) - v))
+                        } else {
+                            q(v)
+                        };
+                    }
+                }
+            }
+            (Some(p), None) => {
+                for (o, &v) in d.iter_mut().zip(&xs[off..]) {
+                    *o = q(soft(v, p));
+                }
+            }
+            _ => {
+                for (o, &v) in d.iter_mut().zip(&xs[off..]) {
+                    *o = q(v);
+                }
+            }
+        }
+    });
+    Ok(ndarray::Array3::from_shape_vec((h, wd, c), out).expect("length matches"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use ndarray::Array2;
+
+    #[test]
+    fn finish_rounds_clamps_and_protects_by_weight() {
+        let x = ndarray::Array3::from_shape_vec((1, 2, 3), vec![-3.0f32, 0.5, 254.6, 300.0, f32::NAN, 250.0])
+            .unwrap();
+        let out = finish_u8(x.view(), None, None).unwrap();
+        assert_eq!(out.into_raw_vec_and_offset().0, vec![0, 1, 255, 255, 0, 250]);
+        let p = Protect {
+            knee: 200.0,
+            top: 230.0,
+            highlights: true,
+        };
+        let w = ndarray::array![[0.0f32, 1.0]];
+        let out = finish_u8(x.view(), Some(w.view()), Some(p)).unwrap();
+        let v = out.into_raw_vec_and_offset().0;
+        assert_eq!(&v[..3], &[0, 1, 255]); // weight 0: untouched
+        let expect = |x: f32| (200.0 + 30.0 * (1.0 - (-(x - 200.0) / 30.0).exp()) + 0.5) as u8;
+        assert_eq!(v[3], expect(300.0));
+        assert_eq!(v[5], expect(250.0));
+        let bad = Protect {
+            knee: 200.0,
+            top: 100.0,
+            highlights: true,
+        };
+        assert!(finish_u8(x.view(), None, Some(bad)).is_err());
+    }
+
+    #[test]
+    fn lut_rows_per_channel_and_shared() {
+        let img = ndarray::Array3::<u8>::from_shape_fn((2, 3, 3), |(y, x, c)| (y * 9 + x * 3 + c) as u8);
+        let lut = ndarray::Array2::<f32>::from_shape_fn((3, 256), |(c, v)| (c * 1000 + v) as f32);
+        let out = apply_lut(img.view(), lut.view()).unwrap();
+        for ((y, x, c), &v) in out.indexed_iter() {
+            assert_eq!(v, (c * 1000) as f32 + img[[y, x, c]] as f32);
+        }
+        let shared = ndarray::Array2::<f32>::from_shape_fn((1, 256), |(_, v)| v as f32 * 2.0);
+        let out = apply_lut(img.view(), shared.view()).unwrap();
+        assert!(out.iter().zip(img.iter()).all(|(&o, &i)| o == 2.0 * i as f32));
+        assert!(apply_lut(img.view(), ndarray::Array2::<f32>::zeros((2, 256)).view()).is_err());
+    }
 
     #[test]
     fn constant_frame_is_low_activity() {
