@@ -29,6 +29,14 @@ PYEOF
   exit 0
 fi
 
+# `ONLY=exposure bash benches/make_benchmarks_doc.sh` reruns only the
+# exposure section (compare_exposure.py), kept between its BEGIN/END markers.
+if [ "${ONLY:-}" = "exposure" ]; then
+  "$PY" benches/compare_exposure.py --repeats 25 --markdown "$out"
+  echo "updated the exposure section of $out"
+  exit 0
+fi
+
 cargo bench --bench color > "$tmp/criterion.log" 2>&1
 cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
 cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
@@ -80,4 +88,5 @@ cargo bench --bench edges > "$tmp/criterion-edges.log" 2>&1
   echo
   sed 's/^## Instrument pipeline, per stage.*$//' "$tmp/instrument.md"
 } > "$out"
+"$PY" benches/compare_exposure.py --repeats 25 --markdown "$out" > "$tmp/exposure.log" 2>&1
 echo "wrote $out"

@@ -870,7 +870,8 @@ def intensity_mapping(
             fallback = np.mean(good, axis=0)
         g = np.stack([r if r is not None else fallback for r in rows])
     # the gain at the secondary's median level, before the roll-off
-    hist = _core.channel_histograms(np.ascontiguousarray(s8)).sum(axis=0)
+    hs_all = hs if (method in ("histogram", "ratio") and vmask is None) else _core.channel_histograms(np.ascontiguousarray(s8))
+    hist = np.asarray(hs_all).sum(axis=0)
     lvl = int(min(max(int(np.searchsorted(np.cumsum(hist), hist.sum() / 2.0)), 1), 255))
     ratio = float(np.mean(g[:, lvl]) / lvl)
     if knee is not None:
