@@ -362,18 +362,51 @@ replaced without radiometric alignment, Laplacian blending."""
 # --------------------------------------------------------------------------
 
 
+def _dct2_axis(x: np.ndarray, axis: int) -> np.ndarray:
+    """Unnormalised DCT-II along one axis with one complex FFT of the same
+    length (Makhoul 1980): the spectrum of the half-sample-symmetric
+    extension, without building it."""
+    x = np.moveaxis(x, axis, -1)
+    n = x.shape[-1]
+    v = np.concatenate([x[..., 0::2], x[..., 1::2][..., ::-1]], axis=-1)
+    X = (np.fft.fft(v, axis=-1) * np.exp(-1j * np.pi * np.arange(n) / (2 * n))).real
+    return np.moveaxis(X, -1, axis)
+
+
+def _idct2_axis(X: np.ndarray, axis: int) -> np.ndarray:
+    """The inverse of :func:`_dct2_axis` (a DCT-III, scaled)."""
+    X = np.moveaxis(X, axis, -1)
+    n = X.shape[-1]
+    rev = np.concatenate([np.zeros(X.shape[:-1] + (1,)), X[..., :0:-1]], axis=-1)
+    v = np.fft.ifft(np.exp(1j * np.pi * np.arange(n) / (2 * n)) * (X - 1j * rev), axis=-1).real
+    x = np.empty_like(v)
+    h = (n + 1) // 2
+    x[..., 0::2] = v[..., :h]
+    x[..., 1::2] = v[..., h:][..., ::-1]
+    return np.moveaxis(x, -1, axis)
+
+
 def _activity_fft(f: np.ndarray, n: float, boundary: str) -> np.ndarray:
-    """The paper's eq. 14 with numpy's FFT on one (M, N) float plane."""
+    """The paper's eq. 14 with numpy's FFT on one (M, N) float plane.
+
+    "periodic": ``rfft2`` of the frame as it is. "mirror": the FFT of the
+    frame reflected to 2M × 2N, computed as a DCT-II per axis with FFTs of
+    the original length (the symmetric extension's spectrum is real and
+    even; frequencies πk/N, πl/M); equal to padding with
+    ``np.pad(mode="symmetric")`` and ``fft2`` to ~1e-15, at a third of the
+    cost."""
     h, w = f.shape
     x = f.astype(np.float64)
     if boundary == "mirror":
-        x = np.concatenate([x, x[::-1]], axis=0)
-        x = np.concatenate([x, x[:, ::-1]], axis=1)
-    hh, ww = x.shape
-    v = _TWO_PI * np.fft.fftfreq(hh)
-    u = _TWO_PI * np.fft.rfftfreq(ww)
+        F = _dct2_axis(_dct2_axis(x, 0), 1)
+        v = np.pi * np.arange(h) / h
+        u = np.pi * np.arange(w) / w
+        F *= np.expm1(-n * (v[:, None] ** 2 + u[None, :] ** 2))
+        return (_idct2_axis(_idct2_axis(F, 1), 0) / _TWO_PI).astype(np.float32)
+    v = _TWO_PI * np.fft.fftfreq(h)
+    u = _TWO_PI * np.fft.rfftfreq(w)
     symbol = np.expm1(-n * (v[:, None] ** 2 + u[None, :] ** 2))
-    a = np.fft.irfft2(np.fft.rfft2(x) * symbol, s=(hh, ww))[:h, :w] / _TWO_PI
+    a = np.fft.irfft2(np.fft.rfft2(x) * symbol, s=(h, w)) / _TWO_PI
     return a.astype(np.float32)
 
 
@@ -410,9 +443,10 @@ def activity(
         fast path. They agree to ~1e-4 of the activity's range for N ≥ 1
         (the Gaussian's truncation and sampling).
     boundary : {"mirror", "periodic"}, keyword-only
-        FFT border rule: "mirror" reflects the frame to 2M × 2N first (no
-        flux across the border, sheet H.1); "periodic" wraps around. The
-        spatial path always mirrors (half-sample symmetric).
+        FFT border rule: "mirror" is the FFT of the frame reflected to
+        2M × 2N (no flux across the border, sheet H.1), computed as a DCT-II
+        per axis with same-length FFTs; "periodic" wraps around. The spatial
+        path always mirrors (half-sample symmetric).
     per_channel : bool, keyword-only
         Return one activity per channel, (M, N, C).
     truncate : float, keyword-only

@@ -84,10 +84,30 @@ fn apply_lut<'py>(
     Ok(out.into_pyarray(py).into_any())
 }
 
+#[pyfunction]
+#[pyo3(signature = (image, weights=None, protect=None))]
+fn finish_u8<'py>(
+    py: Python<'py>,
+    image: PyReadonlyArray3<'py, f32>,
+    weights: Option<PyReadonlyArray2<'py, f32>>,
+    protect: Option<(f32, f32, bool)>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let x = image.as_array();
+    let w = weights.as_ref().map(|w| w.as_array());
+    let p = protect.map(|(knee, top, highlights)| core::Protect {
+        knee,
+        top,
+        highlights,
+    });
+    let out = run(py, || core::finish_u8(x, w, p))?;
+    Ok(out.into_pyarray(py).into_any())
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(saturation_classes, m)?)?;
     m.add_function(wrap_pyfunction!(fusion_weights, m)?)?;
     m.add_function(wrap_pyfunction!(channel_histograms, m)?)?;
     m.add_function(wrap_pyfunction!(apply_lut, m)?)?;
+    m.add_function(wrap_pyfunction!(finish_u8, m)?)?;
     Ok(())
 }
