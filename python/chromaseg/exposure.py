@@ -233,7 +233,7 @@ class FusionParams:
     protect : float or None
         After blending, restored values above this luma-scale level are
         rolled off towards ``protect + 0.6 (1 − protect)`` in proportion to
-        the secondary's weight (toe below ``1 − protect`` when restoring
+        the secondary's weight w (by min(1, 2w)) (toe below ``1 − protect`` when restoring
         shadows), so that restored pixels stay distinguishable from clipped
         ones; the primary's own pixels are untouched. None: off (the
         paper).
@@ -1283,7 +1283,8 @@ def fuse(
     else:
         if protect is not None:
             soft = _soft_clip(blended, protect[0], protect[1], highlights=protect[2])
-            wk = w[:, :, None] if blended.ndim == 3 else w
+            wk = np.minimum(2.0 * w, 1.0)
+            wk = wk[:, :, None] if blended.ndim == 3 else wk
             blended = (blended + wk * (soft - blended)).astype(np.float32)
         image = _output(blended, prim)
     t3 = time.perf_counter()

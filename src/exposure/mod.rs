@@ -425,8 +425,9 @@ fn soft(x: f32, p: &Protect) -> f32 {
 
 /// Turn a blended float image (8-bit scale, `(M, N, C)`) into u8: values
 /// are optionally rolled off in proportion to the per-pixel weight `w`
-/// (y = x + w·(soft(x) − x), see [`Protect`]), then rounded half away from
-/// zero and clamped to 0–255; NaN becomes 0.
+/// (y = x + min(1, 2w)·(soft(x) − x), see [`Protect`]: wholly where the
+/// secondary dominates, not at all where it has no weight), then rounded
+/// half away from zero and clamped to 0–255; NaN becomes 0.
 ///
 /// # Errors
 /// [`Error::Shape`] when `w` is not `(M, N)`; [`Error::Parameter`] when
@@ -484,6 +485,7 @@ pub fn finish_u8(
                 let wrow = &wv[rows.start * wd..rows.end * wd];
                 let src = &xs[off..off + d.len()];
                 for ((op, sp), &k) in d.chunks_exact_mut(c).zip(src.chunks_exact(c)).zip(wrow) {
+                    let k = (2.0 * k).min(1.0);
                     for (o, &v) in op.iter_mut().zip(sp) {
                         *o = if k > 0.0 {
                             q(v + k * (soft(v, p) - v))
@@ -524,7 +526,7 @@ mod tests {
             top: 230.0,
             highlights: true,
         };
-        let w = ndarray::array![[0.0f32, 1.0]];
+        let w = ndarray::array![[0.0f32, 0.5]];
         let out = finish_u8(x.view(), Some(w.view()), Some(p)).unwrap();
         let v = out.into_raw_vec_and_offset().0;
         assert_eq!(&v[..3], &[0, 1, 255]); // weight 0: untouched
