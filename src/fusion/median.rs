@@ -4,7 +4,6 @@ use super::{clamp_index, geom, samples, wide};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array2, ArrayView2};
-use std::sync::OnceLock;
 
 #[inline(always)]
 fn mn(a: f32, b: f32) -> f32 {
@@ -31,8 +30,8 @@ fn mx(a: f32, b: f32) -> f32 {
 /// The result is exact: every output is an element of its window. Sizes 3
 /// and 5 use branch-free min/max networks vectorised across columns (3: the
 /// column-sort network, median of the maxima of the minima, the medians and
-/// the minima of the maxima; 5: Batcher's odd–even merge sort of 32 wires
-/// restricted to 25 and pruned to the comparators that reach the median);
+/// the minima of the maxima; 5: each column of five sorted once per output
+/// row, then a 60-comparator network on the 5 sorted columns of a window);
 /// other sizes select the middle element of the gathered window
 /// ([`slice::select_nth_unstable_by`] with [`f32::total_cmp`]). Inputs must
 /// be finite (NaN has no median; the Python layer checks): with NaN the
@@ -72,6 +71,17 @@ pub fn median_filter(image: ArrayView2<'_, f32>, size: usize) -> Result<Array2<f
                 let mut scratch = vec![0.0f32; size * size];
                 let mut cols = vec![0.0f32; 3 * pw];
                 for (j, y) in rows.enumerate() {
+                    let o = &mut out[j * w..(j + 1) * w];
+                    if size == 5 {
+                        let row = |dy: isize| {
+                            let sy = clamp_index(y as isize + dy, h);
+                            &src[sy * w..(sy + 1) * w]
+                        };
+                        let rows5 = [row(-2), row(-1), row(0), row(1), row(2)];
+                        sort5_cols(&rows5, &mut padded, pw);
+                        median5_row(&padded, pw, o);
+                        continue;
+                    }
                     for dy in 0..size {
                         let sy = clamp_index(y as isize + dy as isize - r as isize, h);
                         let s = &src[sy * w..(sy + 1) * w];
@@ -80,10 +90,8 @@ pub fn median_filter(image: ArrayView2<'_, f32>, size: usize) -> Result<Array2<f
                         p[..r].fill(s[0]);
                         p[r + w..].fill(s[w - 1]);
                     }
-                    let o = &mut out[j * w..(j + 1) * w];
                     match size {
                         3 => median3_row(&padded, pw, &mut cols, o),
-                        5 if w >= LANES => median5_row(&padded, pw, o),
                         _ => median_generic_row(&padded, pw, size, &mut scratch, o),
                     }
                 }
@@ -122,102 +130,268 @@ fn median3_row(padded: &[f32], pw: usize, cols: &mut [f32], o: &mut [f32]) {
     }
 }
 
-/// Columns processed together by the 5 × 5 network.
+/// Columns processed together by the 5 × 5 network (one AVX2 vector).
 const LANES: usize = 8;
 
-/// A comparator of the pruned 25-wire median network: wires `i < j`, and
-/// which outputs are still needed (min to `i`, max to `j`).
-#[derive(Clone, Copy)]
-struct Cmp {
-    i: u8,
-    j: u8,
-    need_min: bool,
-    need_max: bool,
+/// Compare-exchange of wires `$a < $b`: min to `$a`, max to `$b`.
+macro_rules! cx {
+    ($v:ident, $mn:ident, $mx:ident, $a:literal, $b:literal) => {{
+        let (x, y) = ($v[$a], $v[$b]);
+        $v[$a] = $mn(x, y);
+        $v[$b] = $mx(x, y);
+    }};
+}
+/// Half comparator whose max is never read: min to `$a`.
+macro_rules! lo {
+    ($v:ident, $mn:ident, $a:literal, $b:literal) => {{
+        $v[$a] = $mn($v[$a], $v[$b]);
+    }};
+}
+/// Half comparator whose min is never read: max to `$b`.
+macro_rules! hi {
+    ($v:ident, $mx:ident, $a:literal, $b:literal) => {{
+        $v[$b] = $mx($v[$a], $v[$b]);
+    }};
 }
 
-/// Batcher's odd–even merge sort on 32 wires, comparators touching wires
-/// ≥ 25 dropped (those wires hold +∞), then pruned backwards to what
-/// reaches wire 12 (the median of 25).
-fn network25() -> &'static [Cmp] {
-    static NET: OnceLock<Vec<Cmp>> = OnceLock::new();
-    NET.get_or_init(|| {
-        let n = 32usize;
-        let mut pairs = Vec::new();
-        let mut p = 1;
-        while p < n {
-            let mut k = p;
-            while k >= 1 {
-                let mut j = k % p;
-                while j + k < n {
-                    for i in 0..k.min(n - j - k) {
-                        if (i + j) / (2 * p) == (i + j + k) / (2 * p) {
-                            pairs.push((i + j, i + j + k));
-                        }
-                    }
-                    j += 2 * k;
-                }
-                k /= 2;
-            }
-            p *= 2;
-        }
-        pairs.retain(|&(_, b)| b < 25);
-        let mut needed = [false; 25];
-        needed[12] = true;
-        let mut out = Vec::new();
-        for &(a, b) in pairs.iter().rev() {
-            let (need_min, need_max) = (needed[a], needed[b]);
-            if need_min || need_max {
-                needed[a] = true;
-                needed[b] = true;
-                out.push(Cmp {
-                    i: a as u8,
-                    j: b as u8,
-                    need_min,
-                    need_max,
-                });
-            }
-        }
-        out.reverse();
-        out
-    })
+/// The median (left in wire 12) of the 5 × 5 window held in `$v`, wire
+/// `5·i + j` = rank `i` of column `j`, each column already sorted
+/// ascending. The network sorts the five rank rows, keeps the 13 elements
+/// of the doubly sorted matrix that can still be the median (six are
+/// provably smaller, six provably larger) and selects their middle one
+/// with Batcher's odd–even merge network on 16 wires; it was then pruned
+/// greedily to 60 comparators (96 min/max) while staying exact on every
+/// 0–1 input with sorted columns, which by the 0–1 principle proves it for
+/// all inputs with sorted columns (re-checked by the unit test below).
+macro_rules! median25_sorted_cols {
+    ($v:ident, $mn:ident, $mx:ident) => {{
+        cx!($v, $mn, $mx, 0, 1);
+        cx!($v, $mn, $mx, 3, 4);
+        hi!($v, $mx, 2, 3);
+        hi!($v, $mx, 0, 3);
+        cx!($v, $mn, $mx, 1, 4);
+        hi!($v, $mx, 1, 3);
+        cx!($v, $mn, $mx, 5, 6);
+        cx!($v, $mn, $mx, 8, 9);
+        cx!($v, $mn, $mx, 7, 9);
+        cx!($v, $mn, $mx, 7, 8);
+        hi!($v, $mx, 5, 8);
+        cx!($v, $mn, $mx, 6, 9);
+        cx!($v, $mn, $mx, 6, 8);
+        hi!($v, $mx, 6, 7);
+        cx!($v, $mn, $mx, 10, 11);
+        cx!($v, $mn, $mx, 13, 14);
+        cx!($v, $mn, $mx, 12, 14);
+        cx!($v, $mn, $mx, 10, 13);
+        hi!($v, $mx, 10, 12);
+        lo!($v, $mn, 11, 14);
+        cx!($v, $mn, $mx, 15, 16);
+        cx!($v, $mn, $mx, 18, 19);
+        cx!($v, $mn, $mx, 17, 18);
+        cx!($v, $mn, $mx, 15, 18);
+        cx!($v, $mn, $mx, 15, 17);
+        lo!($v, $mn, 16, 19);
+        lo!($v, $mn, 16, 18);
+        cx!($v, $mn, $mx, 16, 17);
+        cx!($v, $mn, $mx, 20, 21);
+        cx!($v, $mn, $mx, 23, 24);
+        cx!($v, $mn, $mx, 20, 23);
+        lo!($v, $mn, 21, 24);
+        lo!($v, $mn, 21, 23);
+        lo!($v, $mn, 21, 22);
+        cx!($v, $mn, $mx, 3, 4);
+        cx!($v, $mn, $mx, 9, 11);
+        cx!($v, $mn, $mx, 12, 13);
+        cx!($v, $mn, $mx, 17, 20);
+        hi!($v, $mx, 3, 7);
+        cx!($v, $mn, $mx, 4, 8);
+        cx!($v, $mn, $mx, 9, 12);
+        lo!($v, $mn, 11, 13);
+        cx!($v, $mn, $mx, 4, 7);
+        cx!($v, $mn, $mx, 11, 12);
+        cx!($v, $mn, $mx, 4, 11);
+        hi!($v, $mx, 7, 9);
+        cx!($v, $mn, $mx, 8, 11);
+        cx!($v, $mn, $mx, 17, 21);
+        cx!($v, $mn, $mx, 8, 9);
+        cx!($v, $mn, $mx, 11, 12);
+        cx!($v, $mn, $mx, 16, 17);
+        lo!($v, $mn, 20, 21);
+        hi!($v, $mx, 4, 16);
+        lo!($v, $mn, 8, 20);
+        hi!($v, $mx, 9, 15);
+        lo!($v, $mn, 11, 16);
+        lo!($v, $mn, 12, 17);
+        hi!($v, $mx, 8, 11);
+        lo!($v, $mn, 12, 15);
+        hi!($v, $mx, 11, 12);
+    }};
 }
 
-/// 5 × 5 on blocks of [`LANES`] columns; the last block overlaps the
-/// previous one (requires `w >= LANES`).
+/// The five source rows of an output row (`w` samples each) sorted
+/// element-wise into the five rank rows of `sorted` (`pw = w + 4` samples
+/// each, the optimal 9-comparator network), at offset 2, with the two
+/// replicated border columns on each side copied (a replicated column
+/// sorts to the same ranks): `sorted[i·pw + 2 + x]` is rank `i` of column `x`.
+#[inline(always)]
+fn sort5_cols(rows: &[&[f32]; 5], sorted: &mut [f32], pw: usize) {
+    let w = pw - 4;
+    let (r0, rest) = sorted.split_at_mut(pw);
+    let (r1, rest) = rest.split_at_mut(pw);
+    let (r2, rest) = rest.split_at_mut(pw);
+    let (r3, r4) = rest.split_at_mut(pw);
+    let r4 = &mut r4[..pw];
+    let (s0, s1, s2, s3, s4) = (
+        &rows[0][..w],
+        &rows[1][..w],
+        &rows[2][..w],
+        &rows[3][..w],
+        &rows[4][..w],
+    );
+    {
+        let (r0, r1, r2, r3, r4) = (
+            &mut r0[2..2 + w],
+            &mut r1[2..2 + w],
+            &mut r2[2..2 + w],
+            &mut r3[2..2 + w],
+            &mut r4[2..2 + w],
+        );
+        for p in 0..w {
+            let mut v = [s0[p], s1[p], s2[p], s3[p], s4[p]];
+            cx!(v, mn, mx, 0, 1);
+            cx!(v, mn, mx, 3, 4);
+            cx!(v, mn, mx, 2, 4);
+            cx!(v, mn, mx, 2, 3);
+            cx!(v, mn, mx, 0, 3);
+            cx!(v, mn, mx, 0, 2);
+            cx!(v, mn, mx, 1, 4);
+            cx!(v, mn, mx, 1, 3);
+            cx!(v, mn, mx, 1, 2);
+            r0[p] = v[0];
+            r1[p] = v[1];
+            r2[p] = v[2];
+            r3[p] = v[3];
+            r4[p] = v[4];
+        }
+    }
+    for r in [r0, r1, r2, r3, r4] {
+        let (first, last) = (r[2], r[w + 1]);
+        r[..2].fill(first);
+        r[w + 2..].fill(last);
+    }
+}
+
+/// 5 × 5 of one output row from the rank rows of [`sort5_cols`] (each
+/// sorted column is shared by the five windows that contain it).
 #[inline(always)]
 fn median5_row(padded: &[f32], pw: usize, o: &mut [f32]) {
     let w = o.len();
-    let net = network25();
-    let mut v = [[0.0f32; LANES]; 25];
+    #[cfg(target_arch = "x86_64")]
+    {
+        if w >= 2 * LANES && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            unsafe { median5_row_avx512(padded, pw, o) };
+            return;
+        }
+        if w >= LANES && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { median5_row_avx2(padded, pw, o) };
+            return;
+        }
+    }
+    for (x, o) in o.iter_mut().enumerate() {
+        let mut v = [0.0f32; 25];
+        for i in 0..5 {
+            v[i * 5..i * 5 + 5].copy_from_slice(&padded[i * pw + x..i * pw + x + 5]);
+        }
+        median25_sorted_cols!(v, mn, mx);
+        *o = v[12];
+    }
+}
+
+/// [`median5_row`]'s network on blocks of [`LANES`] columns; the last block
+/// overlaps the previous one (requires `w >= LANES`). `_mm256_min_ps(a, b)`
+/// is `a < b ? a : b` and `_mm256_max_ps(b, a)` is `b > a ? b : a`, i.e.
+/// exactly [`mn`] and [`mx`], so the result is the scalar path's, bit for
+/// bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn median5_row_avx2(sorted: &[f32], pw: usize, o: &mut [f32]) {
+    use std::arch::x86_64::{__m256, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_storeu_ps};
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn vmn(a: __m256, b: __m256) -> __m256 {
+        _mm256_min_ps(a, b)
+    }
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn vmx(a: __m256, b: __m256) -> __m256 {
+        _mm256_max_ps(b, a)
+    }
+    let w = o.len();
+    assert!(w >= LANES && sorted.len() >= 5 * pw && pw >= w + 4);
     let mut x0 = 0;
     loop {
         let x = x0.min(w - LANES);
-        for dy in 0..5 {
-            let row = &padded[dy * pw + x..];
-            for dx in 0..5 {
-                v[dy * 5 + dx].copy_from_slice(&row[dx..dx + LANES]);
-            }
-        }
-        for c in net {
-            let (a, b) = (v[c.i as usize], v[c.j as usize]);
-            if c.need_min {
-                let t = &mut v[c.i as usize];
-                for l in 0..LANES {
-                    t[l] = mn(a[l], b[l]);
+        // SAFETY: x + j + LANES ≤ w + 4 ≤ pw for j ≤ 4, so every load stays
+        // inside row i of `sorted` (asserted above); the store covers
+        // o[x..x + LANES] with x + LANES ≤ w.
+        unsafe {
+            let mut v: [__m256; 25] = [std::mem::zeroed(); 25];
+            for i in 0..5 {
+                let row = sorted.as_ptr().add(i * pw + x);
+                for j in 0..5 {
+                    v[i * 5 + j] = _mm256_loadu_ps(row.add(j));
                 }
             }
-            if c.need_max {
-                let t = &mut v[c.j as usize];
-                for l in 0..LANES {
-                    t[l] = mx(a[l], b[l]);
-                }
-            }
+            median25_sorted_cols!(v, vmn, vmx);
+            _mm256_storeu_ps(o.as_mut_ptr().add(x), v[12]);
         }
-        o[x..x + LANES].copy_from_slice(&v[12]);
         if x + LANES >= w {
             break;
         }
         x0 += LANES;
+    }
+}
+
+/// [`median5_row_avx2`] on 16 columns at a time (same comparisons, so the
+/// same result bit for bit; requires `w >= 16`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn median5_row_avx512(sorted: &[f32], pw: usize, o: &mut [f32]) {
+    use std::arch::x86_64::{__m512, _mm512_loadu_ps, _mm512_max_ps, _mm512_min_ps, _mm512_storeu_ps};
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn vmn(a: __m512, b: __m512) -> __m512 {
+        _mm512_min_ps(a, b)
+    }
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn vmx(a: __m512, b: __m512) -> __m512 {
+        _mm512_max_ps(b, a)
+    }
+    const L: usize = 2 * LANES;
+    let w = o.len();
+    assert!(w >= L && sorted.len() >= 5 * pw && pw >= w + 4);
+    let mut x0 = 0;
+    loop {
+        let x = x0.min(w - L);
+        // SAFETY: as in `median5_row_avx2`, with 16 lanes.
+        unsafe {
+            let mut v: [__m512; 25] = [std::mem::zeroed(); 25];
+            for i in 0..5 {
+                let row = sorted.as_ptr().add(i * pw + x);
+                for j in 0..5 {
+                    v[i * 5 + j] = _mm512_loadu_ps(row.add(j));
+                }
+            }
+            median25_sorted_cols!(v, vmn, vmx);
+            _mm512_storeu_ps(o.as_mut_ptr().add(x), v[12]);
+        }
+        if x + L >= w {
+            break;
+        }
+        x0 += L;
     }
 }
 
@@ -238,37 +412,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn network25_selects_the_median() {
-        // LCG data with many ties; compare with sorting.
+    fn network_selects_the_median_of_sorted_columns() {
+        // LCG data with many ties; columns sorted as `median5_row` does,
+        // then compared with sorting the 25 values.
         let mut s = 12345u64;
-        for _ in 0..2000 {
-            let mut v = [[0.0f32; LANES]; 25];
-            for wire in v.iter_mut() {
-                for l in wire.iter_mut() {
-                    s = s
-                        .wrapping_mul(6364136223846793005)
-                        .wrapping_add(1442695040888963407);
-                    *l = ((s >> 40) % 17) as f32;
+        for _ in 0..20000 {
+            let mut rows = [0.0f32; 25];
+            for r in rows.iter_mut() {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                *r = ((s >> 40) % 17) as f32;
+            }
+            let mut want = rows.to_vec();
+            want.sort_by(|a, b| a.total_cmp(b));
+            // rows[i * 5 + j]: row i, column j; one window (w = 1, pw = 5,
+            // sorted column at offset 2 replicated on both sides).
+            let mut v = [0.0f32; 25];
+            for j in 0..5 {
+                let col: [&[f32]; 5] = std::array::from_fn(|i| &rows[i * 5 + j..i * 5 + j + 1]);
+                let mut sorted = [0.0f32; 25];
+                sort5_cols(&col, &mut sorted, 5);
+                for i in 0..5 {
+                    v[i * 5 + j] = sorted[i * 5 + 2];
                 }
             }
-            let mut want = [0.0f32; LANES];
-            for l in 0..LANES {
-                let mut col: Vec<f32> = v.iter().map(|w| w[l]).collect();
-                col.sort_by(|a, b| a.total_cmp(b));
-                want[l] = col[12];
-            }
-            for c in network25() {
-                let (a, b) = (v[c.i as usize], v[c.j as usize]);
-                for l in 0..LANES {
-                    if c.need_min {
-                        v[c.i as usize][l] = mn(a[l], b[l]);
-                    }
-                    if c.need_max {
-                        v[c.j as usize][l] = mx(a[l], b[l]);
-                    }
-                }
-            }
-            assert_eq!(v[12], want);
+            median25_sorted_cols!(v, mn, mx);
+            assert_eq!(v[12], want[12]);
         }
     }
 }
