@@ -47,6 +47,10 @@ fn bench_fusion(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("activity_u8_n5", &size), &grey, |b, x| {
             b.iter(|| black_box(activity_spatial(black_box(x.view()), &ap).unwrap()))
         });
+        let apf = ActivityParams { scale: 1.0, ..ap };
+        g.bench_with_input(BenchmarkId::new("activity_f32_n5", &size), &grey_f, |b, x| {
+            b.iter(|| black_box(activity_spatial(black_box(x.view()), &apf).unwrap()))
+        });
         for k in [3usize, 5] {
             g.bench_with_input(
                 BenchmarkId::new(format!("median_f32_{k}"), &size),
@@ -61,9 +65,26 @@ fn bench_fusion(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("pyr_up_f32_rgb", &size), &half, |b, x| {
             b.iter(|| black_box(pyr_up(black_box(x.view()), h, w).unwrap()))
         });
-        g.bench_with_input(BenchmarkId::new("blend_u8_rgb_l5", &size), &rgb, |b, x| {
+        for levels in [5usize, 7] {
+            g.bench_with_input(
+                BenchmarkId::new(format!("blend_u8_rgb_l{levels}"), &size),
+                &rgb,
+                |b, x| {
+                    b.iter(|| {
+                        black_box(
+                            laplacian_blend(black_box(x.view()), bright.view(), mask.view(), levels, None)
+                                .unwrap(),
+                        )
+                    })
+                },
+            );
+        }
+        let bright_f: Array3<f32> = bright.mapv(|v| v as f32 / 255.0);
+        g.bench_with_input(BenchmarkId::new("blend_f32_rgb_l7", &size), &rgb_f, |b, x| {
             b.iter(|| {
-                black_box(laplacian_blend(black_box(x.view()), bright.view(), mask.view(), 5, None).unwrap())
+                black_box(
+                    laplacian_blend(black_box(x.view()), bright_f.view(), mask.view(), 7, None).unwrap(),
+                )
             })
         });
         let fused = laplacian_blend(rgb.view(), bright.view(), mask.view(), 5, None).unwrap();

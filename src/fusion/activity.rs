@@ -1,7 +1,8 @@
 //! Spatial pixel activity (algorithm sheet H.1) as one fused blur kernel.
 
-use super::blur::{gaussian_kernel, separable};
-use super::{geom, samples, FusionSample};
+use super::blur::{gaussian_kernel, sym_rows};
+use super::{geom, reflect, samples, wide512, FusionSample};
+use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array2, ArrayView2};
 
@@ -34,8 +35,12 @@ impl Default for ActivityParams {
 /// `F⁻¹{F{f}·(exp(−N(u²+v²)) − 1)}/(2π)` with angular frequencies, computed
 /// in the spatial domain with no-flux (half-sample symmetric) borders
 /// instead of an FFT: negative on bright details, positive on dark ones.
-/// Blur, subtraction and scaling are fused per output row (no
-/// intermediate image); the arithmetic is `f32`. `N = 0` gives zeros.
+/// Blur, subtraction and scaling are fused per output row, with no
+/// intermediate image: the vertical pass (symmetric taps paired before the
+/// multiply; `u8` pairs summed on integers, exactly) makes one blurred row,
+/// the horizontal pass filters it, then `(blur − f) · scale / 2π`. The
+/// arithmetic is `f32` in a fixed order (independent of threads and vector
+/// width). `N = 0` gives zeros.
 ///
 /// # Errors
 /// [`Error::Empty`] for no pixel, [`Error::Parameter`] for a negative or
@@ -71,11 +76,60 @@ pub fn activity_spatial<T: FusionSample>(
     let out = if k.len() == 1 {
         vec![0.0f32; g.len()]
     } else {
-        separable(&src, g, &k, |_, s, o| {
-            for (o, &s) in o.iter_mut().zip(s) {
-                *o = (*o - s.to_f32()) * factor;
-            }
-        })
+        fused_rows(&src, g.h, g.w, &k, factor)
     };
     Array2::from_shape_vec((g.h, g.w), out).map_err(|e| Error::Unsupported(e.to_string()))
+}
+
+/// Every output row: vertical pass from the `2r + 1` (reflected) source
+/// rows into a padded row, its reflected borders filled, the horizontal
+/// pass, then `(· − f) · factor`.
+fn fused_rows<T: FusionSample>(src: &[T], h: usize, w: usize, k: &[f32], factor: f32) -> Vec<f32> {
+    let r = k.len() / 2;
+    let mut dst = vec![0.0f32; h * w];
+    for_each_dst_chunk(&mut dst, w, w, |rows, out| {
+        wide512(
+            #[inline(always)]
+            || {
+                let mut pad = vec![0.0f32; w + 2 * r];
+                // u8 sources: the chunk's source rows (with the halo of r
+                // rows) converted to f32 once, not once per tap.
+                let (y0, y1) = (rows.start as isize - r as isize, rows.end as isize + r as isize);
+                let conv: Vec<f32> = if T::IS_U8 {
+                    let mut c = Vec::with_capacity((y1 - y0) as usize * w);
+                    for yy in y0..y1 {
+                        let sy = reflect(yy, h);
+                        c.extend(src[sy * w..(sy + 1) * w].iter().map(|v| v.to_f32()));
+                    }
+                    c
+                } else {
+                    Vec::new()
+                };
+                let mut taps: Vec<&[f32]> = Vec::with_capacity(2 * r + 1);
+                for (j, y) in rows.clone().enumerate() {
+                    taps.clear();
+                    if T::IS_U8 {
+                        taps.extend((0..=2 * r).map(|t| &conv[(j + t) * w..(j + t + 1) * w]));
+                    } else {
+                        taps.extend((0..=2 * r).map(|t| {
+                            let sy = reflect(y as isize + t as isize - r as isize, h);
+                            T::as_f32(&src[sy * w..(sy + 1) * w]).unwrap_or(&[])
+                        }));
+                    }
+                    sym_rows(&taps, k, &mut pad[r..r + w]);
+                    for p in (0..r).chain(r + w..w + 2 * r) {
+                        pad[p] = pad[r + reflect(p as isize - r as isize, w)];
+                    }
+                    let o = &mut out[j * w..(j + 1) * w];
+                    let shifted: Vec<&[f32]> = (0..=2 * r).map(|t| &pad[t..t + w]).collect();
+                    sym_rows(&shifted, k, o);
+                    let s = &src[y * w..(y + 1) * w];
+                    for (o, &s) in o.iter_mut().zip(s) {
+                        *o = (*o - s.to_f32()) * factor;
+                    }
+                }
+            },
+        )
+    });
+    dst
 }

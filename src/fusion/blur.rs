@@ -68,14 +68,14 @@ pub fn gaussian_kernel(sigma: f64, truncate: f64) -> Result<Vec<f32>> {
 }
 
 /// Samples accumulated in registers per block of a row.
-const BLK: usize = 32;
+const BLK: usize = 128;
 
 /// `out[i] = k[r]·c[i] + Σ_{d=1..r} k[r+d]·(lo_d[i] + hi_d[i])` for the
 /// `2r + 1` input rows `taps` (`taps[r]` the centre), accumulated per
 /// block of [`BLK`] samples in a fixed order (so the blocking changes no
 /// result).
 #[inline(always)]
-fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32]) {
+pub(crate) fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32]) {
     let r = k.len() / 2;
     let n = out.len();
     let full = n / BLK * BLK;
@@ -89,7 +89,7 @@ fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32]) {
             let (a, b) = (&taps[r - d][base..base + BLK], &taps[r + d][base..base + BLK]);
             let kd = k[r + d];
             for i in 0..BLK {
-                acc[i] += kd * (a[i].to_f32() + b[i].to_f32());
+                acc[i] += kd * T::pair_f32(a[i], b[i]);
             }
         }
         out[base..base + BLK].copy_from_slice(&acc);
@@ -97,7 +97,7 @@ fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32]) {
     for i in full..n {
         let mut acc = k[r] * taps[r][i].to_f32();
         for d in 1..=r {
-            acc += k[r + d] * (taps[r - d][i].to_f32() + taps[r + d][i].to_f32());
+            acc += k[r + d] * T::pair_f32(taps[r - d][i], taps[r + d][i]);
         }
         out[i] = acc;
     }

@@ -46,6 +46,28 @@ fn wide_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// Like [`wide`], compiled for AVX-512F when the CPU has it (else AVX2,
+/// else baseline). Only for kernels whose results do not depend on the
+/// vector width (no FMA contraction, fixed order of every sum, exact
+/// min / max).
+#[inline(always)]
+pub(crate) fn wide512<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            return unsafe { wide_avx512(f) };
+        }
+    }
+    wide(f)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn wide_avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 /// Sample types the fusion kernels read (converted to `f32` on load).
 pub trait FusionSample: Copy + Send + Sync + 'static {
     /// Whether the type is `u8` (a lookup table may then apply).
@@ -54,6 +76,11 @@ pub trait FusionSample: Copy + Send + Sync + 'static {
     fn to_f32(self) -> f32;
     /// The sample as a table index (`u8` only; 0 for floats).
     fn index(self) -> usize;
+    /// `a.to_f32() + b.to_f32()`, bit for bit (for `u8` the sum is
+    /// exact, so it is formed on integers and converted once).
+    fn pair_f32(a: Self, b: Self) -> f32;
+    /// The samples as `f32` without conversion (`None` unless `f32`).
+    fn as_f32(s: &[Self]) -> Option<&[f32]>;
 }
 
 impl FusionSample for u8 {
@@ -61,6 +88,14 @@ impl FusionSample for u8 {
     #[inline(always)]
     fn index(self) -> usize {
         self as usize
+    }
+    #[inline(always)]
+    fn pair_f32(a: Self, b: Self) -> f32 {
+        (a as i32 + b as i32) as f32
+    }
+    #[inline(always)]
+    fn as_f32(_: &[Self]) -> Option<&[f32]> {
+        None
     }
     #[inline(always)]
     fn to_f32(self) -> f32 {
@@ -73,6 +108,14 @@ impl FusionSample for f32 {
     #[inline(always)]
     fn index(self) -> usize {
         0
+    }
+    #[inline(always)]
+    fn pair_f32(a: Self, b: Self) -> f32 {
+        a + b
+    }
+    #[inline(always)]
+    fn as_f32(s: &[Self]) -> Option<&[f32]> {
+        Some(s)
     }
     #[inline(always)]
     fn to_f32(self) -> f32 {
