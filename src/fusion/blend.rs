@@ -114,36 +114,39 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
     let (sa, sb) = (samples(&a), samples(&b));
     let (row, c, w) = (g.row(), g.c, g.w);
     // D = A − B (A through the table), one row range at a time.
-    let diff = |ra: &[T], rb: &[T], out: &mut [f32]| match &lut {
-        None => {
-            for ((o, &x), &y) in out.iter_mut().zip(ra).zip(rb) {
-                *o = x.to_f32() - y.to_f32();
-            }
-        }
-        Some(t) if c == 3 => {
-            let (t0, t1, t2) = (&t[..256], &t[256..512], &t[512..768]);
-            for ((o, x), y) in out
-                .chunks_exact_mut(3)
-                .zip(ra.chunks_exact(3))
-                .zip(rb.chunks_exact(3))
-            {
-                o[0] = t0[x[0].index() & 255] - y[0].to_f32();
-                o[1] = t1[x[1].index() & 255] - y[1].to_f32();
-                o[2] = t2[x[2].index() & 255] - y[2].to_f32();
-            }
-        }
-        Some(t) => {
-            for ((o, x), y) in out
-                .chunks_exact_mut(c)
-                .zip(ra.chunks_exact(c))
-                .zip(rb.chunks_exact(c))
-            {
-                for ch in 0..c {
-                    o[ch] = t[ch * 256 + (x[ch].index() & 255)] - y[ch].to_f32();
+    let diff = row_fn::<T, _>(
+        #[inline(always)]
+        |ra: &[T], rb: &[T], out: &mut [f32]| match &lut {
+            None => {
+                for ((o, &x), &y) in out.iter_mut().zip(ra).zip(rb) {
+                    *o = x.to_f32() - y.to_f32();
                 }
             }
-        }
-    };
+            Some(t) if c == 3 => {
+                let (t0, t1, t2) = (&t[..256], &t[256..512], &t[512..768]);
+                for ((o, x), y) in out
+                    .chunks_exact_mut(3)
+                    .zip(ra.chunks_exact(3))
+                    .zip(rb.chunks_exact(3))
+                {
+                    o[0] = t0[x[0].index() & 255] - y[0].to_f32();
+                    o[1] = t1[x[1].index() & 255] - y[1].to_f32();
+                    o[2] = t2[x[2].index() & 255] - y[2].to_f32();
+                }
+            }
+            Some(t) => {
+                for ((o, x), y) in out
+                    .chunks_exact_mut(c)
+                    .zip(ra.chunks_exact(c))
+                    .zip(rb.chunks_exact(c))
+                {
+                    for ch in 0..c {
+                        o[ch] = t[ch * 256 + (x[ch].index() & 255)] - y[ch].to_f32();
+                    }
+                }
+            }
+        },
+    );
     let d = if levels == 1 {
         let mut d = vec![0.0f32; g.len()];
         for_each_dst_chunk(&mut d, row, w, |rows, out| {
@@ -161,9 +164,11 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
     let mut gm: Vec<(Vec<f32>, Geom)> = Vec::with_capacity(levels);
     for l in 1..levels {
         let next = if l == 1 {
-            pyr_down_gen(g, |sy, buf| {
-                diff(&sa[sy * row..(sy + 1) * row], &sb[sy * row..(sy + 1) * row], buf)
-            })
+            pyr_down_gen(
+                g,
+                #[inline(always)]
+                |sy, buf| diff(&sa[sy * row..(sy + 1) * row], &sb[sy * row..(sy + 1) * row], buf),
+            )
         } else {
             pyr_down_raw(&gd[l - 1].0, gd[l - 1].1)
         };
@@ -202,36 +207,50 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
         let ml = mask_at(l);
         let (lrow, lw) = (gg.row(), gg.w);
         // One pass per level: EXPAND of G_{l+1} (u) and of S_{l+1} (o).
-        s = pyr_up2_raw(gn, &s, gng, gg.h, gg.w, |y, u, o| {
-            let mr = &ml[y * lw..(y + 1) * lw];
-            let gr = if l == 0 {
-                &[][..]
-            } else {
-                &gl[y * lrow..(y + 1) * lrow]
-            };
-            MEXP.with(|cell| {
-                let mut me = cell.borrow_mut();
-                let me = expand_mask(mr, c, &mut me);
+        s = pyr_up2_raw(
+            gn,
+            &s,
+            gng,
+            gg.h,
+            gg.w,
+            #[inline(always)]
+            |y, u, o| {
+                let mr = &ml[y * lw..(y + 1) * lw];
+                let gr = if l == 0 {
+                    &[][..]
+                } else {
+                    &gl[y * lrow..(y + 1) * lrow]
+                };
+                // Scratch rows taken out of the thread-locals so that the loops
+                // below are compiled inline here (AVX2), not inside `with`.
+                let mut mbuf = MEXP.with(|cell| cell.take());
+                let me = expand_mask(mr, c, &mut mbuf);
                 if l == 0 {
                     let (ar, br) = (&sa[y * lrow..(y + 1) * lrow], &sb[y * lrow..(y + 1) * lrow]);
-                    DROW.with(|dc| {
-                        let mut dr = dc.borrow_mut();
-                        dr.resize(lrow, 0.0);
-                        diff(ar, br, &mut dr);
-                        for ((((o, &u), &dv), &mv), &bv) in o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br)
-                        {
-                            *o += mv * (dv - u) + bv.to_f32();
-                        }
-                    });
+                    let mut dr = DROW.with(|cell| cell.take());
+                    dr.resize(lrow, 0.0);
+                    diff(ar, br, &mut dr);
+                    for ((((o, &u), &dv), &mv), &bv) in o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br) {
+                        *o += mv * (dv - u) + bv.to_f32();
+                    }
+                    DROW.with(|cell| cell.replace(dr));
                 } else {
                     for (((o, &u), &gp), &mv) in o.iter_mut().zip(u).zip(gr).zip(me) {
                         *o += mv * (gp - u);
                     }
                 }
-            });
-        });
+                MEXP.with(|cell| cell.replace(mbuf));
+            },
+        );
     }
     reshape_like(a.raw_dim(), g, s)
+}
+
+/// Identity, giving a row closure its signature (and room for
+/// `#[inline(always)]` on it, so it compiles into its AVX2 callers).
+#[inline(always)]
+fn row_fn<T, F: Fn(&[T], &[T], &mut [f32])>(f: F) -> F {
+    f
 }
 
 /// `M · G` with the mask broadcast over channels.
