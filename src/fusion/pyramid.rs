@@ -4,6 +4,7 @@ use super::{geom, reflect101, samples, wide, Geom};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array, ArrayView, Dimension, IxDyn};
+use std::mem::MaybeUninit;
 
 /// Output size of REDUCE along one axis: `(n + 1) / 2`.
 #[inline]
@@ -166,9 +167,16 @@ impl UpScratch {
     }
 }
 
-/// Output row `y` (of `o.len() / c` columns) of EXPAND of `src`.
+/// Output row `y` (of `o.len() / c` columns) of EXPAND of `src`, written
+/// in full into `o` (which may be uninitialised), returned initialised.
 #[inline(always)]
-pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut [f32]) {
+pub(crate) fn up_row<'o>(
+    src: &[f32],
+    g: Geom,
+    y: usize,
+    s: &mut UpScratch,
+    o: &'o mut [MaybeUninit<f32>],
+) -> &'o mut [f32] {
     const S: f32 = 1.0 / 64.0;
     let (h, w, c) = (g.h, g.w, g.c);
     let row = g.row();
@@ -227,13 +235,49 @@ pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut 
         );
         let o = &mut o[..n];
         for i in 0..n {
-            o[i] = (((z0[i] + z4[i]) + 4.0 * (z1[i] + z3[i])) + 6.0 * z2[i]) * S;
+            o[i].write((((z0[i] + z4[i]) + 4.0 * (z1[i] + z3[i])) + 6.0 * z2[i]) * S);
         }
     }
     if dw > 2 * w {
         // dw = 2w + 1 repeats column 2w − 1, as OpenCV does.
-        o.copy_within((2 * w - 1) * c..2 * w * c, 2 * w * c);
+        for i in 0..c {
+            let v = o[(2 * w - 1) * c + i];
+            o[2 * w * c + i] = v;
+        }
     }
+    // SAFETY: dw ≤ 2w + 1 (valid EXPAND sizes), so the loop above wrote
+    // o[..min(dw, 2w)·c] and the copy the last c samples when dw = 2w + 1:
+    // every sample of `o` is initialised.
+    unsafe { assume_init_mut(o) }
+}
+
+/// An output buffer of `len` samples, each written exactly once by the
+/// kernel before [`assume_init_vec`] (no zero-filling pass).
+pub(crate) fn uninit_vec(len: usize) -> Vec<MaybeUninit<f32>> {
+    let mut v = Vec::with_capacity(len);
+    // SAFETY: MaybeUninit needs no initialisation.
+    unsafe { v.set_len(len) };
+    v
+}
+
+/// `&mut [MaybeUninit<f32>]` as `&mut [f32]`.
+///
+/// # Safety
+/// Every element must be initialised.
+#[inline(always)]
+pub(crate) unsafe fn assume_init_mut(o: &mut [MaybeUninit<f32>]) -> &mut [f32] {
+    // SAFETY: same layout; initialised per the caller's contract.
+    unsafe { &mut *(o as *mut [MaybeUninit<f32>] as *mut [f32]) }
+}
+
+/// The buffer of [`uninit_vec`] once every element is written.
+///
+/// # Safety
+/// Every element must be initialised.
+pub(crate) unsafe fn assume_init_vec(v: Vec<MaybeUninit<f32>>) -> Vec<f32> {
+    let mut v = std::mem::ManuallyDrop::new(v);
+    // SAFETY: same layout, length and capacity, allocation handed over.
+    unsafe { Vec::from_raw_parts(v.as_mut_ptr().cast::<f32>(), v.len(), v.capacity()) }
 }
 
 #[inline(always)]
@@ -250,21 +294,21 @@ where
     P: Fn(usize, &mut [f32]) + Sync,
 {
     let drow = dw * g.c;
-    let mut dst = vec![0.0f32; dh * drow];
+    let mut dst = uninit_vec(dh * drow);
     for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
         wide(
             #[inline(always)]
             || {
                 let mut s = UpScratch::new(g);
                 for (j, y) in rows.enumerate() {
-                    let o = &mut out[j * drow..(j + 1) * drow];
-                    up_row(src, g, y, &mut s, o);
+                    let o = up_row(src, g, y, &mut s, &mut out[j * drow..(j + 1) * drow]);
                     post(y, o);
                 }
             },
         )
     });
-    dst
+    // SAFETY: the chunks cover every row and `up_row` writes whole rows.
+    unsafe { assume_init_vec(dst) }
 }
 
 /// EXPAND of two images of the same geometry in one pass:
@@ -275,23 +319,23 @@ where
     P: Fn(usize, &[f32], &mut [f32]) + Sync,
 {
     let drow = dw * g.c;
-    let mut dst = vec![0.0f32; dh * drow];
+    let mut dst = uninit_vec(dh * drow);
     for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
         wide(
             #[inline(always)]
             || {
                 let mut s = UpScratch::new(g);
-                let mut ra = vec![0.0f32; drow];
+                let mut ra = uninit_vec(drow);
                 for (j, y) in rows.enumerate() {
-                    let o = &mut out[j * drow..(j + 1) * drow];
-                    up_row(a, g, y, &mut s, &mut ra);
-                    up_row(b, g, y, &mut s, o);
-                    post(y, &ra, o);
+                    let ea = up_row(a, g, y, &mut s, &mut ra);
+                    let o = up_row(b, g, y, &mut s, &mut out[j * drow..(j + 1) * drow]);
+                    post(y, ea, o);
                 }
             },
         )
     });
-    dst
+    // SAFETY: the chunks cover every row and `up_row` writes whole rows.
+    unsafe { assume_init_vec(dst) }
 }
 
 /// REDUCE, exactly `cv2.pyrDown` on `float32` (to float rounding): the
