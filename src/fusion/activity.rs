@@ -1,6 +1,7 @@
 //! Spatial pixel activity (algorithm sheet H.1) as one fused blur kernel.
 
-use super::blur::{gaussian_kernel, sym_rows};
+use super::blur::{gaussian_kernel, sym_rows, sym_rows_into};
+use super::pyramid::{assume_init_vec, uninit_vec};
 use super::{geom, reflect, samples, wide512, FusionSample};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
@@ -86,7 +87,7 @@ pub fn activity_spatial<T: FusionSample>(
 /// pass, then `(· − f) · factor`.
 fn fused_rows<T: FusionSample>(src: &[T], h: usize, w: usize, k: &[f32], factor: f32) -> Vec<f32> {
     let r = k.len() / 2;
-    let mut dst = vec![0.0f32; h * w];
+    let mut dst = uninit_vec(h * w);
     for_each_dst_chunk(&mut dst, w, w, |rows, out| {
         wide512(
             #[inline(always)]
@@ -120,9 +121,8 @@ fn fused_rows<T: FusionSample>(src: &[T], h: usize, w: usize, k: &[f32], factor:
                     for p in (0..r).chain(r + w..w + 2 * r) {
                         pad[p] = pad[r + reflect(p as isize - r as isize, w)];
                     }
-                    let o = &mut out[j * w..(j + 1) * w];
                     let shifted: Vec<&[f32]> = (0..=2 * r).map(|t| &pad[t..t + w]).collect();
-                    sym_rows(&shifted, k, o);
+                    let o = sym_rows_into(&shifted, k, &mut out[j * w..(j + 1) * w]);
                     let s = &src[y * w..(y + 1) * w];
                     for (o, &s) in o.iter_mut().zip(s) {
                         *o = (*o - s.to_f32()) * factor;
@@ -131,5 +131,6 @@ fn fused_rows<T: FusionSample>(src: &[T], h: usize, w: usize, k: &[f32], factor:
             },
         )
     });
-    dst
+    // SAFETY: the chunks cover every row and `sym_rows_into` writes whole rows.
+    unsafe { assume_init_vec(dst) }
 }

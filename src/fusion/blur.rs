@@ -4,6 +4,7 @@ use super::{geom, reflect, samples, wide, FusionSample, Geom};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array, ArrayView, Dimension};
+use std::mem::MaybeUninit;
 
 /// Parameters of [`gaussian_blur`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +77,20 @@ const BLK: usize = 128;
 /// result).
 #[inline(always)]
 pub(crate) fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32]) {
+    // SAFETY: `MaybeUninit<f32>` has the layout of `f32`, and
+    // `sym_rows_into` only writes initialised values.
+    let out = unsafe { &mut *(out as *mut [f32] as *mut [MaybeUninit<f32>]) };
+    sym_rows_into(taps, k, out);
+}
+
+/// [`sym_rows`] into a possibly uninitialised row, every sample written;
+/// returns it initialised.
+#[inline(always)]
+pub(crate) fn sym_rows_into<'o, T: FusionSample>(
+    taps: &[&[T]],
+    k: &[f32],
+    out: &'o mut [MaybeUninit<f32>],
+) -> &'o mut [f32] {
     let r = k.len() / 2;
     let n = out.len();
     let full = n / BLK * BLK;
@@ -92,15 +107,19 @@ pub(crate) fn sym_rows<T: FusionSample>(taps: &[&[T]], k: &[f32], out: &mut [f32
                 acc[i] += kd * T::pair_f32(a[i], b[i]);
             }
         }
-        out[base..base + BLK].copy_from_slice(&acc);
+        for (o, &v) in out[base..base + BLK].iter_mut().zip(&acc) {
+            o.write(v);
+        }
     }
     for i in full..n {
         let mut acc = k[r] * taps[r][i].to_f32();
         for d in 1..=r {
             acc += k[r + d] * T::pair_f32(taps[r - d][i], taps[r + d][i]);
         }
-        out[i] = acc;
+        out[i].write(acc);
     }
+    // SAFETY: the blocks and the tail loop wrote out[0..n].
+    unsafe { &mut *(out as *mut [MaybeUninit<f32>] as *mut [f32]) }
 }
 
 /// Separable symmetric convolution of `src` (geometry `g`) with the odd

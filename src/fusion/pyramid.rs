@@ -23,7 +23,7 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
     };
     let row = g.row();
     let drow = d.row();
-    let mut dst = vec![0.0f32; d.len()];
+    let mut dst = uninit_vec(d.len());
     for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
         wide(
             #[inline(always)]
@@ -47,7 +47,9 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
             },
         )
     });
-    (dst, d)
+    // SAFETY: the chunks cover every output row and `down_horizontal`
+    // writes whole rows.
+    (unsafe { assume_init_vec(dst) }, d)
 }
 
 const S: f32 = 1.0 / 256.0;
@@ -56,7 +58,7 @@ const S: f32 = 1.0 / 256.0;
 /// offset `2c`; its reflected borders are filled, the row filtered at full
 /// resolution (contiguous) and every second pixel written to `o`.
 #[inline(always)]
-fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mut [f32]) {
+fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mut [MaybeUninit<f32>]) {
     let row = w * c;
     for p in [0usize, 1, w + 2, w + 3] {
         let sx = reflect101(p as isize - 2, w);
@@ -74,12 +76,15 @@ fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mu
             full[i] = ((p0[i] + p4[i]) + 4.0 * (p1[i] + p3[i]) + 6.0 * p2[i]) * S;
         }
     }
+    // Every sample of `o` (⌈w/2⌉ pixels) is written.
     match c {
         1 => decimate::<1>(full, o),
         3 => decimate::<3>(full, o),
         _ => {
             for (x, o) in o.chunks_exact_mut(c).enumerate() {
-                o.copy_from_slice(&full[2 * x * c..2 * x * c + c]);
+                for (o, &v) in o.iter_mut().zip(&full[2 * x * c..2 * x * c + c]) {
+                    o.write(v);
+                }
             }
         }
     }
@@ -101,7 +106,7 @@ where
     };
     let row = g.row();
     let drow = d.row();
-    let mut dst = vec![0.0f32; d.len()];
+    let mut dst = uninit_vec(d.len());
     for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
         wide(
             #[inline(always)]
@@ -135,13 +140,17 @@ where
             },
         )
     });
-    (dst, d)
+    // SAFETY: the chunks cover every output row and `down_horizontal`
+    // writes whole rows.
+    (unsafe { assume_init_vec(dst) }, d)
 }
 
 #[inline(always)]
-fn decimate<const C: usize>(full: &[f32], o: &mut [f32]) {
+fn decimate<const C: usize>(full: &[f32], o: &mut [MaybeUninit<f32>]) {
     for (o, f) in o.chunks_exact_mut(C).zip(full.chunks(2 * C)) {
-        o.copy_from_slice(&f[..C]);
+        for k in 0..C {
+            o[k].write(f[k]);
+        }
     }
 }
 
