@@ -174,7 +174,7 @@ def test_median_matches_scipy_nearest_exactly(shape: tuple[int, int], size: int)
 
 @pytest.mark.parametrize("width", [1, 2, 5, 7, 8, 9, 15, 16, 17, 23, 31, 32, 33, 47, 640])
 def test_median5_every_vector_tail_matches_scipy(width: int) -> None:
-    # 5 x 5 runs on 16-, 8-column or scalar blocks with an overlapping last
+    # 5 x 5 runs on 8-column (AVX2) or scalar blocks with an overlapping last
     # block: every width class against scipy, with heavy ties.
     x = _rand((7, width))
     np.testing.assert_array_equal(median_filter(x, 5), ndi.median_filter(x, 5, mode="nearest"))

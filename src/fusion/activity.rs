@@ -2,7 +2,7 @@
 
 use super::blur::{gaussian_kernel, sym_rows, sym_rows_into};
 use super::pyramid::{assume_init_vec, uninit_vec};
-use super::{geom, reflect, samples, wide512, FusionSample};
+use super::{geom, reflect, samples, wide, FusionSample};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array2, ArrayView2};
@@ -89,7 +89,7 @@ fn fused_rows<T: FusionSample>(src: &[T], h: usize, w: usize, k: &[f32], factor:
     let r = k.len() / 2;
     let mut dst = uninit_vec(h * w);
     for_each_dst_chunk(&mut dst, w, w, |rows, out| {
-        wide512(
+        wide(
             #[inline(always)]
             || {
                 let mut pad = vec![0.0f32; w + 2 * r];

@@ -288,11 +288,6 @@ fn median5_row(padded: &[f32], pw: usize, o: &mut [f32]) {
     let w = o.len();
     #[cfg(target_arch = "x86_64")]
     {
-        if w >= 2 * LANES && std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { median5_row_avx512(padded, pw, o) };
-            return;
-        }
         if w >= LANES && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
             unsafe { median5_row_avx2(padded, pw, o) };
@@ -351,47 +346,6 @@ fn median5_row_avx2(sorted: &[f32], pw: usize, o: &mut [f32]) {
             break;
         }
         x0 += LANES;
-    }
-}
-
-/// [`median5_row_avx2`] on 16 columns at a time (same comparisons, so the
-/// same result bit for bit; requires `w >= 16`).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn median5_row_avx512(sorted: &[f32], pw: usize, o: &mut [f32]) {
-    use std::arch::x86_64::{__m512, _mm512_loadu_ps, _mm512_max_ps, _mm512_min_ps, _mm512_storeu_ps};
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn vmn(a: __m512, b: __m512) -> __m512 {
-        _mm512_min_ps(a, b)
-    }
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn vmx(a: __m512, b: __m512) -> __m512 {
-        _mm512_max_ps(b, a)
-    }
-    const L: usize = 2 * LANES;
-    let w = o.len();
-    assert!(w >= L && sorted.len() >= 5 * pw && pw >= w + 4);
-    let mut x0 = 0;
-    loop {
-        let x = x0.min(w - L);
-        // SAFETY: as in `median5_row_avx2`, with 16 lanes.
-        unsafe {
-            let mut v: [__m512; 25] = [std::mem::zeroed(); 25];
-            for i in 0..5 {
-                let row = sorted.as_ptr().add(i * pw + x);
-                for j in 0..5 {
-                    v[i * 5 + j] = _mm512_loadu_ps(row.add(j));
-                }
-            }
-            median25_sorted_cols!(v, vmn, vmx);
-            _mm512_storeu_ps(o.as_mut_ptr().add(x), v[12]);
-        }
-        if x + L >= w {
-            break;
-        }
-        x0 += L;
     }
 }
 

@@ -46,28 +46,6 @@ fn wide_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-/// Like [`wide`], compiled for AVX-512F when the CPU has it (else AVX2,
-/// else baseline). Only for kernels whose results do not depend on the
-/// vector width (no FMA contraction, fixed order of every sum, exact
-/// min / max).
-#[inline(always)]
-pub(crate) fn wide512<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            return unsafe { wide_avx512(f) };
-        }
-    }
-    wide(f)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn wide_avx512<R>(f: impl FnOnce() -> R) -> R {
-    f()
-}
-
 /// Sample types the fusion kernels read (converted to `f32` on load).
 pub trait FusionSample: Copy + Send + Sync + 'static {
     /// Whether the type is `u8` (a lookup table may then apply).
