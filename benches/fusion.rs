@@ -1,8 +1,9 @@
 //! Criterion benchmarks of the fusion kernels on the procedural scene at
 //! 640×480 and 1280×720: Gaussian blur (σ = √10, as the activity with
-//! N = 5) on f32 grey and RGB, the spatial activity N = 5 on u8 grey, the
-//! median filter 3 × 3 and 5 × 5 on f32 grey, REDUCE / EXPAND on f32 RGB,
-//! the Laplacian blend of two u8 RGB images (5 levels) and `to_u8`.
+//! N = 5) on f32 grey and RGB, the spatial activity N = 5 on u8 and f32
+//! grey, the median filter 3 × 3 and 5 × 5 on f32 grey, REDUCE / EXPAND on
+//! f32 RGB, the Laplacian blend of two u8 RGB images (5 and 7 levels) and
+//! of two f32 RGB images (7 levels), and `to_u8`.
 //!
 //! Run: `cargo bench --bench fusion`.
 
