@@ -38,7 +38,7 @@ impl Default for ActivityParams {
 /// instead of an FFT: negative on bright details, positive on dark ones.
 /// Blur, subtraction and scaling are fused per output row, with no
 /// intermediate image: the vertical pass (symmetric taps paired before the
-/// multiply; `u8` pairs summed on integers, exactly) makes one blurred row,
+/// multiply; `u8` rows converted to `f32` once per row chunk) makes one blurred row,
 /// the horizontal pass filters it, then `(blur − f) · scale / 2π`. The
 /// arithmetic is `f32` in a fixed order (independent of threads and vector
 /// width). `N = 0` gives zeros.
