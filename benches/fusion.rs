@@ -1,8 +1,9 @@
 //! Criterion benchmarks of the fusion kernels on the procedural scene at
 //! 640×480 and 1280×720: Gaussian blur (σ = √10, as the activity with
-//! N = 5) on f32 grey and RGB, the spatial activity N = 5 on u8 grey, the
-//! median filter 3 × 3 and 5 × 5 on f32 grey, REDUCE / EXPAND on f32 RGB,
-//! the Laplacian blend of two u8 RGB images (5 levels) and `to_u8`.
+//! N = 5) on f32 grey and RGB, the spatial activity N = 5 on u8 and f32
+//! grey, the median filter 3 × 3 and 5 × 5 on f32 grey, REDUCE / EXPAND on
+//! f32 RGB, the Laplacian blend of two u8 RGB images (5 and 7 levels) and
+//! of two f32 RGB images (7 levels), and `to_u8`.
 //!
 //! Run: `cargo bench --bench fusion`.
 
@@ -47,6 +48,10 @@ fn bench_fusion(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("activity_u8_n5", &size), &grey, |b, x| {
             b.iter(|| black_box(activity_spatial(black_box(x.view()), &ap).unwrap()))
         });
+        let apf = ActivityParams { scale: 1.0, ..ap };
+        g.bench_with_input(BenchmarkId::new("activity_f32_n5", &size), &grey_f, |b, x| {
+            b.iter(|| black_box(activity_spatial(black_box(x.view()), &apf).unwrap()))
+        });
         for k in [3usize, 5] {
             g.bench_with_input(
                 BenchmarkId::new(format!("median_f32_{k}"), &size),
@@ -61,9 +66,26 @@ fn bench_fusion(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("pyr_up_f32_rgb", &size), &half, |b, x| {
             b.iter(|| black_box(pyr_up(black_box(x.view()), h, w).unwrap()))
         });
-        g.bench_with_input(BenchmarkId::new("blend_u8_rgb_l5", &size), &rgb, |b, x| {
+        for levels in [5usize, 7] {
+            g.bench_with_input(
+                BenchmarkId::new(format!("blend_u8_rgb_l{levels}"), &size),
+                &rgb,
+                |b, x| {
+                    b.iter(|| {
+                        black_box(
+                            laplacian_blend(black_box(x.view()), bright.view(), mask.view(), levels, None)
+                                .unwrap(),
+                        )
+                    })
+                },
+            );
+        }
+        let bright_f: Array3<f32> = bright.mapv(|v| v as f32 / 255.0);
+        g.bench_with_input(BenchmarkId::new("blend_f32_rgb_l7", &size), &rgb_f, |b, x| {
             b.iter(|| {
-                black_box(laplacian_blend(black_box(x.view()), bright.view(), mask.view(), 5, None).unwrap())
+                black_box(
+                    laplacian_blend(black_box(x.view()), bright_f.view(), mask.view(), 7, None).unwrap(),
+                )
             })
         });
         let fused = laplacian_blend(rgb.view(), bright.view(), mask.view(), 5, None).unwrap();

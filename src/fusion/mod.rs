@@ -54,6 +54,11 @@ pub trait FusionSample: Copy + Send + Sync + 'static {
     fn to_f32(self) -> f32;
     /// The sample as a table index (`u8` only; 0 for floats).
     fn index(self) -> usize;
+    /// `a.to_f32() + b.to_f32()`, bit for bit (for `u8` the sum is
+    /// exact, so it is formed on integers and converted once).
+    fn pair_f32(a: Self, b: Self) -> f32;
+    /// The samples as `f32` without conversion (`None` unless `f32`).
+    fn as_f32(s: &[Self]) -> Option<&[f32]>;
 }
 
 impl FusionSample for u8 {
@@ -61,6 +66,14 @@ impl FusionSample for u8 {
     #[inline(always)]
     fn index(self) -> usize {
         self as usize
+    }
+    #[inline(always)]
+    fn pair_f32(a: Self, b: Self) -> f32 {
+        (a as i32 + b as i32) as f32
+    }
+    #[inline(always)]
+    fn as_f32(_: &[Self]) -> Option<&[f32]> {
+        None
     }
     #[inline(always)]
     fn to_f32(self) -> f32 {
@@ -73,6 +86,14 @@ impl FusionSample for f32 {
     #[inline(always)]
     fn index(self) -> usize {
         0
+    }
+    #[inline(always)]
+    fn pair_f32(a: Self, b: Self) -> f32 {
+        a + b
+    }
+    #[inline(always)]
+    fn as_f32(s: &[Self]) -> Option<&[f32]> {
+        Some(s)
     }
     #[inline(always)]
     fn to_f32(self) -> f32 {

@@ -4,6 +4,7 @@ use super::{geom, reflect101, samples, wide, Geom};
 use crate::parallel::for_each_dst_chunk;
 use crate::{Error, Result};
 use ndarray::{Array, ArrayView, Dimension, IxDyn};
+use std::mem::MaybeUninit;
 
 /// Output size of REDUCE along one axis: `(n + 1) / 2`.
 #[inline]
@@ -22,7 +23,7 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
     };
     let row = g.row();
     let drow = d.row();
-    let mut dst = vec![0.0f32; d.len()];
+    let mut dst = uninit_vec(d.len());
     for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
         wide(
             #[inline(always)]
@@ -46,7 +47,9 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
             },
         )
     });
-    (dst, d)
+    // SAFETY: the chunks cover every output row and `down_horizontal`
+    // writes whole rows.
+    (unsafe { assume_init_vec(dst) }, d)
 }
 
 const S: f32 = 1.0 / 256.0;
@@ -55,7 +58,7 @@ const S: f32 = 1.0 / 256.0;
 /// offset `2c`; its reflected borders are filled, the row filtered at full
 /// resolution (contiguous) and every second pixel written to `o`.
 #[inline(always)]
-fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mut [f32]) {
+fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mut [MaybeUninit<f32>]) {
     let row = w * c;
     for p in [0usize, 1, w + 2, w + 3] {
         let sx = reflect101(p as isize - 2, w);
@@ -73,12 +76,15 @@ fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mu
             full[i] = ((p0[i] + p4[i]) + 4.0 * (p1[i] + p3[i]) + 6.0 * p2[i]) * S;
         }
     }
+    // Every sample of `o` (⌈w/2⌉ pixels) is written.
     match c {
         1 => decimate::<1>(full, o),
         3 => decimate::<3>(full, o),
         _ => {
             for (x, o) in o.chunks_exact_mut(c).enumerate() {
-                o.copy_from_slice(&full[2 * x * c..2 * x * c + c]);
+                for (o, &v) in o.iter_mut().zip(&full[2 * x * c..2 * x * c + c]) {
+                    o.write(v);
+                }
             }
         }
     }
@@ -100,7 +106,7 @@ where
     };
     let row = g.row();
     let drow = d.row();
-    let mut dst = vec![0.0f32; d.len()];
+    let mut dst = uninit_vec(d.len());
     for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
         wide(
             #[inline(always)]
@@ -134,13 +140,17 @@ where
             },
         )
     });
-    (dst, d)
+    // SAFETY: the chunks cover every output row and `down_horizontal`
+    // writes whole rows.
+    (unsafe { assume_init_vec(dst) }, d)
 }
 
 #[inline(always)]
-fn decimate<const C: usize>(full: &[f32], o: &mut [f32]) {
+fn decimate<const C: usize>(full: &[f32], o: &mut [MaybeUninit<f32>]) {
     for (o, f) in o.chunks_exact_mut(C).zip(full.chunks(2 * C)) {
-        o.copy_from_slice(&f[..C]);
+        for k in 0..C {
+            o[k].write(f[k]);
+        }
     }
 }
 
@@ -166,9 +176,16 @@ impl UpScratch {
     }
 }
 
-/// Output row `y` (of `o.len() / c` columns) of EXPAND of `src`.
+/// Output row `y` (of `o.len() / c` columns) of EXPAND of `src`, written
+/// in full into `o` (which may be uninitialised), returned initialised.
 #[inline(always)]
-pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut [f32]) {
+pub(crate) fn up_row<'o>(
+    src: &[f32],
+    g: Geom,
+    y: usize,
+    s: &mut UpScratch,
+    o: &'o mut [MaybeUninit<f32>],
+) -> &'o mut [f32] {
     const S: f32 = 1.0 / 64.0;
     let (h, w, c) = (g.h, g.w, g.c);
     let row = g.row();
@@ -227,13 +244,49 @@ pub(crate) fn up_row(src: &[f32], g: Geom, y: usize, s: &mut UpScratch, o: &mut 
         );
         let o = &mut o[..n];
         for i in 0..n {
-            o[i] = (((z0[i] + z4[i]) + 4.0 * (z1[i] + z3[i])) + 6.0 * z2[i]) * S;
+            o[i].write((((z0[i] + z4[i]) + 4.0 * (z1[i] + z3[i])) + 6.0 * z2[i]) * S);
         }
     }
     if dw > 2 * w {
         // dw = 2w + 1 repeats column 2w − 1, as OpenCV does.
-        o.copy_within((2 * w - 1) * c..2 * w * c, 2 * w * c);
+        for i in 0..c {
+            let v = o[(2 * w - 1) * c + i];
+            o[2 * w * c + i] = v;
+        }
     }
+    // SAFETY: dw ≤ 2w + 1 (valid EXPAND sizes), so the loop above wrote
+    // o[..min(dw, 2w)·c] and the copy the last c samples when dw = 2w + 1:
+    // every sample of `o` is initialised.
+    unsafe { assume_init_mut(o) }
+}
+
+/// An output buffer of `len` samples, each written exactly once by the
+/// kernel before [`assume_init_vec`] (no zero-filling pass).
+pub(crate) fn uninit_vec(len: usize) -> Vec<MaybeUninit<f32>> {
+    let mut v = Vec::with_capacity(len);
+    // SAFETY: MaybeUninit needs no initialisation.
+    unsafe { v.set_len(len) };
+    v
+}
+
+/// `&mut [MaybeUninit<f32>]` as `&mut [f32]`.
+///
+/// # Safety
+/// Every element must be initialised.
+#[inline(always)]
+pub(crate) unsafe fn assume_init_mut(o: &mut [MaybeUninit<f32>]) -> &mut [f32] {
+    // SAFETY: same layout; initialised per the caller's contract.
+    unsafe { &mut *(o as *mut [MaybeUninit<f32>] as *mut [f32]) }
+}
+
+/// The buffer of [`uninit_vec`] once every element is written.
+///
+/// # Safety
+/// Every element must be initialised.
+pub(crate) unsafe fn assume_init_vec(v: Vec<MaybeUninit<f32>>) -> Vec<f32> {
+    let mut v = std::mem::ManuallyDrop::new(v);
+    // SAFETY: same layout, length and capacity, allocation handed over.
+    unsafe { Vec::from_raw_parts(v.as_mut_ptr().cast::<f32>(), v.len(), v.capacity()) }
 }
 
 #[inline(always)]
@@ -250,21 +303,21 @@ where
     P: Fn(usize, &mut [f32]) + Sync,
 {
     let drow = dw * g.c;
-    let mut dst = vec![0.0f32; dh * drow];
+    let mut dst = uninit_vec(dh * drow);
     for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
         wide(
             #[inline(always)]
             || {
                 let mut s = UpScratch::new(g);
                 for (j, y) in rows.enumerate() {
-                    let o = &mut out[j * drow..(j + 1) * drow];
-                    up_row(src, g, y, &mut s, o);
+                    let o = up_row(src, g, y, &mut s, &mut out[j * drow..(j + 1) * drow]);
                     post(y, o);
                 }
             },
         )
     });
-    dst
+    // SAFETY: the chunks cover every row and `up_row` writes whole rows.
+    unsafe { assume_init_vec(dst) }
 }
 
 /// EXPAND of two images of the same geometry in one pass:
@@ -275,23 +328,23 @@ where
     P: Fn(usize, &[f32], &mut [f32]) + Sync,
 {
     let drow = dw * g.c;
-    let mut dst = vec![0.0f32; dh * drow];
+    let mut dst = uninit_vec(dh * drow);
     for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
         wide(
             #[inline(always)]
             || {
                 let mut s = UpScratch::new(g);
-                let mut ra = vec![0.0f32; drow];
+                let mut ra = uninit_vec(drow);
                 for (j, y) in rows.enumerate() {
-                    let o = &mut out[j * drow..(j + 1) * drow];
-                    up_row(a, g, y, &mut s, &mut ra);
-                    up_row(b, g, y, &mut s, o);
-                    post(y, &ra, o);
+                    let ea = up_row(a, g, y, &mut s, &mut ra);
+                    let o = up_row(b, g, y, &mut s, &mut out[j * drow..(j + 1) * drow]);
+                    post(y, ea, o);
                 }
             },
         )
     });
-    dst
+    // SAFETY: the chunks cover every row and `up_row` writes whole rows.
+    unsafe { assume_init_vec(dst) }
 }
 
 /// REDUCE, exactly `cv2.pyrDown` on `float32` (to float rounding): the
