@@ -88,9 +88,13 @@ fn max_abs(s: &[f32], h: usize, w: usize) -> f32 {
         w,
         0.0f32,
         |rows| {
-            s[rows.start * w..rows.end * w]
-                .iter()
-                .fold(0.0f32, |m, &v| m.max(v.abs()))
+            // NaN-free inputs (checked by the callers): a plain compare
+            // vectorises where f32::max does not
+            crate::fusion::wide(|| {
+                s[rows.start * w..rows.end * w]
+                    .iter()
+                    .fold(0.0f32, |m, &v| if v.abs() > m { v.abs() } else { m })
+            })
         },
         f32::max,
     )
@@ -138,16 +142,13 @@ pub fn saturation_classes(
     let mut out = vec![0u8; h * w];
     for_each_dst_chunk(&mut out, w, w, |rows, d| {
         let off = rows.start * w;
-        for (i, o) in d.iter_mut().enumerate() {
-            let v = fs[off + i];
-            let low_act = av[off + i].abs() <= lim;
-            *o = if (low_act && v >= p.high) || v >= p.clip_high {
-                class::OVER
-            } else if (low_act && v <= p.low) || v <= p.clip_low {
-                class::UNDER
-            } else {
-                class::NONE
-            };
+        let (fr, ar) = (&fs[off..off + d.len()], &av[off..off + d.len()]);
+        // branch-free so that the loop vectorises
+        for ((o, &v), &a) in d.iter_mut().zip(fr).zip(ar) {
+            let low_act = a.abs() <= lim;
+            let over = (low_act & (v >= p.high)) | (v >= p.clip_high);
+            let under = (low_act & (v <= p.low)) | (v <= p.clip_low);
+            *o = (over as u8) * class::OVER + ((under & !over) as u8) * class::UNDER;
         }
     });
     let (over, under) = reduce_rows(
@@ -200,39 +201,40 @@ impl Default for WeightParams {
     }
 }
 
-/// Steps of the well-exposedness table on [0, 1].
-const TABLE_STEPS: usize = 1024;
-
-/// exp(−(v − ½)² / 2σ²) sampled at v = i / 1024, i = 0..=1024, plus one
-/// guard entry.
-fn exposedness_table(sigma: f32) -> Vec<f32> {
-    let k = -0.5 / (f64::from(sigma) * f64::from(sigma)).max(1e-12);
-    let mut t: Vec<f32> = (0..=TABLE_STEPS)
-        .map(|i| {
-            let v = i as f64 / TABLE_STEPS as f64 - 0.5;
-            (k * v * v).exp() as f32
-        })
-        .collect();
-    t.push(t[TABLE_STEPS]);
-    t
-}
-
-/// The table linearly interpolated at `v` (clamped into [0, 1]); the
-/// relative error against the exact exponential is below 1e-3 for σ ≥ 0.1.
-#[inline]
-fn exposedness(t: &[f32], v: f32) -> f32 {
-    let x = v.clamp(0.0, 1.0) * TABLE_STEPS as f32;
-    let i = (x as usize).min(TABLE_STEPS);
-    let r = x - i as f32;
-    t[i] + r * (t[i + 1] - t[i])
+/// e^x for x ≤ 0 in f32 without a libm call, so that loops vectorise:
+/// 2^(x·log₂e) split into an integer power (built in the exponent bits)
+/// and a degree-6 polynomial of the fraction in [−½, ½]; relative error
+/// below 4e-7·(1 + |x|) for x ≥ −87, 0 below.
+#[inline(always)]
+fn exp_neg(x: f32) -> f32 {
+    let y = (x * std::f32::consts::LOG2_E).max(-126.0);
+    // round to nearest by truncation of −y + ½ (y ≤ 0): f32 → i32 conversions
+    // vectorise on baseline x86-64, `round` / `floor` are libm calls there
+    let ni = -((0.5 - y) as i32);
+    let f = y - ni as f32; // in [-1/2, 1/2]
+                           // 2^f by the Taylor series of e^(f ln 2), truncated after f^6
+    let l = std::f32::consts::LN_2;
+    let p = 1.0
+        + f * (l + f
+            * (l * l / 2.0
+                + f * (l * l * l / 6.0
+                    + f * (l * l * l * l / 24.0
+                        + f * (l * l * l * l * l / 120.0 + f * (l * l * l * l * l * l / 720.0))))));
+    let bits = ((ni + 127) as u32) << 23;
+    let r = p * f32::from_bits(bits);
+    if x < -87.0 {
+        0.0
+    } else {
+        r
+    }
 }
 
 /// The weight of the secondary exposure at each pixel, from the luma and
 /// (enhanced) activity of both exposures.
 ///
 /// wₓ = (|aₓ| / A + floor) · exp(−(fₓ − ½)² / 2σ²) with A the largest |a|
-/// over both frames (the exponential is read from a 1024-step table,
-/// linearly interpolated), and M = w_s / (w_p + w_s) (½ when both are zero), then
+/// over both frames (the exponential in f32, relative error ≤ 1e-6 here), and
+/// M = w_s / (w_p + w_s) (½ when both are zero), then
 /// the clip rule of [`WeightParams`]. M = 1 takes the secondary. This is the
 /// soft form of the paper's saturation mask: the secondary wins where the
 /// primary has lost its activity (information) and its exposure.
@@ -274,26 +276,28 @@ pub fn fusion_weights(
     );
     let amax = max_abs(ap, h, w).max(max_abs(as_, h, w));
     let inv = if amax > ZERO_ACTIVITY { 1.0 / amax } else { 0.0 };
-    let table = exposedness_table(p.sigma);
+    let k = -0.5 / (p.sigma * p.sigma).max(1e-12);
     let mut out = vec![0f32; h * w];
     for_each_dst_chunk(&mut out, w, w, |rows, d| {
         let off = rows.start * w;
-        for (i, o) in d.iter_mut().enumerate() {
-            let j = off + i;
-            let (vp, vs) = (fp[j], fs[j]);
-            let wp = (ap[j].abs() * inv + p.floor) * exposedness(&table, vp);
-            let ws = (as_[j].abs() * inv + p.floor) * exposedness(&table, vs);
-            let sum = wp + ws;
-            let mut m = if sum > 0.0 { ws / sum } else { 0.5 };
-            let cp = vp >= p.clip_high || vp <= p.clip_low;
-            let cs = vs >= p.clip_high || vs <= p.clip_low;
-            if cp && !cs {
-                m = 1.0;
-            } else if cs && !cp {
-                m = 0.0;
+        let n = d.len();
+        let (fpr, fsr) = (&fp[off..off + n], &fs[off..off + n]);
+        let (apr, asr) = (&ap[off..off + n], &as_[off..off + n]);
+        crate::fusion::wide(|| {
+            let (fpr, fsr, apr, asr) = (&fpr[..n], &fsr[..n], &apr[..n], &asr[..n]);
+            for i in 0..n {
+                let (vp, vs) = (fpr[i], fsr[i]);
+                let wp = (apr[i].abs() * inv + p.floor) * exp_neg(k * (vp - 0.5) * (vp - 0.5));
+                let ws = (asr[i].abs() * inv + p.floor) * exp_neg(k * (vs - 0.5) * (vs - 0.5));
+                let sum = wp + ws;
+                let m = ws / sum.max(f32::MIN_POSITIVE);
+                let m = if sum > 0.0 { m } else { 0.5 };
+                let cp = (vp >= p.clip_high) | (vp <= p.clip_low);
+                let cs = (vs >= p.clip_high) | (vs <= p.clip_low);
+                let m = if cp & !cs { 1.0 } else { m };
+                d[i] = if cs & !cp { 0.0 } else { m };
             }
-            *o = m;
-        }
+        });
     });
     Ok(Array2::from_shape_vec((h, w), out).expect("length matches"))
 }
@@ -585,11 +589,14 @@ mod tests {
         let wp = 0.02 * (-(0.4f32 * 0.4) / (2.0 * 0.04)).exp();
         let ws = 1.02f32;
         assert!((m[[0, 0]] - ws / (ws + wp)).abs() < 1e-6);
-        let t = exposedness_table(0.1);
-        for i in 0..1000 {
-            let v = i as f32 / 999.0;
-            let e = (-(v - 0.5) * (v - 0.5) / 0.02).exp();
-            assert!((exposedness(&t, v) - e).abs() <= 1e-3 * e, "{v}");
+        for i in 0..=2000 {
+            let x = -(i as f64) * 0.043; // 0 .. −86
+            let e = x.exp();
+            let got = f64::from(exp_neg(x as f32));
+            assert!(
+                (got - e).abs() <= 4e-7 * (1.0 - x) * e + 1e-38,
+                "{x}: {got} vs {e}"
+            );
         }
     }
 }
