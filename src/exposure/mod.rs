@@ -411,17 +411,17 @@ pub struct Protect {
     pub highlights: bool,
 }
 
-#[inline]
+#[inline(always)]
 fn soft(x: f32, p: &Protect) -> f32 {
     let span = p.top - p.knee;
     if p.highlights {
         if x > p.knee {
-            return p.knee + span * (1.0 - (-(x - p.knee) / span).exp());
+            return p.knee + span * (1.0 - exp_neg(-(x - p.knee) / span));
         }
     } else {
         let toe = 255.0 - p.knee;
         if x < toe {
-            return toe - span * (1.0 - (-(toe - x) / span).exp());
+            return toe - span * (1.0 - exp_neg(-(toe - x) / span));
         }
     }
     x
@@ -484,7 +484,7 @@ pub fn finish_u8(
     };
     for_each_dst_chunk(&mut out, row, wd, |rows, d| {
         let off = rows.start * row;
-        match (&protect, wsl) {
+        crate::fusion::wide(|| match (&protect, wsl) {
             (Some(p), Some(wv)) => {
                 let wrow = &wv[rows.start * wd..rows.end * wd];
                 let src = &xs[off..off + d.len()];
@@ -509,7 +509,7 @@ pub fn finish_u8(
                     *o = q(v);
                 }
             }
-        }
+        })
     });
     Ok(ndarray::Array3::from_shape_vec((h, wd, c), out).expect("length matches"))
 }
