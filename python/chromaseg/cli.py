@@ -84,6 +84,22 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides(items: list[str] | None, prog: str) -> dict[str, object] | None:
+    import json
+
+    out: dict[str, object] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not key or not sep:
+            print(f"chromaseg {prog}: --set expects NAME=VALUE, got {item!r}", file=sys.stderr)
+            return None
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
 def instrument_cmd(args: argparse.Namespace) -> int:
     """Segment grey instruments in each frame; write masks and overlays."""
     import json
@@ -91,16 +107,9 @@ def instrument_cmd(args: argparse.Namespace) -> int:
     from . import instrument
 
     params = instrument.PAPER if args.paper else instrument.DEFAULT
-    overrides = {}
-    for item in args.set or []:
-        key, _, value = item.partition("=")
-        if not key or not _:
-            print(f"chromaseg instrument: --set expects NAME=VALUE, got {item!r}", file=sys.stderr)
-            return 2
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            overrides[key] = value
+    overrides = _overrides(args.set, "instrument")
+    if overrides is None:
+        return 2
     try:
         params = params.replace(**overrides)
         params.validate()
@@ -142,22 +151,6 @@ def instrument_cmd(args: argparse.Namespace) -> int:
               f"{row['ms']} ms{'' if res.reason is None else ' (' + res.reason + ')'}")
     (out / "results.json").write_text(json.dumps(rows, indent=1))
     return 0
-
-
-def _overrides(items: list[str] | None, prog: str) -> dict[str, object] | None:
-    import json
-
-    out: dict[str, object] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not key or not sep:
-            print(f"chromaseg {prog}: --set expects NAME=VALUE, got {item!r}", file=sys.stderr)
-            return None
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key] = value
-    return out
 
 
 def fuse_cmd(args: argparse.Namespace) -> int:

@@ -605,7 +605,11 @@ def saturation_mask(image: Any, params: FusionParams = DEFAULT, **overrides: Any
     p = params.replace(**overrides) if overrides else params
     p.validate()
     a = _frame(image, "image")
-    luma = _luma(a)
+    return _detect(a, _luma(a), p)
+
+
+def _detect(a: np.ndarray, luma: np.ndarray, p: FusionParams) -> SaturationMask:
+    """The detection of :func:`saturation_mask` on a validated frame."""
     act = _activity_of(a, luma, p)
     over, under = _classes(luma, act, p)
     over, under = _morph(over, p), _morph(under, p)
@@ -1032,6 +1036,21 @@ class FusionResult:
     params: FusionParams = DEFAULT
 
 
+def _kept(prim: np.ndarray, sat: SaturationMask, detect: float, p: FusionParams) -> FusionResult:
+    """The result for a frame that needs no restoration: the primary itself."""
+    return FusionResult(
+        image=prim,
+        restored=False,
+        weights=None,
+        saturation=sat,
+        lut=None,
+        ratio=1.0,
+        shift=None,
+        timings=MappingProxyType({"detect": detect, "align": 0.0, "blend": 0.0}),
+        params=p,
+    )
+
+
 def _check_pair(primary: Any, secondary: Any) -> tuple[np.ndarray, np.ndarray]:
     p = _frame(primary, "primary")
     s = _frame(secondary, "secondary")
@@ -1146,36 +1165,11 @@ def fuse(
     p.validate()
     prim, sec = _check_pair(primary, secondary)
     luma_p = _luma(prim)
-    act_p = _activity_of(prim, luma_p, p)
-    over, under = _classes(luma_p, act_p, p)
-    over, under = _morph(over, p), _morph(under, p)
-    under &= ~over
-    mask = over | under
-    size = mask.size
-    frac = float(np.count_nonzero(mask)) / size
-    sat = SaturationMask(
-        mask=mask,
-        over=over,
-        under=under,
-        activity=act_p,
-        fraction=frac,
-        over_fraction=float(np.count_nonzero(over)) / size,
-        under_fraction=float(np.count_nonzero(under)) / size,
-        needs_restoration=frac >= p.min_fraction and frac > 0,
-    )
+    sat = _detect(prim, luma_p, p)
+    act_p, over, under = sat.activity, sat.over, sat.under
     t1 = time.perf_counter()
     if not sat.needs_restoration:
-        return FusionResult(
-            image=prim,
-            restored=False,
-            weights=None,
-            saturation=sat,
-            lut=None,
-            ratio=1.0,
-            shift=None,
-            timings=MappingProxyType({"detect": t1 - t0, "align": 0.0, "blend": 0.0}),
-            params=p,
-        )
+        return _kept(prim, sat, t1 - t0, p)
 
     # geometric alignment
     shift = None
@@ -1377,17 +1371,7 @@ class ExposureFuser:
                 self.skipped += 1
                 empty = np.zeros(prim.shape[:2], bool)
                 sat = SaturationMask(empty, empty, empty, np.zeros(prim.shape[:2], np.float32), 0.0, 0.0, 0.0, False)
-                res = FusionResult(
-                    image=prim,
-                    restored=False,
-                    weights=None,
-                    saturation=sat,
-                    lut=None,
-                    ratio=1.0,
-                    shift=None,
-                    timings=MappingProxyType({"detect": time.perf_counter() - t0, "align": 0.0, "blend": 0.0}),
-                    params=self.params,
-                )
+                res = _kept(prim, sat, time.perf_counter() - t0, self.params)
                 self.last = res
                 return res
         res = fuse(primary, secondary, self.params, homography=homography)
