@@ -450,7 +450,8 @@ pub fn finish_u8(
 ) -> Result<ndarray::Array3<u8>> {
     let (h, wd, c) = x.dim();
     if let Some(p) = &protect {
-        if !(p.top > p.knee) {
+        let ordered = p.knee.is_finite() && p.top.is_finite() && p.top > p.knee;
+        if !ordered {
             return Err(Error::param(
                 "protect",
                 format!("top ({}) must exceed knee ({})", p.top, p.knee),
