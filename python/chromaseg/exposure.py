@@ -461,6 +461,13 @@ def activity(
     InvalidInputError, InvalidDtypeError
         Bad frame (shape, dtype, NaN) or parameter.
 
+    References
+    ----------
+    M. Ferraro, G. Boccignone, T. Caelli, "Entropy-based representation of
+    image information", Pattern Recognition Letters 23(12), 2002.
+    J. Makhoul, "A fast cosine transform in one and two dimensions", IEEE
+    Trans. ASSP 28(1), 1980 (the DCT by same-length FFTs).
+
     Examples
     --------
     >>> import numpy as np
@@ -1144,6 +1151,14 @@ def fuse(
     mid-grey constant primary needs no restoration. The output never holds
     NaN.
 
+    References
+    ----------
+    J. Kim, A. Kim, "Light condition invariant visual SLAM via entropy based
+    image fusion", URAI 2017. P. J. Burt, E. H. Adelson, "A multiresolution
+    spline with application to image mosaics", ACM TOG 2(4), 1983.
+    M. D. Grossberg, S. K. Nayar, "Determining the camera response from
+    images: what is knowable?", IEEE PAMI 25(11), 2003.
+
     Examples
     --------
     >>> import numpy as np
@@ -1307,9 +1322,9 @@ class ExposureFuser:
     A cheap pre-check counts the primary's clipped pixels (luma ≥
     ``clip_high`` or ≤ ``clip_low``); when they are fewer than
     ``skip_below`` of the frame, the primary is returned as it is, without
-    the activity. Otherwise :func:`fuse` runs. With ``reuse_lut`` the
-    radiometric table is re-estimated only every ``refresh`` restored frames
-    (the two cameras' exposure ratio changes slowly under auto-exposure).
+    the activity. Otherwise :func:`fuse` runs (its own detection may still
+    find nothing to restore). Each frame is fused on its own: no state but
+    the counters is carried between frames.
 
     Parameters
     ----------
