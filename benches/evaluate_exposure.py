@@ -241,7 +241,7 @@ def markdown(res: dict[str, dict[str, list[tuple[float, ...]]]], args: argparse.
         "(8-bit levels) of the primary's well-exposed pixels (luma 0.1–0.9), the photometric",
         "consistency a direct method needs (0 for the primary itself). Times: single-pair wall clock,",
         "medians, whole call including Python, on the 2-core evaluation machine, at the scenes' own",
-        "sizes (324×484 to 1064×708).",
+        "sizes (484×324 up to 1080×720 and 669×1024).",
         "",
         f"Command: `{cmd}`  ",
         f"chromaseg {chromaseg.__version__}, OpenCV {cv2.__version__}, Python {platform.python_version()}, "
