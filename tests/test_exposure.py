@@ -322,11 +322,10 @@ def test_fuse_keeps_shape_and_dtype(dtype: type, grey: bool) -> None:
     assert r.image.dtype == dtype and r.image.shape == bright.shape
     assert r.restored and np.isfinite(r.image.astype(np.float64)).all()
     # the same restoration whatever the dtype (8-bit tables, float blend)
-    ref = exposure.fuse(*[x if x.dtype == np.uint8 else x for x in bracket()]).image
-    ref = ref[..., 1] if grey else ref
+    b8, d8 = bracket()
+    ref = exposure.fuse(b8[..., 1], d8[..., 1]).image if grey else exposure.fuse(b8, d8).image
     scale = {np.uint8: 1.0, np.uint16: 1 / 257, np.float32: 255.0, np.float64: 255.0}[dtype]
-    if not grey:
-        assert np.abs(r.image.astype(np.float64) * scale - ref).mean() < 1.5
+    assert np.abs(r.image.astype(np.float64) * scale - ref).mean() < 1.5
 
 
 @pytest.mark.parametrize("level", [0, 255, 128])

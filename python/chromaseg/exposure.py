@@ -701,7 +701,7 @@ def fusion_weights(
 # --------------------------------------------------------------------------
 
 
-def _rolloff(g: np.ndarray, knee: float, white: float) -> np.ndarray:
+def _rolloff(g: np.ndarray, knee: float, white: float) -> tuple[np.ndarray, bool, bool]:
     """Bring a mapping that leaves the 8-bit range back into it smoothly
     (8-bit scale, one row per channel).
 
@@ -711,20 +711,25 @@ def _rolloff(g: np.ndarray, knee: float, white: float) -> np.ndarray:
     mirrored toe below 255 − knee towards 255 − white, so that shadows it
     maps under the primary's black stay distinguishable. Rows that stay in
     range and do not darken (an identity mapping, for one) are unchanged.
+    Also returns whether any row was rolled off at the top and at the
+    bottom.
     """
     out = g.astype(np.float64).copy()
     span = white - knee
     lv = np.arange(1, 256, dtype=np.float64)
+    exceeds = darkens = False
     for c in range(out.shape[0]):
         row = out[c]
         if row.max() > 255.5:
+            exceeds = True
             hi = row > knee
             row[hi] = knee + span * -np.expm1(-(row[hi] - knee) / span)
         if np.mean(row[1:] / lv) < 0.95:
+            darkens = True
             toe = 255.0 - knee
             lo = row < toe
             row[lo] = toe - span * -np.expm1(-(toe - row[lo]) / span)
-    return out
+    return out, exceeds, darkens
 
 
 def _soft_clip(x: np.ndarray, knee: float, white: float, *, highlights: bool) -> np.ndarray:
@@ -864,15 +869,31 @@ def intensity_mapping(
         raise InvalidInputError(f"secondary: shape {s.shape} does not match the primary's {pr.shape}")
     if method not in ("histogram", "joint", "ratio", "exposure", "none"):
         raise InvalidInputError(f"method: unknown radiometric alignment {method!r}")
+    vmask = None
+    if valid is not None:
+        vmask = np.ascontiguousarray(as_array(valid, "valid"), dtype=bool)
+        if vmask.shape != s.shape[:2]:
+            raise InvalidInputError(f"valid: expected shape {s.shape[:2]}, got {vmask.shape}")
+    g, ratio = _mapping(s, pr, method, vmask, exposure_values, gamma)
+    if knee is not None:
+        g = _rolloff(g, 255.0 * float(knee), 255.0 * float(white))[0]
+    return np.ascontiguousarray(g, dtype=np.float32), ratio
+
+
+def _mapping(
+    s: np.ndarray,
+    pr: np.ndarray,
+    method: str,
+    vmask: np.ndarray | None,
+    exposure_values: tuple[float, float] | None,
+    gamma: float,
+) -> tuple[np.ndarray, float]:
+    """:func:`intensity_mapping` on validated frames, before the roll-off:
+    the (C, 256) float64 table and the gain at the secondary's median."""
     s8, p8 = _as_u8(s), _as_u8(pr)
     if s8.ndim == 2:
         s8, p8 = s8[:, :, None], p8[:, :, None]
     c = s8.shape[2]
-    vmask = None
-    if valid is not None:
-        vmask = np.ascontiguousarray(as_array(valid, "valid"), dtype=bool)
-        if vmask.shape != s8.shape[:2]:
-            raise InvalidInputError(f"valid: expected shape {s8.shape[:2]}, got {vmask.shape}")
     lv = np.arange(256, dtype=np.float64)
     if method == "none":
         g = np.tile(lv, (c, 1))
@@ -918,10 +939,7 @@ def intensity_mapping(
     hs_all = hs if (method in ("histogram", "ratio") and vmask is None) else _core.channel_histograms(np.ascontiguousarray(s8))
     hist = np.asarray(hs_all).sum(axis=0)
     lvl = int(min(max(int(np.searchsorted(np.cumsum(hist), hist.sum() / 2.0)), 1), 255))
-    ratio = float(np.mean(g[:, lvl]) / lvl)
-    if knee is not None:
-        g = _rolloff(g, 255.0 * float(knee), 255.0 * float(white))
-    return np.ascontiguousarray(g, dtype=np.float32), ratio
+    return g, float(np.mean(g[:, lvl]) / lvl)
 
 
 # --------------------------------------------------------------------------
@@ -1204,27 +1222,13 @@ def fuse(
     # radiometric alignment
     lut = None
     ratio = 1.0
-    knee = p.knee if p.radiometric != "none" else None
+    exceeds = darkens = False
     if p.radiometric != "none" and p.alignment_strength > 0:
-        lut, ratio = intensity_mapping(
-            sec,
-            prim,
-            method=p.radiometric,
-            valid=cover,
-            exposure_values=p.exposure_values,
-            gamma=p.gamma,
-            knee=None,
-            white=p.white,
-        )
-        lv = np.arange(1, 256, dtype=np.float64)
-        exceeds = bool(lut.max() > 255.5)
-        darkens = bool(np.mean(lut[:, 1:] / lv) < 0.95)
-        if knee is not None:
-            lut = _rolloff(lut, 255.0 * knee, 255.0 * p.white).astype(np.float32)
-    else:
-        exceeds = darkens = False
+        raw, ratio = _mapping(sec, prim, p.radiometric, cover, p.exposure_values, p.gamma)
+        rolled, exceeds, darkens = _rolloff(raw, 255.0 * p.knee, 255.0 * p.white)
+        lut = rolled.astype(np.float32)
     lam = float(p.alignment_strength)
-    ident = np.arange(256, dtype=np.float32)[None, :]
+    ident = _IDENTITY_LUT
     lut_a = None
     if prim.dtype == np.uint8:
         s3 = sec if sec.ndim == 3 else sec[:, :, None]
@@ -1368,7 +1372,9 @@ class ExposureFuser:
 
     def clipped_fraction(self, frame: Any) -> float:
         """Share of the frame's pixels whose luma is clipped."""
-        a = _frame(frame, "primary")
+        return self._clipped(_frame(frame, "primary"))
+
+    def _clipped(self, a: np.ndarray) -> float:
         y = _luma(a)
         hi = float(min(self.params.clip_high, 1.0))
         lo = float(max(self.params.clip_low, 0.0))
@@ -1382,7 +1388,7 @@ class ExposureFuser:
         self.frames += 1
         if self.skip_below > 0:
             prim, _ = _check_pair(primary, secondary)
-            if self.clipped_fraction(prim) < self.skip_below:
+            if self._clipped(prim) < self.skip_below:
                 self.skipped += 1
                 empty = np.zeros(prim.shape[:2], bool)
                 sat = SaturationMask(empty, empty, empty, np.zeros(prim.shape[:2], np.float32), 0.0, 0.0, 0.0, False)
