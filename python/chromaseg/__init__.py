@@ -43,6 +43,7 @@ import os as _os
 from . import _core
 from .errors import (
     ChromasegError,
+    DatabaseError,
     DecodeError,
     EncodeError,
     InternalError,
@@ -62,6 +63,7 @@ __all__ = [
     "DecodeError",
     "EncodeError",
     "InternalError",
+    "DatabaseError",
     "color",
     "edges",
     "exposure",
@@ -115,4 +117,4 @@ def get_num_threads() -> int:
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_core._after_fork_child)
 
-from . import color, edges, exposure, filters, geometry, instrument, io, metrics, pyramid, regions, threshold  # noqa: E402  (after the fork hook)
+from . import color, edges, exposure, filters, geometry, instrument, io, metrics, pyramid, regions, sky, threshold  # noqa: E402  (after the fork hook)

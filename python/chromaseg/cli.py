@@ -2,7 +2,9 @@
 
 ``chromaseg demo`` runs the colour kernels on a real photo and writes PNG
 results; ``chromaseg instrument`` segments surgical instruments in frames;
-``chromaseg fuse`` restores saturated regions from a second exposure.
+``chromaseg fuse`` restores saturated regions from a second exposure;
+``chromaseg sky train | classify | evaluate`` learns, applies and scores a
+sky / not-sky region classifier.
 """
 
 from __future__ import annotations
@@ -215,6 +217,88 @@ def fuse_cmd(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sky_roi(spec: str | None, shape: tuple[int, ...]) -> object:
+    if spec is None or spec == "none":
+        return None
+    if spec == "auto":
+        return "auto"
+    roi = io.imread(spec, mode="gray") > 127
+    if roi.shape != shape[:2]:
+        raise ValueError(f"--roi {spec}: {roi.shape[1]}x{roi.shape[0]} does not match the image {shape[1]}x{shape[0]}")
+    return roi
+
+
+def _sky_pairs(args: argparse.Namespace) -> tuple[list[np.ndarray], list[np.ndarray], list[object]]:
+    if len(args.images) != len(args.masks):
+        raise ValueError(f"{len(args.images)} image(s) but {len(args.masks)} mask(s)")
+    imgs = [io.imread(p) for p in args.images]
+    masks = [io.imread(p, mode="gray") > 127 for p in args.masks]
+    rois = [_sky_roi(args.roi, im.shape) for im in imgs]
+    return imgs, masks, rois
+
+
+def sky_cmd(args: argparse.Namespace) -> int:
+    """Train, apply or score a sky / not-sky classifier."""
+    import json
+
+    from . import metrics, sky
+
+    prog = f"chromaseg sky {args.action}"
+    try:
+        if args.action == "train":
+            overrides = _overrides(args.set, "sky train")
+            if overrides is None:
+                return 2
+            if args.append:
+                clf = sky.SkyClassifier.load(args.model)
+                if overrides:
+                    raise ValueError("--set cannot change a model that --append extends")
+            else:
+                clf = sky.SkyClassifier(args.descriptor, **overrides)  # type: ignore[arg-type]
+            imgs, masks, rois = _sky_pairs(args)
+            t0 = time.perf_counter()
+            if args.choose_k:
+                k = clf.choose_k(imgs, masks, rois, folds=min(5, len(imgs)))
+                print(f"K = {k} by {min(5, len(imgs))}-fold block cross-validation")
+            clf.fit(imgs, masks, rois, append=args.append)
+            clf.save(args.model)
+            db = clf.database
+            print(f"{args.model}: {len(db)} learning regions ({db.n_sky} sky, {db.n_other} other), "
+                  f"descriptor {clf.descriptor}, {1000 * (time.perf_counter() - t0):.0f} ms")
+            return 0
+        clf = sky.SkyClassifier.load(args.model)
+        if args.action == "classify":
+            out = Path(args.output)
+            out.mkdir(parents=True, exist_ok=True)
+            rows = []
+            for name in args.images:
+                img = io.imread(name)
+                t0 = time.perf_counter()
+                mask = clf.predict(img, _sky_roi(args.roi, img.shape))
+                dt = time.perf_counter() - t0
+                io.imwrite(out / f"{Path(name).stem}_sky.png", (mask * 255).astype(np.uint8))
+                rows.append({"image": str(name), "sky_fraction": round(float(mask.mean()), 5),
+                             "ms": round(1000 * dt, 2)})
+                print(f"{Path(name).name}: sky {100 * mask.mean():.1f}% {rows[-1]['ms']} ms")
+            (out / "results.json").write_text(json.dumps(rows, indent=1))
+            return 0
+        imgs, masks, rois = _sky_pairs(args)
+        preds, rs = [], []
+        for img, r in zip(imgs, rois):
+            pr = clf._prepare(img, r)[1]
+            rs.append(pr)
+            preds.append(clf.predict(img, pr))
+        sc = metrics.segmentation_scores(preds, masks, rs)
+        res = {"mean": sc.as_dict(), "pooled": sc.pooled, "images": len(imgs)}
+        print(json.dumps(res, indent=1))
+        if args.output:
+            Path(args.output).write_text(json.dumps(res, indent=1))
+        return 0
+    except (OSError, ValueError) as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="chromaseg", description=__doc__)
     parser.add_argument("--version", action="version", version=f"chromaseg {__version__}")
@@ -243,6 +327,30 @@ def main(argv: list[str] | None = None) -> int:
     fu.add_argument("--set", action="append", metavar="NAME=VALUE",
                     help="override a parameter of FusionParams (JSON value), repeatable")
     fu.set_defaults(func=fuse_cmd)
+    sk = sub.add_parser("sky", help="sky / not-sky classification: train, classify, evaluate")
+    sks = sk.add_subparsers(dest="action", required=True)
+    tr = sks.add_parser("train", help="learn a model from images and sky masks (255 = sky)")
+    tr.add_argument("--images", nargs="+", required=True, help="RGB frames")
+    tr.add_argument("--masks", nargs="+", required=True, help="sky masks, same count and order")
+    tr.add_argument("--model", required=True, help="model file to write (.npz)")
+    tr.add_argument("--descriptor", default="rgb", help="region descriptor (see chromaseg.sky.DESCRIPTORS)")
+    tr.add_argument("--choose-k", action="store_true", help="choose K by block cross-validation first")
+    tr.add_argument("--append", action="store_true", help="add the images to an existing model")
+    tr.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="a SkyClassifier argument (JSON value), repeatable")
+    cl = sks.add_parser("classify", help="write the sky mask of each image")
+    cl.add_argument("images", nargs="+")
+    cl.add_argument("--model", required=True)
+    cl.add_argument("--output", default="chromaseg-sky", help="output folder")
+    ev = sks.add_parser("evaluate", help="score a model on labelled images (recall, precision, F1, accuracy, MCC)")
+    ev.add_argument("--images", nargs="+", required=True)
+    ev.add_argument("--masks", nargs="+", required=True)
+    ev.add_argument("--model", required=True)
+    ev.add_argument("--output", help="also write the scores to this JSON file")
+    for p_ in (tr, cl, ev):
+        p_.add_argument("--roi", default=None,
+                        help="valid pixels: 'auto' (detect the lens circle), a mask PNG, or none (default)")
+    sk.set_defaults(func=sky_cmd)
     args = parser.parse_args(argv)
     if args.threads is not None:
         set_num_threads(args.threads)

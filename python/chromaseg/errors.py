@@ -14,6 +14,7 @@ __all__ = [
     "DecodeError",
     "EncodeError",
     "InternalError",
+    "DatabaseError",
 ]
 
 
@@ -39,3 +40,8 @@ class EncodeError(ChromasegError, OSError):
 
 class InternalError(ChromasegError, RuntimeError):
     """A bug in chromaseg's native core (a caught Rust panic). Please report it."""
+
+
+class DatabaseError(ChromasegError, ValueError):
+    """A learning database or model file is corrupt, of an unknown format or
+    version, or does not match the descriptor it is used with."""

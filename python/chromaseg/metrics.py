@@ -7,23 +7,45 @@ Image quality
     O.1), so that scores are comparable with published benchmarks (MEFB).
 
 Segmentation
-    Pixel-level scores of a binary segmentation against a reference mask
-    (to come: recall, precision, F1, accuracy, MCC; sheet I.3).
+    Pixel-level scores of a binary segmentation against a reference mask,
+    sky (or any object class) being the positive class (sheet I.3):
+    :func:`confusion` counts, :func:`recall`, :func:`precision`,
+    :func:`f1_score`, :func:`accuracy`, :func:`mcc` and :func:`segmentation_scores`
+    (all five, per image and pooled over a sequence), each inside an optional
+    region of interest. :func:`oracle_labels` and :func:`oracle_scores` give
+    the best any classifier of a segmentation's regions can do (every region
+    labelled by its majority), separating segmentation error from
+    classification error.
 
 Everything here is pure numpy (no native code) and vectorised.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ._validate import as_array, int_param
+from ._validate import as_array, int_param, mask_array
 from .errors import InvalidDtypeError, InvalidInputError
 
-__all__ = ["mef_ssim", "mef_ms_ssim"]
+__all__ = [
+    "mef_ssim",
+    "mef_ms_ssim",
+    "Confusion",
+    "confusion",
+    "recall",
+    "precision",
+    "f1_score",
+    "accuracy",
+    "mcc",
+    "SegmentationScores",
+    "segmentation_scores",
+    "oracle_labels",
+    "oracle_scores",
+]
 
 #: Luma coefficients of MATLAB's ``rgb2gray`` (first row of the inverse of the
 #: NTSC YIQ matrix), which the published scores use. The rounded values
@@ -392,3 +414,402 @@ def mef_ms_ssim(
         ql = max(float(_quality_map(x, y).mean()), 0.0)
         score *= ql ** w[lev]
     return float(score)
+
+
+# ------------------------------------------------------- segmentation scores
+
+
+def _binary(x: Any, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    a = as_array(x, name)
+    if a.dtype != np.bool_:
+        if a.dtype.kind not in "ui":
+            raise InvalidDtypeError(f"{name}: expected a boolean or integer mask, got dtype {a.dtype}")
+        a = a != 0
+    if a.ndim != 2:
+        raise InvalidInputError(f"{name}: expected a 2-D mask, got shape {a.shape}")
+    if shape is not None and a.shape != shape:
+        raise InvalidInputError(f"{name}: expected shape {shape} to match the prediction, got {a.shape}")
+    return a
+
+
+@dataclass(frozen=True)
+class Confusion:
+    """Pixel counts of a binary segmentation (positive = the object class).
+
+    Counts are Python ints (no overflow). Adding two ``Confusion`` pools
+    their counts (micro averaging over images).
+    """
+
+    tp: int
+    fp: int
+    tn: int
+    fn: int
+
+    def __add__(self, other: Confusion) -> Confusion:
+        if not isinstance(other, Confusion):
+            return NotImplemented
+        return Confusion(self.tp + other.tp, self.fp + other.fp, self.tn + other.tn, self.fn + other.fn)
+
+    @property
+    def n(self) -> int:
+        """Number of counted (valid) pixels."""
+        return self.tp + self.fp + self.tn + self.fn
+
+
+def confusion(pred: Any, truth: Any, roi: Any = None) -> Confusion:
+    """Count TP, FP, TN and FN of a predicted mask against a reference.
+
+    Parameters
+    ----------
+    pred, truth : (M, N) array_like of bool
+        Predicted and reference masks (True = positive, e.g. sky). Integer
+        masks count nonzero as True (0/255 PNGs work as they are).
+    roi : (M, N) array_like of bool, optional
+        Pixels to count (e.g. a fisheye lens circle); default all.
+
+    Returns
+    -------
+    Confusion
+
+    Raises
+    ------
+    InvalidInputError
+        Masks are not 2-D or their shapes differ.
+    InvalidDtypeError
+        A mask is neither boolean nor integer.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import confusion
+    >>> confusion(np.array([[1, 1, 0, 0]]), np.array([[1, 0, 1, 0]]))
+    Confusion(tp=1, fp=1, tn=1, fn=1)
+    """
+    p = _binary(pred, "pred")
+    t = _binary(truth, "truth", p.shape)
+    r = mask_array(roi, (p.shape[0], p.shape[1]), "roi")
+    if r is not None:
+        p = p[r]
+        t = t[r]
+    tp = int(np.count_nonzero(p & t))
+    npos = int(np.count_nonzero(p))
+    tpos = int(np.count_nonzero(t))
+    n = int(p.size)
+    return Confusion(tp=tp, fp=npos - tp, fn=tpos - tp, tn=n - npos - tpos + tp)
+
+
+def _ratio(num: float, den: float, zero_division: float) -> float:
+    return float(num) / float(den) if den else float(zero_division)
+
+
+def _counts(pred: Any, truth: Any, roi: Any) -> Confusion:
+    if isinstance(pred, Confusion):
+        if truth is not None or roi is not None:
+            raise InvalidInputError("truth, roi: not used when pred is a Confusion")
+        return pred
+    if truth is None:
+        raise InvalidInputError("truth: a reference mask is required")
+    return confusion(pred, truth, roi)
+
+
+def _zero_division(z: Any) -> float:
+    if isinstance(z, bool) or not isinstance(z, (int, float, np.integer, np.floating)) or not 0 <= z <= 1:
+        raise InvalidInputError(f"zero_division: expected a number in [0, 1], got {z!r}")
+    return float(z)
+
+
+def recall(pred: Any, truth: Any = None, roi: Any = None, *, zero_division: float = 0.0) -> float:
+    """TP / (TP + FN), the fraction of the reference positives found.
+
+    ``pred`` may be a :class:`Confusion` (then give neither ``truth`` nor
+    ``roi``). A zero denominator gives ``zero_division`` (0, as
+    scikit-learn's ``recall_score`` after its warning).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import recall
+    >>> recall(np.array([[1, 1, 0, 0]]), np.array([[1, 0, 1, 1]]))
+    0.3333333333333333
+    """
+    c = _counts(pred, truth, roi)
+    return _ratio(c.tp, c.tp + c.fn, _zero_division(zero_division))
+
+
+def precision(pred: Any, truth: Any = None, roi: Any = None, *, zero_division: float = 0.0) -> float:
+    """TP / (TP + FP), the fraction of predicted positives that are right.
+
+    As :func:`recall` for the arguments.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import precision
+    >>> precision(np.array([[1, 1, 0, 0]]), np.array([[1, 0, 1, 1]]))
+    0.5
+    """
+    c = _counts(pred, truth, roi)
+    return _ratio(c.tp, c.tp + c.fp, _zero_division(zero_division))
+
+
+def f1_score(pred: Any, truth: Any = None, roi: Any = None, *, zero_division: float = 0.0) -> float:
+    """2TP / (2TP + FP + FN), the harmonic mean of precision and recall.
+
+    As :func:`recall` for the arguments.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import f1_score
+    >>> f1_score(np.array([[1, 1, 0, 0]]), np.array([[1, 0, 1, 1]]))
+    0.4
+    """
+    c = _counts(pred, truth, roi)
+    return _ratio(2 * c.tp, 2 * c.tp + c.fp + c.fn, _zero_division(zero_division))
+
+
+def accuracy(pred: Any, truth: Any = None, roi: Any = None) -> float:
+    """(TP + TN) / N, the fraction of counted pixels labelled right.
+
+    As :func:`recall` for the arguments; there is no ``zero_division``:
+    a ROI that covers nothing raises instead of returning a score.
+
+    Raises
+    ------
+    InvalidInputError
+        No pixel is counted (empty image or ROI).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import accuracy
+    >>> accuracy(np.array([[1, 1, 0, 0]]), np.array([[1, 0, 1, 0]]))
+    0.5
+    """
+    c = _counts(pred, truth, roi)
+    if c.n == 0:
+        raise InvalidInputError("roi: no pixel to score (the region of interest is empty)")
+    return (c.tp + c.tn) / c.n
+
+
+def mcc(pred: Any, truth: Any = None, roi: Any = None, *, zero_division: float = 0.0) -> float:
+    """Matthews correlation coefficient, in [-1, 1].
+
+    (TP·TN − FP·FN) / √((TP+FP)(TP+FN)(TN+FP)(TN+FN)), computed with exact
+    integer products and one float square root (no overflow whatever the
+    image size). A zero denominator (prediction or reference of a single
+    class) gives ``zero_division`` (0, as scikit-learn's
+    ``matthews_corrcoef``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import mcc
+    >>> mcc(np.array([[1, 1, 0, 0]]), np.array([[1, 1, 0, 0]]))
+    1.0
+    """
+    c = _counts(pred, truth, roi)
+    z = _zero_division(zero_division)
+    den = (c.tp + c.fp) * (c.tp + c.fn) * (c.tn + c.fp) * (c.tn + c.fn)
+    if den == 0:
+        return z
+    return float(c.tp * c.tn - c.fp * c.fn) / float(np.sqrt(float(den)))
+
+
+_SCORES = ("recall", "precision", "f1", "accuracy", "mcc")
+
+
+@dataclass(frozen=True)
+class SegmentationScores:
+    """Recall, precision, F1, accuracy and MCC of one image or a sequence.
+
+    For a sequence, ``per_image`` holds one row per image (columns in
+    :attr:`names` order), the attributes are the **mean of the per-image
+    scores** (macro averaging, what papers usually print), and ``pooled``
+    holds the scores of the pooled counts (micro averaging). For a single
+    image both are the same.
+    """
+
+    recall: float
+    precision: float
+    f1: float
+    accuracy: float
+    mcc: float
+    confusion: Confusion
+    per_image: np.ndarray
+    pooled: dict[str, float]
+
+    names = _SCORES
+
+    def as_dict(self) -> dict[str, float]:
+        """The five (mean) scores by name."""
+        return {k: float(getattr(self, k)) for k in _SCORES}
+
+
+def _five(c: Confusion, zero_division: float) -> dict[str, float]:
+    return {
+        "recall": recall(c, zero_division=zero_division),
+        "precision": precision(c, zero_division=zero_division),
+        "f1": f1_score(c, zero_division=zero_division),
+        "accuracy": accuracy(c),
+        "mcc": mcc(c, zero_division=zero_division),
+    }
+
+
+def segmentation_scores(
+    pred: Any, truth: Any, roi: Any = None, *, zero_division: float = 0.0
+) -> SegmentationScores:
+    """All five scores of one mask, or of a sequence of masks.
+
+    Parameters
+    ----------
+    pred, truth : (M, N) array_like of bool, or sequences of them
+        One prediction and its reference, or two equally long sequences
+        (images may differ in size).
+    roi : (M, N) array_like of bool, or a sequence, optional
+        Pixels to count: one mask for every image (same size), or one per
+        image.
+    zero_division : float
+        Value of a score whose denominator is 0 (default 0, as scikit-learn).
+
+    Returns
+    -------
+    SegmentationScores
+        Mean per-image scores, ``per_image`` and ``pooled`` (micro) scores.
+
+    Raises
+    ------
+    InvalidInputError
+        Sequences of different lengths, an empty sequence, shapes that do not
+        match, an image with no pixel inside its ROI.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import segmentation_scores
+    >>> s = segmentation_scores(np.array([[1, 1, 0, 0]]), np.array([[1, 0, 0, 0]]))
+    >>> round(s.precision, 3), s.recall, s.accuracy
+    (0.5, 1.0, 0.75)
+    """
+    z = _zero_division(zero_division)
+    single = isinstance(pred, np.ndarray) and pred.ndim == 2
+    if single:
+        preds, truths = [pred], [truth]
+        rois: list[Any] = [roi]
+    else:
+        preds = list(pred) if isinstance(pred, Iterable) else [pred]
+        truths = list(truth) if isinstance(truth, Iterable) else [truth]
+        if len(preds) != len(truths):
+            raise InvalidInputError(f"truth: expected {len(preds)} masks to match pred, got {len(truths)}")
+        if roi is None or (isinstance(roi, np.ndarray) and roi.ndim == 2):
+            rois = [roi] * len(preds)
+        else:
+            rois = list(roi)
+            if len(rois) != len(preds):
+                raise InvalidInputError(f"roi: expected one mask or {len(preds)}, got {len(rois)}")
+    if not preds:
+        raise InvalidInputError("pred: no mask to score")
+    rows = []
+    total = Confusion(0, 0, 0, 0)
+    for p, t, r in zip(preds, truths, rois):
+        c = confusion(p, t, r)
+        if c.n == 0:
+            raise InvalidInputError("roi: an image has no pixel to score (its region of interest is empty)")
+        total = total + c
+        d = _five(c, z)
+        rows.append([d[k] for k in _SCORES])
+    per = np.array(rows, dtype=np.float64)
+    mean = per.mean(axis=0)
+    return SegmentationScores(
+        recall=float(mean[0]),
+        precision=float(mean[1]),
+        f1=float(mean[2]),
+        accuracy=float(mean[3]),
+        mcc=float(mean[4]),
+        confusion=total,
+        per_image=per,
+        pooled=_five(total, z),
+    )
+
+
+def oracle_labels(labels: Any, truth: Any, roi: Any = None, *, n_regions: int | None = None) -> np.ndarray:
+    """The majority class of every region: what a perfect region classifier says.
+
+    A region is positive when at least half of its pixels inside ``roi`` are
+    positive in ``truth`` (ties go to the positive class). Regions with no
+    pixel inside the ROI are negative.
+
+    Parameters
+    ----------
+    labels : (M, N) array_like of int
+        A segmentation (e.g. :func:`chromaseg.regions.srm`'s labels).
+    truth : (M, N) array_like of bool
+    roi : (M, N) array_like of bool, optional
+    n_regions : int, optional
+        Length of the output (default the largest label + 1).
+
+    Returns
+    -------
+    (R,) ndarray of bool
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import oracle_labels
+    >>> oracle_labels(np.array([[0, 0, 0, 1]]), np.array([[1, 1, 0, 0]]))
+    array([ True, False])
+    """
+    lab = as_array(labels, "labels")
+    if lab.dtype.kind not in "ui" or lab.ndim != 2:
+        raise InvalidInputError(f"labels: expected a 2-D integer array, got {lab.dtype} {lab.shape}")
+    if lab.size and int(lab.min()) < 0:
+        raise InvalidInputError("labels: must be >= 0")
+    t = _binary(truth, "truth", lab.shape)
+    r = mask_array(roi, (lab.shape[0], lab.shape[1]), "roi")
+    n = int(lab.max()) + 1 if lab.size else 0
+    if n_regions is not None:
+        n_regions = int_param("n_regions", n_regions, 0)
+        if n_regions < n:
+            raise InvalidInputError(f"n_regions: {n_regions} is less than the largest label + 1 = {n}")
+        n = n_regions
+    flat = lab.ravel() if r is None else lab[r]
+    tv = t.ravel() if r is None else t[r]
+    total = np.bincount(flat, minlength=n)
+    pos = np.bincount(flat, weights=tv, minlength=n)
+    out: np.ndarray = (total > 0) & (2 * pos >= total)
+    return out
+
+
+def oracle_scores(
+    labels: Any, truth: Any, roi: Any = None, *, zero_division: float = 0.0
+) -> SegmentationScores:
+    """Scores of :func:`oracle_labels`: the ceiling a segmentation sets.
+
+    ``labels``, ``truth`` and ``roi`` may be single arrays or sequences (as
+    in :func:`segmentation_scores`). The difference between a classifier's
+    scores and these is its classification error; the difference between
+    these and 1 is the segmentation's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.metrics import oracle_scores
+    >>> oracle_scores(np.array([[0, 0, 0, 1]]), np.array([[1, 1, 0, 0]])).accuracy
+    0.75
+    """
+    single = isinstance(labels, np.ndarray) and labels.ndim == 2
+    labs = [labels] if single else list(labels)
+    truths = [truth] if single else list(truth)
+    if len(labs) != len(truths):
+        raise InvalidInputError(f"truth: expected {len(labs)} masks to match labels, got {len(truths)}")
+    if single or roi is None or (isinstance(roi, np.ndarray) and roi.ndim == 2):
+        rois: list[Any] = [roi] * len(labs)
+    else:
+        rois = list(roi)
+    preds = []
+    for lab, t, r in zip(labs, truths, rois):
+        la = as_array(lab, "labels")
+        preds.append(oracle_labels(la, t, r)[la])
+    if single:
+        return segmentation_scores(preds[0], truths[0], rois[0], zero_division=zero_division)
+    return segmentation_scores(preds, truths, rois, zero_division=zero_division)

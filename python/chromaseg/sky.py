@@ -1,0 +1,1487 @@
+"""Sky / not-sky classification of fisheye images (El Merabet et al. 2017).
+
+The pipeline of the paper's Algorithm 1, for an upward fisheye camera whose
+users decide which GNSS satellites are in line of sight:
+
+1. **Simplification** (:func:`simplify`): a colorimetric invariant of
+   :func:`chromaseg.color.invariant` followed by the exponential transform
+   (ET), both computed over the lens circle only. The paper's couple,
+   affine normalisation + ET, is the default.
+2. **Segmentation** (:func:`segment`): Statistical Region Merging of the
+   simplified image (:func:`chromaseg.regions.srm`).
+3. **Region descriptors** (:func:`region_descriptors`): one of the paper's
+   63 histograms, :data:`DESCRIPTORS` -- 22 local colour histograms (RGB and
+   the 21 invariants), 10 colour local texture histograms (a texture code
+   image per RGB channel, :mod:`chromaseg.texture`) and 31 hybrids (RGB
+   joined with each of the others) -- square-rooted and normalised so that
+   the Bhattacharyya coefficient of two regions is their dot product.
+4. **Classification** against learning databases (:class:`LearningDatabase`):
+   the MSRC rule (:func:`msrc`, the mean of the K best similarities per
+   class, eq. 7) or a K-nearest-neighbour vote with the same similarity
+   (:func:`knn`), with K chosen by cross-validation.
+
+:class:`SkyClassifier` bundles the pipeline: ``fit`` builds the database
+from labelled images, ``predict`` returns a boolean sky mask, ``save`` /
+``load`` keep it in a versioned ``.npz`` file that loads without pickle.
+
+Beyond the paper (documented, and each can be switched off): a region too
+small to carry a histogram can be merged into its most similar neighbour
+before classification (``min_size``), and a learned **pixel refinement**
+(``refine``) re-labels each pixel from its colour given its region's class,
+which recovers the sky seen through foliage that no region boundary
+follows. ``refine=False, min_size=0`` is the paper's method.
+
+Metrics (recall, precision, F1, accuracy, MCC, oracle scores) are in
+:mod:`chromaseg.metrics`.
+
+References
+----------
+Y. El Merabet, Y. Ruichek, S. Ghaffarian, Z. Samir, T. Boujiha, R. Touahni,
+R. Messoussi, A. Sbihi, "Maximal similarity based region classification
+method through local image region descriptors and Bhattacharyya coefficient
+-based distance: application to horizon line detection using wide-angle
+camera", Neurocomputing 265 (2017) 28-41.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from . import __version__, color, regions
+from ._validate import as_array, color_image, mask_array
+from .errors import DatabaseError, InvalidDtypeError, InvalidInputError
+
+__all__ = [
+    "COLOR_DESCRIPTORS",
+    "TEXTURE_DESCRIPTORS",
+    "HYBRID_DESCRIPTORS",
+    "DESCRIPTORS",
+    "INVARIANT_RANGES",
+    "DescriptorInfo",
+    "descriptor_info",
+    "lens_roi",
+    "simplify",
+    "segment",
+    "RegionDescriptors",
+    "region_descriptors",
+    "bhattacharyya",
+    "msrc",
+    "knn",
+    "region_targets",
+    "LearningDatabase",
+    "RegionPrediction",
+    "SkyClassifier",
+    "block_folds",
+    "FORMAT",
+    "FORMAT_VERSION",
+]
+
+# ------------------------------------------------------------- descriptors
+
+#: Value range of every invariant's channels used to quantise its histogram
+#: (chromaseg's choice: the paper quantises "the same way as RGB" without
+#: giving ranges). Bounded invariants use their exact bounds; unbounded ones
+#: (z-scores, log derivatives, greyworld ratios) a fixed range that holds
+#: 99 % of the values of real outdoor frames; values beyond are counted in
+#: the end bins. Fixed ranges keep histograms comparable across images.
+INVARIANT_RANGES: dict[str, tuple[tuple[float, float], ...]] = {
+    "rgb": ((0.0, 255.0),) * 3,
+    "affine": ((-3.0, 3.0),) * 3,
+    "greyworld": ((0.0, 3.0),) * 3,
+    "rgb_rank": ((0.0, 1.0),) * 3,
+    "ccci": ((-3.0, 3.0),) * 3,
+    "maxrgb": ((0.0, 1.0),) * 3,
+    "chromaticity": ((0.0, 1.0),) * 3,
+    "comprehensive": ((0.0, 1.0),) * 3,
+    "c1c2c3": ((0.0, np.pi / 2),) * 3,
+    "m1m2m3": ((0.0, 1.5),) * 3,
+    "l1l2l3": ((0.0, 1.0),) * 3,
+    "l4l5l6": ((0.0, 0.5),) * 3,
+    "c4c5c6": ((0.0, np.pi / 2),) * 3,
+    "crcgcb": ((-178.755, 178.755), (-149.685, 149.685), (-225.93, 225.93)),
+    "m4m5m6": ((-1.0, 1.0),) * 3,
+    "a1a2a3": ((-np.pi, np.pi),) * 3,
+    "l2": ((0.0, 1.0),) * 3,
+    "mintensity": ((0.0, 1.0),) * 3,
+    "hsl": ((0.0, 1.0),) * 3,
+    "crcb": ((0.0, 255.0),) * 2,
+    "o1o2": ((-180.3122, 180.3122), (-208.2066, 208.2066)),
+    "redcoord": ((-3.0, 3.0),) * 3,
+}
+
+#: The 22 local colour histograms: RGB and the 21 invariants.
+COLOR_DESCRIPTORS: tuple[str, ...] = ("rgb",) + tuple(color.INVARIANTS)
+
+#: The 10 colour local texture histograms (one code image per RGB channel).
+TEXTURE_DESCRIPTORS: tuple[str, ...] = (
+    "lbp",
+    "cs_lbp",
+    "ltp",
+    "iltp",
+    "lqp",
+    "lbp3d",
+    "ldp",
+    "oc_lbp",
+    "lpq",
+    "sdh",
+)
+
+#: The 31 hybrids: ``"rgb+<name>"`` for every invariant and texture.
+HYBRID_DESCRIPTORS: tuple[str, ...] = tuple(f"rgb+{n}" for n in COLOR_DESCRIPTORS[1:] + TEXTURE_DESCRIPTORS)
+
+#: All 63 descriptor names, in the paper's order (colour, texture, hybrid).
+DESCRIPTORS: tuple[str, ...] = COLOR_DESCRIPTORS + TEXTURE_DESCRIPTORS + HYBRID_DESCRIPTORS
+
+#: Default parameters of each texture descriptor (sheet D); override them
+#: with ``texture_params``.
+TEXTURE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "lbp": {"P": 8, "R": 1.0, "method": "default"},
+    "cs_lbp": {"P": 8, "R": 1.0, "threshold": 0.0},
+    "ltp": {"threshold": 5},
+    "iltp": {"threshold": 5},
+    "lqp": {"thresholds": (3, 10)},
+    "lbp3d": {"step": 1},
+    "ldp": {},
+    "oc_lbp": {"P": 8, "R": 1.0},
+    "lpq": {"window": 3},
+    "sdh": {"levels": 32},
+}
+
+for _n in TEXTURE_DESCRIPTORS:
+    assert _n in TEXTURE_DEFAULTS
+
+
+@dataclass(frozen=True)
+class DescriptorInfo:
+    """What a descriptor name means.
+
+    ``parts`` lists its constituents (one for colour and texture
+    descriptors, ``("rgb", x)`` for a hybrid); ``kinds`` their kinds
+    (``"color"`` or ``"texture"``).
+    """
+
+    name: str
+    parts: tuple[str, ...]
+    kinds: tuple[str, ...]
+
+    @property
+    def kind(self) -> str:
+        """``"color"``, ``"texture"`` or ``"hybrid"``."""
+        return "hybrid" if len(self.parts) > 1 else self.kinds[0]
+
+
+def descriptor_info(name: str) -> DescriptorInfo:
+    """Parse a descriptor name (case-insensitive); see :data:`DESCRIPTORS`.
+
+    Raises
+    ------
+    InvalidInputError
+        Unknown name; the message lists the valid ones.
+
+    Examples
+    --------
+    >>> from chromaseg.sky import descriptor_info
+    >>> descriptor_info("rgb+lbp").kind
+    'hybrid'
+    """
+    if not isinstance(name, str):
+        raise InvalidInputError(f"descriptor: expected a name (str), got {type(name).__name__}")
+    key = name.strip().lower().replace("-", "_")
+    if key not in DESCRIPTORS:
+        raise InvalidInputError(f"descriptor: unknown name {name!r}; expected one of {', '.join(DESCRIPTORS)}")
+    parts = tuple(key.split("+"))
+    kinds = tuple("texture" if p in TEXTURE_DESCRIPTORS else "color" for p in parts)
+    return DescriptorInfo(name=key, parts=parts, kinds=kinds)
+
+
+# ----------------------------------------------------------------- lens ROI
+
+
+def lens_roi(image: Any, *, tolerance: float = 24.0, margin: int = 2, channel_axis: int = -1) -> np.ndarray:
+    """Detect the lens circle of a fisheye frame: the valid-pixel ROI.
+
+    The background outside the circle is taken from the four corners (their
+    median colour: black on most cameras, white on some datasets). Pixels
+    whose colour differs from it by more than ``tolerance`` (8-bit scale,
+    largest channel difference) are foreground; the circle is the disc
+    with the foreground's centroid and the radius of a disc of the same
+    area, shrunk by ``margin`` pixels to drop the lens rim. When the corners
+    are not a uniform background (an ordinary, non-fisheye image), the whole
+    image is the ROI.
+
+    Parameters
+    ----------
+    image : (M, N, 3) array_like
+        RGB image (uint8, uint16 or float in [0, 1]).
+    tolerance : float
+        Colour distance from the background, on the 8-bit scale.
+    margin : int
+        Pixels removed inside the fitted circle's edge (>= 0).
+    channel_axis : int
+
+    Returns
+    -------
+    (M, N) ndarray of bool
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import lens_roi
+    >>> yy, xx = np.mgrid[:41, :41]
+    >>> img = np.zeros((41, 41, 3), np.uint8)
+    >>> img[(yy - 20) ** 2 + (xx - 20) ** 2 <= 18 ** 2] = 120
+    >>> roi = lens_roi(img, margin=0)
+    >>> bool(roi[20, 20]), bool(roi[0, 0]), abs(int(roi.sum()) - int(np.pi * 18 ** 2)) < 40
+    (True, False, True)
+    """
+    a = color_image(image, channel_axis).astype(np.float32)
+    if a.dtype.kind == "f" and image is not None:
+        src = as_array(image, "image")
+        if src.dtype.kind == "f":
+            a = a * 255.0
+        elif src.dtype == np.uint16:
+            a = a / 257.0
+    if isinstance(margin, bool) or not isinstance(margin, (int, np.integer)) or margin < 0:
+        raise InvalidInputError(f"margin: expected an int >= 0, got {margin!r}")
+    if not np.isfinite(tolerance) or tolerance < 0:
+        raise InvalidInputError(f"tolerance: expected a finite number >= 0, got {tolerance!r}")
+    h, w = a.shape[:2]
+    full = np.ones((h, w), dtype=bool)
+    c = max(1, min(h, w) // 32)
+    if h < 4 or w < 4:
+        return full
+    corners = np.concatenate(
+        [a[:c, :c].reshape(-1, 3), a[:c, -c:].reshape(-1, 3), a[-c:, :c].reshape(-1, 3), a[-c:, -c:].reshape(-1, 3)]
+    )
+    bg = np.median(corners, axis=0)
+    if np.max(np.abs(corners - bg)) > tolerance:  # corners are not one background
+        return full
+    fg = np.max(np.abs(a - bg), axis=2) > tolerance
+    n = int(fg.sum())
+    if n == 0:
+        return full
+    yy, xx = np.nonzero(fg)
+    cy, cx = yy.mean(), xx.mean()
+    r = np.sqrt(n / np.pi) - margin
+    if r <= 0:
+        return full
+    y, x = np.ogrid[:h, :w]
+    out: np.ndarray = (y - cy) ** 2 + (x - cx) ** 2 <= r * r
+    return out
+
+
+def _roi(roi: Any, image: np.ndarray, channel_axis: int) -> np.ndarray | None:
+    if isinstance(roi, str):
+        if roi != "auto":
+            raise InvalidInputError(f"roi: expected a mask, None or 'auto', got {roi!r}")
+        return lens_roi(image, channel_axis=channel_axis)
+    m = mask_array(roi, image.shape[:2] if channel_axis in (-1, 2) else _hw(image, channel_axis), "roi")
+    if m is not None and not m.any():
+        raise InvalidInputError("roi: covers no pixel")
+    return m
+
+
+def _hw(image: np.ndarray, channel_axis: int) -> tuple[int, int]:
+    shape = list(image.shape)
+    del shape[channel_axis]
+    return shape[0], shape[1]
+
+
+# ---------------------------------------------------- simplification and SRM
+
+
+def simplify(
+    image: Any,
+    invariant: str | None = "affine",
+    *,
+    transform: Literal["exponential"] | None = "exponential",
+    roi: Any = None,
+    out_range: tuple[float, float] = (0.0, 255.0),
+    window: int | None = None,
+    channel_axis: int = -1,
+) -> np.ndarray:
+    """The paper's image simplification: a colour invariant, then the ET.
+
+    Parameters
+    ----------
+    image : (M, N, 3) array_like
+        RGB image (uint8, uint16 or float in [0, 1]).
+    invariant : str or None
+        One of :data:`chromaseg.color.INVARIANTS`, or None / ``"rgb"`` for
+        the image itself. Default ``"affine"`` (the paper's choice, Table 3).
+    transform : {"exponential", None}
+        The exponential transform (:func:`chromaseg.color.exponential_transform`)
+        or none.
+    roi : (M, N) array_like of bool, ``"auto"`` or None
+        Valid pixels (the lens circle; ``"auto"`` detects it with
+        :func:`lens_roi`). Every per-image statistic (the invariant's means,
+        deviations, ranks; the ET's extremes) uses only these pixels.
+    out_range : (float, float)
+        The ET's output range (I'_min, I'_max).
+    window : int, optional
+        Local window of ``affine`` / ``a1a2a3`` (see
+        :func:`chromaseg.color.invariant`).
+    channel_axis : int
+
+    Returns
+    -------
+    (M, N, K) ndarray of float32
+        K = 3, or 2 for the 2-channel invariants. With the ET the values
+        lie in ``out_range``; without it, the invariant's own values (or
+        the image as float32 for ``"rgb"``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import simplify
+    >>> img = np.random.default_rng(0).integers(0, 256, (8, 8, 3), dtype=np.uint8)
+    >>> s = simplify(img)
+    >>> s.shape, s.dtype, float(s.min()) >= 0, float(s.max()) <= 255
+    ((8, 8, 3), dtype('float32'), True, True)
+    """
+    a = color_image(image, channel_axis)
+    m = _roi(roi, a, -1)
+    if invariant is None or (isinstance(invariant, str) and invariant.lower() == "rgb"):
+        src = as_array(image, "image")
+        x = np.moveaxis(src, channel_axis, -1).astype(np.float32)
+        if src.dtype.kind == "f":
+            x = x * 255.0
+        elif src.dtype == np.uint16:
+            x = x / 257.0
+    else:
+        x = color.invariant(a, invariant, m, window=window).astype(np.float32, copy=False)
+    if transform is None:
+        return x
+    if transform != "exponential":
+        raise InvalidInputError(f"transform: expected 'exponential' or None, got {transform!r}")
+    out = color.exponential_transform(x, out_range=out_range, mask=m)
+    return out.astype(np.float32, copy=False)
+
+
+def segment(
+    image: Any,
+    invariant: str | None = "affine",
+    *,
+    transform: Literal["exponential"] | None = "exponential",
+    roi: Any = None,
+    q: float = 32.0,
+    min_size: int | float = 0,
+    window: int | None = None,
+    channel_axis: int = -1,
+) -> regions.SRMResult:
+    """Simplify (:func:`simplify`) and segment with SRM (Q = ``q``).
+
+    The simplified image is quantised to 256 levels over ``(0, 255)`` (the
+    ET's output range) -- or over its own range without the ET -- and
+    segmented by :func:`chromaseg.regions.srm` with the paper's ln(6n²).
+    ``min_size`` > 0 merges smaller regions into their most similar
+    neighbour (SRM's ``small_regions="sorted"`` pass).
+
+    Returns
+    -------
+    chromaseg.regions.SRMResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import segment
+    >>> img = np.zeros((6, 8, 3), np.uint8); img[:, 4:] = (90, 160, 230)
+    >>> segment(img, invariant=None).n_regions
+    2
+    """
+    s = simplify(image, invariant, transform=transform, roi=roi, window=window, channel_axis=channel_axis)
+    if transform is None:
+        lo, hi = float(s.min()), float(s.max())
+        if hi <= lo:
+            hi = lo + 1.0
+        rng = (lo, hi)
+    else:
+        rng = (0.0, 255.0)
+    kw: dict[str, Any] = {}
+    if min_size:
+        kw = {"min_size": min_size, "small_regions": "sorted"}
+    return regions.srm(s, q, data_range=rng, **kw)
+
+
+# --------------------------------------------------------- region histograms
+
+
+@dataclass(frozen=True)
+class RegionDescriptors:
+    """Square-rooted, normalised histograms of the regions of a label image.
+
+    ``hist[r]`` has unit L2 norm for every region with valid pixels (zero
+    otherwise), so ``hist @ other.T`` is the Bhattacharyya coefficient of
+    every pair. ``counts`` is the number of valid pixels per region.
+    """
+
+    descriptor: str
+    hist: np.ndarray
+    counts: np.ndarray
+
+    @property
+    def n_regions(self) -> int:
+        """Number of rows."""
+        return int(self.hist.shape[0])
+
+
+def _unit_rgb(image: Any, channel_axis: int) -> np.ndarray:
+    """The image as uint8 RGB, channels last."""
+    src = as_array(image, "image")
+    a = color_image(src, channel_axis)
+    if a.dtype == np.uint8:
+        return np.ascontiguousarray(a)
+    if src.dtype == np.uint16:
+        return np.ascontiguousarray((a.astype(np.uint32) * 255 + 32767) // 65535).astype(np.uint8)
+    x = np.moveaxis(src, channel_axis, -1).astype(np.float64)
+    if not np.isfinite(x).all():
+        raise InvalidInputError("image: contains NaN or infinite values")
+    return np.ascontiguousarray(np.clip(np.rint(x * 255.0), 0, 255).astype(np.uint8))
+
+
+def _quantised_invariant(rgb: np.ndarray, name: str, roi: np.ndarray | None) -> np.ndarray:
+    """The invariant scaled to [0, 1] over its :data:`INVARIANT_RANGES`."""
+    if name == "rgb":
+        return rgb
+    v = color.invariant(rgb, name, roi).astype(np.float32, copy=False)
+    rng = INVARIANT_RANGES[name]
+    lo = np.array([r[0] for r in rng], np.float32)
+    span = np.array([r[1] - r[0] for r in rng], np.float32)
+    out = (v - lo) / span
+    np.clip(out, 0.0, 1.0, out=out)
+    return out
+
+
+def _texture_fn(name: str) -> tuple[Any, Any]:
+    import importlib
+
+    texture = importlib.import_module("chromaseg.texture")
+    return getattr(texture, name), getattr(texture, name + "_bins")
+
+
+def _part_hist(
+    part: str,
+    kind: str,
+    rgb: np.ndarray,
+    labels: np.ndarray,
+    roi: np.ndarray | None,
+    n: int,
+    levels: int,
+    texture_params: dict[str, Any] | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    if kind == "color":
+        x = _quantised_invariant(rgb, part, roi)
+        h, c = regions.color_histograms(labels, x, levels, mask=roi, n_regions=n, sqrt=True, return_counts=True)
+        return h, c
+    params = dict(TEXTURE_DEFAULTS[part])
+    if texture_params:
+        params.update(texture_params.get(part, {}))
+    fn, bins = _texture_fn(part)
+    codes = fn(rgb, **params, channel_axis=-1)
+    _, n_bins = bins(**params)
+    if codes.ndim == 2:
+        codes = codes[:, :, None]
+    h, c = regions.code_histograms(labels, codes, n_bins, mask=roi, n_regions=n, sqrt=True, return_counts=True)
+    return h, c
+
+
+def region_descriptors(
+    image: Any,
+    labels: Any,
+    descriptor: str = "rgb",
+    *,
+    roi: Any = None,
+    levels: int = 16,
+    n_regions: int | None = None,
+    texture_params: dict[str, dict[str, Any]] | None = None,
+    channel_axis: int = -1,
+) -> RegionDescriptors:
+    """One of the 63 descriptors of every region, in one pass per part.
+
+    Colour histograms (eqs. 2-4): each channel of RGB or of the invariant is
+    quantised uniformly into ``levels`` levels over
+    :data:`INVARIANT_RANGES` and the joint histogram of each region is taken
+    (``levels**3`` bins, 4096 at the paper's 16; ``levels**2`` for the
+    2-channel invariants). Texture histograms: the texture code image of
+    each RGB channel (:mod:`chromaseg.texture`, parameters
+    :data:`TEXTURE_DEFAULTS` overridden by ``texture_params[name]``),
+    histogrammed per region, one block per channel and code plane. Every
+    block sums to one and blocks weigh equally; hybrids (eq. 5) weigh their
+    two parts equally, so that a dot product of two rows is the mean of the
+    parts' Bhattacharyya coefficients (sheet I.1).
+
+    Parameters
+    ----------
+    image : (M, N, 3) array_like
+        The **original** RGB image (uint8, uint16 or float in [0, 1]); the
+        simplified image is for segmentation only.
+    labels : (M, N) array_like of int
+        Region labels (e.g. :func:`segment`'s).
+    descriptor : str
+        A name from :data:`DESCRIPTORS`.
+    roi : (M, N) array_like of bool, optional
+        Valid pixels; pixels outside are not counted and the invariants'
+        image statistics use only the ROI.
+    levels : int
+        Quantisation levels per colour channel.
+    n_regions : int, optional
+        Rows of the output (default the largest label + 1).
+    texture_params : dict, optional
+        Per-texture parameter overrides, e.g. ``{"ltp": {"threshold": 3}}``.
+    channel_axis : int
+
+    Returns
+    -------
+    RegionDescriptors
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import region_descriptors
+    >>> img = np.zeros((2, 4, 3), np.uint8); img[:, 2:] = 255
+    >>> d = region_descriptors(img, np.array([[0, 0, 1, 1]] * 2), "rgb", levels=2)
+    >>> d.hist @ d.hist.T
+    array([[1., 0.],
+           [0., 1.]], dtype=float32)
+    """
+    info = descriptor_info(descriptor)
+    rgb = _unit_rgb(image, channel_axis)
+    lab = as_array(labels, "labels")
+    if lab.shape != rgb.shape[:2]:
+        raise InvalidInputError(f"labels: expected shape {rgb.shape[:2]} to match the image, got {lab.shape}")
+    m = _roi(roi, rgb, -1)
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 64:
+        raise InvalidInputError(f"levels: expected an int in [2, 64], got {levels!r}")
+    if texture_params is not None:
+        if not isinstance(texture_params, dict):
+            raise InvalidInputError("texture_params: expected a dict {texture name: {parameter: value}}")
+        for k in texture_params:
+            if k not in TEXTURE_DESCRIPTORS:
+                raise InvalidInputError(f"texture_params: unknown texture {k!r}")
+    n = n_regions
+    if n is None:
+        if lab.dtype.kind not in "ui":
+            raise InvalidDtypeError(f"labels: expected an integer dtype, got {lab.dtype}")
+        n = int(lab.max()) + 1 if lab.size else 0
+    blocks = []
+    counts = None
+    for part, kind in zip(info.parts, info.kinds):
+        h, c = _part_hist(part, kind, rgb, lab, m, n, int(levels), texture_params)
+        blocks.append(h)
+        counts = c
+    if len(blocks) == 1:
+        hist = blocks[0]
+    else:
+        hist = np.concatenate(blocks, axis=1)
+        hist *= np.float32(1.0 / np.sqrt(len(blocks)))
+    assert counts is not None
+    return RegionDescriptors(descriptor=info.name, hist=hist, counts=counts)
+
+
+# -------------------------------------------------------------- classifiers
+
+
+def bhattacharyya(a: Any, b: Any) -> np.ndarray:
+    """Bhattacharyya coefficients of every pair of rows, as one product.
+
+    ``a`` and ``b`` hold square-rooted normalised histograms (rows of
+    :attr:`RegionDescriptors.hist`), so BC = ``a @ b.T``, clipped to
+    [0, 1] against rounding. Bins that are zero in every row of ``a`` are
+    skipped (region histograms are sparse), which gives the same result.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import bhattacharyya
+    >>> p = np.sqrt(np.array([[0.5, 0.5, 0.0], [0.0, 0.0, 1.0]], np.float32))
+    >>> bhattacharyya(p, p).round(3)
+    array([[1., 0.],
+           [0., 1.]], dtype=float32)
+    """
+    x = np.asarray(a, dtype=np.float32)
+    y = np.asarray(b, dtype=np.float32)
+    if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1]:
+        raise InvalidInputError(f"a, b: expected 2-D arrays with the same number of bins, got {x.shape} and {y.shape}")
+    cols = np.flatnonzero(x.any(axis=0))
+    if cols.size < x.shape[1] // 2:
+        s = x[:, cols] @ y[:, cols].T
+    else:
+        s = x @ y.T
+    np.clip(s, 0.0, 1.0, out=s)
+    return s
+
+
+def _topk_mean(s: np.ndarray, k: int) -> np.ndarray:
+    if s.shape[1] == 0:
+        return np.zeros(s.shape[0], np.float64)
+    k = min(k, s.shape[1])
+    part = np.partition(s, s.shape[1] - k, axis=1)[:, s.shape[1] - k :]
+    out: np.ndarray = part.astype(np.float64).mean(axis=1)
+    return out
+
+
+def _k(k: Any) -> int:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+        raise InvalidInputError(f"k: expected an int >= 1, got {k!r}")
+    return int(k)
+
+
+def msrc(similarity_sky: Any, similarity_other: Any, k: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """The MSRC rule (paper Algorithm 1, eq. 7).
+
+    For every test region, the score of each class is the mean of its K
+    largest similarities to that class's learning regions (all of them when
+    a class has fewer than K); the region is sky when
+    ``score_sky >= score_other`` (ties go to sky, as the paper's ``≥``).
+    With K = 1 this is the 1-nearest-neighbour rule.
+
+    Parameters
+    ----------
+    similarity_sky, similarity_other : (R, Ns) and (R, No) array_like
+        Similarities of the R test regions to the sky and non-sky regions.
+    k : int
+
+    Returns
+    -------
+    sky : (R,) ndarray of bool
+    scores : (R, 2) ndarray of float64
+        (score_sky, score_other).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import msrc
+    >>> sky, sc = msrc([[0.9, 0.2, 0.1]], [[0.8, 0.7, 0.6]], k=2)
+    >>> bool(sky[0]), sc.round(3).tolist()
+    (False, [[0.55, 0.75]])
+    """
+    k = _k(k)
+    s1 = np.asarray(similarity_sky, dtype=np.float32)
+    s0 = np.asarray(similarity_other, dtype=np.float32)
+    if s1.ndim != 2 or s0.ndim != 2 or s1.shape[0] != s0.shape[0]:
+        raise InvalidInputError("similarity_sky, similarity_other: expected 2-D arrays with the same rows")
+    if s1.shape[1] == 0 or s0.shape[1] == 0:
+        raise DatabaseError("database: MSRC needs learning regions of both classes")
+    scores = np.stack([_topk_mean(s1, k), _topk_mean(s0, k)], axis=1)
+    return scores[:, 0] >= scores[:, 1], scores
+
+
+def knn(similarity: Any, sky: Any, k: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """K-nearest-neighbour vote with the same similarity (the paper's baseline).
+
+    The K most similar learning regions, pooled over both classes, vote; a
+    tied vote (even K) goes to the class with the larger summed similarity
+    among the K, then to sky.
+
+    Parameters
+    ----------
+    similarity : (R, N) array_like
+        Similarities of the test regions to all learning regions.
+    sky : (N,) array_like of bool
+        Class of each learning region.
+    k : int
+
+    Returns
+    -------
+    sky : (R,) ndarray of bool
+    scores : (R, 2) ndarray of float64
+        Fraction of the K votes for sky and for not-sky.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import knn
+    >>> out, sc = knn([[0.9, 0.8, 0.1]], [True, False, False], k=3)
+    >>> bool(out[0]), sc.round(3).tolist()
+    (False, [[0.333, 0.667]])
+    """
+    k = _k(k)
+    s = np.asarray(similarity, dtype=np.float32)
+    y = np.asarray(sky, dtype=bool)
+    if s.ndim != 2 or y.ndim != 1 or s.shape[1] != y.size:
+        raise InvalidInputError("similarity, sky: expected (R, N) similarities and N labels")
+    if y.size == 0:
+        raise DatabaseError("database: KNN needs at least one learning region")
+    k = min(k, y.size)
+    idx = np.argpartition(s, y.size - k, axis=1)[:, y.size - k :]
+    top = np.take_along_axis(s, idx, axis=1).astype(np.float64)
+    vote = y[idx]
+    n_sky = vote.sum(axis=1)
+    w_sky = np.where(vote, top, 0.0).sum(axis=1)
+    w_oth = np.where(vote, 0.0, top).sum(axis=1)
+    out = (2 * n_sky > k) | ((2 * n_sky == k) & (w_sky >= w_oth))
+    scores = np.stack([n_sky / k, 1.0 - n_sky / k], axis=1)
+    return out, scores
+
+
+# -------------------------------------------------------- learning database
+
+#: Format name recorded in every database / model file.
+FORMAT = "chromaseg-sky"
+#: Version of the file format written by this release (files of a newer
+#: version are refused).
+FORMAT_VERSION = 1
+
+
+def region_targets(
+    labels: Any, mask: Any, roi: Any = None, *, purity: float = 0.9, min_pixels: int = 20
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The learning label of every region of a labelled image.
+
+    A region is sky when most of its pixels inside ``roi`` are sky in
+    ``mask``. It is kept for learning when its majority class holds at
+    least ``purity`` of those pixels (mixed regions are left out) and it has
+    at least ``min_pixels`` of them.
+
+    Returns
+    -------
+    sky : (R,) ndarray of bool
+    keep : (R,) ndarray of bool
+    fraction : (R,) ndarray of float64
+        Sky fraction of each region's valid pixels (0 for empty regions).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import region_targets
+    >>> lab = np.array([[0, 0, 1, 1, 1, 1]]); sky = np.array([[1, 1, 1, 0, 0, 0]], bool)
+    >>> region_targets(lab, sky, purity=0.7, min_pixels=1)[:2]
+    (array([ True, False]), array([ True,  True]))
+    """
+    lab = as_array(labels, "labels")
+    if lab.dtype.kind not in "ui" or lab.ndim != 2:
+        raise InvalidInputError(f"labels: expected a 2-D integer array, got {lab.dtype} {lab.shape}")
+    t = mask_array(mask, (lab.shape[0], lab.shape[1]), "mask")
+    assert t is not None
+    r = mask_array(roi, (lab.shape[0], lab.shape[1]), "roi")
+    if not 0.5 <= float(purity) <= 1.0:
+        raise InvalidInputError(f"purity: expected a value in [0.5, 1], got {purity!r}")
+    n = int(lab.max()) + 1 if lab.size else 0
+    flat = lab.ravel() if r is None else lab[r]
+    tv = t.ravel() if r is None else t[r]
+    total = np.bincount(flat, minlength=n).astype(np.float64)
+    pos = np.bincount(flat, weights=tv, minlength=n)
+    frac = np.divide(pos, total, out=np.zeros(n), where=total > 0)
+    sky = (total > 0) & (frac >= 0.5)
+    keep = (total >= max(1, int(min_pixels))) & (np.maximum(frac, 1.0 - frac) >= float(purity))
+    return sky, keep, frac
+
+
+def _header_bytes(header: dict[str, Any]) -> np.ndarray:
+    return np.frombuffer(json.dumps(header, sort_keys=True).encode("utf-8"), dtype=np.uint8)
+
+
+@dataclass
+class LearningDatabase:
+    """The learning regions of both classes for one descriptor.
+
+    ``hist`` holds the square-rooted normalised histograms (one row per
+    region), ``sky`` their class, ``sizes`` their pixel counts and
+    ``source`` the index of the image each came from. The descriptor's name
+    and parameters (``params``) are recorded; a database can only be used
+    with the same descriptor and parameters.
+
+    File format (:meth:`save`): an uncompressed ``.npz`` (a zip of ``.npy``
+    arrays, read with ``allow_pickle=False``, so loading never executes
+    code) holding ``header`` (UTF-8 JSON as uint8: ``format``
+    = :data:`FORMAT`, ``version`` = :data:`FORMAT_VERSION`, ``kind``,
+    ``descriptor``, ``params``, ``n_bins``, ``n_regions``, the writing
+    ``chromaseg`` version), ``hist`` (float32), ``sky`` (bool), ``sizes``
+    (int64) and ``source`` (int64). A model file (:meth:`SkyClassifier.save`)
+    adds the classifier settings to the header and ``refine_table``.
+    """
+
+    descriptor: str
+    params: dict[str, Any]
+    hist: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), np.float32))
+    sky: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    sizes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    source: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    def __post_init__(self) -> None:
+        self.descriptor = descriptor_info(self.descriptor).name
+        self.hist = np.ascontiguousarray(self.hist, dtype=np.float32)
+        self.sky = np.asarray(self.sky, dtype=bool)
+        self.sizes = np.asarray(self.sizes, dtype=np.int64)
+        self.source = np.asarray(self.source, dtype=np.int64)
+        n = self.hist.shape[0]
+        if self.hist.ndim != 2 or not (self.sky.shape == self.sizes.shape == self.source.shape == (n,)):
+            raise DatabaseError("database: hist, sky, sizes and source do not describe the same regions")
+        if n and not np.isfinite(self.hist).all():
+            raise DatabaseError("database: histograms contain NaN or infinite values")
+
+    def __len__(self) -> int:
+        return int(self.hist.shape[0])
+
+    @property
+    def n_bins(self) -> int:
+        """Bins per region histogram."""
+        return int(self.hist.shape[1])
+
+    @property
+    def n_sky(self) -> int:
+        """Number of sky regions."""
+        return int(self.sky.sum())
+
+    @property
+    def n_other(self) -> int:
+        """Number of non-sky regions."""
+        return len(self) - self.n_sky
+
+    def check_compatible(self, descriptor: str, params: dict[str, Any], n_bins: int | None = None) -> None:
+        """Raise :class:`DatabaseError` unless built with this descriptor."""
+        name = descriptor_info(descriptor).name
+        if name != self.descriptor or _canon(params) != _canon(self.params):
+            raise DatabaseError(
+                f"database: built with descriptor {self.descriptor!r} {self.params}, "
+                f"used with {name!r} {params}"
+            )
+        if n_bins is not None and len(self) and n_bins != self.n_bins:
+            raise DatabaseError(f"database: has {self.n_bins} bins per region, the descriptor gives {n_bins}")
+
+    def add(self, hist: Any, sky: Any, sizes: Any = None, source: int | Any = 0) -> None:
+        """Append learning regions (rows of square-rooted histograms)."""
+        h = np.ascontiguousarray(hist, dtype=np.float32)
+        if h.ndim != 2:
+            raise InvalidInputError(f"hist: expected a 2-D array, got shape {h.shape}")
+        if len(self) and h.shape[1] != self.n_bins:
+            raise DatabaseError(f"database: has {self.n_bins} bins per region, got {h.shape[1]}")
+        y = np.asarray(sky, dtype=bool).reshape(-1)
+        if y.size != h.shape[0]:
+            raise InvalidInputError(f"sky: expected {h.shape[0]} labels, got {y.size}")
+        s = np.zeros(h.shape[0], np.int64) if sizes is None else np.asarray(sizes, np.int64).reshape(-1)
+        src = np.broadcast_to(np.asarray(source, np.int64), (h.shape[0],))
+        self.hist = h if not len(self) else np.concatenate([self.hist, h])
+        self.sky = np.concatenate([self.sky, y])
+        self.sizes = np.concatenate([self.sizes, s])
+        self.source = np.concatenate([self.source, src])
+
+    def extend(self, other: LearningDatabase) -> None:
+        """Append another database built with the same descriptor."""
+        self.check_compatible(other.descriptor, other.params, other.n_bins)
+        self.add(other.hist, other.sky, other.sizes, other.source)
+
+    def subset(self, keep: Any) -> LearningDatabase:
+        """A new database with the rows selected by ``keep``."""
+        k = np.asarray(keep)
+        return LearningDatabase(
+            self.descriptor, dict(self.params), self.hist[k], self.sky[k], self.sizes[k], self.source[k]
+        )
+
+    def header(self) -> dict[str, Any]:
+        """The JSON header written by :meth:`save`."""
+        return {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "kind": "database",
+            "descriptor": self.descriptor,
+            "params": _canon(self.params),
+            "n_bins": self.n_bins,
+            "n_regions": len(self),
+            "chromaseg": __version__,
+        }
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        return {"hist": self.hist, "sky": self.sky, "sizes": self.sizes, "source": self.source}
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the database (format in the class docstring)."""
+        _write(path, self.header(), self._arrays())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> LearningDatabase:
+        """Read a database written by :meth:`save` (or a model's database).
+
+        Raises
+        ------
+        DatabaseError
+            Not a chromaseg file, a newer format version, missing or
+            inconsistent arrays, a corrupt file.
+        """
+        header, arrays = _read(path)
+        return cls._from(header, arrays)
+
+    @classmethod
+    def _from(cls, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> LearningDatabase:
+        try:
+            db = cls(
+                str(header["descriptor"]),
+                dict(header["params"]),
+                arrays["hist"],
+                arrays["sky"],
+                arrays["sizes"],
+                arrays["source"],
+            )
+        except KeyError as e:
+            raise DatabaseError(f"database: the file lacks {e.args[0]!r}") from None
+        except InvalidInputError as e:
+            raise DatabaseError(f"database: {e}") from None
+        if len(db) != int(header.get("n_regions", -1)) or (len(db) and db.n_bins != int(header.get("n_bins", -1))):
+            raise DatabaseError("database: the header does not match the arrays (truncated or edited file)")
+        if arrays["hist"].dtype != np.float32:
+            raise DatabaseError(f"database: hist must be float32, got {arrays['hist'].dtype}")
+        return db
+
+
+def _canon(params: dict[str, Any]) -> dict[str, Any]:
+    """Parameters as JSON would round-trip them (tuples become lists)."""
+    out: dict[str, Any] = json.loads(json.dumps(params, sort_keys=True))
+    return out
+
+
+def _write(path: str | os.PathLike[str], header: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+    p = os.fspath(path)
+    with open(p, "wb") as f:
+        np.savez(f, header=_header_bytes(header), **arrays)  # type: ignore[arg-type]
+
+
+def _read(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    p = os.fspath(path)
+    with open(p, "rb") as f:
+        magic = f.read(4)
+    if magic != b"PK\x03\x04":
+        raise DatabaseError(f"{p}: not a chromaseg database (not an .npz archive)")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as e:
+        raise DatabaseError(f"{p}: not a readable chromaseg database ({e})") from None
+    if not isinstance(arrays, dict) or "header" not in arrays:
+        raise DatabaseError(f"{p}: not a chromaseg database (no header)")
+    try:
+        header = json.loads(arrays.pop("header").tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, AttributeError) as e:
+        raise DatabaseError(f"{p}: corrupt header ({e})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise DatabaseError(f"{p}: not a chromaseg sky database (format {header.get('format')!r})")
+    v = header.get("version")
+    if not isinstance(v, int) or v < 1 or v > FORMAT_VERSION:
+        raise DatabaseError(f"{p}: format version {v!r}; this chromaseg reads versions 1..{FORMAT_VERSION}")
+    return header, arrays
+
+
+# ------------------------------------------------------------- classifier
+
+
+@dataclass(frozen=True)
+class RegionPrediction:
+    """Output of :meth:`SkyClassifier.predict_regions`.
+
+    ``labels`` is the segmentation, ``sky[r]`` the class of region r,
+    ``scores[r]`` its (sky, other) scores (MSRC: mean similarities; KNN:
+    vote fractions), ``counts[r]`` its number of valid pixels and ``roi``
+    the valid pixels used (None = all).
+    """
+
+    labels: np.ndarray
+    sky: np.ndarray
+    scores: np.ndarray
+    counts: np.ndarray
+    roi: np.ndarray | None
+
+    @property
+    def mask(self) -> np.ndarray:
+        """The region classes as a pixel mask (False outside the ROI)."""
+        m: np.ndarray = self.sky[self.labels]
+        if self.roi is not None:
+            m &= self.roi
+        return m
+
+
+def block_folds(n: int, folds: int = 5) -> list[np.ndarray]:
+    """Split ``range(n)`` into ``folds`` contiguous blocks (test indices).
+
+    Consecutive frames of one walk are nearly identical; random splits would
+    put near-copies of a test frame in the training set. Contiguous blocks
+    do not (except at block edges).
+
+    Examples
+    --------
+    >>> from chromaseg.sky import block_folds
+    >>> [b.tolist() for b in block_folds(7, 3)]
+    [[0, 1], [2, 3], [4, 5, 6]]
+    """
+    if n < 2 or not 2 <= folds <= n:
+        raise InvalidInputError(f"folds: need 2 <= folds <= n = {n}, got {folds}")
+    edges = [i * n // folds for i in range(folds + 1)]
+    return [np.arange(edges[i], edges[i + 1]) for i in range(folds)]
+
+
+_CLASSIFIERS = ("msrc", "knn")
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """A labelled image segmented and described once."""
+
+    rgb: np.ndarray
+    roi: np.ndarray | None
+    truth: np.ndarray
+    labels: np.ndarray
+    desc: RegionDescriptors
+    sky: np.ndarray
+    keep: np.ndarray
+
+
+class SkyClassifier:
+    """Sky / not-sky segmentation by region classification (Algorithm 1).
+
+    Parameters
+    ----------
+    descriptor : str
+        Region descriptor, one of :data:`DESCRIPTORS` (default ``"rgb"``,
+        the joint 16³ RGB histogram).
+    invariant : str or None
+        Simplification invariant (default ``"affine"``, the paper's); None
+        segments the RGB image.
+    transform : {"exponential", None}
+        Whether the ET follows the invariant (default yes, the paper's).
+    q : float
+        SRM coarseness (default 32).
+    min_size : int or float
+        Regions smaller than this many pixels (or this fraction of the
+        image) are merged into their most similar neighbour before
+        classification (default 0: off, the paper's method).
+    classifier : {"msrc", "knn"}
+        The MSRC rule (default) or a KNN vote with the same similarity.
+    k : int
+        K of the rule (default 5). :meth:`cross_validate` chooses it.
+    purity : float
+        Learning regions whose majority class holds less than this fraction
+        of their pixels are left out of the database (default 0.9).
+    min_region : int
+        Learning regions need at least this many valid pixels (default 20).
+    levels : int
+        Quantisation levels per colour channel (default 16, the paper's).
+    refine : bool
+        Learn and apply the pixel refinement (default False): a table
+        P(sky | colour, region class) over ``refine_levels``³ RGB bins,
+        estimated in :meth:`fit` from the training pixels with the region
+        classes of the learning segmentation (majority labels), and applied
+        in :meth:`predict` to every pixel with its region's predicted class.
+        It corrects pixels that no region boundary separates (sky through
+        foliage).
+    refine_levels : int
+        Levels per RGB channel of the refinement table (power of two, 4-64).
+    texture_params : dict, optional
+        Overrides of :data:`TEXTURE_DEFAULTS`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.sky import SkyClassifier
+    >>> rng = np.random.default_rng(0)
+    >>> def frame():
+    ...     img = np.empty((32, 32, 3), np.uint8)
+    ...     img[:16] = (110, 160, 230); img[16:] = (60, 90, 40)
+    ...     img = np.clip(img + rng.normal(0, 6, img.shape), 0, 255).astype(np.uint8)
+    ...     sky = np.zeros((32, 32), bool); sky[:16] = True
+    ...     return img, sky
+    >>> train = [frame() for _ in range(3)]
+    >>> clf = SkyClassifier(k=1).fit([i for i, _ in train], [m for _, m in train])
+    >>> img, truth = frame()
+    >>> float((clf.predict(img) == truth).mean())
+    1.0
+    """
+
+    def __init__(
+        self,
+        descriptor: str = "rgb",
+        *,
+        invariant: str | None = "affine",
+        transform: Literal["exponential"] | None = "exponential",
+        q: float = 32.0,
+        min_size: int | float = 0,
+        classifier: Literal["msrc", "knn"] = "msrc",
+        k: int = 5,
+        purity: float = 0.9,
+        min_region: int = 20,
+        levels: int = 16,
+        refine: bool = False,
+        refine_levels: int = 32,
+        texture_params: dict[str, dict[str, Any]] | None = None,
+    ) -> None:
+        info = descriptor_info(descriptor)
+        if invariant is not None and (not isinstance(invariant, str) or invariant.lower() not in COLOR_DESCRIPTORS):
+            raise InvalidInputError(f"invariant: expected None or one of {', '.join(COLOR_DESCRIPTORS)}, got {invariant!r}")
+        if transform not in ("exponential", None):
+            raise InvalidInputError(f"transform: expected 'exponential' or None, got {transform!r}")
+        if classifier not in _CLASSIFIERS:
+            raise InvalidInputError(f"classifier: expected 'msrc' or 'knn', got {classifier!r}")
+        if not (isinstance(q, (int, float, np.integer, np.floating)) and np.isfinite(q) and q > 0):
+            raise InvalidInputError(f"q: expected a positive number, got {q!r}")
+        if isinstance(refine_levels, bool) or refine_levels not in (4, 8, 16, 32, 64):
+            raise InvalidInputError(f"refine_levels: expected 4, 8, 16, 32 or 64, got {refine_levels!r}")
+        if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 64:
+            raise InvalidInputError(f"levels: expected an int in [2, 64], got {levels!r}")
+        if not 0.5 <= float(purity) <= 1.0:
+            raise InvalidInputError(f"purity: expected a value in [0.5, 1], got {purity!r}")
+        self.descriptor = info.name
+        self.invariant = None if invariant is None or invariant.lower() == "rgb" else invariant.lower()
+        self.transform = transform
+        self.q = float(q)
+        self.min_size = min_size
+        self.classifier = classifier
+        self.k = _k(k)
+        self.purity = float(purity)
+        self.min_region = int(min_region)
+        self.levels = int(levels)
+        self.refine = bool(refine)
+        self.refine_levels = int(refine_levels)
+        self.texture_params = texture_params
+        self.database = LearningDatabase(self.descriptor, self.descriptor_params())
+        self.refine_table: np.ndarray | None = None
+        self._refine_counts = np.zeros((2, 2, 0), np.float64)
+
+    # -- parameters -------------------------------------------------------
+
+    def descriptor_params(self) -> dict[str, Any]:
+        """The descriptor's parameters as the database records them."""
+        info = descriptor_info(self.descriptor)
+        p: dict[str, Any] = {}
+        if "color" in info.kinds:
+            p["levels"] = self.levels
+        for part in info.parts:
+            if part in TEXTURE_DESCRIPTORS:
+                tp = dict(TEXTURE_DEFAULTS[part])
+                if self.texture_params:
+                    tp.update(self.texture_params.get(part, {}))
+                p[part] = tp
+        return _canon(p)
+
+    def settings(self) -> dict[str, Any]:
+        """Every constructor argument, as saved in a model file."""
+        return _canon(
+            {
+                "descriptor": self.descriptor,
+                "invariant": self.invariant,
+                "transform": self.transform,
+                "q": self.q,
+                "min_size": self.min_size,
+                "classifier": self.classifier,
+                "k": self.k,
+                "purity": self.purity,
+                "min_region": self.min_region,
+                "levels": self.levels,
+                "refine": self.refine,
+                "refine_levels": self.refine_levels,
+                "texture_params": self.texture_params,
+            }
+        )
+
+    def __repr__(self) -> str:
+        s = ", ".join(f"{k}={v!r}" for k, v in self.settings().items())
+        return f"SkyClassifier({s}; {len(self.database)} learning regions)"
+
+    # -- stages -----------------------------------------------------------
+
+    def _prepare(self, image: Any, roi: Any) -> tuple[np.ndarray, np.ndarray | None]:
+        rgb = _unit_rgb(image, -1)
+        if rgb.shape[0] * rgb.shape[1] == 0:
+            raise InvalidInputError("image: is empty")
+        return rgb, _roi(roi, rgb, -1)
+
+    def _segment(self, rgb: np.ndarray, roi: np.ndarray | None) -> np.ndarray:
+        seg = segment(rgb, self.invariant, transform=self.transform, roi=roi, q=self.q, min_size=self.min_size)
+        return seg.labels
+
+    def _describe(self, rgb: np.ndarray, labels: np.ndarray, roi: np.ndarray | None) -> RegionDescriptors:
+        return region_descriptors(
+            rgb, labels, self.descriptor, roi=roi, levels=self.levels, texture_params=self.texture_params
+        )
+
+    def _bins(self, rgb: np.ndarray) -> np.ndarray:
+        shift = 8 - int(np.log2(self.refine_levels))
+        q = (rgb >> np.uint8(shift)).astype(np.uint32)
+        s = np.uint32(8 - shift)
+        out: np.ndarray = (q[..., 0] << (2 * s)) | (q[..., 1] << s) | q[..., 2]
+        return out
+
+    # -- learning ---------------------------------------------------------
+
+    def fit(
+        self, images: Iterable[Any], masks: Iterable[Any], rois: Any = None, *, append: bool = False
+    ) -> SkyClassifier:
+        """Build the learning database (and refinement table) from labelled images.
+
+        Each image is segmented as in :meth:`predict`; its regions take the
+        class of their mask majority inside the ROI, and regions that are
+        mixed beyond ``purity`` or smaller than ``min_region`` are left out.
+
+        Parameters
+        ----------
+        images : iterable of (M, N, 3) array_like
+        masks : iterable of (M, N) array_like of bool
+            True (or nonzero) = sky.
+        rois : None, one mask, ``"auto"`` or one per image
+        append : bool
+            Add to the current database instead of replacing it.
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        InvalidInputError
+            No image, unequal numbers of images and masks, shape mismatches.
+        DatabaseError
+            After learning, one class has no region (e.g. only all-sky
+            images); MSRC needs both.
+        """
+        imgs = list(images)
+        msks = list(masks)
+        if not imgs:
+            raise InvalidInputError("images: no image to learn from")
+        if len(imgs) != len(msks):
+            raise InvalidInputError(f"masks: expected {len(imgs)} masks, got {len(msks)}")
+        roi_list = _roi_list(rois, len(imgs))
+        self._learn((self._frame(img, m, r) for img, m, r in zip(imgs, msks, roi_list)), append=append)
+        return self
+
+    def _frame(self, image: Any, mask: Any, roi: Any) -> _Frame:
+        rgb, r = self._prepare(image, roi)
+        truth = mask_array(mask, rgb.shape[:2], "masks")
+        assert truth is not None
+        labels = self._segment(rgb, r)
+        d = self._describe(rgb, labels, r)
+        sky, keep, _ = region_targets(labels, truth, r, purity=self.purity, min_pixels=self.min_region)
+        return _Frame(rgb, r, truth, labels, d, sky, keep)
+
+    def _learn(self, frames: Iterable[_Frame], *, append: bool = False) -> None:
+        db = LearningDatabase(self.descriptor, self.descriptor_params()) if not append else self.database
+        start = int(db.source.max()) + 1 if len(db) else 0
+        b = self.refine_levels**3
+        counts = np.zeros((2, 2, b)) if not append or self._refine_counts.shape[2] != b else self._refine_counts
+        for i, f in enumerate(frames):
+            db.add(f.desc.hist[f.keep], f.sky[f.keep], f.desc.counts[f.keep], start + i)
+            if self.refine:
+                region_sky = f.sky[f.labels]
+                bins = self._bins(f.rgb)
+                sel = np.ones(f.truth.shape, bool) if f.roi is None else f.roi
+                for c in (0, 1):
+                    s = sel & (region_sky == bool(c))
+                    counts[c, 1] += np.bincount(bins[s], weights=f.truth[s], minlength=b)
+                    counts[c, 0] += np.bincount(bins[s], minlength=b)
+        self.database = db
+        self._refine_counts = counts
+        if self.refine:
+            self.refine_table = ((counts[:, 1] + 1.0) / (counts[:, 0] + 2.0)).astype(np.float32)
+        self._check_database()
+
+    def _check_database(self) -> None:
+        db = self.database
+        if len(db) == 0:
+            raise DatabaseError("database: empty; fit the classifier (or load a model) first")
+        if self.classifier == "msrc" and (db.n_sky == 0 or db.n_other == 0):
+            raise DatabaseError(
+                f"database: MSRC needs both classes, got {db.n_sky} sky and {db.n_other} non-sky regions "
+                "(learn from images with and without sky)"
+            )
+
+    # -- prediction -------------------------------------------------------
+
+    def _classify(self, hist: np.ndarray, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        db = self.database
+        kk = self.k if k is None else k
+        if self.classifier == "msrc":
+            s1 = bhattacharyya(hist, db.hist[db.sky])
+            s0 = bhattacharyya(hist, db.hist[~db.sky])
+            return msrc(s1, s0, kk)
+        return knn(bhattacharyya(hist, db.hist), db.sky, kk)
+
+    def predict_regions(self, image: Any, roi: Any = None) -> RegionPrediction:
+        """Segment the image and classify every region.
+
+        Parameters
+        ----------
+        image : (M, N, 3) array_like
+            RGB image (uint8, uint16 or float in [0, 1]).
+        roi : (M, N) array_like of bool, ``"auto"`` or None
+            Valid pixels (None: the whole image; ``"auto"``: :func:`lens_roi`).
+
+        Returns
+        -------
+        RegionPrediction
+            Regions without valid pixels are not-sky with scores (0, 0).
+
+        Raises
+        ------
+        DatabaseError
+            The classifier has not learned anything.
+        InvalidInputError
+            Bad image or ROI (including a ROI that covers no pixel).
+        """
+        self._check_database()
+        rgb, r = self._prepare(image, roi)
+        return self._predict_regions(rgb, r)
+
+    def _predict_regions(self, rgb: np.ndarray, r: np.ndarray | None) -> RegionPrediction:
+        labels = self._segment(rgb, r)
+        d = self._describe(rgb, labels, r)
+        self.database.check_compatible(self.descriptor, self.descriptor_params(), d.hist.shape[1])
+        valid = d.counts > 0
+        sky = np.zeros(d.n_regions, bool)
+        scores = np.zeros((d.n_regions, 2))
+        if valid.any():
+            s, sc = self._classify(d.hist[valid])
+            sky[valid] = s
+            scores[valid] = sc
+        return RegionPrediction(labels=labels, sky=sky, scores=scores, counts=d.counts, roi=r)
+
+    def predict(self, image: Any, roi: Any = None) -> np.ndarray:
+        """The sky mask of an image: True = sky, False elsewhere and outside the ROI.
+
+        See :meth:`predict_regions` for the arguments. With ``refine``, each
+        pixel's class is then read from the refinement table at its colour
+        and its region's class.
+        """
+        self._check_database()
+        rgb, r = self._prepare(image, roi)
+        pred = self._predict_regions(rgb, r)
+        return self._finish(rgb, pred)
+
+    def _finish(self, rgb: np.ndarray, pred: RegionPrediction) -> np.ndarray:
+        mask = pred.mask
+        if self.refine and self.refine_table is not None:
+            mask = self.refine_table[mask.astype(np.intp), self._bins(rgb)] > 0.5
+            if pred.roi is not None:
+                mask &= pred.roi
+        return mask
+
+    # -- model selection --------------------------------------------------
+
+    def cross_validate(
+        self,
+        images: Sequence[Any],
+        masks: Sequence[Any],
+        rois: Any = None,
+        *,
+        k_values: Iterable[int] = range(1, 11),
+        folds: int = 5,
+    ) -> dict[int, Any]:
+        """Scores of every K by cross-validation over contiguous blocks.
+
+        The images are split into ``folds`` contiguous blocks
+        (:func:`block_folds`); for each block, a database is learned from
+        the others and the block's images are classified with every K.
+        Segmentations and descriptors are computed once per image.
+
+        Returns
+        -------
+        dict
+            K -> :class:`chromaseg.metrics.SegmentationScores` over all
+            test images (mean per image, and pooled).
+        """
+        from . import metrics
+
+        imgs = list(images)
+        msks = list(masks)
+        if len(imgs) != len(msks):
+            raise InvalidInputError(f"masks: expected {len(imgs)} masks, got {len(msks)}")
+        ks = [_k(k) for k in k_values]
+        if not ks:
+            raise InvalidInputError("k_values: no K to try")
+        roi_list = _roi_list(rois, len(imgs))
+        frames = [self._frame(img, m, r) for img, m, r in zip(imgs, msks, roi_list)]
+        preds: dict[int, list[np.ndarray]] = {k: [] for k in ks}
+        saved = (self.database, self.refine_table, self._refine_counts)
+        try:
+            for test in block_folds(len(imgs), folds):
+                held = set(test.tolist())
+                self._learn(f for i, f in enumerate(frames) if i not in held)
+                self._check_database()
+                for i in test:
+                    f = frames[i]
+                    valid = f.desc.counts > 0
+                    for k in ks:
+                        sky = np.zeros(f.desc.n_regions, bool)
+                        if valid.any():
+                            sky[valid] = self._classify(f.desc.hist[valid], k)[0]
+                        rp = RegionPrediction(f.labels, sky, np.zeros((f.desc.n_regions, 2)), f.desc.counts, f.roi)
+                        preds[k].append(self._finish(f.rgb, rp))
+        finally:
+            self.database, self.refine_table, self._refine_counts = saved
+        truths = [f.truth for f in frames]
+        rs = [f.roi for f in frames]
+        return {k: metrics.segmentation_scores(preds[k], truths, rs) for k in ks}
+
+    def choose_k(
+        self,
+        images: Sequence[Any],
+        masks: Sequence[Any],
+        rois: Any = None,
+        *,
+        k_values: Iterable[int] = range(1, 11),
+        folds: int = 5,
+        score: str = "mcc",
+    ) -> int:
+        """Set ``k`` to the best K of :meth:`cross_validate` (by mean ``score``;
+        ties go to the smaller K) and return it."""
+        res = self.cross_validate(images, masks, rois, k_values=k_values, folds=folds)
+        if score not in ("recall", "precision", "f1", "accuracy", "mcc"):
+            raise InvalidInputError(f"score: expected recall, precision, f1, accuracy or mcc, got {score!r}")
+        best = max(res, key=lambda k: (getattr(res[k], score), -k))
+        self.k = best
+        return best
+
+    # -- persistence ------------------------------------------------------
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the model: settings, database and refinement table.
+
+        The file is a :class:`LearningDatabase` file whose header also holds
+        ``kind = "model"`` and ``settings``; it loads without pickle.
+        """
+        self._check_database()
+        header = self.database.header()
+        header["kind"] = "model"
+        header["settings"] = self.settings()
+        arrays = self.database._arrays()
+        if self.refine_table is not None:
+            arrays["refine_table"] = self.refine_table
+        _write(path, header, arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> SkyClassifier:
+        """Read a model written by :meth:`save`.
+
+        Raises
+        ------
+        DatabaseError
+            Not a chromaseg model (a bare database, another format or a
+            newer version), corrupt or inconsistent contents.
+        """
+        header, arrays = _read(path)
+        if header.get("kind") != "model" or not isinstance(header.get("settings"), dict):
+            raise DatabaseError(f"{os.fspath(path)}: a learning database, not a model; use LearningDatabase.load")
+        try:
+            clf = cls(**header["settings"])
+        except (TypeError, InvalidInputError) as e:
+            raise DatabaseError(f"{os.fspath(path)}: invalid model settings ({e})") from None
+        db = LearningDatabase._from(header, arrays)
+        db.check_compatible(clf.descriptor, clf.descriptor_params())
+        clf.database = db
+        t = arrays.get("refine_table")
+        if clf.refine:
+            if t is None or t.shape != (2, clf.refine_levels**3) or t.dtype != np.float32 or not np.isfinite(t).all():
+                raise DatabaseError(f"{os.fspath(path)}: missing or malformed refine_table")
+            clf.refine_table = t
+        return clf
+
+
+def _roi_list(rois: Any, n: int) -> list[Any]:
+    if rois is None or isinstance(rois, str) or (isinstance(rois, np.ndarray) and rois.ndim == 2):
+        return [rois] * n
+    out = list(rois)
+    if len(out) != n:
+        raise InvalidInputError(f"rois: expected None, one mask or {n} masks, got {len(out)}")
+    return out
+
