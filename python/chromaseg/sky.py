@@ -945,14 +945,14 @@ def _write(path: str | os.PathLike[str], header: dict[str, Any], arrays: dict[st
 def _read(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     p = os.fspath(path)
     with open(p, "rb") as f:
-        magic = f.read(4)
-    if magic != b"PK\x03\x04":
-        raise DatabaseError(f"{p}: not a chromaseg database (not an .npz archive)")
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as e:
-        raise DatabaseError(f"{p}: not a readable chromaseg database ({e})") from None
+        if f.read(4) != b"PK\x03\x04":
+            raise DatabaseError(f"{p}: not a chromaseg database (not an .npz archive)")
+        f.seek(0)
+        try:
+            with np.load(f, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as e:
+            raise DatabaseError(f"{p}: not a readable chromaseg database ({e})") from None
     if not isinstance(arrays, dict) or "header" not in arrays:
         raise DatabaseError(f"{p}: not a chromaseg database (no header)")
     try:

@@ -1,0 +1,514 @@
+"""chromaseg.sky: descriptors, Bhattacharyya, MSRC / KNN, databases and the classifier."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chromaseg import DatabaseError, InvalidInputError, color, regions, sky
+from chromaseg.cli import main as cli_main
+from chromaseg.io import imwrite
+
+# --------------------------------------------------------------- synthetic scenes
+
+
+def scene(seed: int, h: int = 48, w: int = 48, *, sky_rows: int | None = None, lens: bool = False):
+    """An upward view: blue sky with a white cloud above a dark, textured
+    building with bright windows; the truth mask; optionally a black lens
+    surround."""
+    rng = np.random.default_rng(seed)
+    img = np.empty((h, w, 3), np.float64)
+    cut = h // 2 + int(rng.integers(-4, 5)) if sky_rows is None else sky_rows
+    img[:cut] = (95, 150, 225)
+    img[cut:] = (70, 60, 55)
+    cy, cx = int(rng.integers(4, max(5, cut - 4))) if cut > 8 else 0, int(rng.integers(8, w - 8))
+    yy, xx = np.mgrid[:h, :w]
+    cloud = ((yy - cy) ** 2 + (xx - cx) ** 2 < 25) & (yy < cut)
+    img[cloud] = (235, 238, 242)
+    win = (yy >= cut + 3) & (yy % 6 < 2) & (xx % 6 < 2)
+    img[win] = (180, 170, 140)
+    img += rng.normal(0, 4, img.shape)
+    truth = yy < cut
+    roi = None
+    if lens:
+        roi = (yy - h / 2 + 0.5) ** 2 + (xx - w / 2 + 0.5) ** 2 <= (min(h, w) / 2 - 1) ** 2
+        img[~roi] = 0
+        truth = truth & roi
+    return np.clip(img, 0, 255).astype(np.uint8), truth, roi
+
+
+def dataset(n: int, **kw):
+    frames = [scene(s, **kw) for s in range(n)]
+    return [f[0] for f in frames], [f[1] for f in frames], [f[2] for f in frames]
+
+
+# --------------------------------------------------------------- descriptor names
+
+
+def test_the_63_descriptors() -> None:
+    assert len(sky.COLOR_DESCRIPTORS) == 22 and len(sky.TEXTURE_DESCRIPTORS) == 10
+    assert len(sky.HYBRID_DESCRIPTORS) == 31 and len(sky.DESCRIPTORS) == 63
+    assert len(set(sky.DESCRIPTORS)) == 63
+    assert set(sky.COLOR_DESCRIPTORS[1:]) == set(color.INVARIANTS)
+    assert set(sky.INVARIANT_RANGES) == set(sky.COLOR_DESCRIPTORS)
+    for name, rng in sky.INVARIANT_RANGES.items():
+        assert len(rng) == (3 if name == "rgb" else color.INVARIANT_CHANNELS[name])
+        assert all(lo < hi for lo, hi in rng)
+    assert sky.descriptor_info("RGB+LBP").parts == ("rgb", "lbp")
+    assert sky.descriptor_info("affine").kind == "color"
+    assert sky.descriptor_info("sdh").kind == "texture"
+    with pytest.raises(InvalidInputError, match="unknown name"):
+        sky.descriptor_info("rgb+rgb")
+    with pytest.raises(InvalidInputError):
+        sky.descriptor_info(3)  # type: ignore[arg-type]
+
+
+# ----------------------------------------------------------------------- lens ROI
+
+
+@pytest.mark.parametrize("surround", [0, 255])
+def test_lens_roi_finds_the_circle(surround: int) -> None:
+    h, w, r = 101, 121, 45.0
+    yy, xx = np.mgrid[:h, :w]
+    disc = (yy - 50) ** 2 + (xx - 62) ** 2 <= r * r
+    rng = np.random.default_rng(0)
+    img = rng.integers(20, 200, (h, w, 3)).astype(np.uint8)
+    img[~disc] = surround
+    roi = sky.lens_roi(img, margin=0)
+    iou = (roi & disc).sum() / (roi | disc).sum()
+    assert iou > 0.98
+    shrunk = sky.lens_roi(img, margin=3)
+    assert shrunk.sum() < roi.sum() and not (shrunk & ~roi).any()
+    # Float and uint16 versions of the same frame give the same circle.
+    np.testing.assert_array_equal(sky.lens_roi(img.astype(np.float64) / 255, margin=0), roi)
+    np.testing.assert_array_equal(sky.lens_roi(img.astype(np.uint16) * 257, margin=0), roi)
+
+
+def test_lens_roi_of_an_ordinary_image_is_everything() -> None:
+    img = np.random.default_rng(1).integers(0, 256, (40, 50, 3)).astype(np.uint8)
+    assert sky.lens_roi(img).all()
+    assert sky.lens_roi(np.zeros((3, 3, 3), np.uint8)).all()
+    assert sky.lens_roi(np.zeros((30, 30, 3), np.uint8)).all()  # no foreground at all
+    with pytest.raises(InvalidInputError, match="margin"):
+        sky.lens_roi(img, margin=-1)
+
+
+# ------------------------------------------------------- simplification and SRM
+
+
+@pytest.mark.parametrize("name", ["affine", "greyworld", "o1o2", "c1c2c3"])
+def test_simplify_is_the_invariant_then_the_et_inside_the_roi(name: str) -> None:
+    img, _, roi = scene(2, lens=True)
+    ref = color.exponential_transform(color.invariant(img, name, roi), mask=roi)
+    np.testing.assert_allclose(sky.simplify(img, name, roi=roi), ref, rtol=1e-6, atol=1e-4)
+    # Changing pixels outside the ROI changes nothing inside it.
+    other = img.copy()
+    assert roi is not None
+    other[~roi] = 255
+    np.testing.assert_allclose(sky.simplify(other, name, roi=roi)[roi], sky.simplify(img, name, roi=roi)[roi], atol=1e-4)
+    raw = sky.simplify(img, name, roi=roi, transform=None)
+    np.testing.assert_allclose(raw, color.invariant(img, name, roi), rtol=1e-6)
+
+
+def test_simplify_rgb_and_bad_arguments() -> None:
+    img, _, _ = scene(0)
+    np.testing.assert_array_equal(sky.simplify(img, None, transform=None), img.astype(np.float32))
+    np.testing.assert_allclose(sky.simplify(img.astype(np.float64) / 255, "rgb", transform=None), img, atol=1e-4)
+    with pytest.raises(InvalidInputError, match="transform"):
+        sky.simplify(img, transform="log")  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="roi"):
+        sky.simplify(img, roi=np.zeros(img.shape[:2], bool))
+    with pytest.raises(InvalidInputError, match="roi"):
+        sky.simplify(img, roi="lens")
+
+
+def test_segment_is_srm_of_the_simplified_image() -> None:
+    img, _, roi = scene(4, lens=True)
+    s = sky.simplify(img, roi=roi)
+    ref = regions.srm(s, 32.0, data_range=(0, 255))
+    got = sky.segment(img, roi=roi)
+    np.testing.assert_array_equal(got.labels, ref.labels)
+    merged = sky.segment(img, roi=roi, min_size=30)
+    sizes = np.bincount(merged.labels.ravel())
+    assert sizes[sizes > 0].min() >= 30 and merged.n_regions <= got.n_regions
+
+
+# ----------------------------------------------------------- region descriptors
+
+
+def _numpy_color_hist(values: np.ndarray, ranges, labels, roi, levels: int) -> np.ndarray:
+    """Joint histogram of each region from the definition (eqs. 2-4)."""
+    c = values.shape[2]
+    q = np.zeros(values.shape[:2], np.int64)
+    for k in range(c):
+        lo, hi = ranges[k]
+        b = np.floor((values[:, :, k].astype(np.float64) - lo) / (hi - lo) * levels)
+        q = q * levels + np.clip(b, 0, levels - 1).astype(np.int64)
+    n = labels.max() + 1
+    out = np.zeros((n, levels**c))
+    for r in range(n):
+        sel = (labels == r) & (True if roi is None else roi)
+        if sel.any():
+            h = np.bincount(q[sel], minlength=levels**c).astype(np.float64)
+            out[r] = np.sqrt(h / h.sum())
+    return out
+
+
+@pytest.mark.parametrize("name", ["rgb", "affine", "o1o2", "hsl", "crcgcb"])
+def test_color_descriptors_match_a_numpy_transcription(name: str) -> None:
+    img, _, roi = scene(7, lens=True)
+    labels = sky.segment(img, roi=roi).labels
+    d = sky.region_descriptors(img, labels, name, roi=roi, levels=8)
+    vals = img if name == "rgb" else color.invariant(img, name, roi)
+    ref = _numpy_color_hist(vals, sky.INVARIANT_RANGES[name], labels, roi, 8)
+    # float32 invariants can sit on a bin edge: allow a few pixels to move.
+    assert np.abs(d.hist - ref).max() < 0.2
+    np.testing.assert_allclose((d.hist @ d.hist.T).diagonal()[d.counts > 0], 1.0, rtol=1e-5)
+    if name == "rgb":
+        np.testing.assert_allclose(d.hist, ref, atol=1e-6)
+    cnt = np.bincount(labels[roi], minlength=labels.max() + 1)
+    np.testing.assert_array_equal(d.counts, cnt)
+
+
+def test_hybrid_is_the_mean_of_its_parts_coefficients() -> None:
+    img, _, _ = scene(3)
+    labels = sky.segment(img).labels
+    a = sky.region_descriptors(img, labels, "rgb")
+    b = sky.region_descriptors(img, labels, "greyworld")
+    hy = sky.region_descriptors(img, labels, "rgb+greyworld")
+    assert hy.hist.shape[1] == a.hist.shape[1] + b.hist.shape[1]
+    np.testing.assert_allclose(hy.hist @ hy.hist.T, 0.5 * (a.hist @ a.hist.T + b.hist @ b.hist.T), atol=1e-5)
+
+
+def test_region_descriptors_accept_every_dtype() -> None:
+    img, _, _ = scene(5)
+    labels = sky.segment(img).labels
+    ref = sky.region_descriptors(img, labels, "rgb").hist
+    np.testing.assert_allclose(sky.region_descriptors(img.astype(np.float64) / 255, labels).hist, ref, atol=1e-6)
+    np.testing.assert_allclose(sky.region_descriptors(img.astype(np.uint16) * 257, labels).hist, ref, atol=1e-6)
+    chw = np.moveaxis(img, -1, 0)
+    np.testing.assert_allclose(sky.region_descriptors(chw, labels, channel_axis=0).hist, ref)
+    with pytest.raises(InvalidInputError, match="labels"):
+        sky.region_descriptors(img, labels[:-1])
+    with pytest.raises(InvalidInputError, match="levels"):
+        sky.region_descriptors(img, labels, levels=1)
+    with pytest.raises(InvalidInputError, match="texture_params"):
+        sky.region_descriptors(img, labels, texture_params={"nope": {}})
+    bad = img.astype(np.float64) / 255
+    bad[0, 0, 0] = np.nan
+    with pytest.raises(InvalidInputError):
+        sky.region_descriptors(bad, labels)
+
+
+# ------------------------------------------------------------- classification
+
+
+def test_bhattacharyya_matches_opencv() -> None:
+    cv2 = pytest.importorskip("cv2")
+    rng = np.random.default_rng(0)
+    h = rng.random((6, 50)) * (rng.random((6, 50)) < 0.3)
+    h[:, 0] += 0.01
+    p = h / h.sum(axis=1, keepdims=True)
+    s = np.sqrt(p).astype(np.float32)
+    bc = sky.bhattacharyya(s, s)
+    for i in range(6):
+        for j in range(6):
+            d = cv2.compareHist(p[i].astype(np.float32), p[j].astype(np.float32), cv2.HISTCMP_BHATTACHARYYA)
+            assert bc[i, j] == pytest.approx(1 - d * d, abs=2e-5)
+    # The sparse path (most bins empty) equals the plain product.
+    wide = np.zeros((3, 200), np.float32)
+    wide[:, :4] = s[:3, :4]
+    other = rng.random((5, 200)).astype(np.float32)
+    np.testing.assert_allclose(sky.bhattacharyya(wide, other), np.clip(wide @ other.T, 0, 1), rtol=1e-6)
+    with pytest.raises(InvalidInputError):
+        sky.bhattacharyya(s, s[:, :10])
+
+
+def _msrc_brute(s1: np.ndarray, s0: np.ndarray, k: int):
+    a = np.array([np.mean(sorted(r, reverse=True)[:k]) for r in s1])
+    b = np.array([np.mean(sorted(r, reverse=True)[:k]) for r in s0])
+    return a >= b, np.stack([a, b], 1)
+
+
+@pytest.mark.parametrize("k", [1, 2, 5, 50])
+def test_msrc_matches_a_sorting_transcription(k: int) -> None:
+    rng = np.random.default_rng(k)
+    s1 = rng.random((30, 12)).astype(np.float32)
+    s0 = rng.random((30, 20)).astype(np.float32)
+    got, sc = sky.msrc(s1, s0, k)
+    ref, rsc = _msrc_brute(s1, s0, k)
+    np.testing.assert_array_equal(got, ref)
+    np.testing.assert_allclose(sc, rsc, rtol=1e-6)
+    if k == 1:  # 1-NN
+        nn = np.concatenate([s1, s0], 1).argmax(1) < 12
+        np.testing.assert_array_equal(got, nn)
+
+
+def test_msrc_ties_go_to_sky_and_needs_both_classes() -> None:
+    out, _ = sky.msrc([[0.5]], [[0.5]], 1)
+    assert out[0]
+    with pytest.raises(DatabaseError, match="both classes"):
+        sky.msrc(np.zeros((2, 0)), np.ones((2, 3)))
+    with pytest.raises(InvalidInputError, match="k"):
+        sky.msrc([[0.5]], [[0.5]], 0)
+
+
+@pytest.mark.parametrize("k", [1, 3, 4, 9])
+def test_knn_matches_a_sorting_transcription(k: int) -> None:
+    rng = np.random.default_rng(10 + k)
+    s = rng.random((25, 15)).astype(np.float32)
+    y = rng.random(15) < 0.4
+    got, sc = sky.knn(s, y, k)
+    for i in range(25):
+        order = np.argsort(-s[i], kind="stable")[:k]
+        n = y[order].sum()
+        ws, wo = s[i, order][y[order]].sum(), s[i, order][~y[order]].sum()
+        assert got[i] == (2 * n > k or (2 * n == k and ws >= wo))
+        assert sc[i, 0] == pytest.approx(n / k)
+    with pytest.raises(DatabaseError):
+        sky.knn(np.zeros((1, 0)), np.zeros(0, bool))
+
+
+def test_region_targets_matches_numpy() -> None:
+    rng = np.random.default_rng(2)
+    labels = rng.integers(0, 12, (30, 30)).astype(np.uint32)
+    labels[labels == 11] = 10  # label 11 unused
+    m = rng.random((30, 30)) < 0.5
+    m[labels == 3] = True  # a pure sky region
+    roi = rng.random((30, 30)) < 0.9
+    skyl, keep, frac = sky.region_targets(labels, m, roi, purity=0.8, min_pixels=5)
+    assert skyl.shape == (11,)  # up to the largest label
+    for r in range(11):
+        sel = (labels == r) & roi
+        n = sel.sum()
+        f = m[sel].mean() if n else 0.0
+        assert frac[r] == pytest.approx(f)
+        assert skyl[r] == (n > 0 and f >= 0.5)
+        assert keep[r] == (n >= 5 and max(f, 1 - f) >= 0.8)
+    assert keep[3] and skyl[3]
+
+
+# ------------------------------------------------------------------ databases
+
+
+def _db(n: int = 6, bins: int = 10) -> sky.LearningDatabase:
+    rng = np.random.default_rng(0)
+    h = np.sqrt(rng.dirichlet(np.ones(bins), n)).astype(np.float32)
+    return sky.LearningDatabase("rgb", {"levels": 16}, h, np.arange(n) % 2 == 0, np.arange(n) + 20, np.arange(n) // 2)
+
+
+def test_database_round_trip_and_append(tmp_path: Path) -> None:
+    db = _db()
+    db.save(tmp_path / "db.npz")
+    back = sky.LearningDatabase.load(tmp_path / "db.npz")
+    np.testing.assert_array_equal(back.hist, db.hist)
+    np.testing.assert_array_equal(back.sky, db.sky)
+    np.testing.assert_array_equal(back.sizes, db.sizes)
+    np.testing.assert_array_equal(back.source, db.source)
+    assert back.descriptor == "rgb" and back.params == {"levels": 16}
+    back.extend(db)
+    assert len(back) == 12 and back.n_sky == 6
+    with zipfile.ZipFile(tmp_path / "db.npz") as z:
+        header = json.loads(np.load(z.open("header.npy")).tobytes())
+    assert header["format"] == sky.FORMAT and header["version"] == sky.FORMAT_VERSION
+    assert header["descriptor"] == "rgb" and header["n_regions"] == 6 and header["n_bins"] == 10
+
+
+def test_database_refuses_another_descriptor() -> None:
+    db = _db()
+    with pytest.raises(DatabaseError, match="descriptor"):
+        db.check_compatible("affine", {"levels": 16})
+    with pytest.raises(DatabaseError, match="descriptor"):
+        db.check_compatible("rgb", {"levels": 8})
+    other = sky.LearningDatabase("affine", {"levels": 16}, db.hist, db.sky, db.sizes, db.source)
+    with pytest.raises(DatabaseError):
+        db.extend(other)
+    with pytest.raises(DatabaseError, match="bins"):
+        db.add(np.zeros((1, 11), np.float32), [True])
+
+
+def _rewrite(path: Path, out: Path, *, header=None, drop=None, extra=None) -> None:
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    h = json.loads(arrays["header"].tobytes())
+    if header:
+        h.update(header)
+    arrays["header"] = np.frombuffer(json.dumps(h).encode(), np.uint8)
+    for k in drop or ():
+        arrays.pop(k)
+    arrays.update(extra or {})
+    np.savez(out, **arrays)
+
+
+def test_corrupt_and_foreign_files_raise_database_errors(tmp_path: Path) -> None:
+    good = tmp_path / "good.npz"
+    _db().save(good)
+    raw = good.read_bytes()
+    cases = {
+        "truncated.npz": raw[: len(raw) // 2],
+        "garbage.npz": bytes(range(256)) * 8,
+        "empty.npz": b"",
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(DatabaseError):
+            sky.LearningDatabase.load(tmp_path / name)
+    _rewrite(good, tmp_path / "v9.npz", header={"version": 9})
+    with pytest.raises(DatabaseError, match="version"):
+        sky.LearningDatabase.load(tmp_path / "v9.npz")
+    _rewrite(good, tmp_path / "fmt.npz", header={"format": "other"})
+    with pytest.raises(DatabaseError, match="format"):
+        sky.LearningDatabase.load(tmp_path / "fmt.npz")
+    _rewrite(good, tmp_path / "nosky.npz", drop=["sky"])
+    with pytest.raises(DatabaseError, match="sky"):
+        sky.LearningDatabase.load(tmp_path / "nosky.npz")
+    _rewrite(good, tmp_path / "count.npz", header={"n_regions": 7})
+    with pytest.raises(DatabaseError, match="header"):
+        sky.LearningDatabase.load(tmp_path / "count.npz")
+    # An object array (which only pickle can load) is refused, never unpickled.
+    _rewrite(good, tmp_path / "pickle.npz", extra={"evil": np.array([{"a": 1}], dtype=object)})
+    with pytest.raises(DatabaseError):
+        sky.LearningDatabase.load(tmp_path / "pickle.npz")
+    with pytest.raises(FileNotFoundError):
+        sky.LearningDatabase.load(tmp_path / "missing.npz")
+    # A bare database is not a model.
+    with pytest.raises(DatabaseError, match="not a model"):
+        sky.SkyClassifier.load(good)
+
+
+# ----------------------------------------------------------------- classifier
+
+
+@pytest.mark.parametrize("classifier", ["msrc", "knn"])
+def test_classifier_learns_synthetic_sky(classifier: str) -> None:
+    imgs, masks, _ = dataset(6)
+    clf = sky.SkyClassifier(classifier=classifier, k=3).fit(imgs[:4], masks[:4])
+    assert clf.database.n_sky > 0 and clf.database.n_other > 0
+    for img, m in zip(imgs[4:], masks[4:]):
+        pred = clf.predict(img)
+        assert pred.dtype == bool and pred.shape == m.shape
+        assert (pred == m).mean() > 0.97
+        rp = clf.predict_regions(img)
+        np.testing.assert_array_equal(rp.mask, pred)
+        assert rp.sky.shape == rp.counts.shape == (rp.labels.max() + 1,)
+        assert rp.scores.shape == (rp.sky.size, 2) and np.isfinite(rp.scores).all()
+
+
+def test_classifier_with_a_lens_roi_and_refinement(tmp_path: Path) -> None:
+    imgs, masks, rois = dataset(6, lens=True)
+    clf = sky.SkyClassifier(refine=True, refine_levels=16).fit(imgs[:4], masks[:4], rois[:4])
+    assert clf.refine_table is not None and clf.refine_table.shape == (2, 16**3)
+    for img, m, r in zip(imgs[4:], masks[4:], rois[4:]):
+        pred = clf.predict(img, r)
+        assert not pred[~r].any()
+        assert (pred == m)[r].mean() > 0.97
+        auto_roi = sky.lens_roi(img)  # the detected circle, 2 px inside the lens
+        assert (auto_roi & ~r).sum() < 0.01 * r.sum() and auto_roi.sum() > 0.8 * r.sum()
+        auto = clf.predict(img, "auto")
+        assert not auto[~auto_roi].any()
+        assert (auto == pred)[auto_roi].mean() > 0.97
+    clf.save(tmp_path / "model.npz")
+    back = sky.SkyClassifier.load(tmp_path / "model.npz")
+    assert back.settings() == clf.settings()
+    np.testing.assert_array_equal(back.predict(imgs[5], rois[5]), clf.predict(imgs[5], rois[5]))
+    _rewrite(tmp_path / "model.npz", tmp_path / "norefine.npz", drop=["refine_table"])
+    with pytest.raises(DatabaseError, match="refine_table"):
+        sky.SkyClassifier.load(tmp_path / "norefine.npz")
+
+
+def test_append_extends_the_database() -> None:
+    imgs, masks, _ = dataset(4)
+    clf = sky.SkyClassifier().fit(imgs[:2], masks[:2])
+    n = len(clf.database)
+    clf.fit(imgs[2:], masks[2:], append=True)
+    assert len(clf.database) > n
+    assert set(np.unique(clf.database.source)) == {0, 1, 2, 3}
+
+
+def test_images_without_sky_and_all_sky() -> None:
+    imgs, masks, _ = dataset(4)
+    clf = sky.SkyClassifier(k=1).fit(imgs, masks)
+    ground = imgs[0].copy()
+    ground[:] = imgs[0][-1:, :]  # the bottom row everywhere: no sky
+    assert clf.predict(ground).mean() < 0.05
+    blue, _, _ = scene(9, sky_rows=48)  # all sky
+    assert clf.predict(blue).mean() > 0.95
+    # Learning from all-sky images only leaves MSRC with one class.
+    with pytest.raises(DatabaseError, match="both classes"):
+        sky.SkyClassifier().fit([blue], [np.ones(blue.shape[:2], bool)])
+    # KNN accepts a single class and predicts it.
+    knn = sky.SkyClassifier(classifier="knn", k=1).fit([blue], [np.ones(blue.shape[:2], bool)])
+    assert knn.predict(imgs[0]).all()
+
+
+def test_classifier_bad_input(tmp_path: Path) -> None:
+    imgs, masks, _ = dataset(2)
+    with pytest.raises(DatabaseError, match="empty"):
+        sky.SkyClassifier().predict(imgs[0])
+    with pytest.raises(DatabaseError):
+        sky.SkyClassifier().save(tmp_path / "x.npz")
+    clf = sky.SkyClassifier().fit(imgs, masks)
+    with pytest.raises(InvalidInputError, match="roi"):
+        clf.predict(imgs[0], np.zeros(imgs[0].shape[:2], bool))
+    with pytest.raises(InvalidInputError):
+        clf.predict(imgs[0][:, :, :2])
+    with pytest.raises(InvalidInputError, match="masks"):
+        sky.SkyClassifier().fit(imgs, masks[:1])
+    with pytest.raises(InvalidInputError, match="no image"):
+        sky.SkyClassifier().fit([], [])
+    for kw in ({"classifier": "svm"}, {"q": 0}, {"refine_levels": 12}, {"k": 0}, {"purity": 0.2},
+               {"invariant": "nope"}, {"descriptor": "nope"}, {"levels": 1}):
+        with pytest.raises(InvalidInputError):
+            sky.SkyClassifier(**kw)  # type: ignore[arg-type]
+    # A model whose database was built with another descriptor.
+    clf.save(tmp_path / "m.npz")
+    _rewrite(tmp_path / "m.npz", tmp_path / "swap.npz", header={"descriptor": "affine"})
+    with pytest.raises(DatabaseError, match="descriptor"):
+        sky.SkyClassifier.load(tmp_path / "swap.npz")
+
+
+def test_cross_validation_chooses_k() -> None:
+    imgs, masks, _ = dataset(6)
+    clf = sky.SkyClassifier()
+    res = clf.cross_validate(imgs, masks, k_values=[1, 3, 5], folds=3)
+    assert set(res) == {1, 3, 5}
+    for s in res.values():
+        assert s.per_image.shape == (6, 5) and 0.9 < s.accuracy <= 1.0
+    best = clf.choose_k(imgs, masks, k_values=[1, 3, 5], folds=3)
+    assert best == max(res, key=lambda k: (res[k].mcc, -k)) and clf.k == best
+    assert len(clf.database) == 0  # cross-validation leaves the model untouched
+    assert [b.tolist() for b in sky.block_folds(6, 3)] == [[0, 1], [2, 3], [4, 5]]
+    with pytest.raises(InvalidInputError):
+        sky.block_folds(3, 4)
+
+
+def test_cli_train_classify_evaluate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    imgs, masks, _ = dataset(3)
+    names, mnames = [], []
+    for i, (im, m) in enumerate(zip(imgs, masks)):
+        imwrite(tmp_path / f"i{i}.png", im)
+        imwrite(tmp_path / f"m{i}.png", (m * 255).astype(np.uint8))
+        names.append(str(tmp_path / f"i{i}.png"))
+        mnames.append(str(tmp_path / f"m{i}.png"))
+    model = str(tmp_path / "model.npz")
+    assert cli_main(["sky", "train", "--images", *names[:2], "--masks", *mnames[:2], "--model", model,
+                     "--set", "k=1", "--set", "refine=true"]) == 0
+    assert sky.SkyClassifier.load(model).refine
+    out = tmp_path / "out"
+    assert cli_main(["sky", "classify", names[2], "--model", model, "--output", str(out)]) == 0
+    from chromaseg.io import imread
+
+    got = imread(out / "i2_sky.png", mode="gray") > 127
+    assert (got == masks[2]).mean() > 0.97
+    capsys.readouterr()
+    assert cli_main(["sky", "evaluate", "--images", names[2], "--masks", mnames[2], "--model", model,
+                     "--output", str(tmp_path / "s.json")]) == 0
+    res = json.loads((tmp_path / "s.json").read_text())
+    assert res["mean"]["accuracy"] > 0.97
+    assert cli_main(["sky", "evaluate", "--images", names[2], "--masks", mnames[2], "--model", names[0]]) == 1
+    assert "not a chromaseg database" in capsys.readouterr().err
+    assert cli_main(["sky", "train", "--images", *names, "--masks", mnames[0], "--model", model]) == 1
