@@ -609,13 +609,20 @@ def bhattacharyya(a: Any, b: Any) -> np.ndarray:
     y = np.asarray(b, dtype=np.float32)
     if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1]:
         raise InvalidInputError(f"a, b: expected 2-D arrays with the same number of bins, got {x.shape} and {y.shape}")
+    return _bc_t(x, y.T)
+
+
+def _bc_t(x: np.ndarray, yt: np.ndarray) -> np.ndarray:
+    """``x @ yt`` clipped to [0, 1], over the bins that are nonzero in ``x``
+    only (``yt`` is (bins, N), ideally C-contiguous so rows gather fast)."""
     cols = np.flatnonzero(x.any(axis=0))
     if cols.size < x.shape[1] // 2:
-        s = x[:, cols] @ y[:, cols].T
+        s = x[:, cols] @ yt[cols]
     else:
-        s = x @ y.T
+        s = x @ yt
     np.clip(s, 0.0, 1.0, out=s)
-    return s
+    out: np.ndarray = s
+    return out
 
 
 def _topk_mean(s: np.ndarray, k: int) -> np.ndarray:
@@ -1288,14 +1295,24 @@ class SkyClassifier:
 
     # -- prediction -------------------------------------------------------
 
-    def _classify(self, hist: np.ndarray, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def _split(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The database's histograms transposed (bins, N) -- all, sky, other --
+        cached until the database changes."""
         db = self.database
+        c = getattr(self, "_split_cache", None)
+        if c is None or c[0] is not db.hist or c[1] is not db.sky:
+            t = np.ascontiguousarray(db.hist.T)
+            c = (db.hist, db.sky, t, np.ascontiguousarray(t[:, db.sky]), np.ascontiguousarray(t[:, ~db.sky]))
+            self._split_cache = c
+        return c[2], c[3], c[4]
+
+    def _classify(self, hist: np.ndarray, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         kk = self.k if k is None else k
+        every, sky_t, other_t = self._split()
+        x = np.ascontiguousarray(hist, dtype=np.float32)
         if self.classifier == "msrc":
-            s1 = bhattacharyya(hist, db.hist[db.sky])
-            s0 = bhattacharyya(hist, db.hist[~db.sky])
-            return msrc(s1, s0, kk)
-        return knn(bhattacharyya(hist, db.hist), db.sky, kk)
+            return msrc(_bc_t(x, sky_t), _bc_t(x, other_t), kk)
+        return knn(_bc_t(x, every), self.database.sky, kk)
 
     def predict_regions(self, image: Any, roi: Any = None) -> RegionPrediction:
         """Segment the image and classify every region.

@@ -1,0 +1,308 @@
+"""Evaluate sky / not-sky classification on real images (tables shaped like
+the paper's Tables 3-7).
+
+Data (``../shared/data/sky/``, read in place; only aggregate figures are
+written):
+
+* ``fisheye_gnss``: 45 upward fisheye frames of one walk, scored inside
+  ``roi_mask.png``. Cross-validation over 5 **contiguous blocks** of frames
+  (consecutive frames are near-copies, so random splits would leak).
+* ``ade20k_nky``: ordinary photos, learned on ``train`` (100 images, 63
+  without sky) and scored on ``val`` (100), whole image.
+
+Every score is pixel-level with sky positive, the mean over test images of
+recall, precision, F1, accuracy and MCC (``chromaseg.metrics``); "oracle" is
+the score of the segmentation's regions labelled by their majority, the
+ceiling of any region classifier on that segmentation.
+
+Tables:
+
+* ``couples``: simplification couples (invariant with / without the ET):
+  regions per frame, oracle, and MSRC with the RGB histogram (Table 3).
+* ``descriptors``: every one of the 63 descriptors with MSRC (Tables 4-6).
+* ``classifiers``: MSRC and KNN over K = 1..10, the pixel refinement, and
+  the baselines computed here: a pixel KNN on RGB (scikit-learn), Otsu on a
+  blueness channel (scikit-image), MSRC on dpm-srm grey regions (Table 7).
+* ``ade``: the default configuration and the baselines on ADE20K.
+
+Usage::
+
+    python benches/evaluate_sky.py [--data ../shared/data/sky]
+        [--tables couples,descriptors,classifiers,ade] [--descriptors a,b,...]
+        [--markdown docs/evaluation.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import chromaseg
+from chromaseg import io, metrics, sky
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_DATA = HERE.parent.parent / "shared" / "data" / "sky"
+sys.path.insert(0, str(HERE))
+from docsection import write_section  # noqa: E402
+
+FOLDS = 5
+KS = list(range(1, 11))
+
+
+def load_fisheye(root: Path) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+    rows = list(csv.DictReader(open(root / "manifest.csv")))
+    roi = io.imread(root / "roi_mask.png", mode="gray") > 127
+    imgs = [io.imread(root / r["image"]) for r in rows]
+    masks = [io.imread(root / r["mask"], mode="gray") > 127 for r in rows]
+    return imgs, masks, roi
+
+
+def load_ade(root: Path) -> dict[str, tuple[list[np.ndarray], list[np.ndarray]]]:
+    out: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {"train": ([], []), "val": ([], [])}
+    for r in csv.DictReader(open(root / "manifest.csv")):
+        out[r["split"]][0].append(io.imread(root / r["image"]))
+        out[r["split"]][1].append(io.imread(root / r["mask"], mode="gray") > 127)
+    return out
+
+
+def row(name: str, s: metrics.SegmentationScores, *extra: Any) -> list[Any]:
+    return [name, *extra, 100 * s.recall, 100 * s.precision, 100 * s.f1, 100 * s.accuracy, s.mcc]
+
+
+def table(header: list[str], rows: list[list[Any]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        cells = []
+        for h, v in zip(header, r):
+            if isinstance(v, float):
+                cells.append(f"{v:.3f}" if h == "MCC" else f"{v:.2f}")
+            else:
+                cells.append(str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+SCORE_COLS = ["recall %", "precision %", "F1 %", "accuracy %", "MCC"]
+
+
+def seg_stats(imgs: list[np.ndarray], masks: list[np.ndarray], roi: Any, **kw: Any) -> tuple[float, Any, float]:
+    labs, t = [], []
+    for img in imgs:
+        t0 = time.perf_counter()
+        labs.append(sky.segment(img, roi=roi, **kw).labels)
+        t.append(time.perf_counter() - t0)
+    n = float(np.mean([lab.max() + 1 for lab in labs]))
+    return n, metrics.oracle_scores(labs, masks, roi), 1000 * float(np.median(t))
+
+
+# ------------------------------------------------------------------ baselines
+
+
+def pixel_knn(train: list[tuple[np.ndarray, np.ndarray, Any]], test: list[tuple[np.ndarray, Any]],
+              k: int = 5, n_train: int = 60000, seed: int = 0) -> list[np.ndarray]:
+    """scikit-learn KNN on RGB pixels (a random sample of training pixels);
+    test pixels are classified once per distinct colour."""
+    from sklearn.neighbors import KNeighborsClassifier
+
+    rng = np.random.default_rng(seed)
+    xs, ys = [], []
+    for img, m, r in train:
+        sel = np.ones(m.shape, bool) if r is None else r
+        x, y = img[sel], m[sel]
+        idx = rng.choice(x.shape[0], size=min(x.shape[0], n_train // len(train) + 1), replace=False)
+        xs.append(x[idx])
+        ys.append(y[idx])
+    clf = KNeighborsClassifier(n_neighbors=k).fit(np.concatenate(xs), np.concatenate(ys))
+    out = []
+    for img, r in test:
+        code = (img[..., 0].astype(np.int64) << 16) | (img[..., 1].astype(np.int64) << 8) | img[..., 2]
+        uniq, inv = np.unique(code.ravel(), return_inverse=True)
+        rgb = np.stack([(uniq >> 16) & 255, (uniq >> 8) & 255, uniq & 255], 1)
+        pred = clf.predict(rgb)[inv].reshape(code.shape).astype(bool)
+        out.append(pred if r is None else pred & r)
+    return out
+
+
+def otsu_blueness(img: np.ndarray, roi: Any) -> np.ndarray:
+    """Otsu (scikit-image) on the blue chromaticity B / (R + G + B) plus
+    brightness: b = (B + 1) / (R + G + B + 3) * (R + G + B) / 765, inside the ROI."""
+    from skimage.filters import threshold_otsu
+
+    f = img.astype(np.float64)
+    s = f.sum(axis=2)
+    b = (f[..., 2] + 1) / (s + 3) * (s / 765.0)
+    sel = np.ones(s.shape, bool) if roi is None else roi
+    t = threshold_otsu(b[sel])
+    return (b > t) & sel
+
+
+def dpm_labels(img: np.ndarray, q: float = 25.0) -> np.ndarray:
+    """dpm-srm (Fiji semantics) on the grey image; its result is the region
+    means, so regions are the connected components of equal means."""
+    import dpm_srm
+    from skimage.measure import label
+
+    grey = np.rint(img.astype(np.float64) @ np.array([0.299, 0.587, 0.114])).astype(np.uint8)
+    s = dpm_srm.SRM2D_u8(np.ascontiguousarray(grey), float(q))
+    s.segment()
+    means = np.asarray(s.get_result()).astype(np.int64)
+    lab: np.ndarray = label(means, connectivity=1, background=-1) - 1
+    return lab.astype(np.uint32)
+
+
+def msrc_on_labels(frames: list[tuple[np.ndarray, np.ndarray, Any, np.ndarray]], folds: list[np.ndarray],
+                   k: int = 5, descriptor: str = "rgb") -> list[np.ndarray]:
+    """MSRC over given segmentations (block cross-validation)."""
+    descs = [sky.region_descriptors(img, lab, descriptor, roi=r) for img, _, r, lab in frames]
+    targets = [sky.region_targets(lab, m, r) for _, m, r, lab in frames]
+    preds: list[np.ndarray] = [np.zeros(0)] * len(frames)
+    for test in folds:
+        held = set(test.tolist())
+        H = np.concatenate([d.hist[t[1]] for i, (d, t) in enumerate(zip(descs, targets)) if i not in held])
+        y = np.concatenate([t[0][t[1]] for i, t in enumerate(targets) if i not in held])
+        for i in test:
+            d = descs[i]
+            s, _ = sky.msrc(sky.bhattacharyya(d.hist, H[y]), sky.bhattacharyya(d.hist, H[~y]), k)
+            s &= d.counts > 0
+            m = s[frames[i][3]]
+            if frames[i][2] is not None:
+                m &= frames[i][2]
+            preds[i] = m
+    return preds
+
+
+# --------------------------------------------------------------------- tables
+
+
+def couples_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray) -> str:
+    rows = []
+    for inv in ["rgb", "affine", "greyworld", "maxrgb", "o1o2", "chromaticity", "rgb_rank", "redcoord"]:
+        for et in (None, "exponential"):
+            kw = {"invariant": None if inv == "rgb" else inv, "transform": et}
+            n, orc, ms = seg_stats(imgs, masks, roi, **kw)
+            clf = sky.SkyClassifier("rgb", **kw)  # type: ignore[arg-type]
+            s = clf.cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
+            name = inv + (" + ET" if et else "")
+            rows.append(row(name, s, f"{n:.0f}", f"{100 * orc.accuracy:.2f} / {orc.mcc:.3f}", f"{ms:.0f}"))
+            print(rows[-1], flush=True)
+    return table(["couple", "regions / frame", "oracle acc % / MCC", "segment ms", *SCORE_COLS], rows)
+
+
+def descriptors_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray, names: list[str]) -> str:
+    rows = []
+    for name in names:
+        t0 = time.perf_counter()
+        try:
+            s = sky.SkyClassifier(name).cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
+        except Exception as e:  # report and go on: one descriptor must not stop the table
+            print(name, "failed:", e, flush=True)
+            continue
+        dt = time.perf_counter() - t0
+        rows.append(row(name, s, sky.descriptor_info(name).kind))
+        print(rows[-1], f"{dt:.0f} s", flush=True)
+    rows.sort(key=lambda r: -r[-1])
+    return table(["descriptor", "kind", *SCORE_COLS], rows)
+
+
+def classifiers_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray) -> str:
+    rows = []
+    folds = sky.block_folds(len(imgs), FOLDS)
+    for cl in ("msrc", "knn"):
+        for refine in (False, True):
+            res = sky.SkyClassifier(classifier=cl, refine=refine).cross_validate(
+                imgs, masks, roi, k_values=KS, folds=FOLDS
+            )
+            best = max(res, key=lambda k: (res[k].mcc, -k))
+            for k in (1, 5, best):
+                name = f"{cl.upper()}{' + refine' if refine else ''}, K = {k}" + (" (best)" if k == best else "")
+                rows.append(row(name, res[k]))
+            print(rows[-1], flush=True)
+            curve = ", ".join(f"{k}: {res[k].mcc:.3f}" for k in KS)
+            print(f"{cl} refine={refine} MCC by K: {curve}", flush=True)
+    # Baselines.
+    preds: list[np.ndarray] = [np.zeros(0)] * len(imgs)
+    for test in folds:
+        held = set(test.tolist())
+        train = [(imgs[i], masks[i], roi) for i in range(len(imgs)) if i not in held]
+        for i, p in zip(test, pixel_knn(train, [(imgs[i], roi) for i in test])):
+            preds[i] = p
+    rows.append(row("baseline: pixel KNN on RGB (K = 5, scikit-learn)", metrics.segmentation_scores(preds, masks, roi)))
+    otsu = [otsu_blueness(img, roi) for img in imgs]
+    rows.append(row("baseline: Otsu on blueness (scikit-image)", metrics.segmentation_scores(otsu, masks, roi)))
+    frames = [(img, m, roi, dpm_labels(img)) for img, m in zip(imgs, masks)]
+    p = msrc_on_labels(frames, folds)
+    rows.append(row("baseline: MSRC (K = 5, RGB) on dpm-srm grey regions", metrics.segmentation_scores(p, masks, roi)))
+    orc = metrics.oracle_scores([f[3] for f in frames], masks, roi)
+    rows.append(row("oracle of the dpm-srm grey regions", orc))
+    n, orc2, _ = seg_stats(imgs, masks, roi)
+    rows.append(row("oracle of chromaseg's segmentation (affine + ET, Q = 32)", orc2))
+    return table(["method", *SCORE_COLS], rows)
+
+
+def ade_table(data: dict[str, tuple[list[np.ndarray], list[np.ndarray]]]) -> str:
+    tr_i, tr_m = data["train"]
+    va_i, va_m = data["val"]
+    rows = []
+    for refine in (False, True):
+        clf = sky.SkyClassifier(refine=refine).fit(tr_i, tr_m)
+        preds = [clf.predict(img) for img in va_i]
+        rows.append(row(f"chromaseg MSRC (RGB, K = 5){' + refine' if refine else ''}",
+                        metrics.segmentation_scores(preds, va_m)))
+        print(rows[-1], flush=True)
+    p = pixel_knn([(i, m, None) for i, m in zip(tr_i, tr_m)], [(i, None) for i in va_i])
+    rows.append(row("baseline: pixel KNN on RGB", metrics.segmentation_scores(p, va_m)))
+    rows.append(row("baseline: Otsu on blueness", metrics.segmentation_scores([otsu_blueness(i, None) for i in va_i], va_m)))
+    labs = [sky.segment(i).labels for i in va_i]
+    rows.append(row("oracle of chromaseg's segmentation", metrics.oracle_scores(labs, va_m)))
+    return table(["method (train 100 → val 100)", *SCORE_COLS], rows)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--data", default=str(DEFAULT_DATA))
+    ap.add_argument("--tables", default="couples,descriptors,classifiers,ade")
+    ap.add_argument("--descriptors", default=",".join(sky.DESCRIPTORS))
+    ap.add_argument("--markdown", default=str(HERE.parent / "docs" / "evaluation.md"))
+    args = ap.parse_args()
+    root = Path(args.data)
+    tables = args.tables.split(",")
+    imgs, masks, roi = load_fisheye(root / "fisheye_gnss")
+    head = (
+        "## Sky / not-sky classification (El Merabet et al.)\n\n"
+        "Generated by `python benches/evaluate_sky.py` (each table: `--tables NAME`) "
+        f"with chromaseg {chromaseg.__version__} on {platform.machine()}. Data: `fisheye_gnss` "
+        "(huahaohuahao/high-quality-fisheye-sky-image-dataset, 45 frames 926×926, research use only) "
+        "inside its lens ROI, and `ade20k_nky` (nkyadati/sky-segmentation, ADE20K images; "
+        "non-commercial research use). Scores are pixel-level, sky positive, mean over test images; "
+        "MCC in [-1, 1]. Oracle = every region labelled by its majority (the ceiling of a region "
+        "classifier on that segmentation).\n"
+    )
+    write_section(args.markdown, "sky", head)
+    builders = {
+        "classifiers": lambda: "### Classifiers and baselines (fisheye_gnss, 5 contiguous blocks; cf. Table 7)\n\n"
+        "Default segmentation (affine + ET, SRM Q = 32), RGB histogram 16³.\n\n" + classifiers_table(imgs, masks, roi),
+        "couples": lambda: "### Simplification couples (fisheye_gnss; cf. Table 3)\n\nMSRC, RGB histogram, K = 5.\n\n"
+        + couples_table(imgs, masks, roi),
+        "descriptors": lambda: "### Descriptors (fisheye_gnss, MSRC K = 5, sorted by MCC; cf. Tables 4-6)\n\n"
+        + descriptors_table(imgs, masks, roi, [n for n in args.descriptors.split(",") if n]),
+        "ade": lambda: "### ADE20K sky (ade20k_nky)\n\n" + ade_table(load_ade(root / "ade20k_nky")),
+    }
+    for name in tables:
+        if name not in builders:
+            raise SystemExit(f"unknown table {name!r}; expected {', '.join(builders)}")
+        t0 = time.perf_counter()
+        text = builders[name]()
+        text += f"\n\n(`--tables {name}`, {time.perf_counter() - t0:.0f} s)\n"
+        print(text, flush=True)
+        write_section(args.markdown, f"sky-{name}", text)
+
+
+if __name__ == "__main__":
+    main()
