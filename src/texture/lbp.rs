@@ -335,6 +335,8 @@ struct FormBits {
 }
 
 impl RowKernel for FormBits {
+    type C = u16;
+
     fn planes(&self) -> usize {
         self.planes
     }

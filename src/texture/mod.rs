@@ -83,20 +83,29 @@ impl CodeImage {
     }
 }
 
-/// An output code sample (`u8` or `u16`).
+/// A code sample (`u8` or `u16`), for scratch rows and outputs.
 pub(crate) trait Code: Copy + Default + Send + Sync + 'static {
     fn from_u16(v: u16) -> Self;
+    fn to_u16(self) -> u16;
 }
 impl Code for u8 {
     #[inline(always)]
     fn from_u16(v: u16) -> Self {
         v as u8
     }
+    #[inline(always)]
+    fn to_u16(self) -> u16 {
+        self as u16
+    }
 }
 impl Code for u16 {
     #[inline(always)]
     fn from_u16(v: u16) -> Self {
         v
+    }
+    #[inline(always)]
+    fn to_u16(self) -> u16 {
+        self
     }
 }
 
@@ -223,13 +232,35 @@ fn pad_row_avx2(srow: &[u8], row: &mut [u8], c: usize, w: usize, margin: usize, 
     pad_row(srow, row, c, w, margin, border);
 }
 
-/// Interleave `CK` code rows of `w` pixels (`codes[j·w ..]`) into `drow`.
+/// Interleave `CK` code rows of `w` pixels (`codes[j·w ..]`) into `drow`,
+/// through the label table when given.
 #[inline(always)]
-fn interleave<O: Code, const CK: usize>(codes: &[u16], drow: &mut [O], w: usize) {
-    let planes: [&[u16]; CK] = std::array::from_fn(|j| &codes[j * w..(j + 1) * w]);
-    for (x, px) in drow.chunks_exact_mut(CK).enumerate().take(w) {
-        for j in 0..CK {
-            px[j] = O::from_u16(planes[j][x]);
+fn interleave<I: Code, O: Code, const CK: usize>(
+    codes: &[I],
+    drow: &mut [O],
+    w: usize,
+    table: Option<&[u16]>,
+) {
+    let planes: [&[I]; CK] = std::array::from_fn(|j| &codes[j * w..(j + 1) * w]);
+    let drow = &mut drow[..w * CK];
+    // Lets the compiler drop the bounds checks of `planes[j][x]`.
+    for p in &planes {
+        assert_eq!(p.len(), w);
+    }
+    match table {
+        None => {
+            for (x, px) in (0..w).zip(drow.chunks_exact_mut(CK)) {
+                for j in 0..CK {
+                    px[j] = O::from_u16(planes[j][x].to_u16());
+                }
+            }
+        }
+        Some(t) => {
+            for (x, px) in (0..w).zip(drow.chunks_exact_mut(CK)) {
+                for j in 0..CK {
+                    px[j] = O::from_u16(t[planes[j][x].to_u16() as usize]);
+                }
+            }
         }
     }
 }
@@ -241,32 +272,28 @@ fn output_row<O: Code, K: RowKernel>(
     pad: &Padded,
     y: usize,
     table: Option<&[u16]>,
-    codes: &mut [u16],
+    codes: &mut [K::C],
     drow: &mut [O],
 ) {
     let w = pad.w;
     let k = kern.planes();
-    codes.fill(0);
+    codes.fill(K::C::default());
     for (ch, cc) in codes.chunks_exact_mut(k * w).enumerate() {
         kern.row(pad, pad.row_start(ch, y), cc);
     }
-    if let Some(t) = table {
-        for v in codes.iter_mut() {
-            *v = t[*v as usize];
-        }
-    }
     match codes.len() / w {
-        1 => interleave::<O, 1>(codes, drow, w),
-        2 => interleave::<O, 2>(codes, drow, w),
-        3 => interleave::<O, 3>(codes, drow, w),
-        4 => interleave::<O, 4>(codes, drow, w),
-        6 => interleave::<O, 6>(codes, drow, w),
-        8 => interleave::<O, 8>(codes, drow, w),
-        12 => interleave::<O, 12>(codes, drow, w),
+        1 => interleave::<_, O, 1>(codes, drow, w, table),
+        2 => interleave::<_, O, 2>(codes, drow, w, table),
+        3 => interleave::<_, O, 3>(codes, drow, w, table),
+        4 => interleave::<_, O, 4>(codes, drow, w, table),
+        6 => interleave::<_, O, 6>(codes, drow, w, table),
+        8 => interleave::<_, O, 8>(codes, drow, w, table),
+        12 => interleave::<_, O, 12>(codes, drow, w, table),
         ck => {
             for (x, px) in drow.chunks_exact_mut(ck).enumerate() {
                 for (j, o) in px.iter_mut().enumerate() {
-                    *o = O::from_u16(codes[j * w + x]);
+                    let v = codes[j * w + x].to_u16();
+                    *o = O::from_u16(table.map_or(v, |t| t[v as usize]));
                 }
             }
         }
@@ -279,7 +306,7 @@ fn output_row_dispatch<O: Code, K: RowKernel>(
     pad: &Padded,
     y: usize,
     table: Option<&[u16]>,
-    codes: &mut [u16],
+    codes: &mut [K::C],
     drow: &mut [O],
 ) {
     #[cfg(target_arch = "x86_64")]
@@ -302,7 +329,7 @@ fn output_row_avx2<O: Code, K: RowKernel>(
     pad: &Padded,
     y: usize,
     table: Option<&[u16]>,
-    codes: &mut [u16],
+    codes: &mut [K::C],
     drow: &mut [O],
 ) {
     output_row(kern, pad, y, table, codes, drow);
@@ -310,11 +337,13 @@ fn output_row_avx2<O: Code, K: RowKernel>(
 
 /// A kernel computing the `k` code rows of one channel row.
 pub(crate) trait RowKernel: Sync {
+    /// The scratch code type (`u8` lanes vectorise twice as wide).
+    type C: Code;
     /// Code planes per channel.
     fn planes(&self) -> usize;
     /// Fill `codes` (`planes() × w`, zeroed) for the row starting at
     /// `start` in the padded planes.
-    fn row(&self, pad: &Padded, start: usize, codes: &mut [u16]);
+    fn row(&self, pad: &Padded, start: usize, codes: &mut [Self::C]);
 }
 
 /// Run `kern` over every row and channel of `pad`, mapping codes through
@@ -325,7 +354,7 @@ pub(crate) fn run_kernel<O: Code, K: RowKernel>(pad: &Padded, kern: &K, table: O
     let mut out = vec![O::default(); h * w * ck];
     for_each_dst_chunk(&mut out, w * ck, w, |rows, d| {
         // Plane j = ch·K + kk of the row at codes[j·w ..].
-        let mut codes = vec![0u16; ck * w];
+        let mut codes = vec![K::C::default(); ck * w];
         for (y, drow) in rows.zip(d.chunks_exact_mut(w * ck)) {
             output_row_dispatch(kern, pad, y, table, &mut codes, drow);
         }

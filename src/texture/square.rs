@@ -118,26 +118,42 @@ impl Default for Lbp3dParams {
     }
 }
 
-/// LTP: bit `p` of plane 0 when `d ≥ t`, of plane 1 when `d ≤ −t`.
+/// `x ≥ t` for `x ∈ 0..=255` as `x > t − 1` in `u8` (`t ≥ 1`; `t ≥ 256`
+/// never holds).
+fn ge_u8(t: i16) -> u8 {
+    (t.clamp(1, 256) - 1) as u8
+}
+
+/// LTP: bit `p` of plane 0 when `d ≥ t`, of plane 1 when `d ≤ −t`; in
+/// `u8` lanes with `v ⊖ c` (saturating) for `d ≥ t ≥ 1`.
 struct Ternary {
     t: i16,
 }
 
 impl RowKernel for Ternary {
+    type C = u8;
+
     fn planes(&self) -> usize {
         2
     }
 
     #[inline(always)]
-    fn row(&self, pad: &Padded, start: usize, codes: &mut [u16]) {
+    fn row(&self, pad: &Padded, start: usize, codes: &mut [u8]) {
         let ce = pad.at(start, 0, pad.w);
         let (up, lo) = codes.split_at_mut(pad.w);
+        let tm1 = ge_u8(self.t);
         for (p, &off) in offsets(pad.stride).iter().enumerate() {
             let s = pad.at(start, off, pad.w);
-            for (((u, l), &v), &c) in up.iter_mut().zip(lo.iter_mut()).zip(s).zip(ce) {
-                let d = v as i16 - c as i16;
-                *u |= ((d >= self.t) as u16) << p;
-                *l |= ((d <= -self.t) as u16) << p;
+            if self.t <= 0 {
+                for (((u, l), &v), &c) in up.iter_mut().zip(lo.iter_mut()).zip(s).zip(ce) {
+                    *u |= ((v >= c) as u8) << p;
+                    *l |= ((v <= c) as u8) << p;
+                }
+            } else {
+                for (((u, l), &v), &c) in up.iter_mut().zip(lo.iter_mut()).zip(s).zip(ce) {
+                    *u |= ((v.saturating_sub(c) > tm1) as u8) << p;
+                    *l |= ((c.saturating_sub(v) > tm1) as u8) << p;
+                }
             }
         }
     }
@@ -151,6 +167,8 @@ struct MeanTernary {
 }
 
 impl RowKernel for MeanTernary {
+    type C = u16;
+
     fn planes(&self) -> usize {
         2
     }
@@ -193,67 +211,84 @@ impl RowKernel for MeanTernary {
     }
 }
 
-/// LQP: planes for q = 2, 1, −1, −2.
+/// LQP: planes for q = 2, 1, −1, −2 (`t1 ≥ 1`), in `u8` lanes.
 struct Quinary {
     t1: i16,
     t2: i16,
 }
 
 impl RowKernel for Quinary {
+    type C = u8;
+
     fn planes(&self) -> usize {
         4
     }
 
     #[inline(always)]
-    fn row(&self, pad: &Padded, start: usize, codes: &mut [u16]) {
+    fn row(&self, pad: &Padded, start: usize, codes: &mut [u8]) {
         let w = pad.w;
-        let ce = pad.at(start, 0, pad.w);
+        let ce = pad.at(start, 0, w);
         let (p2, rest) = codes.split_at_mut(w);
         let (p1, rest) = rest.split_at_mut(w);
         let (m1, m2) = rest.split_at_mut(w);
-        let (t1, t2) = (self.t1, self.t2);
+        let (a1, a2) = (ge_u8(self.t1), ge_u8(self.t2));
         for (p, &off) in offsets(pad.stride).iter().enumerate() {
-            let s = pad.at(start, off, pad.w);
+            let s = pad.at(start, off, w);
             for x in 0..w {
-                let d = s[x] as i16 - ce[x] as i16;
-                p2[x] |= ((d >= t2) as u16) << p;
-                p1[x] |= ((d >= t1 && d < t2) as u16) << p;
-                m1[x] |= ((d <= -t1 && d > -t2) as u16) << p;
-                m2[x] |= ((d <= -t2) as u16) << p;
+                let (v, c) = (s[x], ce[x]);
+                let (pos, neg) = (v.saturating_sub(c), c.saturating_sub(v));
+                p2[x] |= ((pos > a2) as u8) << p;
+                p1[x] |= ((pos > a1 && pos <= a2) as u8) << p;
+                m1[x] |= ((neg > a1 && neg <= a2) as u8) << p;
+                m2[x] |= ((neg > a2) as u8) << p;
             }
         }
     }
 }
 
-/// 3D-LBP: sign plane, then the magnitude's bits 2, 1, 0.
+/// 3D-LBP: sign plane, then the magnitude's bits 2, 1, 0, in `u8` lanes.
 struct SignMagnitude {
-    /// `k·q` for k = 1..=7, clamped to 256.
-    levels: [i16; 7],
+    /// `k·q − 1` for k = 1..=7 (`|d| ≥ k·q ⇔ |d| > k·q − 1`), clamped.
+    levels: [u8; 7],
 }
 
 impl RowKernel for SignMagnitude {
+    type C = u8;
+
     fn planes(&self) -> usize {
         4
     }
 
     #[inline(always)]
-    fn row(&self, pad: &Padded, start: usize, codes: &mut [u16]) {
+    fn row(&self, pad: &Padded, start: usize, codes: &mut [u8]) {
         let w = pad.w;
-        let ce = pad.at(start, 0, pad.w);
+        let ce = pad.at(start, 0, w);
         let (sg, rest) = codes.split_at_mut(w);
         let (b2, rest) = rest.split_at_mut(w);
         let (b1, b0) = rest.split_at_mut(w);
         let lv = self.levels;
+        let unit = lv == [0, 1, 2, 3, 4, 5, 6]; // q = 1: m = min(|d|, 7)
         for (p, &off) in offsets(pad.stride).iter().enumerate() {
-            let s = pad.at(start, off, pad.w);
-            for x in 0..w {
-                let d = s[x] as i16 - ce[x] as i16;
-                let a = d.abs();
-                let mut m = 0u16;
-                for &l in &lv {
-                    m += (a >= l) as u16;
+            let s = pad.at(start, off, w);
+            if unit {
+                for x in 0..w {
+                    let (v, c) = (s[x], ce[x]);
+                    let m = v.abs_diff(c).min(7);
+                    sg[x] |= ((v >= c) as u8) << p;
+                    b2[x] |= (m >> 2 & 1) << p;
+                    b1[x] |= (m >> 1 & 1) << p;
+                    b0[x] |= (m & 1) << p;
                 }
-                sg[x] |= ((d >= 0) as u16) << p;
+                continue;
+            }
+            for x in 0..w {
+                let (v, c) = (s[x], ce[x]);
+                let a = v.abs_diff(c);
+                let mut m = 0u8;
+                for &l in &lv {
+                    m += (a > l) as u8;
+                }
+                sg[x] |= ((v >= c) as u8) << p;
                 b2[x] |= (m >> 2 & 1) << p;
                 b1[x] |= (m >> 1 & 1) << p;
                 b0[x] |= (m & 1) << p;
@@ -394,7 +429,7 @@ pub fn lbp3d(img: ArrayView3<u8>, params: &Lbp3dParams) -> Result<Array3<u8>> {
     let pad = Padded::new(img, 1, params.border)?;
     let q = params.step.min(256) as i16;
     let kern = SignMagnitude {
-        levels: std::array::from_fn(|k| (q * (k as i16 + 1)).min(256)),
+        levels: std::array::from_fn(|k| ge_u8(q * (k as i16 + 1))),
     };
     Ok(run_kernel(&pad, &kern, None))
 }
