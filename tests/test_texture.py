@@ -500,3 +500,16 @@ def test_many_threads_give_the_same_codes(rng) -> None:
 def test_docstring_examples() -> None:
     result = doctest.testmod(tex, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
     assert result.attempted > 10 and result.failed == 0
+
+
+def test_lbp_on_a_real_photo_matches_skimage() -> None:
+    """scikit-image's camera photo (flat sky, textured ground)."""
+    import skimage.data
+
+    img = skimage.data.camera()[::2, ::2]
+    for P, R, method in [(8, 1, "default"), (8, 1, "uniform"), (16, 2, "nri_uniform")]:
+        out = tex.lbp(img, P, R, method, mode="constant")
+        ref = local_binary_pattern(img, P, R, method)
+        _, tie = exact_lbp_bits(img, P, R, "constant")
+        assert not ((out != ref) & ~tie).any()
+        assert (out != ref).mean() < 0.01
