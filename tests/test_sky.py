@@ -512,3 +512,41 @@ def test_cli_train_classify_evaluate(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert cli_main(["sky", "evaluate", "--images", names[2], "--masks", mnames[2], "--model", names[0]]) == 1
     assert "not a chromaseg database" in capsys.readouterr().err
     assert cli_main(["sky", "train", "--images", *names, "--masks", mnames[0], "--model", model]) == 1
+
+
+# ------------------------------------------------------- texture descriptors
+
+
+@pytest.mark.parametrize("name", sky.TEXTURE_DESCRIPTORS)
+def test_texture_descriptors_are_per_region_code_histograms(name: str) -> None:
+    from chromaseg import texture
+
+    img, _, roi = scene(11, lens=True)
+    labels = sky.segment(img, roi=roi).labels
+    d = sky.region_descriptors(img, labels, name, roi=roi)
+    params = sky.TEXTURE_DEFAULTS[name]
+    codes = getattr(texture, name)(img, **params, channel_axis=-1)
+    planes, bins = getattr(texture, name + "_bins")(**params)
+    codes = codes.reshape(img.shape[0], img.shape[1], -1)
+    assert codes.shape[2] == 3 * planes and d.hist.shape[1] == 3 * planes * bins
+    n = labels.max() + 1
+    ref = np.zeros((n, 3 * planes * bins))
+    for r in range(n):
+        sel = (labels == r) & roi
+        if not sel.any():
+            continue
+        blocks = [np.bincount(codes[:, :, j][sel].astype(np.int64), minlength=bins) for j in range(codes.shape[2])]
+        h = np.concatenate(blocks).astype(np.float64)
+        ref[r] = np.sqrt(h / h.sum())
+    np.testing.assert_allclose(d.hist, ref, atol=1e-6)
+    hy = sky.region_descriptors(img, labels, "rgb+" + name, roi=roi)
+    rgb = sky.region_descriptors(img, labels, "rgb", roi=roi)
+    np.testing.assert_allclose(hy.hist @ hy.hist.T, 0.5 * (rgb.hist @ rgb.hist.T + ref @ ref.T), atol=1e-5)
+
+
+def test_every_descriptor_classifies_a_synthetic_scene() -> None:
+    imgs, masks, _ = dataset(3)
+    for name in sky.DESCRIPTORS:
+        clf = sky.SkyClassifier(name, k=1).fit(imgs[:2], masks[:2])
+        acc = (clf.predict(imgs[2]) == masks[2]).mean()
+        assert acc > 0.75, name
