@@ -11,7 +11,7 @@ import pytest
 @pytest.mark.parametrize("module", ["chromaseg", "chromaseg.color", "chromaseg.filters", "chromaseg.io", "chromaseg.regions",
                                     "chromaseg.threshold", "chromaseg.edges", "chromaseg.instrument",
                                     "chromaseg.exposure", "chromaseg.pyramid", "chromaseg.metrics",
-                                    "chromaseg.geometry"])
+                                    "chromaseg.geometry", "chromaseg.sky", "chromaseg.texture"])
 def test_docstring_examples(module: str) -> None:
     mod = importlib.import_module(module)
     result = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)

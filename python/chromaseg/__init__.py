@@ -20,12 +20,19 @@ instrument
 io
     PNG / JPEG / TIFF reading and PNG writing.
 metrics
-    MEF-SSIM (single and multi-scale).
+    MEF-SSIM (single and multi-scale); recall, precision, F1, accuracy and
+    MCC of a segmentation, per image and pooled, and its oracle score.
 pyramid
     Burt–Adelson Gaussian and Laplacian pyramids and Laplacian blending.
 regions
     Statistical Region Merging, the region adjacency graph, per-region
     histograms, connected components and seeded region growing.
+sky
+    Sky / not-sky region classification of fisheye frames (SkyClassifier,
+    the 63 region descriptors, MSRC and KNN, learning databases).
+texture
+    Texture code images per channel: LBP and its mappings, CS-LBP, LTP,
+    ILTP, LQP, 3D-LBP, OC-LBP, LDP, LPQ and SDH.
 threshold
     Histograms, Otsu, separability and recursive Otsu.
 
@@ -75,6 +82,8 @@ __all__ = [
     "filters",
     "io",
     "regions",
+    "sky",
+    "texture",
 ]
 
 
@@ -117,4 +126,18 @@ def get_num_threads() -> int:
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_core._after_fork_child)
 
-from . import color, edges, exposure, filters, geometry, instrument, io, metrics, pyramid, regions, sky, threshold  # noqa: E402  (after the fork hook)
+from . import (  # noqa: E402  (after the fork hook)
+    color,
+    edges,
+    exposure,
+    filters,
+    geometry,
+    instrument,
+    io,
+    metrics,
+    pyramid,
+    regions,
+    sky,
+    texture,
+    threshold,
+)
