@@ -154,3 +154,42 @@ def test_fusion_on_real_brackets(shared_data: Path, scene: tuple[str, str]) -> N
     g = bright[..., 1]
     a_fft = exposure.activity(g, 5.0, method="fft")
     assert np.abs(exposure.activity(g, 5.0) - a_fft).max() <= 1e-3 * np.abs(a_fft).max()
+
+
+def _sky_frames(root: Path, idx: range) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    import csv
+
+    with open(root / "manifest.csv") as f:
+        rows = list(csv.DictReader(f))
+    imgs = [imread(root / rows[i]["image"]) for i in idx]
+    masks = [imread(root / rows[i]["mask"], mode="gray") > 127 for i in idx]
+    return imgs, masks
+
+
+def test_lens_roi_matches_the_dataset_roi(shared_data: Path) -> None:
+    from chromaseg import sky
+
+    root = shared_data / "sky" / "fisheye_gnss"
+    roi = imread(root / "roi_mask.png", mode="gray") > 127
+    for img in _sky_frames(root, range(0, 45, 15))[0]:
+        got = sky.lens_roi(img, margin=0)
+        assert (got & roi).sum() / (got | roi).sum() > 0.98
+
+
+def test_sky_classifier_on_held_out_fisheye_frames(shared_data: Path) -> None:
+    from chromaseg import metrics, sky
+
+    root = shared_data / "sky" / "fisheye_gnss"
+    roi = imread(root / "roi_mask.png", mode="gray") > 127
+    train = _sky_frames(root, range(0, 30, 3))
+    test = _sky_frames(root, range(36, 45, 4))  # a later block of the walk
+    clf = sky.SkyClassifier(refine=True).fit(*train, roi)
+    assert len(clf.database) > 500
+    preds = [clf.predict(img, roi) for img in test[0]]
+    s = metrics.segmentation_scores(preds, test[1], roi)
+    assert s.accuracy > 0.85 and s.mcc > 0.65  # the walk's last block is its hardest (CV mean 0.95)
+    assert all(not p[~roi].any() for p in preds)
+    # The refinement recovers part of what the regions cannot separate.
+    plain = sky.SkyClassifier().fit(*train, roi)
+    s0 = metrics.segmentation_scores([plain.predict(img, roi) for img in test[0]], test[1], roi)
+    assert s.accuracy > s0.accuracy

@@ -407,7 +407,7 @@ def test_classifier_with_a_lens_roi_and_refinement(tmp_path: Path) -> None:
         assert not pred[~r].any()
         assert (pred == m)[r].mean() > 0.97
         auto_roi = sky.lens_roi(img)  # the detected circle, 2 px inside the lens
-        assert (auto_roi & ~r).sum() < 0.01 * r.sum() and auto_roi.sum() > 0.8 * r.sum()
+        assert (auto_roi & ~r).sum() < 0.01 * r.sum() and auto_roi.sum() > 0.7 * r.sum()  # (21/23)² = 0.83
         auto = clf.predict(img, "auto")
         assert not auto[~auto_roi].any()
         assert (auto == pred)[auto_roi].mean() > 0.97

@@ -210,9 +210,12 @@ def lens_roi(image: Any, *, tolerance: float = 24.0, margin: int = 2, channel_ax
     The background outside the circle is taken from the four corners (their
     median colour: black on most cameras, white on some datasets). Pixels
     whose colour differs from it by more than ``tolerance`` (8-bit scale,
-    largest channel difference) are foreground; the circle is the disc
-    with the foreground's centroid and the radius of a disc of the same
-    area, shrunk by ``margin`` pixels to drop the lens rim. When the corners
+    largest channel difference) are foreground; the circle is centred on the
+    foreground's extent (the longest runs of consecutive rows and columns
+    holding foreground, so that isolated specks do not count) with half its
+    larger side as radius, shrunk by
+    ``margin`` pixels to drop the lens rim. The extent, unlike the area, is
+    not fooled by sky as bright as the surround touching part of the rim. When the corners
     are not a uniform background (an ordinary, non-fisheye image), the whole
     image is the ROI.
 
@@ -264,17 +267,32 @@ def lens_roi(image: Any, *, tolerance: float = 24.0, margin: int = 2, channel_ax
     if np.max(np.abs(corners - bg)) > tolerance:  # corners are not one background
         return full
     fg = np.max(np.abs(a - bg), axis=2) > tolerance
-    n = int(fg.sum())
-    if n == 0:
+    # The circle's extent: the longest run of consecutive rows (and columns)
+    # holding foreground; isolated specks elsewhere form shorter runs and are
+    # ignored. Extremes rather than the area: sky as bright as a white
+    # surround can touch part of the rim, but the rim of an upward lens (the
+    # horizon) is mostly foreground.
+    r0, r1 = _longest_run(fg.any(axis=1))
+    c0, c1 = _longest_run(fg.any(axis=0))
+    if r1 < r0 or c1 < c0:
         return full
-    yy, xx = np.nonzero(fg)
-    cy, cx = yy.mean(), xx.mean()
-    r = np.sqrt(n / np.pi) - margin
+    cy, cx = 0.5 * (r0 + r1), 0.5 * (c0 + c1)
+    r = 0.5 * max(r1 - r0, c1 - c0) - margin
     if r <= 0:
         return full
     y, x = np.ogrid[:h, :w]
     out: np.ndarray = (y - cy) ** 2 + (x - cx) ** 2 <= r * r
     return out
+
+
+def _longest_run(v: np.ndarray) -> tuple[int, int]:
+    """First and last index of the longest run of True in ``v`` ((0, -1) if none)."""
+    d = np.diff(np.concatenate([[0], v.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+    if starts.size == 0:
+        return 0, -1
+    i = int(np.argmax(ends - starts))
+    return int(starts[i]), int(ends[i])
 
 
 def _roi(roi: Any, image: np.ndarray, channel_axis: int) -> np.ndarray | None:
