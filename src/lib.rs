@@ -46,6 +46,7 @@ pub mod geometry;
 pub mod io;
 pub mod parallel;
 pub mod region;
+pub mod texture;
 mod sample;
 
 #[cfg(feature = "python")]
