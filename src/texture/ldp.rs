@@ -16,7 +16,7 @@
 //! the derivatives are taken: with [`PadMode::Nearest`] every interior
 //! pixel (two pixels from each side) has exactly the paper's code.
 
-use super::border::{contiguous, dispatch, padded_rows, scatter, PadMode};
+use super::border::{contiguous, dispatch, padded_rows, PadMode};
 use crate::error::Result;
 use ndarray::{Array3, ArrayView3};
 
@@ -75,12 +75,13 @@ pub fn ldp(image: ArrayView3<'_, u8>, params: &LdpParams) -> Result<Array3<u8>> 
         // Padded rows rows.start .. rows.end + 3 (image rows r0 − 2 .. r1 + 1).
         let mut pad = vec![0u8; (n + 3) * pw];
         // Derivative signs at padded rows r0 + 1 .. r1 + 2, columns 1 ..= w + 2.
-        let mut sign = vec![0i8; (n + 2) * sw];
-        let mut codes = vec![0u8; w];
+        let mut sign = vec![0i8; LDP_PLANES * (n + 2) * sw];
+        let mut codes = vec![0u8; LDP_PLANES * w];
         for ch in 0..c {
             padded_rows(&src, h, w, c, ch, 2, rows.start..rows.end + 3, mode, &mut pad);
             for (k, &(dy, dx)) in OFFSETS.iter().enumerate() {
-                for (i, srow) in sign.chunks_exact_mut(sw).enumerate() {
+                let plane = &mut sign[k * (n + 2) * sw..(k + 1) * (n + 2) * sw];
+                for (i, srow) in plane.chunks_exact_mut(sw).enumerate() {
                     let y = i + 1;
                     let here = &pad[y * pw + 1..y * pw + 1 + sw];
                     let ny = (y as isize + dy) as usize;
@@ -88,17 +89,27 @@ pub fn ldp(image: ArrayView3<'_, u8>, params: &LdpParams) -> Result<Array3<u8>> 
                     let there = &pad[ny * pw + nx..ny * pw + nx + sw];
                     dispatch!(sign_row, sign_row_avx2, (here, there, srow));
                 }
-                for (i, r) in rows.clone().enumerate() {
-                    let up = &sign[i * sw..(i + 1) * sw];
-                    let mid = &sign[(i + 1) * sw..(i + 2) * sw];
-                    let down = &sign[(i + 2) * sw..(i + 3) * sw];
+            }
+            for i in 0..n {
+                for k in 0..LDP_PLANES {
+                    let plane = &sign[k * (n + 2) * sw..(k + 1) * (n + 2) * sw];
+                    let up = &plane[i * sw..(i + 1) * sw];
+                    let mid = &plane[(i + 1) * sw..(i + 2) * sw];
+                    let down = &plane[(i + 2) * sw..(i + 3) * sw];
+                    let out = &mut codes[k * w..(k + 1) * w];
                     if strict {
-                        dispatch!(code_row::<true>, code_row_avx2::<true>, (up, mid, down, &mut codes));
+                        dispatch!(code_row::<true>, code_row_avx2::<true>, (up, mid, down, out));
                     } else {
-                        dispatch!(code_row::<false>, code_row_avx2::<false>, (up, mid, down, &mut codes));
+                        dispatch!(code_row::<false>, code_row_avx2::<false>, (up, mid, down, out));
                     }
-                    let o = (r - rows.start) * w * planes;
-                    scatter(&codes, ch * LDP_PLANES + k, planes, &mut dst[o..o + w * planes]);
+                }
+                // The four codes of a pixel are adjacent: one 4-byte store.
+                let orow = &mut dst[i * w * planes..(i + 1) * w * planes];
+                let (c0, rest) = codes.split_at(w);
+                let (c1, rest) = rest.split_at(w);
+                let (c2, c3) = rest.split_at(w);
+                for (x, px) in orow.chunks_exact_mut(planes).enumerate() {
+                    px[ch * 4..ch * 4 + 4].copy_from_slice(&[c0[x], c1[x], c2[x], c3[x]]);
                 }
             }
         }

@@ -11,7 +11,7 @@
 //! read with the border rule ([`PadMode`]): clamped coordinates
 //! (`Nearest`) or the value 0 (`Constant`).
 
-use super::border::{contiguous, scatter, PadMode};
+use super::border::{contiguous, dispatch, PadMode};
 use crate::error::{Error, Result};
 use ndarray::{Array3, ArrayView3};
 
@@ -50,17 +50,25 @@ pub enum SdhCodes {
 
 trait Code: Copy + Default + Send + Sync {
     fn from_u16(v: u16) -> Self;
+    /// The slice as bytes when `Self` is `u8` (the packed fast path).
+    fn as_bytes(s: &mut [Self]) -> Option<&mut [u8]>;
 }
 impl Code for u8 {
     #[inline(always)]
     fn from_u16(v: u16) -> Self {
         v as u8
     }
+    fn as_bytes(s: &mut [Self]) -> Option<&mut [u8]> {
+        Some(s)
+    }
 }
 impl Code for u16 {
     #[inline(always)]
     fn from_u16(v: u16) -> Self {
         v
+    }
+    fn as_bytes(_: &mut [Self]) -> Option<&mut [u8]> {
+        None
     }
 }
 
@@ -148,27 +156,66 @@ fn run<T: Code>(image: ArrayView3<'_, u8>, params: &SdhParams) -> Result<Array3<
     let mode = params.mode;
     let mut out = vec![T::default(); h * w * planes];
     crate::parallel::for_each_dst_chunk(&mut out, w * planes, w * c, |rows, dst| {
-        let mut partner = vec![0u8; w];
-        let mut sums = vec![T::default(); w];
-        let mut diffs = vec![T::default(); w];
+        let mut partner = vec![0u8; nd * w];
+        let mut words = vec![0u64; w];
         for (i, r) in rows.clone().enumerate() {
-            let orow = &mut dst[i * w * planes..(i + 1) * w * planes];
             for ch in 0..c {
                 let here = &q[(r * c + ch) * w..(r * c + ch + 1) * w];
                 for (k, &(dr, dc)) in params.displacements.iter().enumerate() {
-                    partner_row(&q, h, w, c, ch, r, dr, dc, mode, &mut partner);
-                    for (((s, d), &a), &b) in sums.iter_mut().zip(diffs.iter_mut()).zip(here).zip(&partner) {
-                        *s = T::from_u16(a as u16 + b as u16);
-                        *d = T::from_u16(a as u16 + shift - b as u16);
+                    partner_row(&q, h, w, c, ch, r, dr, dc, mode, &mut partner[k * w..(k + 1) * w]);
+                }
+                // The 2D codes of a pixel and channel are adjacent. For
+                // 8-bit codes of 4 displacements they are packed into one
+                // u64 per pixel (vectorised) and stored at once.
+                let block = 2 * nd;
+                let orow = &mut dst[i * w * planes..(i + 1) * w * planes];
+                match T::as_bytes(orow) {
+                    Some(bytes) if nd == 4 => {
+                        dispatch!(pack4, pack4_avx2, (here, &partner, shift as u64, &mut words));
+                        for (px, word) in bytes.chunks_exact_mut(planes).zip(&words) {
+                            px[ch * 8..ch * 8 + 8].copy_from_slice(&word.to_le_bytes());
+                        }
                     }
-                    let base = ch * 2 * nd + 2 * k;
-                    scatter(&sums, base, planes, orow);
-                    scatter(&diffs, base + 1, planes, orow);
+                    _ => {
+                        let orow = &mut dst[i * w * planes..(i + 1) * w * planes];
+                        for (x, px) in orow.chunks_exact_mut(planes).enumerate() {
+                            let px = &mut px[ch * block..(ch + 1) * block];
+                            let a = here[x] as u16;
+                            for k in 0..nd {
+                                let b = partner[k * w + x] as u16;
+                                px[2 * k] = T::from_u16(a + b);
+                                px[2 * k + 1] = T::from_u16(a + shift - b);
+                            }
+                        }
+                    }
                 }
             }
         }
     });
     Ok(Array3::from_shape_vec((h, w, planes), out).expect("h × w × planes"))
+}
+
+/// Sum and difference codes of four displacements packed little-endian:
+/// byte `2k` of `words[x]` is `a + b_k`, byte `2k + 1` is `a + shift − b_k`.
+#[inline(always)]
+fn pack4(here: &[u8], partner: &[u8], shift: u64, words: &mut [u64]) {
+    let w = words.len();
+    let (p0, p1, p2, p3) = (&partner[..w], &partner[w..2 * w], &partner[2 * w..3 * w], &partner[3 * w..4 * w]);
+    let here = &here[..w];
+    for x in 0..w {
+        let a = here[x] as u64;
+        let pair = |b: u8| {
+            let b = b as u64;
+            (a + b) | ((a + shift - b) << 8)
+        };
+        words[x] = pair(p0[x]) | (pair(p1[x]) << 16) | (pair(p2[x]) << 32) | (pair(p3[x]) << 48);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pack4_avx2(here: &[u8], partner: &[u8], shift: u64, words: &mut [u64]) {
+    pack4(here, partner, shift, words)
 }
 
 /// The quantised partners `(r + dr, x + dc)` of row `r`, channel `ch`.
