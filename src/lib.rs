@@ -46,8 +46,8 @@ pub mod geometry;
 pub mod io;
 pub mod parallel;
 pub mod region;
-pub mod texture;
 mod sample;
+pub mod texture;
 
 #[cfg(feature = "python")]
 mod python;

@@ -297,3 +297,19 @@ def warp_homography(
     border: str,
     return_valid: bool,
 ) -> tuple[npt.NDArray[np.generic], npt.NDArray[np.bool_] | None]: ...
+
+# --- texture (LDP, LPQ, SDH) (feat-tex2) -------------------------------------
+__all__ += ["ldp", "lpq", "lpq_covariance", "sdh"]
+
+def ldp(image: npt.NDArray[np.uint8], mode: str, strict: bool) -> npt.NDArray[np.uint8]: ...
+def lpq(
+    image: npt.NDArray[np.uint8],
+    window: int,
+    freq_estimation: str,
+    whitening: npt.NDArray[np.float64] | None,
+    mode: str,
+) -> npt.NDArray[np.uint8]: ...
+def lpq_covariance(window: int, rho: float, freq_estimation: str) -> npt.NDArray[np.float64]: ...
+def sdh(
+    image: npt.NDArray[np.uint8], displacements: list[tuple[int, int]], levels: int, mode: str
+) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...

@@ -23,6 +23,7 @@ mod io;
 mod morphology;
 mod region;
 mod runtime;
+mod texture_ext;
 
 /// The native core of chromaseg.
 #[pymodule(gil_used = false)]
@@ -40,5 +41,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     grow::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;
+    texture_ext::register(m)?;
     Ok(())
 }

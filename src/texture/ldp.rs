@@ -184,7 +184,16 @@ mod tests {
             let xx = x.clamp(0, w as isize - 1) as usize;
             img[[yy, xx, ch]] as i32
         };
-        let nb: [(isize, isize); 8] = [(-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1)];
+        let nb: [(isize, isize); 8] = [
+            (-1, -1),
+            (-1, 0),
+            (-1, 1),
+            (0, 1),
+            (1, 1),
+            (1, 0),
+            (1, -1),
+            (0, -1),
+        ];
         let mut out = Array3::<u8>::zeros((h, w, 4 * c));
         for ch in 0..c {
             for (k, &(dy, dx)) in OFFSETS.iter().enumerate() {
@@ -211,13 +220,19 @@ mod tests {
         let mut state = 12345u64;
         for &(h, w, c) in &[(1, 1, 1), (1, 7, 2), (9, 1, 1), (13, 17, 3), (40, 33, 1)] {
             let img = Array3::from_shape_fn((h, w, c), |_| {
-                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 ((state >> 33) % 5) as u8 * 40
             });
             for strict in [false, true] {
                 for mode in [PadMode::Nearest, PadMode::Constant] {
                     let got = ldp(img.view(), &LdpParams { mode, strict }).unwrap();
-                    assert_eq!(got, slow(&img, strict, mode), "{h}x{w}x{c} strict={strict} {mode:?}");
+                    assert_eq!(
+                        got,
+                        slow(&img, strict, mode),
+                        "{h}x{w}x{c} strict={strict} {mode:?}"
+                    );
                 }
             }
         }

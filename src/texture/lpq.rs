@@ -75,9 +75,12 @@ impl Default for LpqParams {
 /// A component counts as positive when it exceeds `GUARD` times a bound on
 /// its magnitude (255 times the L1 norm of its 2-D filter): components
 /// that are exactly 0 in exact arithmetic (every component on a flat area)
-/// then give bit 0 instead of the sign of a rounding error. f64 rounding
-/// is ~1e-15 of that bound, far below the guard.
-const GUARD: f64 = 1e-9;
+/// then give bit 0 instead of the sign of a rounding error. This kernel's
+/// f64 rounding is ~1e-15 of the bound; a numpy transcription of `lpq.m`
+/// shows rounding noise up to ~6e-12 of it at such components, while the
+/// genuine non-zero components of 8-bit test images (some made tiny by the
+/// whitening's `A` perturbation) were all above 1e-9 of it.
+const GUARD: f64 = 1e-11;
 
 fn check_window(window: usize) -> Result<()> {
     if window < 3 || window % 2 == 0 {
@@ -209,14 +212,14 @@ fn base_filters(f: &LpqFilters) -> [[Vec<f64>; 3]; 8] {
     let z = vec![0.0; m];
     let neg = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| -x).collect() };
     [
-        [c.clone(), z.clone(), z.clone()],    // Re F1 = w0 ⊗ c
-        [s.clone(), z.clone(), z.clone()],    // Im F1 = w0 ⊗ s
-        [z.clone(), w0.clone(), z.clone()],   // Re F2 = c ⊗ w0
-        [z.clone(), z.clone(), w0.clone()],   // Im F2 = s ⊗ w0
-        [z.clone(), c.clone(), neg(&s)],      // Re F3 = c ⊗ c − s ⊗ s
-        [z.clone(), s.clone(), c.clone()],    // Im F3 = c ⊗ s + s ⊗ c
-        [z.clone(), c.clone(), s.clone()],    // Re F4 = c ⊗ c + s ⊗ s
-        [z.clone(), neg(&s), c.clone()],      // Im F4 = s ⊗ c − c ⊗ s
+        [c.clone(), z.clone(), z.clone()],  // Re F1 = w0 ⊗ c
+        [s.clone(), z.clone(), z.clone()],  // Im F1 = w0 ⊗ s
+        [z.clone(), w0.clone(), z.clone()], // Re F2 = c ⊗ w0
+        [z.clone(), z.clone(), w0.clone()], // Im F2 = s ⊗ w0
+        [z.clone(), c.clone(), neg(&s)],    // Re F3 = c ⊗ c − s ⊗ s
+        [z.clone(), s.clone(), c.clone()],  // Im F3 = c ⊗ s + s ⊗ c
+        [z.clone(), c.clone(), s.clone()],  // Re F4 = c ⊗ c + s ⊗ s
+        [z.clone(), neg(&s), c.clone()],    // Im F4 = s ⊗ c − c ⊗ s
     ]
 }
 
@@ -377,7 +380,11 @@ pub fn lpq(image: ArrayView3<'_, u8>, params: &LpqParams) -> Result<Array3<u8>> 
             for i in 0..n {
                 let lines = &pad[i * pw..(i + m) * pw];
                 for a in 0..3 {
-                    dispatch!(vertical, vertical_avx2, (lines, pw, &vtaps[a * m..(a + 1) * m], &mut vres[a]));
+                    dispatch!(
+                        vertical,
+                        vertical_avx2,
+                        (lines, pw, &vtaps[a * m..(a + 1) * m], &mut vres[a])
+                    );
                 }
                 let v = [&vres[0][..], &vres[1][..], &vres[2][..]];
                 match m {
@@ -449,7 +456,12 @@ fn horizontal<const M: usize>(v: [&[f64]; 3], taps: &[[[f64; M]; 3]; 8], tau: &[
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn horizontal_avx2<const M: usize>(v: [&[f64]; 3], taps: &[[[f64; M]; 3]; 8], tau: &[f64; 8], out: &mut [u8]) {
+fn horizontal_avx2<const M: usize>(
+    v: [&[f64]; 3],
+    taps: &[[[f64; M]; 3]; 8],
+    tau: &[f64; 8],
+    out: &mut [u8],
+) {
     horizontal::<M>(v, taps, tau, out)
 }
 
@@ -514,12 +526,22 @@ mod tests {
     fn matches_the_direct_stft() {
         let mut state = 7u64;
         let img = Array3::from_shape_fn((12, 15, 1), |_| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 33) % 7) as u8 * 30
         });
         for m in [3, 5, 7, 9] {
-            for freq in [FreqEstimation::Uniform, FreqEstimation::Gaussian, FreqEstimation::Derivative] {
-                let p = LpqParams { window: m, freq_estimation: freq, ..Default::default() };
+            for freq in [
+                FreqEstimation::Uniform,
+                FreqEstimation::Gaussian,
+                FreqEstimation::Derivative,
+            ] {
+                let p = LpqParams {
+                    window: m,
+                    freq_estimation: freq,
+                    ..Default::default()
+                };
                 let got = lpq(img.view(), &p).unwrap();
                 let (vals, want) = slow(&img, m, freq);
                 for (i, (g, wv)) in got.iter().zip(want.iter()).enumerate() {
@@ -534,7 +556,10 @@ mod tests {
     fn rejects_bad_windows() {
         let img = Array3::<u8>::zeros((3, 3, 1));
         for window in [0, 1, 2, 4, 103] {
-            let p = LpqParams { window, ..Default::default() };
+            let p = LpqParams {
+                window,
+                ..Default::default()
+            };
             assert!(matches!(lpq(img.view(), &p), Err(Error::Parameter { .. })));
         }
     }

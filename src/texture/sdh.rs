@@ -80,7 +80,10 @@ fn check(p: &SdhParams) -> Result<()> {
         ));
     }
     if p.displacements.is_empty() {
-        return Err(Error::param("displacements", "must hold at least one (drow, dcol)"));
+        return Err(Error::param(
+            "displacements",
+            "must hold at least one (drow, dcol)",
+        ));
     }
     for &(dr, dc) in &p.displacements {
         if dr == 0 && dc == 0 {
@@ -200,7 +203,12 @@ fn run<T: Code>(image: ArrayView3<'_, u8>, params: &SdhParams) -> Result<Array3<
 #[inline(always)]
 fn pack4(here: &[u8], partner: &[u8], shift: u64, words: &mut [u64]) {
     let w = words.len();
-    let (p0, p1, p2, p3) = (&partner[..w], &partner[w..2 * w], &partner[2 * w..3 * w], &partner[3 * w..4 * w]);
+    let (p0, p1, p2, p3) = (
+        &partner[..w],
+        &partner[w..2 * w],
+        &partner[2 * w..3 * w],
+        &partner[3 * w..4 * w],
+    );
     let here = &here[..w];
     for x in 0..w {
         let a = here[x] as u64;
@@ -268,13 +276,19 @@ mod tests {
     fn matches_direct_pairs() {
         let mut state = 99u64;
         let img = Array3::from_shape_fn((11, 13, 2), |_| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 40) as u8
         });
         let disp = vec![(0, 1), (1, 1), (1, 0), (1, -1), (-3, 20), (2, -5)];
         for levels in [2u32, 32, 129, 256] {
             for mode in [PadMode::Nearest, PadMode::Constant] {
-                let p = SdhParams { displacements: disp.clone(), levels, mode };
+                let p = SdhParams {
+                    displacements: disp.clone(),
+                    levels,
+                    mode,
+                };
                 let got: Vec<u16> = match sdh(img.view(), &p).unwrap() {
                     SdhCodes::U8(a) => {
                         assert!(levels <= 128);
@@ -313,10 +327,22 @@ mod tests {
     fn rejects_bad_parameters() {
         let img = Array3::<u8>::zeros((2, 2, 1));
         for p in [
-            SdhParams { levels: 1, ..Default::default() },
-            SdhParams { levels: 257, ..Default::default() },
-            SdhParams { displacements: vec![], ..Default::default() },
-            SdhParams { displacements: vec![(0, 0)], ..Default::default() },
+            SdhParams {
+                levels: 1,
+                ..Default::default()
+            },
+            SdhParams {
+                levels: 257,
+                ..Default::default()
+            },
+            SdhParams {
+                displacements: vec![],
+                ..Default::default()
+            },
+            SdhParams {
+                displacements: vec![(0, 0)],
+                ..Default::default()
+            },
         ] {
             assert!(matches!(sdh(img.view(), &p), Err(Error::Parameter { .. })));
         }
