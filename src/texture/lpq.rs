@@ -375,6 +375,7 @@ pub fn lpq(image: ArrayView3<'_, u8>, params: &LpqParams) -> Result<Array3<u8>> 
         let mut pad = vec![0.0f64; (n + 2 * r) * pw];
         let mut vres = [vec![0.0f64; pw], vec![0.0f64; pw], vec![0.0f64; pw]];
         let mut codes = vec![0u8; w];
+        let mut acc = vec![0.0f64; w];
         for ch in 0..c {
             padded_rows(&src, h, w, c, ch, r, rows.start..rows.end + 2 * r, mode, &mut pad);
             for i in 0..n {
@@ -388,9 +389,9 @@ pub fn lpq(image: ArrayView3<'_, u8>, params: &LpqParams) -> Result<Array3<u8>> 
                 }
                 let v = [&vres[0][..], &vres[1][..], &vres[2][..]];
                 match m {
-                    3 => dispatch!(horizontal::<3>, horizontal_avx2::<3>, (v, &t3, &tau, &mut codes)),
-                    5 => dispatch!(horizontal::<5>, horizontal_avx2::<5>, (v, &t5, &tau, &mut codes)),
-                    7 => dispatch!(horizontal::<7>, horizontal_avx2::<7>, (v, &t7, &tau, &mut codes)),
+                    3 => horizontal_dispatch::<3>(v, &t3, &tau, &mut acc, &mut codes),
+                    5 => horizontal_dispatch::<5>(v, &t5, &tau, &mut acc, &mut codes),
+                    7 => horizontal_dispatch::<7>(v, &t7, &tau, &mut acc, &mut codes),
                     _ => horizontal_any(v, &taps, m, &tau, &mut codes),
                 }
                 let o = i * w * c;
@@ -436,33 +437,73 @@ fn vertical_avx2(lines: &[f64], pw: usize, taps: &[f64], out: &mut [f64]) {
 /// `Σ_a Σ_t taps[j][a][t] · v[a][x + t]`, bit `j` set when it exceeds
 /// `tau[j]`.
 #[inline(always)]
-fn horizontal<const M: usize>(v: [&[f64]; 3], taps: &[[[f64; M]; 3]; 8], tau: &[f64; 8], out: &mut [u8]) {
-    let w = out.len();
-    let (v0, v1, v2) = (&v[0][..w + M - 1], &v[1][..w + M - 1], &v[2][..w + M - 1]);
-    for x in 0..w {
-        let mut code = 0u8;
-        for j in 0..8 {
-            let mut g = 0.0;
-            for t in 0..M {
-                g += taps[j][0][t] * v0[x + t];
-                g += taps[j][1][t] * v1[x + t];
-                g += taps[j][2][t] * v2[x + t];
-            }
-            code |= ((g > tau[j]) as u8) << j;
-        }
-        out[x] = code;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn horizontal_avx2<const M: usize>(
+fn horizontal<const M: usize, const FMA: bool>(
     v: [&[f64]; 3],
     taps: &[[[f64; M]; 3]; 8],
     tau: &[f64; 8],
+    acc: &mut [f64],
     out: &mut [u8],
 ) {
-    horizontal::<M>(v, taps, tau, out)
+    let w = out.len();
+    let (v0, v1, v2) = (&v[0][..w + M - 1], &v[1][..w + M - 1], &v[2][..w + M - 1]);
+    #[inline(always)]
+    fn mac<const FMA: bool>(acc: f64, k: f64, x: f64) -> f64 {
+        if FMA {
+            k.mul_add(x, acc)
+        } else {
+            acc + k * x
+        }
+    }
+    // The code is summed as a float of powers of two (compare, mask, add
+    // per component), which vectorises far better than packing bytes.
+    const BITS: [f64; 8] = [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0];
+    let _ = acc;
+    for x in 0..w {
+        let mut code = 0.0f64;
+        for j in 0..8 {
+            let mut g = 0.0;
+            for t in 0..M {
+                g = mac::<FMA>(g, taps[j][0][t], v0[x + t]);
+                g = mac::<FMA>(g, taps[j][1][t], v1[x + t]);
+                g = mac::<FMA>(g, taps[j][2][t], v2[x + t]);
+            }
+            code += if g > tau[j] { BITS[j] } else { 0.0 };
+        }
+        out[x] = code as u8;
+    }
+}
+
+/// [`horizontal`] built for AVX2 with fused multiply-adds (rounding
+/// differs from the plain build by ~1e-16 of the bound, far below the
+/// guard, so the codes are the same).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn horizontal_fma<const M: usize>(
+    v: [&[f64]; 3],
+    taps: &[[[f64; M]; 3]; 8],
+    tau: &[f64; 8],
+    acc: &mut [f64],
+    out: &mut [u8],
+) {
+    horizontal::<M, true>(v, taps, tau, acc, out)
+}
+
+/// Run [`horizontal`], through the AVX2 + FMA build when the CPU has both.
+fn horizontal_dispatch<const M: usize>(
+    v: [&[f64]; 3],
+    taps: &[[[f64; M]; 3]; 8],
+    tau: &[f64; 8],
+    acc: &mut [f64],
+    out: &mut [u8],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            return unsafe { horizontal_fma::<M>(v, taps, tau, acc, out) };
+        }
+    }
+    horizontal::<M, false>(v, taps, tau, acc, out)
 }
 
 /// [`horizontal`] for any window size.
