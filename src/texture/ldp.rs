@@ -68,7 +68,10 @@ pub fn ldp(image: ArrayView3<'_, u8>, params: &LdpParams) -> Result<Array3<u8>> 
     let mut out = vec![0u8; h * w * planes];
     let strict = params.strict;
     let mode = params.mode;
-    crate::parallel::for_each_dst_chunk(&mut out, w * planes, w * c, |rows, dst| {
+    // Chunks of about PIXELS_PER_TASK pixels of one channel: each chunk
+    // recomputes two rows of derivative signs above and below it, so
+    // taller chunks waste less.
+    crate::parallel::for_each_dst_chunk(&mut out, w * planes, w, |rows, dst| {
         let n = rows.len();
         let pw = w + 4;
         let sw = w + 2;
@@ -77,6 +80,7 @@ pub fn ldp(image: ArrayView3<'_, u8>, params: &LdpParams) -> Result<Array3<u8>> 
         // Derivative signs at padded rows r0 + 1 .. r1 + 2, columns 1 ..= w + 2.
         let mut sign = vec![0i8; LDP_PLANES * (n + 2) * sw];
         let mut codes = vec![0u8; LDP_PLANES * w];
+        let mut words = vec![0u32; w];
         for ch in 0..c {
             padded_rows(&src, h, w, c, ch, 2, rows.start..rows.end + 3, mode, &mut pad);
             for (k, &(dy, dx)) in OFFSETS.iter().enumerate() {
@@ -103,18 +107,38 @@ pub fn ldp(image: ArrayView3<'_, u8>, params: &LdpParams) -> Result<Array3<u8>> 
                         dispatch!(code_row::<false>, code_row_avx2::<false>, (up, mid, down, out));
                     }
                 }
-                // The four codes of a pixel are adjacent: one 4-byte store.
+                // The four codes of a pixel are adjacent: packed into one
+                // u32 per pixel (vectorised), then one 4-byte store each.
+                dispatch!(pack4, pack4_avx2, (&codes, &mut words));
                 let orow = &mut dst[i * w * planes..(i + 1) * w * planes];
-                let (c0, rest) = codes.split_at(w);
-                let (c1, rest) = rest.split_at(w);
-                let (c2, c3) = rest.split_at(w);
-                for (x, px) in orow.chunks_exact_mut(planes).enumerate() {
-                    px[ch * 4..ch * 4 + 4].copy_from_slice(&[c0[x], c1[x], c2[x], c3[x]]);
+                for (px, wd) in orow.chunks_exact_mut(planes).zip(&words) {
+                    px[ch * 4..ch * 4 + 4].copy_from_slice(&wd.to_le_bytes());
                 }
             }
         }
     });
     Ok(Array3::from_shape_vec((h, w, planes), out).expect("h × w × planes"))
+}
+
+/// `words[x]` = the four code rows' bytes at `x`, little-endian.
+#[inline(always)]
+fn pack4(codes: &[u8], words: &mut [u32]) {
+    let w = words.len();
+    let (c0, c1, c2, c3) = (
+        &codes[..w],
+        &codes[w..2 * w],
+        &codes[2 * w..3 * w],
+        &codes[3 * w..4 * w],
+    );
+    for x in 0..w {
+        words[x] = c0[x] as u32 | (c1[x] as u32) << 8 | (c2[x] as u32) << 16 | (c3[x] as u32) << 24;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pack4_avx2(codes: &[u8], words: &mut [u32]) {
+    pack4(codes, words)
 }
 
 /// `sign(a − b)` element-wise.
@@ -141,12 +165,13 @@ fn code_row<const STRICT: bool>(up: &[i8], mid: &[i8], down: &[i8], out: &mut [u
     let (d0, d1, d2) = (&down[..w], &down[1..w + 1], &down[2..w + 2]);
     #[inline(always)]
     fn bit<const STRICT: bool>(a: i8, b: i8) -> u8 {
-        // a, b ∈ {−1, 0, 1}: the product has the sign of I'(Z0) · I'(Zi).
-        let p = a * b;
+        // a, b ∈ {−1, 0, 1} are the signs of I'(Z0), I'(Zi): the product
+        // is > 0 iff a = b ≠ 0, and < 0 iff a = −b ≠ 0 (byte compares
+        // only, no multiply).
         if STRICT {
-            (p < 0) as u8
+            ((a != 0) & (a == -b)) as u8
         } else {
-            (p <= 0) as u8
+            ((a != b) | (a == 0)) as u8
         }
     }
     for x in 0..w {

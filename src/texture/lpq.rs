@@ -369,7 +369,9 @@ pub fn lpq(image: ArrayView3<'_, u8>, params: &LpqParams) -> Result<Array3<u8>> 
     let (t3, t5, t7) = (pack::<3>(&taps), pack::<5>(&taps), pack::<7>(&taps));
     let mode = params.mode;
     let mut out = vec![0u8; h * w * c];
-    crate::parallel::for_each_dst_chunk(&mut out, w * c, w * c, |rows, dst| {
+    // Chunks of about PIXELS_PER_TASK pixels of one channel (each converts
+    // 2r extra padded rows, so taller chunks waste less).
+    crate::parallel::for_each_dst_chunk(&mut out, w * c, w, |rows, dst| {
         let n = rows.len();
         let pw = w + 2 * r;
         let mut pad = vec![0.0f64; (n + 2 * r) * pw];
