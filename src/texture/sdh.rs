@@ -52,6 +52,8 @@ trait Code: Copy + Default + Send + Sync {
     fn from_u16(v: u16) -> Self;
     /// The slice as bytes when `Self` is `u8` (the packed fast path).
     fn as_bytes(s: &mut [Self]) -> Option<&mut [u8]>;
+    /// `n` zeros, allocated zeroed (no fill pass).
+    fn zeros(n: usize) -> Vec<Self>;
 }
 impl Code for u8 {
     #[inline(always)]
@@ -61,6 +63,9 @@ impl Code for u8 {
     fn as_bytes(s: &mut [Self]) -> Option<&mut [u8]> {
         Some(s)
     }
+    fn zeros(n: usize) -> Vec<Self> {
+        vec![0; n]
+    }
 }
 impl Code for u16 {
     #[inline(always)]
@@ -69,6 +74,9 @@ impl Code for u16 {
     }
     fn as_bytes(_: &mut [Self]) -> Option<&mut [u8]> {
         None
+    }
+    fn zeros(n: usize) -> Vec<Self> {
+        vec![0; n]
     }
 }
 
@@ -141,14 +149,25 @@ pub fn sdh(image: ArrayView3<'_, u8>, params: &SdhParams) -> Result<SdhCodes> {
 fn run<T: Code>(image: ArrayView3<'_, u8>, params: &SdhParams) -> Result<Array3<T>> {
     let (src, h, w, c) = contiguous(&image)?;
     let g = params.levels;
-    let lut: Vec<u8> = (0..256u32).map(|v| ((v * g) >> 8) as u8).collect();
     // Quantised image, layout (row, channel, col).
     let mut q = vec![0u8; h * c * w];
+    let quant = |v: u8| ((v as u32 * g) >> 8) as u8;
     crate::parallel::for_each_row_chunk(&src, w * c, &mut q, w * c, w * c, |_, s, d| {
         for (srow, drow) in s.chunks_exact(w * c).zip(d.chunks_exact_mut(w * c)) {
-            for ch in 0..c {
-                for (o, px) in drow[ch * w..(ch + 1) * w].iter_mut().zip(srow.chunks_exact(c)) {
-                    *o = lut[px[ch] as usize];
+            if c == 3 {
+                // One pass over the interleaved row (vectorised loads).
+                let (d0, rest) = drow.split_at_mut(w);
+                let (d1, d2) = rest.split_at_mut(w);
+                for (((px, a), b), e) in srow.chunks_exact(3).zip(d0).zip(d1).zip(d2) {
+                    *a = quant(px[0]);
+                    *b = quant(px[1]);
+                    *e = quant(px[2]);
+                }
+            } else {
+                for ch in 0..c {
+                    for (o, px) in drow[ch * w..(ch + 1) * w].iter_mut().zip(srow.chunks_exact(c)) {
+                        *o = quant(px[ch]);
+                    }
                 }
             }
         }
@@ -157,7 +176,7 @@ fn run<T: Code>(image: ArrayView3<'_, u8>, params: &SdhParams) -> Result<Array3<
     let planes = 2 * nd * c;
     let shift = (g - 1) as u16;
     let mode = params.mode;
-    let mut out = vec![T::default(); h * w * planes];
+    let mut out = T::zeros(h * w * planes);
     crate::parallel::for_each_dst_chunk(&mut out, w * planes, w * c, |rows, dst| {
         let mut partner = vec![0u8; nd * w];
         let mut words = vec![0u64; w];
