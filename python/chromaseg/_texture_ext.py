@@ -321,7 +321,9 @@ def lpq(
     in the tests); lpq.m's bits for exact zeros are the signs of rounding
     errors. Elsewhere the codes are lpq.m's (tested bit for bit against a
     numpy transcription of lpq.m for the three estimations, with and
-    without decorrelation, windows 3 to 9).
+    without decorrelation, windows 3 to 9). On CPUs with AVX2 and FMA the
+    kernel uses fused multiply-adds; its rounding then differs by ~1e-16 of
+    the bound, far below the guard.
 
     The whitening matrix depends only on (window, rho, freq_estimation); it
     is computed once per combination in this module (``_lpq_whitening``,
