@@ -596,6 +596,32 @@ mod tests {
     }
 
     #[test]
+    fn fma_and_plain_builds_give_the_same_codes() {
+        let mut state = 3u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let w = 301;
+        let rows: Vec<Vec<f64>> = (0..3)
+            .map(|_| (0..w + 2).map(|_| (next() * 40.0).floor() - 20.0).collect())
+            .collect();
+        let mut taps = [[[0.0; 3]; 3]; 8];
+        for t in taps.iter_mut().flatten().flatten() {
+            *t = next() - 0.5;
+        }
+        let tau = [1e-9; 8];
+        let v = [&rows[0][..], &rows[1][..], &rows[2][..]];
+        let (mut a, mut b) = (vec![0u8; w], vec![0u8; w]);
+        let mut acc = vec![0.0; w];
+        horizontal::<3, false>(v, &taps, &tau, &mut acc, &mut a);
+        horizontal_dispatch::<3>(v, &taps, &tau, &mut acc, &mut b);
+        assert_eq!(a, b);
+    }
+
+    #[test]
     fn rejects_bad_windows() {
         let img = Array3::<u8>::zeros((3, 3, 1));
         for window in [0, 1, 2, 4, 103] {
