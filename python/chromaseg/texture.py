@@ -1,4 +1,4 @@
-"""Texture code images: the local binary pattern (LBP) family.
+"""Texture code images: the local binary pattern (LBP) family, LDP, LPQ and SDH.
 
 Each function maps every pixel of every channel to one or more integer
 codes computed from the pixel (the centre ``g_c``) and its neighbours
@@ -17,7 +17,12 @@ descriptor          neighbourhood                planes  bins per plane (``n_bin
 :func:`iltp`        3x3 square + centre          2       512
 :func:`lqp`         3x3 square                   4       256
 :func:`lbp3d`       3x3 square                   4       256
+:func:`ldp`         5x5 (second derivatives)     4       256
+:func:`lpq`         m x m window (STFT phase)    1       256
+:func:`sdh`         pixel pairs per displacement 2 each  2 * levels - 1 (63 at 32 levels)
 ==================  ===========================  ======  =======================================
+
+:func:`sdh_features` gives Unser's nine scalar features of one displacement.
 
 Conventions shared by every function:
 
@@ -69,6 +74,13 @@ __all__ = [
     "lqp_bins",
     "lbp3d",
     "lbp3d_bins",
+    "ldp",
+    "ldp_bins",
+    "lpq",
+    "lpq_bins",
+    "sdh",
+    "sdh_bins",
+    "sdh_features",
 ]
 
 Mode = Literal["nearest", "constant"]
@@ -838,3 +850,7 @@ def lbp3d_bins(
     """
     int_param("step", step, 1, 2**32 - 1), _mode(mode)
     return 4, 256
+
+
+# LDP, LPQ and SDH (sheet D.7, D.9, D.10) live in their own file.
+from ._texture_ext import ldp, ldp_bins, lpq, lpq_bins, sdh, sdh_bins, sdh_features  # noqa: E402

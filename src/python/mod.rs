@@ -24,6 +24,7 @@ mod morphology;
 mod region;
 mod runtime;
 mod texture;
+mod texture_ext;
 
 /// The native core of chromaseg.
 #[pymodule(gil_used = false)]
@@ -42,5 +43,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     morphology::register(m)?;
     runtime::register(m)?;
     texture::register(m)?;
+    texture_ext::register(m)?;
     Ok(())
 }

@@ -1,4 +1,5 @@
-//! Texture code images: the LBP family (sheet D.1–D.6, D.8).
+//! Texture code images (sheet D): the LBP family (D.1–D.6, D.8) and LDP,
+//! LPQ and SDH (D.7, D.9, D.10).
 //!
 //! Every operator maps each pixel of each channel of an 8-bit image to one
 //! or more integer codes, computed from the pixel (the centre `g_c`) and `P`
@@ -15,6 +16,9 @@
 //! | [`iltp`] | 3×3 square, centre included | 2 (upper, lower) | 512 |
 //! | [`lqp`] | 3×3 square | 4 (k = 2, 1, −1, −2) | 256 |
 //! | [`lbp3d`] | 3×3 square | 4 (sign, magnitude bits 2, 1, 0) | 256 |
+//! | [`ldp()`] | 5×5 support | 4 (0°, 45°, 90°, 135°) | 256 |
+//! | [`lpq()`] | m×m window | 1 | 256 |
+//! | [`sdh()`] | pixel pairs at each displacement | 2 per displacement | `2G − 1` |
 //!
 //! ## Conventions
 //! * Input: `(H, W, C)` `u8` views, any `C ≥ 1`, any strides.
@@ -33,8 +37,17 @@
 //! * Every pixel is independent: rows are processed in parallel chunks and
 //!   the result does not depend on the number of threads.
 
+mod border;
 mod lbp;
+mod ldp;
+mod lpq;
+mod sdh;
 mod square;
+
+pub use border::PadMode;
+pub use ldp::{ldp, LdpParams, LDP_PLANES};
+pub use lpq::{lpq, lpq_covariance, lpq_filters, FreqEstimation, LpqFilters, LpqParams};
+pub use sdh::{sdh, SdhCodes, SdhParams};
 
 pub use lbp::{
     cs_lbp, lbp, lbp_bins, lbp_mapping, oc_lbp, CsLbpParams, LbpMethod, LbpParams, OcLbpParams, Sampling,
