@@ -393,7 +393,14 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
         assert pred.dtype == bool and pred.shape == m.shape
         assert (pred == m).mean() > 0.97
         rp = clf.predict_regions(img)
-        np.testing.assert_array_equal(rp.mask, pred)
+        # predict = the refinement table read at each pixel's colour (32 levels
+        # per channel) and its region's class.
+        q = img.astype(np.int64) >> 3
+        bins = (q[..., 0] * 32 + q[..., 1]) * 32 + q[..., 2]
+        assert clf.refine_table is not None
+        np.testing.assert_array_equal(pred, clf.refine_table[rp.mask.astype(int), bins] > 0.5)
+        plain = sky.SkyClassifier(classifier=classifier, k=3, refine=False).fit(imgs[:4], masks[:4])
+        np.testing.assert_array_equal(plain.predict_regions(img).mask, plain.predict(img))
         assert rp.sky.shape == rp.counts.shape == (rp.labels.max() + 1,)
         assert rp.scores.shape == (rp.sky.size, 2) and np.isfinite(rp.scores).all()
 

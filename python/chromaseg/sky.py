@@ -54,7 +54,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from . import __version__, color, regions
+from . import __version__, color, pyramid, regions
 from ._validate import as_array, color_image, mask_array
 from .errors import DatabaseError, InvalidDtypeError, InvalidInputError
 
@@ -391,6 +391,7 @@ def segment(
     roi: Any = None,
     q: float = 32.0,
     min_size: int | float = 0,
+    scale: int = 1,
     window: int | None = None,
     channel_axis: int = -1,
 ) -> regions.SRMResult:
@@ -401,6 +402,13 @@ def segment(
     segmented by :func:`chromaseg.regions.srm` with the paper's ln(6n²).
     ``min_size`` > 0 merges smaller regions into their most similar
     neighbour (SRM's ``small_regions="sorted"`` pass).
+
+    ``scale`` = 2 or 4 (chromaseg's option) segments the simplified image
+    reduced by a Gaussian pyramid (:func:`chromaseg.pyramid.pyr_down`, once
+    or twice) and returns its labels repeated back to full size: SRM, the
+    costliest stage, then runs on a quarter (a sixteenth) of the pixels.
+    ``min_size`` counts reduced pixels. The returned ``means`` are those of
+    the reduced image.
 
     Returns
     -------
@@ -414,7 +422,12 @@ def segment(
     >>> segment(img, invariant=None).n_regions
     2
     """
+    if isinstance(scale, bool) or scale not in (1, 2, 4):
+        raise InvalidInputError(f"scale: expected 1, 2 or 4, got {scale!r}")
     s = simplify(image, invariant, transform=transform, roi=roi, window=window, channel_axis=channel_axis)
+    h, w = s.shape[:2]
+    for _ in range({1: 0, 2: 1, 4: 2}[scale]):
+        s = pyramid.pyr_down(s, channel_axis=-1)
     if transform is None:
         lo, hi = float(s.min()), float(s.max())
         if hi <= lo:
@@ -425,7 +438,11 @@ def segment(
     kw: dict[str, Any] = {}
     if min_size:
         kw = {"min_size": min_size, "small_regions": "sorted"}
-    return regions.srm(s, q, data_range=rng, **kw)
+    seg = regions.srm(s, q, data_range=rng, **kw)
+    if scale == 1:
+        return seg
+    lab = np.repeat(np.repeat(seg.labels, scale, axis=0), scale, axis=1)[:h, :w]
+    return regions.SRMResult(labels=np.ascontiguousarray(lab), means=seg.means)
 
 
 # --------------------------------------------------------- region histograms
@@ -1069,11 +1086,16 @@ class SkyClassifier:
     transform : {"exponential", None}
         Whether the ET follows the invariant (default yes, the paper's).
     q : float
-        SRM coarseness (default 32).
+        SRM coarseness (default 128; the paper's segmentation is Q = 32 at
+        full scale).
     min_size : int or float
-        Regions smaller than this many pixels (or this fraction of the
-        image) are merged into their most similar neighbour before
-        classification (default 0: off, the paper's method).
+        Regions smaller than this many (segmented) pixels, or this fraction
+        of the image, are merged into their most similar neighbour before
+        classification (default 20; 0 is the paper's method).
+    scale : {1, 2, 4}
+        Segment a Gaussian-pyramid reduction of the simplified image (see
+        :func:`segment`; default 2, a quarter of the pixels; 1 is the
+        paper's full resolution).
     classifier : {"msrc", "knn"}
         The MSRC rule (default) or a KNN vote with the same similarity.
     k : int
@@ -1082,21 +1104,33 @@ class SkyClassifier:
         Learning regions whose majority class holds less than this fraction
         of their pixels are left out of the database (default 0.9).
     min_region : int
-        Learning regions need at least this many valid pixels (default 20).
+        Learning regions need at least this many valid pixels (default 100:
+        smaller histograms are noise and only slow the search down).
     levels : int
         Quantisation levels per colour channel (default 16, the paper's).
     refine : bool
-        Learn and apply the pixel refinement (default False): a table
+        Learn and apply the pixel refinement (default True): a table
         P(sky | colour, region class) over ``refine_levels``³ RGB bins,
         estimated in :meth:`fit` from the training pixels with the region
         classes of the learning segmentation (majority labels), and applied
         in :meth:`predict` to every pixel with its region's predicted class.
         It corrects pixels that no region boundary separates (sky through
-        foliage).
+        foliage). Each entry is (sky pixels + 2c) / (pixels + 2) for region
+        class c: colours never seen keep their region's class.
     refine_levels : int
         Levels per RGB channel of the refinement table (power of two, 4-64).
     texture_params : dict, optional
         Overrides of :data:`TEXTURE_DEFAULTS`.
+
+    Notes
+    -----
+    The defaults are chromaseg's, chosen by 5-block cross-validation on the
+    45 ``fisheye_gnss`` frames (``docs/evaluation.md``): the refinement,
+    a finer SRM (Q = 128) on a half-resolution image and the merging of
+    tiny regions score higher than the paper's configuration and run about
+    5x faster. :meth:`paper` returns the paper's configuration (Q = 32 at
+    full resolution, no merging, no refinement, learning regions of 20+
+    pixels).
 
     Examples
     --------
@@ -1122,14 +1156,15 @@ class SkyClassifier:
         *,
         invariant: str | None = "affine",
         transform: Literal["exponential"] | None = "exponential",
-        q: float = 32.0,
-        min_size: int | float = 0,
+        q: float = 128.0,
+        min_size: int | float = 20,
+        scale: int = 2,
         classifier: Literal["msrc", "knn"] = "msrc",
         k: int = 5,
         purity: float = 0.9,
-        min_region: int = 20,
+        min_region: int = 100,
         levels: int = 16,
-        refine: bool = False,
+        refine: bool = True,
         refine_levels: int = 32,
         texture_params: dict[str, dict[str, Any]] | None = None,
     ) -> None:
@@ -1153,6 +1188,9 @@ class SkyClassifier:
         self.transform = transform
         self.q = float(q)
         self.min_size = min_size
+        if isinstance(scale, bool) or scale not in (1, 2, 4):
+            raise InvalidInputError(f"scale: expected 1, 2 or 4, got {scale!r}")
+        self.scale = int(scale)
         self.classifier = classifier
         self.k = _k(k)
         self.purity = float(purity)
@@ -1164,6 +1202,15 @@ class SkyClassifier:
         self.database = LearningDatabase(self.descriptor, self.descriptor_params())
         self.refine_table: np.ndarray | None = None
         self._refine_counts = np.zeros((2, 2, 0), np.float64)
+
+    @classmethod
+    def paper(cls, descriptor: str = "rgb", **overrides: Any) -> SkyClassifier:
+        """The paper's configuration: affine + ET, SRM Q = 32 at full
+        resolution, no small-region merging, MSRC with K = 5 against
+        learning regions of 20+ pixels, no pixel refinement."""
+        kw: dict[str, Any] = {"q": 32.0, "min_size": 0, "scale": 1, "min_region": 20, "refine": False}
+        kw.update(overrides)
+        return cls(descriptor, **kw)
 
     # -- parameters -------------------------------------------------------
 
@@ -1190,6 +1237,7 @@ class SkyClassifier:
                 "transform": self.transform,
                 "q": self.q,
                 "min_size": self.min_size,
+                "scale": self.scale,
                 "classifier": self.classifier,
                 "k": self.k,
                 "purity": self.purity,
@@ -1214,7 +1262,9 @@ class SkyClassifier:
         return rgb, _roi(roi, rgb, -1)
 
     def _segment(self, rgb: np.ndarray, roi: np.ndarray | None) -> np.ndarray:
-        seg = segment(rgb, self.invariant, transform=self.transform, roi=roi, q=self.q, min_size=self.min_size)
+        seg = segment(
+            rgb, self.invariant, transform=self.transform, roi=roi, q=self.q, min_size=self.min_size, scale=self.scale
+        )
         return seg.labels
 
     def _describe(self, rgb: np.ndarray, labels: np.ndarray, roi: np.ndarray | None) -> RegionDescriptors:
@@ -1298,7 +1348,10 @@ class SkyClassifier:
         self.database = db
         self._refine_counts = counts
         if self.refine:
-            self.refine_table = ((counts[:, 1] + 1.0) / (counts[:, 0] + 2.0)).astype(np.float32)
+            # A prior of weight 2 on the region's class: an unseen colour keeps
+            # the region's class, a single contrary pixel does not flip it.
+            prior = np.array([[0.0], [2.0]])
+            self.refine_table = ((counts[:, 1] + prior) / (counts[:, 0] + 2.0)).astype(np.float32)
         self._check_database()
 
     def _check_database(self) -> None:
