@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import platform
 import sys
 import time
@@ -82,7 +83,7 @@ def table(header: list[str], rows: list[list[Any]]) -> str:
         cells = []
         for h, v in zip(header, r):
             if isinstance(v, float):
-                cells.append(f"{v:.3f}" if h == "MCC" else f"{v:.2f}")
+                cells.append(f"{v:.3f}" if h.endswith("MCC") else f"{v:.2f}")
             else:
                 cells.append(str(v))
         lines.append("| " + " | ".join(cells) + " |")
@@ -187,7 +188,7 @@ def couples_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarr
         for et in (None, "exponential"):
             kw = {"invariant": None if inv == "rgb" else inv, "transform": et}
             n, orc, ms = seg_stats(imgs, masks, roi, **kw)
-            clf = sky.SkyClassifier("rgb", **kw)  # type: ignore[arg-type]
+            clf = sky.SkyClassifier.paper("rgb", **kw)
             s = clf.cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
             name = inv + (" + ET" if et else "")
             rows.append(row(name, s, f"{n:.0f}", f"{100 * orc.accuracy:.2f} / {orc.mcc:.3f}", f"{ms:.0f}"))
@@ -195,37 +196,80 @@ def couples_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarr
     return table(["couple", "regions / frame", "oracle acc % / MCC", "segment ms", *SCORE_COLS], rows)
 
 
-def descriptors_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray, names: list[str]) -> str:
+DEFAULT_SEG = {"q": 128.0, "scale": 2, "min_size": 20}
+
+
+def cv_both(clf: sky.SkyClassifier, imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray,
+            k: int = 5) -> tuple[metrics.SegmentationScores, metrics.SegmentationScores]:
+    """Block cross-validation scoring the region classes (MSRC alone) and the
+    refined masks in one pass (each image segmented and described once)."""
+    frames = [clf._frame(img, m, roi) for img, m in zip(imgs, masks)]
+    plain: list[np.ndarray] = [np.zeros(0)] * len(imgs)
+    refined: list[np.ndarray] = [np.zeros(0)] * len(imgs)
+    for test in sky.block_folds(len(imgs), FOLDS):
+        held = set(test.tolist())
+        clf._learn(f for i, f in enumerate(frames) if i not in held)
+        for i in test:
+            f = frames[i]
+            valid = f.desc.counts > 0
+            cls = np.zeros(f.desc.n_regions, bool)
+            cls[valid] = clf._classify(f.desc.hist[valid], k)[0]
+            rp = sky.RegionPrediction(f.labels, cls, np.zeros((cls.size, 2)), f.desc.counts, roi)
+            plain[i] = rp.mask
+            refined[i] = clf._finish(f.rgb, rp)
+    return metrics.segmentation_scores(plain, masks, roi), metrics.segmentation_scores(refined, masks, roi)
+
+
+_DATA: dict[str, Any] = {}
+
+
+def _descriptor_job(name: str) -> tuple[str, Any, Any, float, int]:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    if "imgs" not in _DATA:
+        chromaseg.set_num_threads(1)
+        _DATA["imgs"], _DATA["masks"], _DATA["roi"] = load_fisheye(Path(_DATA_ROOT[0]) / "fisheye_gnss")
+    t0 = time.perf_counter()
+    clf = sky.SkyClassifier(name)
+    plain, refined = cv_both(clf, _DATA["imgs"], _DATA["masks"], _DATA["roi"])
+    return name, plain, refined, time.perf_counter() - t0, clf.database.n_bins
+
+
+_DATA_ROOT: list[str] = []
+
+
+def descriptors_table(root: Path, names: list[str], jobs: int) -> str:
+    from concurrent.futures import ProcessPoolExecutor
+
+    _DATA_ROOT[:] = [str(root)]
     rows = []
-    for name in names:
-        t0 = time.perf_counter()
-        try:
-            s = sky.SkyClassifier(name).cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
-        except Exception as e:  # report and go on: one descriptor must not stop the table
-            print(name, "failed:", e, flush=True)
-            continue
-        dt = time.perf_counter() - t0
-        rows.append(row(name, s, sky.descriptor_info(name).kind))
-        print(rows[-1], f"{dt:.0f} s", flush=True)
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        for name, plain, refined, dt, bins in ex.map(_descriptor_job, names):
+            r = [name, sky.descriptor_info(name).kind, bins, 100 * plain.accuracy, plain.mcc,
+                 100 * refined.recall, 100 * refined.precision, 100 * refined.f1, 100 * refined.accuracy, refined.mcc]
+            rows.append(r)
+            print(r, f"{dt:.0f} s", flush=True)
     rows.sort(key=lambda r: -r[-1])
-    return table(["descriptor", "kind", *SCORE_COLS], rows)
+    return table(["descriptor", "kind", "bins", "MSRC accuracy %", "MSRC MCC", "refined recall %",
+                  "refined precision %", "refined F1 %", "refined accuracy %", "refined MCC"], rows)
 
 
 def classifiers_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray) -> str:
     rows = []
     folds = sky.block_folds(len(imgs), FOLDS)
-    for cl in ("msrc", "knn"):
-        for refine in (False, True):
-            res = sky.SkyClassifier(classifier=cl, refine=refine).cross_validate(
-                imgs, masks, roi, k_values=KS, folds=FOLDS
-            )
-            best = max(res, key=lambda k: (res[k].mcc, -k))
-            for k in (1, 5, best):
-                name = f"{cl.upper()}{' + refine' if refine else ''}, K = {k}" + (" (best)" if k == best else "")
-                rows.append(row(name, res[k]))
-            print(rows[-1], flush=True)
-            curve = ", ".join(f"{k}: {res[k].mcc:.3f}" for k in KS)
-            print(f"{cl} refine={refine} MCC by K: {curve}", flush=True)
+    configs = [
+        ("paper configuration (Q = 32, full scale, MSRC)", sky.SkyClassifier.paper()),
+        ("default segmentation, MSRC", sky.SkyClassifier(refine=False)),
+        ("default segmentation, KNN", sky.SkyClassifier(classifier="knn", refine=False)),
+        ("default segmentation, KNN + refine", sky.SkyClassifier(classifier="knn")),
+        ("chromaseg default (MSRC + refine)", sky.SkyClassifier()),
+    ]
+    for label, clf in configs:
+        res = clf.cross_validate(imgs, masks, roi, k_values=KS, folds=FOLDS)
+        best = max(res, key=lambda k: (res[k].mcc, -k))
+        for k in sorted({1, 5, best}):
+            rows.append(row(f"{label}, K = {k}" + (" (best)" if k == best else ""), res[k]))
+        print(rows[-1], flush=True)
+        print(f"{label} MCC by K: " + ", ".join(f"{k}: {res[k].mcc:.3f}" for k in KS), flush=True)
     # Baselines.
     preds: list[np.ndarray] = [np.zeros(0)] * len(imgs)
     for test in folds:
@@ -242,7 +286,9 @@ def classifiers_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.n
     orc = metrics.oracle_scores([f[3] for f in frames], masks, roi)
     rows.append(row("oracle of the dpm-srm grey regions", orc))
     n, orc2, _ = seg_stats(imgs, masks, roi)
-    rows.append(row("oracle of chromaseg's segmentation (affine + ET, Q = 32)", orc2))
+    rows.append(row(f"oracle of the paper's segmentation (affine + ET, Q = 32; {n:.0f} regions)", orc2))
+    n, orc3, _ = seg_stats(imgs, masks, roi, **DEFAULT_SEG)
+    rows.append(row(f"oracle of the default segmentation (Q = 128 at half scale, merged < 20; {n:.0f} regions)", orc3))
     return table(["method", *SCORE_COLS], rows)
 
 
@@ -251,7 +297,7 @@ def ade_table(data: dict[str, tuple[list[np.ndarray], list[np.ndarray]]]) -> str
     va_i, va_m = data["val"]
     rows = []
     for refine in (False, True):
-        clf = sky.SkyClassifier(refine=refine).fit(tr_i, tr_m)
+        clf = sky.SkyClassifier(refine=refine).fit(tr_i, tr_m)  # ordinary photos: no lens ROI
         preds = [clf.predict(img) for img in va_i]
         rows.append(row(f"chromaseg MSRC (RGB, K = 5){' + refine' if refine else ''}",
                         metrics.segmentation_scores(preds, va_m)))
@@ -259,7 +305,7 @@ def ade_table(data: dict[str, tuple[list[np.ndarray], list[np.ndarray]]]) -> str
     p = pixel_knn([(i, m, None) for i, m in zip(tr_i, tr_m)], [(i, None) for i in va_i])
     rows.append(row("baseline: pixel KNN on RGB", metrics.segmentation_scores(p, va_m)))
     rows.append(row("baseline: Otsu on blueness", metrics.segmentation_scores([otsu_blueness(i, None) for i in va_i], va_m)))
-    labs = [sky.segment(i).labels for i in va_i]
+    labs = [sky.segment(i, **DEFAULT_SEG).labels for i in va_i]
     rows.append(row("oracle of chromaseg's segmentation", metrics.oracle_scores(labs, va_m)))
     return table(["method (train 100 → val 100)", *SCORE_COLS], rows)
 
@@ -270,6 +316,7 @@ def main() -> None:
     ap.add_argument("--tables", default="couples,descriptors,classifiers,ade")
     ap.add_argument("--descriptors", default=",".join(sky.DESCRIPTORS))
     ap.add_argument("--markdown", default=str(HERE.parent / "docs" / "evaluation.md"))
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes for the descriptor table")
     args = ap.parse_args()
     root = Path(args.data)
     tables = args.tables.split(",")
@@ -287,11 +334,14 @@ def main() -> None:
     write_section(args.markdown, "sky", head)
     builders = {
         "classifiers": lambda: "### Classifiers and baselines (fisheye_gnss, 5 contiguous blocks; cf. Table 7)\n\n"
-        "Default segmentation (affine + ET, SRM Q = 32), RGB histogram 16³.\n\n" + classifiers_table(imgs, masks, roi),
+        "RGB histogram 16³; the default segmentation is affine + ET, SRM Q = 128 on the half-resolution "
+        "image with regions under 20 pixels merged.\n\n" + classifiers_table(imgs, masks, roi),
         "couples": lambda: "### Simplification couples (fisheye_gnss; cf. Table 3)\n\nMSRC, RGB histogram, K = 5.\n\n"
         + couples_table(imgs, masks, roi),
-        "descriptors": lambda: "### Descriptors (fisheye_gnss, MSRC K = 5, sorted by MCC; cf. Tables 4-6)\n\n"
-        + descriptors_table(imgs, masks, roi, [n for n in args.descriptors.split(",") if n]),
+        "descriptors": lambda: "### Descriptors (fisheye_gnss, 5 contiguous blocks; cf. Tables 4-6)\n\n"
+        "Default segmentation, MSRC with K = 5; \"MSRC\" scores the region classes alone, \"refined\" "
+        "after the pixel refinement (the default classifier). Sorted by refined MCC.\n\n"
+        + descriptors_table(root, [n for n in args.descriptors.split(",") if n], args.jobs),
         "ade": lambda: "### ADE20K sky (ade20k_nky)\n\n" + ade_table(load_ade(root / "ade20k_nky")),
     }
     for name in tables:

@@ -37,6 +37,14 @@ if [ "${ONLY:-}" = "exposure" ]; then
   exit 0
 fi
 
+# `ONLY=sky bash benches/make_benchmarks_doc.sh` reruns only the sky section
+# (compare_sky.py), kept between its BEGIN/END markers.
+if [ "${ONLY:-}" = "sky" ]; then
+  "$PY" benches/compare_sky.py --repeats 15 --markdown "$out"
+  echo "updated the sky section of $out"
+  exit 0
+fi
+
 cargo bench --bench color > "$tmp/criterion.log" 2>&1
 cargo bench --bench regions > "$tmp/criterion-regions.log" 2>&1
 cargo bench --bench filters > "$tmp/criterion-filters.log" 2>&1
@@ -89,4 +97,5 @@ cargo bench --bench edges > "$tmp/criterion-edges.log" 2>&1
   sed 's/^## Instrument pipeline, per stage.*$//' "$tmp/instrument.md"
 } > "$out"
 "$PY" benches/compare_exposure.py --repeats 25 --markdown "$out" > "$tmp/exposure.log" 2>&1
+"$PY" benches/compare_sky.py --repeats 15 --markdown "$out" > "$tmp/sky.log" 2>&1
 echo "wrote $out"

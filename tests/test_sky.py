@@ -393,10 +393,10 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
         assert pred.dtype == bool and pred.shape == m.shape
         assert (pred == m).mean() > 0.97
         rp = clf.predict_regions(img)
-        # predict = the refinement table read at each pixel's colour (32 levels
+        # predict = the refinement table read at each pixel's colour (64 levels
         # per channel) and its region's class.
-        q = img.astype(np.int64) >> 3
-        bins = (q[..., 0] * 32 + q[..., 1]) * 32 + q[..., 2]
+        q = img.astype(np.int64) >> 2
+        bins = (q[..., 0] * 64 + q[..., 1]) * 64 + q[..., 2]
         assert clf.refine_table is not None
         np.testing.assert_array_equal(pred, clf.refine_table[rp.mask.astype(int), bins] > 0.5)
         plain = sky.SkyClassifier(classifier=classifier, k=3, refine=False).fit(imgs[:4], masks[:4])

@@ -1118,7 +1118,8 @@ class SkyClassifier:
         foliage). Each entry is (sky pixels + 2c) / (pixels + 2) for region
         class c: colours never seen keep their region's class.
     refine_levels : int
-        Levels per RGB channel of the refinement table (power of two, 4-64).
+        Levels per RGB channel of the refinement table (power of two, 4-64;
+        default 64, a 2 x 64³ table of float32, 2 MiB).
     texture_params : dict, optional
         Overrides of :data:`TEXTURE_DEFAULTS`.
 
@@ -1165,7 +1166,7 @@ class SkyClassifier:
         min_region: int = 100,
         levels: int = 16,
         refine: bool = True,
-        refine_levels: int = 32,
+        refine_levels: int = 64,
         texture_params: dict[str, dict[str, Any]] | None = None,
     ) -> None:
         info = descriptor_info(descriptor)
