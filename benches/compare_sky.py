@@ -31,7 +31,7 @@ from typing import Any, Callable
 import numpy as np
 
 import chromaseg
-from chromaseg import color, io, regions, sky
+from chromaseg import io, pyramid, regions, sky
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE.parent.parent / "shared" / "data" / "sky" / "fisheye_gnss"
@@ -106,6 +106,12 @@ def peer_msrc(h: np.ndarray, db_sky: np.ndarray, db_other: np.ndarray, k: int = 
     return out
 
 
+def peer_pipeline(img: np.ndarray, roi: np.ndarray | None, db_sky: np.ndarray, db_other: np.ndarray) -> np.ndarray:
+    lab = peer_labels(img)
+    mask: np.ndarray = peer_msrc(peer_hist(img, lab, roi), db_sky, db_other)[lab]
+    return mask if roi is None else mask & roi
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=15)
@@ -116,36 +122,49 @@ def main() -> None:
     t0 = time.perf_counter()
     clf = sky.SkyClassifier().fit(*train, roi)
     fit_s = time.perf_counter() - t0
-    clf_r = sky.SkyClassifier(refine=True).fit(*train, roi)
     db = clf.database
     # The peer classifies against the same database size, built from its own regions.
     pdb_h, pdb_y = [], []
     for img, m in zip(*train):
         lab = peer_labels(img)
         h = peer_hist(img, lab, roi)
-        skyl, keep, _ = sky.region_targets(lab.astype(np.uint32), m, roi)
+        skyl, keep, _ = sky.region_targets(lab.astype(np.uint32), m, roi, min_pixels=clf.min_region)
         pdb_h.append(h[keep])
         pdb_y.append(skyl[keep])
     ph, py = np.concatenate(pdb_h), np.concatenate(pdb_y)
     p_sky, p_other = ph[py], ph[~py]
     rows: list[tuple[str, float, float | None]] = []
     per: dict[str, list[float]] = {}
+    paper = sky.SkyClassifier.paper().fit(*train, roi)
     for img in test:
         s = sky.simplify(img, roi=roi)
-        lab = regions.srm(s, 32.0, data_range=(0, 255)).labels
+        s2 = pyramid.pyr_down(s, channel_axis=-1)
+        small = regions.srm(s2, clf.q, data_range=(0, 255), min_size=clf.min_size, small_regions="sorted").labels
+        h, w = img.shape[:2]
+        lab = np.ascontiguousarray(np.repeat(np.repeat(small, 2, axis=0), 2, axis=1)[:h, :w])
         d = sky.region_descriptors(img, lab, roi=roi)
-        hist = d.hist[d.counts > 0]
+        valid = d.counts > 0
+        hist = d.hist[valid]
+        cls = np.zeros(d.n_regions, bool)
+        cls[valid] = clf._classify(hist)[0]
+        rp = sky.RegionPrediction(lab, cls, np.zeros((d.n_regions, 2)), d.counts, roi)
         plab = peer_labels(img)
         phist = peer_hist(img, plab, roi)
         stages = {
-            "predict (whole pipeline)": lambda: clf.predict(img, roi),
-            "predict with refine": lambda: clf_r.predict(img, roi),
-            "  invariant (affine)": lambda: color.invariant(img, "affine", roi),
-            "  exponential transform": lambda: color.exponential_transform(color.invariant(img, "affine", roi), mask=roi),
-            "  SRM (RGB-like, 3 channels)": lambda: regions.srm(s, 32.0, data_range=(0, 255)),
+            "predict, chromaseg default (whole pipeline)": lambda: clf.predict(img, roi),
+            "  simplify (affine invariant + ET)": lambda: sky.simplify(img, roi=roi),
+            "  reduce to half size (pyr_down)": lambda: pyramid.pyr_down(s, channel_axis=-1),
+            "  SRM (Q = 128, 463×463, merge < 20 px)": lambda: regions.srm(
+                s2, clf.q, data_range=(0, 255), min_size=clf.min_size, small_regions="sorted"
+            ),
+            "  labels back to full size": lambda: np.ascontiguousarray(
+                np.repeat(np.repeat(small, 2, axis=0), 2, axis=1)[:h, :w]
+            ),
             "  region histograms (16³, sqrt)": lambda: sky.region_descriptors(img, lab, roi=roi),
             "  MSRC (Bhattacharyya product + top K)": lambda: clf._classify(hist),
-            "peer: whole pipeline": lambda: peer_msrc(peer_hist(img, peer_labels(img), roi), p_sky, p_other)[peer_labels(img)],
+            "  pixel refinement (table lookup)": lambda: clf._finish(img, rp),
+            "predict, the paper's configuration (Q = 32, full size)": lambda: paper.predict(img, roi),
+            "peer: whole pipeline": lambda: peer_pipeline(img, roi, p_sky, p_other),
             "peer:  dpm-srm grey + label": lambda: peer_labels(img),
             "peer:  numpy histograms": lambda: peer_hist(img, plab, roi),
             "peer:  numpy MSRC": lambda: peer_msrc(phist, p_sky, p_other),
@@ -162,7 +181,7 @@ def main() -> None:
         f"{chromaseg.__version__}, {platform.machine()}, {chromaseg.get_num_threads()} threads, "
         f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}. Learning database: "
         f"{len(db)} regions ({db.n_sky} sky) learned from {len(train[0])} frames in {fit_s:.1f} s; "
-        f"the peer's: {len(ph)} regions. Median over 3 test frames of the median of {args.repeats} runs. "
+        f"the peer's (same rule, its own regions): {len(ph)} regions. Median over 3 test frames of the median of {args.repeats} runs. "
         "Peer pipeline: dpm-srm grey SRM (Q = 25) + `skimage.measure.label`, numpy `bincount` "
         "histograms, numpy matrix product and `partition`. Target: 30 ms per frame.",
         "",
@@ -171,7 +190,7 @@ def main() -> None:
     ]
     for name, t, _ in rows:
         lines.append(f"| {name.strip() if not name.startswith('  ') else '… ' + name.strip()} | {t:.1f} |")
-    ratio = ours["peer: whole pipeline"] / ours["predict (whole pipeline)"]
+    ratio = ours["peer: whole pipeline"] / ours["predict, chromaseg default (whole pipeline)"]
     lines += ["", f"chromaseg's pipeline is {ratio:.2f}× the peer pipeline's speed on the same frames."]
     text = "\n".join(lines) + "\n"
     print(text)

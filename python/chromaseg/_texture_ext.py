@@ -28,8 +28,11 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array, int_param, mask_array
-from .errors import InvalidDtypeError, InvalidInputError
+from ._texture_common import image_u8 as _u8_image
+from ._texture_common import mode_name as _mode
+from ._texture_common import shape_out as _finish
+from ._validate import int_param, mask_array
+from .errors import InvalidInputError
 
 __all__ = [
     "ldp",
@@ -41,74 +44,14 @@ __all__ = [
     "sdh_features",
 ]
 
-_MODES = ("nearest", "constant")
 _FREQS = ("uniform", "gaussian", "derivative")
 _DEFAULT_DISPLACEMENTS = ((0, 1), (1, 1), (1, 0), (1, -1))
-
-
-def _u8_image(image: Any, channel_axis: int | None, name: str = "image") -> tuple[np.ndarray, bool]:
-    """A C-contiguous ``(M, N, C)`` uint8 array and whether the input was 2-D."""
-    a = as_array(image, name)
-    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
-        raise InvalidDtypeError(f"{name}: expected an integer (0-255) or float (0-1) dtype, got {a.dtype}")
-    if a.ndim == 2:
-        if channel_axis is not None:
-            raise InvalidInputError(
-                f"{name}: channel_axis={channel_axis!r} was given but the image is 2-D {a.shape}; "
-                "use channel_axis=None for a grey image"
-            )
-        a = a[:, :, np.newaxis]
-        two_d = True
-    elif a.ndim == 3:
-        if channel_axis is None:
-            raise InvalidInputError(
-                f"{name}: a 3-D image {a.shape} needs channel_axis (e.g. channel_axis=-1); "
-                "channel_axis=None means a 2-D grey image"
-            )
-        if isinstance(channel_axis, bool) or not isinstance(channel_axis, (int, np.integer)):
-            raise InvalidInputError(f"channel_axis: expected an int, got {channel_axis!r}")
-        if not -3 <= channel_axis <= 2:
-            raise InvalidInputError(f"channel_axis: must be in [-3, 2] for a 3-D image, got {channel_axis}")
-        a = np.moveaxis(a, int(channel_axis), -1)
-        two_d = False
-    else:
-        raise InvalidInputError(f"{name}: expected shape (M, N) or (M, N, C), got shape {a.shape}")
-    if a.size == 0:
-        raise InvalidInputError(f"{name}: the image is empty (shape {a.shape})")
-    if a.dtype == np.uint8:
-        return np.ascontiguousarray(a), two_d
-    if a.dtype.kind in "ui":
-        lo, hi = int(a.min()), int(a.max())
-        if lo < 0 or hi > 255:
-            raise InvalidInputError(
-                f"{name}: integer samples must lie in 0..255, found the range {lo}..{hi} (dtype {a.dtype})"
-            )
-        return np.ascontiguousarray(a, dtype=np.uint8), two_d
-    f = np.asarray(a, dtype=np.float64)
-    if not np.isfinite(f).all():
-        raise InvalidInputError(f"{name}: float samples must be finite (found NaN or infinity)")
-    lo_f, hi_f = float(f.min()), float(f.max())
-    if lo_f < 0.0 or hi_f > 1.0:
-        raise InvalidInputError(f"{name}: float samples must lie in [0, 1], found the range [{lo_f}, {hi_f}]")
-    return np.ascontiguousarray(np.floor(f * 255.0 + 0.5), dtype=np.uint8), two_d
-
-
-def _mode(mode: Any) -> str:
-    if not isinstance(mode, str) or mode not in _MODES:
-        raise InvalidInputError(f"mode: expected 'nearest' or 'constant', got {mode!r}")
-    return mode
 
 
 def _bool(name: str, value: Any) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise InvalidInputError(f"{name}: expected a bool, got {value!r}")
     return bool(value)
-
-
-def _finish(out: np.ndarray, two_d: bool) -> np.ndarray:
-    if two_d and out.shape[2] == 1:
-        return out[:, :, 0]
-    return out
 
 
 # ------------------------------------------------------------------ LDP

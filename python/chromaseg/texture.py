@@ -56,8 +56,11 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array, int_param
-from .errors import InvalidDtypeError, InvalidInputError
+from ._validate import int_param
+from ._texture_common import image_u8 as _image_u8
+from ._texture_common import mode_name as _mode
+from ._texture_common import shape_out as _shape_out
+from .errors import InvalidInputError
 
 __all__ = [
     "lbp",
@@ -88,54 +91,6 @@ LbpMethod = Literal["default", "ror", "uniform", "nri_uniform", "u2"]
 _METHODS = ("default", "ror", "uniform", "nri_uniform", "u2")
 
 # ------------------------------------------------------------ validation
-
-
-def _image_u8(image: Any, channel_axis: int | None) -> tuple[np.ndarray, bool]:
-    """The image as a C-contiguous (M, N, C) uint8 array, and whether it was grey."""
-    a = as_array(image, "image")
-    if channel_axis is None:
-        if a.ndim != 2:
-            raise InvalidInputError(
-                f"image: expected a 2-D (M, N) image when channel_axis is None, got shape {a.shape} "
-                "(pass channel_axis for a colour image)"
-            )
-        grey = True
-        a = a[:, :, np.newaxis]
-    else:
-        if isinstance(channel_axis, bool) or not isinstance(channel_axis, (int, np.integer)):
-            raise InvalidInputError(f"channel_axis: expected an int or None, got {channel_axis!r}")
-        if a.ndim != 3:
-            raise InvalidInputError(f"image: expected a 3-D colour image with channel_axis, got shape {a.shape}")
-        if not -3 <= channel_axis <= 2:
-            raise InvalidInputError(f"channel_axis: must be in [-3, 2] for a 3-D image, got {channel_axis}")
-        grey = False
-        a = np.moveaxis(a, channel_axis, -1)
-    dt = a.dtype
-    if dt == np.bool_ or dt.kind not in "uif":
-        raise InvalidDtypeError(f"image: expected uint8, an integer dtype in 0..255 or float in [0, 1], got {dt}")
-    if a.size == 0:
-        raise InvalidInputError(f"image: the image is empty (shape {a.shape})")
-    if dt == np.uint8:
-        return np.ascontiguousarray(a), grey
-    if dt.kind in "ui":
-        lo, hi = int(a.min()), int(a.max())
-        if lo < 0 or hi > 255:
-            raise InvalidInputError(f"image: integer samples must lie in 0..255, found range [{lo}, {hi}]")
-        return np.ascontiguousarray(a, dtype=np.uint8), grey
-    f = a.astype(np.float64) if dt.itemsize > 8 else a
-    if not np.isfinite(f).all():
-        raise InvalidInputError("image: float samples must be finite (found NaN or infinity)")
-    lo_f, hi_f = float(f.min()), float(f.max())
-    if lo_f < 0.0 or hi_f > 1.0:
-        raise InvalidInputError(f"image: float samples must lie in [0, 1], found range [{lo_f}, {hi_f}]")
-    q = np.floor(f.astype(np.float64) * 255.0 + 0.5)
-    return np.ascontiguousarray(q, dtype=np.uint8), grey
-
-
-def _shape_out(out: np.ndarray, grey: bool) -> np.ndarray:
-    if grey and out.shape[2] == 1:
-        return out[:, :, 0]
-    return out
 
 
 def _real(name: str, value: Any) -> float:
@@ -196,9 +151,6 @@ def _lqp_thresholds(thresholds: Any) -> tuple[float, float]:
         raise InvalidInputError(f"thresholds: expected 0 < t1 < t2, got {thresholds!r}")
     return a, b
 
-
-def _mode(mode: Any) -> str:
-    return _choice("mode", mode, ("nearest", "constant"))
 
 
 # ------------------------------------------------------------------- LBP
