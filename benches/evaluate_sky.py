@@ -249,7 +249,10 @@ def descriptors_table(root: Path, names: list[str], jobs: int) -> str:
             rows.append(r)
             print(r, f"{dt:.0f} s", flush=True)
     rows.sort(key=lambda r: -r[-1])
-    return table(["descriptor", "kind", "bins", "MSRC accuracy %", "MSRC MCC", "refined recall %",
+    by_plain = max(rows, key=lambda r: r[4])
+    best = (f"Best descriptor: **{rows[0][0]}** (refined accuracy {rows[0][8]:.2f} %, MCC {rows[0][9]:.3f}); "
+            f"by the region classes alone: **{by_plain[0]}** (accuracy {by_plain[3]:.2f} %, MCC {by_plain[4]:.3f}).\n\n")
+    return best + table(["descriptor", "kind", "bins", "MSRC accuracy %", "MSRC MCC", "refined recall %",
                   "refined precision %", "refined F1 %", "refined accuracy %", "refined MCC"], rows)
 
 

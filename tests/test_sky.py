@@ -468,7 +468,9 @@ def test_classifier_bad_input(tmp_path: Path) -> None:
     with pytest.raises(InvalidInputError, match="no image"):
         sky.SkyClassifier().fit([], [])
     for kw in ({"classifier": "svm"}, {"q": 0}, {"refine_levels": 12}, {"k": 0}, {"purity": 0.2},
-               {"invariant": "nope"}, {"descriptor": "nope"}, {"levels": 1}):
+               {"invariant": "nope"}, {"descriptor": "nope"}, {"levels": 1}, {"min_region": 0},
+               {"min_size": -1}, {"min_size": 2.5}, {"scale": 3}, {"texture_params": {"nope": {}}},
+               {"purity": "high"}):
         with pytest.raises(InvalidInputError):
             sky.SkyClassifier(**kw)  # type: ignore[arg-type]
     # A model whose database was built with another descriptor.

@@ -1182,8 +1182,20 @@ class SkyClassifier:
             raise InvalidInputError(f"refine_levels: expected 4, 8, 16, 32 or 64, got {refine_levels!r}")
         if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 64:
             raise InvalidInputError(f"levels: expected an int in [2, 64], got {levels!r}")
-        if not 0.5 <= float(purity) <= 1.0:
+        if isinstance(purity, bool) or not isinstance(purity, (int, float, np.integer, np.floating)) or not (
+            0.5 <= float(purity) <= 1.0
+        ):
             raise InvalidInputError(f"purity: expected a value in [0.5, 1], got {purity!r}")
+        if isinstance(min_region, bool) or not isinstance(min_region, (int, np.integer)) or min_region < 1:
+            raise InvalidInputError(f"min_region: expected an int >= 1, got {min_region!r}")
+        if isinstance(min_size, bool) or not isinstance(min_size, (int, float, np.integer, np.floating)) or not (
+            min_size >= 0 and (float(min_size).is_integer() or 0 < min_size < 1)
+        ):
+            raise InvalidInputError(f"min_size: expected an int >= 0 or a fraction in (0, 1), got {min_size!r}")
+        if texture_params is not None and (
+            not isinstance(texture_params, dict) or any(k not in TEXTURE_DESCRIPTORS for k in texture_params)
+        ):
+            raise InvalidInputError(f"texture_params: expected {{texture name: {{parameter: value}}}}, got {texture_params!r}")
         self.descriptor = info.name
         self.invariant = None if invariant is None or invariant.lower() == "rgb" else invariant.lower()
         self.transform = transform
