@@ -183,13 +183,13 @@ def test_sky_classifier_on_held_out_fisheye_frames(shared_data: Path) -> None:
     roi = imread(root / "roi_mask.png", mode="gray") > 127
     train = _sky_frames(root, range(0, 30, 3))
     test = _sky_frames(root, range(36, 45, 4))  # a later block of the walk
-    clf = sky.SkyClassifier(refine=True).fit(*train, roi)
+    clf = sky.SkyClassifier().fit(*train, roi)  # the default refines
     assert len(clf.database) > 500
     preds = [clf.predict(img, roi) for img in test[0]]
     s = metrics.segmentation_scores(preds, test[1], roi)
     assert s.accuracy > 0.85 and s.mcc > 0.65  # the walk's last block is its hardest (CV mean 0.95)
     assert all(not p[~roi].any() for p in preds)
     # The refinement recovers part of what the regions cannot separate.
-    plain = sky.SkyClassifier().fit(*train, roi)
+    plain = sky.SkyClassifier(refine=False).fit(*train, roi)
     s0 = metrics.segmentation_scores([plain.predict(img, roi) for img in test[0]], test[1], roi)
     assert s.accuracy > s0.accuracy
