@@ -189,11 +189,20 @@ def couples_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarr
             kw = {"invariant": None if inv == "rgb" else inv, "transform": et}
             n, orc, ms = seg_stats(imgs, masks, roi, **kw)
             clf = sky.SkyClassifier.paper("rgb", **kw)
-            s = clf.cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
             name = inv + (" + ET" if et else "")
-            rows.append(row(name, s, f"{n:.0f}", f"{100 * orc.accuracy:.2f} / {orc.mcc:.3f}", f"{ms:.0f}"))
+            head = [name, f"{n:.0f}", f"{100 * orc.accuracy:.2f} / {orc.mcc:.3f}", f"{ms:.0f}"]
+            try:
+                s = clf.cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
+            except chromaseg.DatabaseError as e:  # e.g. no pure sky region left to learn from
+                rows.append(head + ["–"] * 4 + [f"fails: {str(e).split('(')[0].strip()}"])
+                print(rows[-1], flush=True)
+                continue
+            rows.append(row(name, s, *head[1:]))
             print(rows[-1], flush=True)
-    return table(["couple", "regions / frame", "oracle acc % / MCC", "segment ms", *SCORE_COLS], rows)
+    note = ("\n\nThe ET maps each channel's [min, max] onto its output range, so an invariant that is a "
+            "per-channel affine map of RGB over the whole image (affine normalisation with `window=None`, "
+            "greyworld, MaxRGB) gives exactly the RGB + ET partition: those rows are equal by construction.")
+    return table(["couple", "regions / frame", "oracle acc % / MCC", "segment ms", *SCORE_COLS], rows) + note
 
 
 DEFAULT_SEG = {"q": 128.0, "scale": 2, "min_size": 20}

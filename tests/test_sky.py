@@ -393,6 +393,7 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
         assert pred.dtype == bool and pred.shape == m.shape
         assert (pred == m).mean() > 0.97
         rp = clf.predict_regions(img)
+        np.testing.assert_array_equal(rp.mask, rp.sky[rp.labels])
         # predict = the refinement table read at each pixel's colour (64 levels
         # per channel) and its region's class.
         q = img.astype(np.int64) >> 2

@@ -27,6 +27,7 @@ __all__ = [
     "merge_similar",
     "color_histograms",
     "code_histograms",
+    "pixel_classes",
     "imread",
     "imwrite_png",
     "set_num_threads",
@@ -120,6 +121,14 @@ def code_histograms(
     normalize: bool,
     sqrt: bool,
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint64]]: ...
+def pixel_classes(
+    labels: npt.NDArray[np.uint32],
+    classes: npt.NDArray[np.bool_],
+    roi: npt.NDArray[np.bool_] | None = None,
+    rgb: npt.NDArray[np.uint8] | None = None,
+    table: npt.NDArray[np.bool_] | None = None,
+    shift: int = 0,
+) -> npt.NDArray[np.bool_]: ...
 def sigma_filter(
     image: npt.NDArray[np.generic],
     half_window: int,

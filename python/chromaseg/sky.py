@@ -54,7 +54,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from . import __version__, color, pyramid, regions
+from . import __version__, _core, color, pyramid, regions
 from ._validate import as_array, color_image, mask_array
 from .errors import DatabaseError, InvalidDtypeError, InvalidInputError
 
@@ -1031,10 +1031,17 @@ class RegionPrediction:
     @property
     def mask(self) -> np.ndarray:
         """The region classes as a pixel mask (False outside the ROI)."""
-        m: np.ndarray = self.sky[self.labels]
-        if self.roi is not None:
-            m &= self.roi
-        return m
+        return _pixel_classes(self.labels, self.sky, self.roi)
+
+
+def _pixel_classes(
+    labels: np.ndarray, sky: np.ndarray, roi: np.ndarray | None, rgb: np.ndarray | None = None,
+    table: np.ndarray | None = None, shift: int = 0,
+) -> np.ndarray:
+    """Native ``sky[labels]`` (through the refinement table when given), False outside ``roi``."""
+    lab = np.ascontiguousarray(labels, dtype=np.uint32)
+    out: np.ndarray = _core.pixel_classes(lab, np.ascontiguousarray(sky, dtype=bool), roi, rgb, table, shift)
+    return out
 
 
 def block_folds(n: int, folds: int = 5) -> list[np.ndarray]:
@@ -1450,12 +1457,15 @@ class SkyClassifier:
         return self._finish(rgb, pred)
 
     def _finish(self, rgb: np.ndarray, pred: RegionPrediction) -> np.ndarray:
-        mask = pred.mask
-        if self.refine and self.refine_table is not None:
-            mask = self.refine_table[mask.astype(np.intp), self._bins(rgb)] > 0.5
-            if pred.roi is not None:
-                mask &= pred.roi
-        return mask
+        if not self.refine or self.refine_table is None:
+            return pred.mask
+        t = self.refine_table
+        c = getattr(self, "_refine_cache", None)
+        if c is None or c[0] is not t:
+            c = (t, np.ascontiguousarray((t > 0.5).ravel()))
+            self._refine_cache = c
+        shift = 8 - int(np.log2(self.refine_levels))
+        return _pixel_classes(pred.labels, pred.sky, pred.roi, rgb, c[1], shift)
 
     # -- model selection --------------------------------------------------
 

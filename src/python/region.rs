@@ -261,7 +261,39 @@ fn code_histograms<'py>(
     Ok(hist_out(py, h))
 }
 
+#[pyfunction]
+#[pyo3(signature = (labels, classes, roi=None, rgb=None, table=None, shift=0))]
+fn pixel_classes<'py>(
+    py: Python<'py>,
+    labels: PyReadonlyArray2<'py, u32>,
+    classes: PyReadonlyArray1<'py, bool>,
+    roi: Mask<'py>,
+    rgb: Option<PyReadonlyArray3<'py, u8>>,
+    table: Option<PyReadonlyArray1<'py, bool>>,
+    shift: u32,
+) -> PyResult<Bound<'py, numpy::PyArray2<bool>>> {
+    let l = labels.as_array();
+    let c = classes
+        .as_slice()
+        .map_err(|e| to_py(py, Error::param("classes", e.to_string())))?;
+    let r = roi.as_ref().map(|m| m.as_array());
+    let t = match (&rgb, &table) {
+        (Some(img), Some(tab)) => Some(core::ColorTable {
+            rgb: img.as_array(),
+            table: tab
+                .as_slice()
+                .map_err(|e| to_py(py, Error::param("table", e.to_string())))?,
+            shift,
+        }),
+        (None, None) => None,
+        _ => return Err(to_py(py, Error::param("table", "rgb and table go together"))),
+    };
+    let out = run(py, || core::pixel_classes(l, c, t, r))?;
+    Ok(out.into_pyarray(py))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(pixel_classes, m)?)?;
     m.add_function(wrap_pyfunction!(srm, m)?)?;
     m.add_function(wrap_pyfunction!(quantize, m)?)?;
     m.add_function(wrap_pyfunction!(region_graph, m)?)?;

@@ -6,12 +6,14 @@
 //! instead). Labels may have gaps: a label that does not occur is a region
 //! of area 0, with zero statistics and an all-zero histogram.
 
+mod classes;
 mod components;
 mod graph;
 mod histogram;
 mod srg;
 mod srm;
 
+pub use classes::{pixel_classes, ColorTable};
 pub use components::{label, remove_small_holes, remove_small_objects, Components, Connectivity};
 pub use graph::{merge_labels, merge_similar, region_graph, MergeCriterion, RegionGraph};
 pub use histogram::{code_histograms, color_histograms, HistogramNorm, RegionHistograms};
