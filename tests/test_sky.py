@@ -407,15 +407,15 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
 
 
 def test_classifier_with_a_lens_roi_and_refinement(tmp_path: Path) -> None:
-    imgs, masks, rois = dataset(6, lens=True)
-    clf = sky.SkyClassifier(refine=True, refine_levels=16).fit(imgs[:4], masks[:4], rois[:4])
+    imgs, masks, rois = dataset(6, lens=True, h=96, w=96)
+    clf = sky.SkyClassifier(refine_levels=16, min_region=50).fit(imgs[:4], masks[:4], rois[:4])
     assert clf.refine_table is not None and clf.refine_table.shape == (2, 16**3)
     for img, m, r in zip(imgs[4:], masks[4:], rois[4:]):
         pred = clf.predict(img, r)
         assert not pred[~r].any()
         assert (pred == m)[r].mean() > 0.97
         auto_roi = sky.lens_roi(img)  # the detected circle, 2 px inside the lens
-        assert (auto_roi & ~r).sum() < 0.01 * r.sum() and auto_roi.sum() > 0.7 * r.sum()  # (21/23)² = 0.83
+        assert (auto_roi & ~r).sum() < 0.01 * r.sum() and auto_roi.sum() > 0.7 * r.sum()  # a 2-pixel margin on a 47-pixel radius
         auto = clf.predict(img, "auto")
         assert not auto[~auto_roi].any()
         assert (auto == pred)[auto_roi].mean() > 0.97
@@ -560,3 +560,18 @@ def test_every_descriptor_classifies_a_synthetic_scene() -> None:
         clf = sky.SkyClassifier(name, k=1).fit(imgs[:2], masks[:2])
         acc = (clf.predict(imgs[2]) == masks[2]).mean()
         assert acc > 0.75, name
+
+
+def test_segment_at_half_scale_reduces_first() -> None:
+    img, _, roi = scene(6, h=64, w=80, lens=True)
+    seg = sky.segment(img, roi=roi, scale=2, q=64)
+    assert seg.labels.shape == img.shape[:2]
+    # The labels are those of the reduced frame, repeated 2x2.
+    from chromaseg import pyramid
+
+    assert roi is not None
+    small = pyramid.pyr_down(img.astype(np.float32), channel_axis=-1) / 255
+    ref = regions.srm(sky.simplify(small, roi=roi[::2, ::2]), 64.0, data_range=(0, 255)).labels
+    np.testing.assert_array_equal(seg.labels, np.repeat(np.repeat(ref, 2, 0), 2, 1))
+    with pytest.raises(InvalidInputError, match="scale"):
+        sky.segment(img, scale=3)
