@@ -562,16 +562,15 @@ def test_every_descriptor_classifies_a_synthetic_scene() -> None:
         assert acc > 0.75, name
 
 
-def test_segment_at_half_scale_reduces_first() -> None:
+def test_segment_at_half_scale() -> None:
     img, _, roi = scene(6, h=64, w=80, lens=True)
     seg = sky.segment(img, roi=roi, scale=2, q=64)
     assert seg.labels.shape == img.shape[:2]
-    # The labels are those of the reduced frame, repeated 2x2.
+    # The labels are those of the reduced simplified frame, repeated 2x2.
     from chromaseg import pyramid
 
-    assert roi is not None
-    small = pyramid.pyr_down(img.astype(np.float32), channel_axis=-1) / 255
-    ref = regions.srm(sky.simplify(small, roi=roi[::2, ::2]), 64.0, data_range=(0, 255)).labels
+    small = pyramid.pyr_down(sky.simplify(img, roi=roi), channel_axis=-1)
+    ref = regions.srm(small, 64.0, data_range=(0, 255)).labels
     np.testing.assert_array_equal(seg.labels, np.repeat(np.repeat(ref, 2, 0), 2, 1))
     with pytest.raises(InvalidInputError, match="scale"):
         sky.segment(img, scale=3)

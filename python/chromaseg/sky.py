@@ -403,13 +403,15 @@ def segment(
     ``min_size`` > 0 merges smaller regions into their most similar
     neighbour (SRM's ``small_regions="sorted"`` pass).
 
-    ``scale`` = 2 or 4 (chromaseg's option) reduces the RGB image by a
-    Gaussian pyramid (:func:`chromaseg.pyramid.pyr_down`, once or twice; the
-    ROI is subsampled alike), simplifies and segments the reduced image and
-    returns its labels repeated back to full size: the simplification and
-    SRM, the costliest stages, then run on a quarter (a sixteenth) of the
-    pixels. ``min_size`` counts reduced pixels; the returned ``means`` are
-    those of the reduced image.
+    ``scale`` = 2 or 4 (chromaseg's option) segments the simplified image
+    reduced by a Gaussian pyramid (:func:`chromaseg.pyramid.pyr_down`, once
+    or twice) and returns its labels repeated back to full size: SRM, the
+    costliest stage, then runs on a quarter (a sixteenth) of the pixels.
+    The simplification stays at full resolution: reducing the RGB frame
+    first and simplifying the reduced frame is faster but scored 0.4 points
+    of accuracy lower on the fisheye frames (the ET is not linear).
+    ``min_size`` counts reduced pixels; the returned ``means`` are those of
+    the reduced image.
 
     Returns
     -------
@@ -425,22 +427,10 @@ def segment(
     """
     if isinstance(scale, bool) or scale not in (1, 2, 4):
         raise InvalidInputError(f"scale: expected 1, 2 or 4, got {scale!r}")
-    if scale == 1:
-        s = simplify(image, invariant, transform=transform, roi=roi, window=window, channel_axis=channel_axis)
-        h, w = s.shape[:2]
-    else:
-        rgb = _unit_rgb(image, channel_axis)
-        h, w = rgb.shape[:2]
-        m = _roi(roi, rgb, -1)
-        small = rgb.astype(np.float32)
-        for _ in range({2: 1, 4: 2}[scale]):
-            small = pyramid.pyr_down(small, channel_axis=-1)
-            m = None if m is None else np.ascontiguousarray(m[::2, ::2])
-        small *= np.float32(1.0 / 255.0)
-        np.clip(small, 0.0, 1.0, out=small)
-        if m is not None and not m.any():
-            m = None
-        s = simplify(small, invariant, transform=transform, roi=m, window=window)
+    s = simplify(image, invariant, transform=transform, roi=roi, window=window, channel_axis=channel_axis)
+    h, w = s.shape[:2]
+    for _ in range({1: 0, 2: 1, 4: 2}[scale]):
+        s = pyramid.pyr_down(s, channel_axis=-1)
     if transform is None:
         lo, hi = float(s.min()), float(s.max())
         if hi <= lo:
