@@ -341,7 +341,12 @@ def main() -> None:
         "inside its lens ROI, and `ade20k_nky` (nkyadati/sky-segmentation, ADE20K images; "
         "non-commercial research use). Scores are pixel-level, sky positive, mean over test images; "
         "MCC in [-1, 1]. Oracle = every region labelled by its majority (the ceiling of a region "
-        "classifier on that segmentation).\n"
+        "classifier on that segmentation).\n\n"
+        "Configurations: *paper* = `SkyClassifier.paper()` (affine + ET, SRM Q = 32 at full resolution, "
+        "RGB 16³ histograms, MSRC K = 5, learning regions of 20+ pixels of purity 0.9); *chromaseg "
+        "default* = `SkyClassifier()` (the same simplification at full resolution, SRM Q = 128 on its "
+        "half-resolution pyramid level with regions under 20 pixels merged, learning regions of 300+ "
+        "pixels, MSRC K = 5, then the learned pixel refinement P(sky | colour 64³, region class)).\n"
     )
     write_section(args.markdown, "sky", head)
     builders = {

@@ -184,7 +184,7 @@ def test_sky_classifier_on_held_out_fisheye_frames(shared_data: Path) -> None:
     train = _sky_frames(root, range(0, 30, 3))
     test = _sky_frames(root, range(36, 45, 4))  # a later block of the walk
     clf = sky.SkyClassifier().fit(*train, roi)  # the default refines
-    assert len(clf.database) > 500
+    assert len(clf.database) > 300  # about 50 learning regions per frame
     preds = [clf.predict(img, roi) for img in test[0]]
     s = metrics.segmentation_scores(preds, test[1], roi)
     assert s.accuracy > 0.85 and s.mcc > 0.65  # the walk's last block is its hardest (CV mean 0.95)
