@@ -24,12 +24,15 @@ users decide which GNSS satellites are in line of sight:
 from labelled images, ``predict`` returns a boolean sky mask, ``save`` /
 ``load`` keep it in a versioned ``.npz`` file that loads without pickle.
 
-Beyond the paper (documented, and each can be switched off): a region too
-small to carry a histogram can be merged into its most similar neighbour
-before classification (``min_size``), and a learned **pixel refinement**
-(``refine``) re-labels each pixel from its colour given its region's class,
-which recovers the sky seen through foliage that no region boundary
-follows. ``refine=False, min_size=0`` is the paper's method.
+Beyond the paper (documented, each a parameter): SRM can run on a
+half-resolution pyramid level of the simplified image (``scale``), regions
+too small to carry a histogram are merged into their most similar
+neighbour before classification (``min_size``), and a learned **pixel
+refinement** (``refine``) re-labels each pixel from its colour given its
+region's class, which recovers the sky seen through foliage that no region
+boundary follows. :meth:`SkyClassifier.paper` is the paper's method;
+``SkyClassifier()`` is chromaseg's default, chosen by cross-validation
+(``docs/evaluation.md``).
 
 Metrics (recall, precision, F1, accuracy, MCC, oracle scores) are in
 :mod:`chromaseg.metrics`.
@@ -1139,11 +1142,16 @@ class SkyClassifier:
     -----
     The defaults are chromaseg's, chosen by 5-block cross-validation on the
     45 ``fisheye_gnss`` frames (``docs/evaluation.md``): the refinement,
-    a finer SRM (Q = 128) on a half-resolution image and the merging of
-    tiny regions score higher than the paper's configuration and run about
-    5x faster. :meth:`paper` returns the paper's configuration (Q = 32 at
-    full resolution, no merging, no refinement, learning regions of 20+
-    pixels).
+    a finer SRM (Q = 128) on a half-resolution image, the merging of tiny
+    regions and larger learning regions score higher than the paper's
+    configuration (accuracy 95.1 % against 93.4 %) and run about 5x faster.
+    :meth:`paper` returns the paper's configuration (Q = 32 at full
+    resolution, no merging, no refinement, learning regions of 20+ pixels).
+
+    Threads: the native stages use chromaseg's pool; the similarity product
+    is numpy's (BLAS). On a machine shared with other busy processes,
+    ``OPENBLAS_NUM_THREADS=1`` avoids BLAS threads spinning against each
+    other, which made the product 50x slower in our measurements.
 
     Examples
     --------
