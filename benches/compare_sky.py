@@ -192,6 +192,25 @@ def main() -> None:
         lines.append(f"| {name.strip() if not name.startswith('  ') else '… ' + name.strip()} | {t:.1f} |")
     ratio = ours["peer: whole pipeline"] / ours["predict, chromaseg default (whole pipeline)"]
     lines += ["", f"chromaseg's pipeline is {ratio:.2f}× the peer pipeline's speed on the same frames."]
+    # The ten texture code images of one RGB frame and their region histograms.
+    from chromaseg import texture
+
+    img = test[-1]
+    s = sky.simplify(img, roi=roi)
+    small = regions.srm(pyramid.pyr_down(s, channel_axis=-1), clf.q, data_range=(0, 255), min_size=clf.min_size,
+                        small_regions="sorted").labels
+    lab = np.ascontiguousarray(np.repeat(np.repeat(small, 2, axis=0), 2, axis=1)[: img.shape[0], : img.shape[1]])
+    lines += ["", "Texture code images of the frame's three RGB channels (`chromaseg.texture`, default "
+              "parameters of `sky.TEXTURE_DEFAULTS`) and the descriptor built from them "
+              "(`sky.region_descriptors`, codes included), 926×926×3:", "",
+              "| texture | code image (ms) | descriptor of all regions (ms) | bins |", "|---|---|---|---|"]
+    for name in sky.TEXTURE_DESCRIPTORS:
+        params = sky.TEXTURE_DEFAULTS[name]
+        fn = getattr(texture, name)
+        t_code = median_ms(lambda: fn(img, **params, channel_axis=-1), args.repeats)
+        t_desc = median_ms(lambda: sky.region_descriptors(img, lab, name, roi=roi), args.repeats)
+        bins = sky.region_descriptors(img, lab, name, roi=roi).hist.shape[1]
+        lines.append(f"| {name} | {t_code:.1f} | {t_desc:.1f} | {bins} |")
     text = "\n".join(lines) + "\n"
     print(text)
     write_section(args.markdown, "sky", text)

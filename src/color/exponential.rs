@@ -104,26 +104,15 @@ where
         w,
         (vec![f64::INFINITY; c], vec![f64::NEG_INFINITY; c], true),
         |rows| {
-            let mut mn = vec![f64::INFINITY; c];
-            let mut mx = vec![f64::NEG_INFINITY; c];
-            let mut finite = true;
             let block = &s[rows.start * w * c..rows.end * w * c];
-            for (j, px) in block.chunks_exact(c).enumerate() {
-                let ok = valid(rows.start * w + j);
-                for ch in 0..c {
-                    let v: f64 = px[ch].into();
-                    finite &= v.is_finite();
-                    if ok {
-                        if v < mn[ch] {
-                            mn[ch] = v;
-                        }
-                        if v > mx[ch] {
-                            mx[ch] = v;
-                        }
-                    }
-                }
+            let mrow = m.map(|m| &m[rows.start * w..rows.end * w]);
+            match c {
+                1 => extremes::<T, 1>(block, mrow),
+                2 => extremes::<T, 2>(block, mrow),
+                3 => extremes::<T, 3>(block, mrow),
+                4 => extremes::<T, 4>(block, mrow),
+                _ => extremes_dyn(block, c, mrow),
             }
-            (mn, mx, finite)
         },
         |(a0, a1, af), (b0, b1, bf)| {
             (
@@ -192,6 +181,69 @@ where
 }
 
 const BLOCK: usize = 16;
+
+/// Per-channel extremes of the valid pixels of a block of `C`-channel
+/// pixels, and whether every sample is finite. Branch-free: an invalid
+/// pixel contributes (+inf, -inf).
+fn extremes<T: Copy + Into<f64>, const C: usize>(
+    block: &[T],
+    mask: Option<&[bool]>,
+) -> (Vec<f64>, Vec<f64>, bool) {
+    let mut mn = [f64::INFINITY; C];
+    let mut mx = [f64::NEG_INFINITY; C];
+    let mut finite = true;
+    match mask {
+        None => {
+            for px in block.chunks_exact(C) {
+                for ch in 0..C {
+                    let v: f64 = px[ch].into();
+                    finite &= v.is_finite();
+                    mn[ch] = mn[ch].min(v);
+                    mx[ch] = mx[ch].max(v);
+                }
+            }
+        }
+        Some(m) => {
+            for (px, &ok) in block.chunks_exact(C).zip(m) {
+                for ch in 0..C {
+                    let v: f64 = px[ch].into();
+                    finite &= v.is_finite();
+                    let (lo, hi) = if ok {
+                        (v, v)
+                    } else {
+                        (f64::INFINITY, f64::NEG_INFINITY)
+                    };
+                    mn[ch] = mn[ch].min(lo);
+                    mx[ch] = mx[ch].max(hi);
+                }
+            }
+        }
+    }
+    (mn.to_vec(), mx.to_vec(), finite)
+}
+
+/// [`extremes`] for any channel count.
+fn extremes_dyn<T: Copy + Into<f64>>(
+    block: &[T],
+    c: usize,
+    mask: Option<&[bool]>,
+) -> (Vec<f64>, Vec<f64>, bool) {
+    let mut mn = vec![f64::INFINITY; c];
+    let mut mx = vec![f64::NEG_INFINITY; c];
+    let mut finite = true;
+    for (j, px) in block.chunks_exact(c).enumerate() {
+        let ok = mask.is_none_or(|m| m[j]);
+        for ch in 0..c {
+            let v: f64 = px[ch].into();
+            finite &= v.is_finite();
+            if ok {
+                mn[ch] = mn[ch].min(v);
+                mx[ch] = mx[ch].max(v);
+            }
+        }
+    }
+    (mn, mx, finite)
+}
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
