@@ -2,16 +2,16 @@
 
 use super::errors::to_py;
 use super::runtime::run;
-use crate::texture::{self as core, FreqEstimation, LdpParams, LpqParams, PadMode, SdhCodes, SdhParams};
+use crate::texture::{self as core, Border, FreqEstimation, LdpParams, LpqParams, SdhCodes, SdhParams};
 use crate::Error;
 use ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 
-fn pad_mode(mode: &str) -> crate::Result<PadMode> {
+fn pad_mode(mode: &str) -> crate::Result<Border> {
     match mode {
-        "nearest" => Ok(PadMode::Nearest),
-        "constant" => Ok(PadMode::Constant),
+        "nearest" => Ok(Border::Nearest),
+        "constant" => Ok(Border::Constant),
         other => Err(Error::param(
             "mode",
             format!("expected 'nearest' or 'constant', got {other:?}"),

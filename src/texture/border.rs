@@ -3,16 +3,7 @@
 use crate::error::{fmt_shape, Error, Result};
 use ndarray::ArrayView3;
 
-/// How samples outside the image are read.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum PadMode {
-    /// Replicate the image: coordinates are clamped to the nearest edge
-    /// pixel (the default).
-    #[default]
-    Nearest,
-    /// Samples outside the image are 0 (scikit-image's LBP semantics).
-    Constant,
-}
+use super::Border;
 
 /// A C-contiguous, non-empty image: `(data, h, w, c)`.
 pub(crate) fn contiguous<'a>(
@@ -44,14 +35,14 @@ pub(crate) fn padded_rows<T: Copy + Default + From<u8>>(
     ch: usize,
     m: usize,
     rows: std::ops::Range<usize>,
-    mode: PadMode,
+    mode: Border,
     out: &mut [T],
 ) {
     let pw = w + 2 * m;
     for (line, y) in out.chunks_exact_mut(pw).zip(rows) {
         let iy = y as isize - m as isize;
         let inside = iy >= 0 && (iy as usize) < h;
-        if !inside && mode == PadMode::Constant {
+        if !inside && mode == Border::Constant {
             line.fill(T::default());
             continue;
         }
@@ -59,8 +50,8 @@ pub(crate) fn padded_rows<T: Copy + Default + From<u8>>(
         let row = &src[iy * w * c..(iy + 1) * w * c];
         let (first, last) = (T::from(row[ch]), T::from(row[(w - 1) * c + ch]));
         let (edge_l, edge_r) = match mode {
-            PadMode::Nearest => (first, last),
-            PadMode::Constant => (T::default(), T::default()),
+            Border::Nearest => (first, last),
+            Border::Constant => (T::default(), T::default()),
         };
         line[..m].fill(edge_l);
         line[m + w..].fill(edge_r);

@@ -12,11 +12,12 @@
 //! [`LdpParams::strict`] (the rule of Sebastien Paris's reco toolbox).
 //!
 //! The derivatives reach two pixels up, left and right of `Z0`, so the
-//! image is padded by two pixels with the border rule ([`PadMode`]) before
-//! the derivatives are taken: with [`PadMode::Nearest`] every interior
+//! image is padded by two pixels with the border rule ([`Border`]) before
+//! the derivatives are taken: with [`Border::Nearest`] every interior
 //! pixel (two pixels from each side) has exactly the paper's code.
 
-use super::border::{contiguous, dispatch, padded_rows, PadMode};
+use super::border::{contiguous, dispatch, padded_rows};
+use super::Border;
 use crate::error::Result;
 use ndarray::{Array3, ArrayView3};
 
@@ -26,8 +27,8 @@ pub const LDP_PLANES: usize = 4;
 /// Parameters of [`ldp`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct LdpParams {
-    /// Border rule of the 2-pixel padding (default [`PadMode::Nearest`]).
-    pub mode: PadMode,
+    /// Border rule of the 2-pixel padding (default [`Border::Nearest`]).
+    pub mode: Border,
     /// `false` (default): bit = 1 iff `a · b ≤ 0` (the paper); `true`:
     /// iff `a · b < 0` (reco toolbox). The two differ wherever a
     /// derivative is 0, which is common on flat 8-bit areas.
@@ -198,11 +199,11 @@ mod tests {
     use super::*;
 
     /// Direct transcription of the definition on a clamped image.
-    fn slow(img: &Array3<u8>, strict: bool, mode: PadMode) -> Array3<u8> {
+    fn slow(img: &Array3<u8>, strict: bool, mode: Border) -> Array3<u8> {
         let (h, w, c) = img.dim();
         let get = |y: isize, x: isize, ch: usize| -> i32 {
             let inside = y >= 0 && x >= 0 && y < h as isize && x < w as isize;
-            if !inside && mode == PadMode::Constant {
+            if !inside && mode == Border::Constant {
                 return 0;
             }
             let yy = y.clamp(0, h as isize - 1) as usize;
@@ -251,7 +252,7 @@ mod tests {
                 ((state >> 33) % 5) as u8 * 40
             });
             for strict in [false, true] {
-                for mode in [PadMode::Nearest, PadMode::Constant] {
+                for mode in [Border::Nearest, Border::Constant] {
                     let got = ldp(img.view(), &LdpParams { mode, strict }).unwrap();
                     assert_eq!(
                         got,

@@ -18,7 +18,8 @@
 //! output is full size and its interior (`r` pixels from each side) is
 //! `lpq.m`'s `'valid'` code image.
 
-use super::border::{contiguous, dispatch, padded_rows, PadMode};
+use super::border::{contiguous, dispatch, padded_rows};
+use super::Border;
 use crate::error::{Error, Result};
 use ndarray::{Array3, ArrayView3};
 use std::f64::consts::PI;
@@ -57,8 +58,8 @@ pub struct LpqParams {
     /// The whitening matrix `V` (`lpq.m`'s, after its sign fix): the
     /// feature vector becomes `Vᵀ v`. `None` (default): no decorrelation.
     pub whitening: Option<[[f64; 8]; 8]>,
-    /// Border rule of the `r`-pixel padding (default [`PadMode::Nearest`]).
-    pub mode: PadMode,
+    /// Border rule of the `r`-pixel padding (default [`Border::Nearest`]).
+    pub mode: Border,
 }
 
 impl Default for LpqParams {
@@ -67,7 +68,7 @@ impl Default for LpqParams {
             window: 3,
             freq_estimation: FreqEstimation::Uniform,
             whitening: None,
-            mode: PadMode::Nearest,
+            mode: Border::Nearest,
         }
     }
 }

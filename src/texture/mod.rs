@@ -44,7 +44,6 @@ mod lpq;
 mod sdh;
 mod square;
 
-pub use border::PadMode;
 pub use ldp::{ldp, LdpParams, LDP_PLANES};
 pub use lpq::{lpq, lpq_covariance, lpq_filters, FreqEstimation, LpqFilters, LpqParams};
 pub use sdh::{sdh, SdhCodes, SdhParams};

@@ -8,10 +8,11 @@
 //! `d = q1 − q2 + (G − 1) ∈ 0..=2(G−1)`: `2G − 1` bins each. Their
 //! histograms over the pixels whose partner lies inside the image are the
 //! marginals of the co-occurrence matrix. A partner outside the image is
-//! read with the border rule ([`PadMode`]): clamped coordinates
+//! read with the border rule ([`Border`]): clamped coordinates
 //! (`Nearest`) or the value 0 (`Constant`).
 
-use super::border::{contiguous, dispatch, PadMode};
+use super::border::{contiguous, dispatch};
+use super::Border;
 use crate::error::{Error, Result};
 use ndarray::{Array3, ArrayView3};
 
@@ -25,8 +26,8 @@ pub struct SdhParams {
     /// Grey levels `G`, 2..=256 (default 32).
     pub levels: u32,
     /// How a partner outside the image is read (default
-    /// [`PadMode::Nearest`]).
-    pub mode: PadMode,
+    /// [`Border::Nearest`]).
+    pub mode: Border,
 }
 
 impl Default for SdhParams {
@@ -34,7 +35,7 @@ impl Default for SdhParams {
         SdhParams {
             displacements: vec![(0, 1), (1, 1), (1, 0), (1, -1)],
             levels: 32,
-            mode: PadMode::Nearest,
+            mode: Border::Nearest,
         }
     }
 }
@@ -256,12 +257,12 @@ fn partner_row(
     r: usize,
     dr: isize,
     dc: isize,
-    mode: PadMode,
+    mode: Border,
     out: &mut [u8],
 ) {
     let pr = r as isize + dr;
     let row_inside = pr >= 0 && pr < h as isize;
-    if !row_inside && mode == PadMode::Constant {
+    if !row_inside && mode == Border::Constant {
         out.fill(0);
         return;
     }
@@ -272,8 +273,8 @@ fn partner_row(
     let lo = (-dc).clamp(0, wi) as usize;
     let hi = (wi - dc).clamp(0, wi) as usize;
     let (edge_l, edge_r) = match mode {
-        PadMode::Nearest => (line[0], line[w - 1]),
-        PadMode::Constant => (0, 0),
+        Border::Nearest => (line[0], line[w - 1]),
+        Border::Constant => (0, 0),
     };
     if lo < hi {
         let start = (lo as isize + dc) as usize;
@@ -302,7 +303,7 @@ mod tests {
         });
         let disp = vec![(0, 1), (1, 1), (1, 0), (1, -1), (-3, 20), (2, -5)];
         for levels in [2u32, 32, 129, 256] {
-            for mode in [PadMode::Nearest, PadMode::Constant] {
+            for mode in [Border::Nearest, Border::Constant] {
                 let p = SdhParams {
                     displacements: disp.clone(),
                     levels,
@@ -324,7 +325,7 @@ mod tests {
                             for &(dr, dc) in &disp {
                                 let (pr, px) = (r + dr, x + dc);
                                 let inside = pr >= 0 && px >= 0 && pr < h as isize && px < w as isize;
-                                let b = if !inside && mode == PadMode::Constant {
+                                let b = if !inside && mode == Border::Constant {
                                     0
                                 } else {
                                     let (pr, px) = (pr.clamp(0, h as isize - 1), px.clamp(0, w as isize - 1));
