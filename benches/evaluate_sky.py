@@ -184,24 +184,31 @@ def msrc_on_labels(frames: list[tuple[np.ndarray, np.ndarray, Any, np.ndarray]],
 
 def couples_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray) -> str:
     rows = []
+    configs: list[tuple[str, dict[str, Any]]] = []
     for inv in ["rgb", "affine", "greyworld", "maxrgb", "o1o2", "chromaticity", "rgb_rank", "redcoord"]:
         for et in (None, "exponential"):
-            kw = {"invariant": None if inv == "rgb" else inv, "transform": et}
-            n, orc, ms = seg_stats(imgs, masks, roi, **kw)
-            clf = sky.SkyClassifier.paper("rgb", **kw)
-            name = inv + (" + ET" if et else "")
-            head = [name, f"{n:.0f}", f"{100 * orc.accuracy:.2f} / {orc.mcc:.3f}", f"{ms:.0f}"]
-            try:
-                s = clf.cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
-            except chromaseg.DatabaseError as e:  # e.g. no pure sky region left to learn from
-                rows.append(head + ["–"] * 4 + [f"fails: {str(e).split('(')[0].strip()}"])
-                print(rows[-1], flush=True)
-                continue
-            rows.append(row(name, s, *head[1:]))
+            configs.append((inv + (" + ET" if et else ""), {"invariant": None if inv == "rgb" else inv, "transform": et}))
+    for win in (31, 101):  # the local affine normalisation of El Merabet's group (sheet finding 6)
+        configs.append((f"affine, {win}×{win} window, + ET", {"invariant": "affine", "transform": "exponential",
+                                                               "window": win}))
+    for name, kw in configs:
+        n, orc, ms = seg_stats(imgs, masks, roi, **kw)
+        clf = sky.SkyClassifier.paper("rgb", **kw)
+        head = [name, f"{n:.0f}", f"{100 * orc.accuracy:.2f} / {orc.mcc:.3f}", f"{ms:.0f}"]
+        try:
+            s = clf.cross_validate(imgs, masks, roi, k_values=[5], folds=FOLDS)[5]
+        except chromaseg.DatabaseError as e:  # e.g. no pure sky region left to learn from
+            why = "no region pure enough to learn from" if "empty" in str(e) else str(e).split("(")[0].strip()
+            rows.append(head + ["–"] * 4 + [f"fails: {why}"])
             print(rows[-1], flush=True)
+            continue
+        rows.append(row(name, s, *head[1:]))
+        print(rows[-1], flush=True)
     note = ("\n\nThe ET maps each channel's [min, max] onto its output range, so an invariant that is a "
             "per-channel affine map of RGB over the whole image (affine normalisation with `window=None`, "
-            "greyworld, MaxRGB) gives exactly the RGB + ET partition: those rows are equal by construction.")
+            "greyworld, MaxRGB) gives exactly the RGB + ET partition: those rows are equal by construction. "
+            "With a local window, the z-scores flatten every neighbourhood alike and SRM at Q = 32 merges sky "
+            "with buildings.")
     return table(["couple", "regions / frame", "oracle acc % / MCC", "segment ms", *SCORE_COLS], rows) + note
 
 

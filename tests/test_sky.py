@@ -471,7 +471,7 @@ def test_classifier_bad_input(tmp_path: Path) -> None:
     for kw in ({"classifier": "svm"}, {"q": 0}, {"refine_levels": 12}, {"k": 0}, {"purity": 0.2},
                {"invariant": "nope"}, {"descriptor": "nope"}, {"levels": 1}, {"min_region": 0},
                {"min_size": -1}, {"min_size": 2.5}, {"scale": 3}, {"texture_params": {"nope": {}}},
-               {"purity": "high"}):
+               {"purity": "high"}, {"window": 4}, {"window": 0}):
         with pytest.raises(InvalidInputError):
             sky.SkyClassifier(**kw)  # type: ignore[arg-type]
     # A model whose database was built with another descriptor.
@@ -574,3 +574,12 @@ def test_segment_at_half_scale() -> None:
     np.testing.assert_array_equal(seg.labels, np.repeat(np.repeat(ref, 2, 0), 2, 1))
     with pytest.raises(InvalidInputError, match="scale"):
         sky.segment(img, scale=3)
+
+
+def test_classifier_window_is_the_local_affine_simplification() -> None:
+    imgs, masks, _ = dataset(3, h=96, w=96)
+    clf = sky.SkyClassifier.paper(window=31, min_region=1, purity=0.5).fit(imgs[:2], masks[:2])
+    labels = clf.predict_regions(imgs[2]).labels
+    np.testing.assert_array_equal(labels, sky.segment(imgs[2], window=31).labels)
+    assert clf.settings()["window"] == 31
+    assert not np.array_equal(labels, sky.segment(imgs[2]).labels)  # local, unlike window=None

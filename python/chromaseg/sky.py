@@ -1109,6 +1109,10 @@ class SkyClassifier:
         Segment a Gaussian-pyramid reduction of the simplified image (see
         :func:`segment`; default 2, a quarter of the pixels; 1 is the
         paper's full resolution).
+    window : odd int, optional
+        Local window of the ``affine`` / ``a1a2a3`` simplification (see
+        :func:`chromaseg.color.invariant`); None (default) normalises over
+        the whole image, which the ET then makes equivalent to RGB + ET.
     classifier : {"msrc", "knn"}
         The MSRC rule (default) or a KNN vote with the same similarity.
     k : int
@@ -1180,6 +1184,7 @@ class SkyClassifier:
         q: float = 128.0,
         min_size: int | float = 20,
         scale: int = 2,
+        window: int | None = None,
         classifier: Literal["msrc", "knn"] = "msrc",
         k: int = 5,
         purity: float = 0.9,
@@ -1224,6 +1229,11 @@ class SkyClassifier:
         if isinstance(scale, bool) or scale not in (1, 2, 4):
             raise InvalidInputError(f"scale: expected 1, 2 or 4, got {scale!r}")
         self.scale = int(scale)
+        if window is not None and (
+            isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0
+        ):
+            raise InvalidInputError(f"window: expected None or an odd int >= 1, got {window!r}")
+        self.window = None if window is None else int(window)
         self.classifier = classifier
         self.k = _k(k)
         self.purity = float(purity)
@@ -1271,6 +1281,7 @@ class SkyClassifier:
                 "q": self.q,
                 "min_size": self.min_size,
                 "scale": self.scale,
+                "window": self.window,
                 "classifier": self.classifier,
                 "k": self.k,
                 "purity": self.purity,
@@ -1296,7 +1307,14 @@ class SkyClassifier:
 
     def _segment(self, rgb: np.ndarray, roi: np.ndarray | None) -> np.ndarray:
         seg = segment(
-            rgb, self.invariant, transform=self.transform, roi=roi, q=self.q, min_size=self.min_size, scale=self.scale
+            rgb,
+            self.invariant,
+            transform=self.transform,
+            roi=roi,
+            q=self.q,
+            min_size=self.min_size,
+            scale=self.scale,
+            window=self.window,
         )
         return seg.labels
 
