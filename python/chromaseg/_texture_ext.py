@@ -122,7 +122,7 @@ def ldp(
     Examples
     --------
     >>> import numpy as np
-    >>> from chromaseg._texture_ext import ldp
+    >>> from chromaseg.texture import ldp
     >>> img = np.array([[10, 20, 30, 40, 50], [10, 60, 30, 40, 50], [10, 20, 90, 40, 50],
     ...                 [10, 20, 30, 40, 50], [0, 0, 0, 0, 0]], np.uint8)
     >>> codes = ldp(img)
@@ -141,7 +141,7 @@ def ldp_bins(*, mode: str = "nearest", strict: bool = False, channel_axis: int |
 
     Examples
     --------
-    >>> from chromaseg._texture_ext import ldp_bins
+    >>> from chromaseg.texture import ldp_bins
     >>> ldp_bins()
     (4, 256)
     """
@@ -282,7 +282,7 @@ def lpq(
     Examples
     --------
     >>> import numpy as np
-    >>> from chromaseg._texture_ext import lpq
+    >>> from chromaseg.texture import lpq
     >>> img = np.zeros((5, 5), np.uint8); img[:, 3:] = 200
     >>> codes = lpq(img, decorrelate=False)
     >>> codes.shape, codes.dtype
@@ -312,7 +312,7 @@ def lpq_bins(
 
     Examples
     --------
-    >>> from chromaseg._texture_ext import lpq_bins
+    >>> from chromaseg.texture import lpq_bins
     >>> lpq_bins(7)
     (1, 256)
     """
@@ -423,7 +423,7 @@ def sdh(
     Examples
     --------
     >>> import numpy as np
-    >>> from chromaseg._texture_ext import sdh
+    >>> from chromaseg.texture import sdh
     >>> img = np.array([[0, 64, 128, 255]], np.uint8)
     >>> codes = sdh(img, [(0, 1)], levels=4)
     >>> codes[0].T.tolist()  # sums, then differences (+3); q = 0, 1, 2, 3
@@ -446,7 +446,7 @@ def sdh_bins(
 
     Examples
     --------
-    >>> from chromaseg._texture_ext import sdh_bins
+    >>> from chromaseg.texture import sdh_bins
     >>> sdh_bins()
     (8, 63)
     >>> sdh_bins([(0, 1)], levels=256)
@@ -520,7 +520,7 @@ def sdh_features(
     Examples
     --------
     >>> import numpy as np
-    >>> from chromaseg._texture_ext import sdh_features
+    >>> from chromaseg.texture import sdh_features
     >>> f = sdh_features(np.array([[0, 2, 0, 2]], np.uint8))
     >>> f["mean"], f["contrast"], f["correlation"]
     (1.0, 4.0, -2.0)

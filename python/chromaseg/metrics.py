@@ -732,6 +732,17 @@ def segmentation_scores(
     )
 
 
+def _region_counts(
+    labels: np.ndarray, truth: np.ndarray, roi: np.ndarray | None, n: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Valid pixels and positive pixels of every region (float64, length ``n``)."""
+    flat = labels.ravel() if roi is None else labels[roi]
+    tv = truth.ravel() if roi is None else truth[roi]
+    total = np.bincount(flat, minlength=n).astype(np.float64)
+    pos = np.bincount(flat, weights=tv, minlength=n)
+    return total, pos
+
+
 def oracle_labels(labels: Any, truth: Any, roi: Any = None, *, n_regions: int | None = None) -> np.ndarray:
     """The majority class of every region: what a perfect region classifier says.
 
@@ -772,10 +783,7 @@ def oracle_labels(labels: Any, truth: Any, roi: Any = None, *, n_regions: int | 
         if n_regions < n:
             raise InvalidInputError(f"n_regions: {n_regions} is less than the largest label + 1 = {n}")
         n = n_regions
-    flat = lab.ravel() if r is None else lab[r]
-    tv = t.ravel() if r is None else t[r]
-    total = np.bincount(flat, minlength=n)
-    pos = np.bincount(flat, weights=tv, minlength=n)
+    total, pos = _region_counts(lab, t, r, n)
     out: np.ndarray = (total > 0) & (2 * pos >= total)
     return out
 

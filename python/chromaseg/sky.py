@@ -57,7 +57,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from . import __version__, _core, color, pyramid, regions
+from . import __version__, _core, color, metrics, pyramid, regions
 from ._validate import as_array, color_image, mask_array
 from .errors import DatabaseError, InvalidDtypeError, InvalidInputError
 
@@ -247,13 +247,7 @@ def lens_roi(image: Any, *, tolerance: float = 24.0, margin: int = 2, channel_ax
     >>> bool(roi[20, 20]), bool(roi[0, 0]), abs(int(roi.sum()) - int(np.pi * 18 ** 2)) < 40
     (True, False, True)
     """
-    a = color_image(image, channel_axis).astype(np.float32)
-    if a.dtype.kind == "f" and image is not None:
-        src = as_array(image, "image")
-        if src.dtype.kind == "f":
-            a = a * 255.0
-        elif src.dtype == np.uint16:
-            a = a / 257.0
+    a = _unit_rgb(image, channel_axis).astype(np.float32)
     if isinstance(margin, bool) or not isinstance(margin, (int, np.integer)) or margin < 0:
         raise InvalidInputError(f"margin: expected an int >= 0, got {margin!r}")
     if not np.isfinite(tolerance) or tolerance < 0:
@@ -298,21 +292,16 @@ def _longest_run(v: np.ndarray) -> tuple[int, int]:
     return int(starts[i]), int(ends[i])
 
 
-def _roi(roi: Any, image: np.ndarray, channel_axis: int) -> np.ndarray | None:
+def _roi(roi: Any, image: np.ndarray) -> np.ndarray | None:
+    """A validated ROI for a channels-last image: a mask, None or ``"auto"``."""
     if isinstance(roi, str):
         if roi != "auto":
             raise InvalidInputError(f"roi: expected a mask, None or 'auto', got {roi!r}")
-        return lens_roi(image, channel_axis=channel_axis)
-    m = mask_array(roi, image.shape[:2] if channel_axis in (-1, 2) else _hw(image, channel_axis), "roi")
+        return lens_roi(image)
+    m = mask_array(roi, image.shape[:2], "roi")
     if m is not None and not m.any():
         raise InvalidInputError("roi: covers no pixel")
     return m
-
-
-def _hw(image: np.ndarray, channel_axis: int) -> tuple[int, int]:
-    shape = list(image.shape)
-    del shape[channel_axis]
-    return shape[0], shape[1]
 
 
 # ---------------------------------------------------- simplification and SRM
@@ -368,7 +357,7 @@ def simplify(
     ((8, 8, 3), dtype('float32'), True, True)
     """
     a = color_image(image, channel_axis)
-    m = _roi(roi, a, -1)
+    m = _roi(roi, a)
     if invariant is None or (isinstance(invariant, str) and invariant.lower() == "rgb"):
         src = as_array(image, "image")
         x = np.moveaxis(src, channel_axis, -1).astype(np.float32)
@@ -597,7 +586,7 @@ def region_descriptors(
     lab = as_array(labels, "labels")
     if lab.shape != rgb.shape[:2]:
         raise InvalidInputError(f"labels: expected shape {rgb.shape[:2]} to match the image, got {lab.shape}")
-    m = _roi(roi, rgb, -1)
+    m = _roi(roi, rgb)
     if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 64:
         raise InvalidInputError(f"levels: expected an int in [2, 64], got {levels!r}")
     if texture_params is not None:
@@ -811,13 +800,9 @@ def region_targets(
     r = mask_array(roi, (lab.shape[0], lab.shape[1]), "roi")
     if not 0.5 <= float(purity) <= 1.0:
         raise InvalidInputError(f"purity: expected a value in [0.5, 1], got {purity!r}")
-    n = int(lab.max()) + 1 if lab.size else 0
-    flat = lab.ravel() if r is None else lab[r]
-    tv = t.ravel() if r is None else t[r]
-    total = np.bincount(flat, minlength=n).astype(np.float64)
-    pos = np.bincount(flat, weights=tv, minlength=n)
-    frac = np.divide(pos, total, out=np.zeros(n), where=total > 0)
-    sky = (total > 0) & (frac >= 0.5)
+    total, pos = metrics._region_counts(lab, t, r, int(lab.max()) + 1 if lab.size else 0)
+    frac = np.divide(pos, total, out=np.zeros(total.size), where=total > 0)
+    sky = (total > 0) & (2 * pos >= total)
     keep = (total >= max(1, int(min_pixels))) & (np.maximum(frac, 1.0 - frac) >= float(purity))
     return sky, keep, frac
 
@@ -1303,7 +1288,7 @@ class SkyClassifier:
         rgb = _unit_rgb(image, -1)
         if rgb.shape[0] * rgb.shape[1] == 0:
             raise InvalidInputError("image: is empty")
-        return rgb, _roi(roi, rgb, -1)
+        return rgb, _roi(roi, rgb)
 
     def _segment(self, rgb: np.ndarray, roi: np.ndarray | None) -> np.ndarray:
         seg = segment(
@@ -1522,8 +1507,6 @@ class SkyClassifier:
             K -> :class:`chromaseg.metrics.SegmentationScores` over all
             test images (mean per image, and pooled).
         """
-        from . import metrics
-
         imgs = list(images)
         msks = list(masks)
         if len(imgs) != len(msks):
