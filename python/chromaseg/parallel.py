@@ -13,7 +13,7 @@ How the work is shipped
   pipeline parameters) is sent with ``Client.scatter(..., broadcast=True)``;
   every task refers to that copy, so a 50 MB sky model crosses the network
   once per worker, not once per frame.
-- **Threads**: a worker plugin (:class:`ThreadsPlugin`) sizes chromaseg's
+- **Threads**: a worker plugin (``ThreadsPlugin``) sizes chromaseg's
   native thread pool to the worker's ``nthreads`` with
   :func:`chromaseg.set_num_threads` when the worker starts (and on workers
   that join later), so a worker with 4 threads runs one pool of 4, not 4
@@ -98,37 +98,14 @@ def _require_distributed() -> Any:
     return distributed
 
 
-class ThreadsPlugin:
-    """Worker plugin: size chromaseg's thread pool to the worker's threads.
+def __getattr__(name: str) -> Any:
+    # ThreadsPlugin subclasses distributed.WorkerPlugin: imported on first use.
+    if name == "ThreadsPlugin":
+        _require_distributed()
+        from ._dask_plugin import ThreadsPlugin
 
-    Registered by :func:`map_frames` under the name ``"chromaseg-threads"``
-    (registering again replaces it). ``setup`` runs on every worker, also
-    on workers that join later.
-
-    Parameters
-    ----------
-    threads : int or None
-        Threads per worker; None: the worker's ``nthreads``.
-    """
-
-    name = "chromaseg-threads"
-    idempotent = True
-
-    def __init__(self, threads: int | None = None) -> None:
-        self.threads = threads
-
-    def setup(self, worker: Any) -> None:
-        """Called by the worker: set the pool size."""
-        from . import set_num_threads
-
-        n = self.threads or int(getattr(worker, "nthreads", 0) or getattr(worker.state, "nthreads", 1))
-        set_num_threads(max(1, n))
-
-    def teardown(self, worker: Any) -> None:
-        """Nothing to release."""
-
-    def transition(self, key: Any, start: str, finish: str, **kwargs: Any) -> None:
-        """Unused."""
+        return ThreadsPlugin
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def connect(scheduler: Any) -> Any:
@@ -261,6 +238,8 @@ def map_frames(
     distributed = _require_distributed()
     client = connect(client)
     try:
+        from ._dask_plugin import ThreadsPlugin
+
         client.register_plugin(ThreadsPlugin(threads), name=ThreadsPlugin.name)
         nthreads = sum(client.nthreads().values()) or 1
         remote_func = client.scatter(func, broadcast=True, hash=False)

@@ -134,15 +134,21 @@ def run(prog: str, args: argparse.Namespace, stream: Iterator[Frame], process: C
         n: int | None, *, parallel_ok: bool = True) -> int:
     """Run a batch, print its summary; the exit status."""
     mapper = None
+    client = None
     if args.scheduler:
         if not parallel_ok:
             raise UsageError("--scheduler: this command's frames depend on each other (--track); run it without")
         from .. import parallel
 
-        mapper = parallel.frame_mapper(args.scheduler, threads=args.threads)
-    summary = batch.run_batch(stream, process, args.output, resume=args.resume, keep_going=args.keep_going,
-                              total=n, progress=False if args.no_progress else None, quiet=args.quiet,
-                              mapper=mapper, label=prog)
+        client = parallel.connect(args.scheduler)
+        mapper = parallel.frame_mapper(client, threads=args.threads)
+    try:
+        summary = batch.run_batch(stream, process, args.output, resume=args.resume, keep_going=args.keep_going,
+                                  total=n, progress=False if args.no_progress else None, quiet=args.quiet,
+                                  mapper=mapper, label=prog)
+    finally:
+        if client is not None:
+            client.close()
     print(summary_line(summary))
     if summary.interrupted:
         print(f"{prog}: interrupted; run the same command with --resume to continue", file=sys.stderr)
