@@ -370,3 +370,12 @@ def test_cli_fuse_pairs_from_folders(tmp_path: Path) -> None:
     np.testing.assert_array_equal(imread(out / "p1_fused.png"), ref.image)
     imwrite(sec / "s3.png", base[0])
     assert main(["fuse", "--primary", str(prim), "--secondary", str(sec), "--output", str(out)]) == 2
+
+
+@pytest.mark.parametrize("module", ["chromaseg.batch", "chromaseg.parallel"])
+def test_docstring_examples(module: str) -> None:
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(module), optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0

@@ -538,7 +538,7 @@ def zip_frames(*streams: Iterable[Frame]) -> Iterator[Frame]:
     iters = [iter(s) for s in streams]
     n = 0
     while True:
-        items = []
+        items: list[Frame | None] = []
         for it in iters:
             try:
                 items.append(next(it))

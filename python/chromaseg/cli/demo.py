@@ -238,6 +238,7 @@ def sky_section(out: Path, files: Sequence[str] | None, model: str | None) -> Se
 
     w = _Writer(out, "sky")
     notes: list[str] = []
+    cases: list[tuple[str, np.ndarray, np.ndarray | None]]
     if files:
         if not model:
             raise c.UsageError("--sky needs --model M (a model written by chromaseg sky train)")
