@@ -34,8 +34,9 @@ connected to it. With dask-jobqueue (SLURM, PBS, ...)::
     client = distributed.Client(cluster)
     results = list(map_frames(step, files, client=client))
 
-With Kubernetes (dask-kubernetes operator), ``KubeCluster(name=...,
-image=..., n_workers=10)`` and ``Client(cluster)`` likewise; from the shell,
+With Kubernetes (the dask-kubernetes operator),
+``KubeCluster(name=..., image=..., n_workers=10)`` and ``Client(cluster)``
+likewise; from the shell,
 ``chromaseg instrument ... --scheduler tcp://scheduler:8786``. The worker
 image needs chromaseg installed (same version as here). Image files must
 be readable on the workers under the same path (a shared file system);
