@@ -379,3 +379,38 @@ def test_docstring_examples(module: str) -> None:
 
     result = doctest.testmod(importlib.import_module(module), optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_ctrl_c_in_a_real_process_then_resume(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    d = tmp_path / "in"
+    d.mkdir()
+    base = np.zeros((240, 320, 3), np.uint8)
+    base[:] = (180, 60, 50)
+    base[80:120, :200] = 128
+    n = 300
+    for i in range(n):
+        imwrite(d / f"f{i:03d}.png", np.roll(base, i % 9, axis=0))
+    out = tmp_path / "out"
+    log = out / "results.jsonl"
+    p = subprocess.Popen([sys.executable, "-m", "chromaseg.cli", "instrument", str(d), "--output", str(out),
+                          "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and (not log.exists() or len(log.read_text().splitlines()) < 3):
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=60)
+    rows = _rows(out)
+    assert 3 <= len(rows) < n, "the batch ended before the signal: make it longer"
+    assert p.returncode == 130 and "Traceback" not in stderr and "--resume" in stderr
+    names = {q.name for q in out.iterdir()}
+    assert not [x for x in names if x.startswith(".")]  # no temporary file left
+    done = {r["key"] for r in rows}
+    assert all(f"{k}_mask.png" in names and f"{k}_overlay.png" in names for k in done)
+    assert main(["instrument", str(d), "--output", str(out), "--quiet", "--resume"]) == 0
+    rows = _rows(out)
+    assert sorted(r["key"] for r in rows) == [f"f{i:03d}" for i in range(n)]
