@@ -118,6 +118,7 @@ def test_video_frames_are_decoded_exactly(tmp_path: Path) -> None:
     got = list(iter_frames([v]))
     assert [f.key for f in got] == [f"clip_{i:06d}" for i in range(6)]
     assert [f.ref.index for f in got] == list(range(6))
+    assert [f.ref.time for f in got] == pytest.approx([i / 10 for i in range(6)])  # written at 10 frames/s
     for f, ref in zip(got, frames):
         np.testing.assert_array_equal(f.image, ref)
 
@@ -336,6 +337,7 @@ def test_cli_instrument_on_a_video_and_resume(tmp_path: Path) -> None:
     assert main(["instrument", str(v), "--output", str(out), "--quiet"]) == 0
     rows = _rows(out)
     assert [r["key"] for r in rows] == [f"op_{i:06d}" for i in range(4)] and [r["frame"] for r in rows] == [0, 1, 2, 3]
+    assert [r["time"] for r in rows] == pytest.approx([0.0, 0.1, 0.2, 0.3])
     ref = chromaseg.instrument.segment(frames[3])
     np.testing.assert_array_equal(imread(out / "op_000003_mask.png", mode="unchanged") == 255, ref.mask)
     assert main(["instrument", str(v), "--output", str(out), "--resume"]) == 0

@@ -135,11 +135,17 @@ class FrameRef:
         Frame number inside a video (0 for an image file).
     key : str
         Unique name of the frame: names its output files and its row.
+    time : float or None
+        Presentation time of a video frame in seconds from the stream's
+        start (its timestamp times the stream's time base), for aligning
+        frames with other logs (a GNSS receiver's); None for image files
+        and frames without a timestamp.
     """
 
     source: str
     index: int
     key: str
+    time: float | None = None
 
 
 @dataclass(frozen=True)
@@ -334,7 +340,8 @@ def _video_frames(path: str, stem: str) -> Iterator[tuple[FrameRef, np.ndarray |
                     yield FrameRef(path, index, f"{stem}_{index:06d}"), None, \
                         f"{path}: frame {index}: {vf.width}x{vf.height} exceeds {MAX_VIDEO_PIXELS} pixels"
                 else:
-                    yield FrameRef(path, index, f"{stem}_{index:06d}"), vf.to_ndarray(format="rgb24"), None
+                    t = None if vf.pts is None or vf.time_base is None else float(vf.pts * vf.time_base)
+                    yield FrameRef(path, index, f"{stem}_{index:06d}", t), vf.to_ndarray(format="rgb24"), None
                 index += 1
     finally:
         container.close()
@@ -919,6 +926,8 @@ def _row(frame: Frame, out: FrameOutput | None, error: str | None) -> dict[str, 
     row: dict[str, Any] = {"key": frame.key, "source": frame.ref.source}
     if is_video(frame.ref.source):
         row["frame"] = frame.ref.index
+        if frame.ref.time is not None:
+            row["time"] = round(frame.ref.time, 6)
     if error is not None:
         row["error"] = error
     elif out is not None:
