@@ -149,11 +149,29 @@ def run(prog: str, args: argparse.Namespace, stream: Iterator[Frame], process: C
     finally:
         if client is not None:
             client.close()
+    if not summary.interrupted:
+        _legacy_json(summary.output)
     print(summary_line(summary))
     if summary.interrupted:
         print(f"{prog}: interrupted; run the same command with --resume to continue", file=sys.stderr)
         return 130
     return 0
+
+
+def _legacy_json(out: Path) -> None:
+    """``results.json``: the log's rows (without error rows) as one JSON
+    array, as the commands wrote before the log existed (kept for
+    scripts that read it; deprecated, read ``results.jsonl``)."""
+    rows = []
+    with open(out / "results.jsonl", encoding="utf-8") as f:
+        for line in f:
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(row, dict) and "error" not in row:
+                rows.append(row)
+    write_json(out / "results.json", rows)
 
 
 def summary_line(s: BatchSummary) -> str:

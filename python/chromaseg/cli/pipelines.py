@@ -215,7 +215,7 @@ def _pairs(args: argparse.Namespace) -> tuple[list[np.ndarray], list[np.ndarray]
     images = c.inputs(args.images, False)
     masks = c.inputs(args.masks, False)
     if len(images) != len(masks):
-        raise c.UsageError(f"{len(images)} image(s) but {len(masks)} mask(s)")
+        raise InvalidInputError(f"{len(images)} image(s) but {len(masks)} mask(s)")
     imgs = [c.read_image(p) for p in images]
     ms = [c.read_image(p, mode="gray") > 127 for p in masks]
     for p, im, m in zip(images, imgs, ms):
