@@ -214,7 +214,9 @@ def test_instrument_writes_rows_and_atomic_outputs(tmp_path: Path) -> None:
     rows = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
     assert [r["key"] for r in rows] == ["f0", "f1", "f2"] and [r["source"] for r in rows] == paths
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted([f"f{i}_{s}.png" for i in range(3) for s in ("mask", "overlay")] + ["results.jsonl"])
+    assert names == sorted([f"f{i}_{s}.png" for i in range(3) for s in ("mask", "overlay")]
+                           + ["results.json", "results.jsonl"])
+    assert json.loads((out / "results.json").read_text()) == rows
     from chromaseg import instrument
 
     ref = instrument.segment(imread(paths[1]))
