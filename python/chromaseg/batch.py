@@ -1069,6 +1069,9 @@ def run_batch(
             writer.q.put(None)
         log.close()
         bar.close()
+        close = getattr(frames, "close", None)
+        if callable(close):  # stop the decoding thread of iter_frames now
+            close()
     return BatchSummary(processed, skipped, failed, interrupted, time.perf_counter() - t0, out, tuple(errors))
 
 
