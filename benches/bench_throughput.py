@@ -13,8 +13,8 @@ by a few pixels per frame so that no two frames are equal):
 * sky: rocket.jpg, a model learnt on its left half (the demo's settings),
   ``SkyClassifier.predict`` (``SkyStep``).
 
-Configurations (each the median of ``--repeats`` runs over ``--frames``
-frames):
+Configurations (each the best of ``--repeats`` runs over ``--frames``
+frames, interleaved: on a shared machine other processes only add time):
 
 * ``compute, 1 thread``: the per-frame step on frames in memory,
   ``chromaseg.set_num_threads(1)`` — the per-frame cost *c*;
@@ -37,7 +37,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import statistics
 import sys
 import tempfile
 import time
@@ -169,7 +168,8 @@ def main() -> None:
                         time_batch(step, folders, root / name / f"outc_{rep}", mapper=mapper,
                                    decode_here=len(folders) > 1))
                 chromaseg.set_num_threads(None)
-                results[name] = {k: statistics.median(v) / n for k, v in r.items()}
+                # The best of the runs: on a shared machine the other processes only ever add time.
+                results[name] = {k: min(v) / n for k, v in r.items()}
                 med = results[name]
                 print(f"{name}: " + ", ".join(f"{k} {1e3 * v:.1f} ms/frame" for k, v in med.items()), flush=True)
     text = markdown(results, n, args.repeats, setup, per_task, (load0, _loadavg()))
@@ -195,7 +195,7 @@ def markdown(results: dict[str, dict[str, float]], n: int, repeats: int, setup: 
         f"`python benches/bench_throughput.py --frames {n} --repeats {repeats} --markdown docs/benchmarks.md` "
         f"on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores ({cpu}), "
         f"chromaseg {chromaseg.__version__}, Python {platform.python_version()}. 640 x 480 frames made from "
-        "scikit-image's photos (the demo's inputs); medians of the runs, per frame. One-minute load average "
+        "scikit-image's photos (the demo's inputs); the best of the runs (interleaved), per frame. One-minute load average "
         f"{load[0]} at the start and {load[1]} at the end (the machine is shared: with other processes on the "
         "cores, the background threads of the batch layer cannot overlap with compute, and its overhead is "
         "then the plain sum of decoding and encoding).",
