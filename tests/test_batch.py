@@ -416,3 +416,57 @@ def test_ctrl_c_in_a_real_process_then_resume(tmp_path: Path) -> None:
     assert main(["instrument", str(d), "--output", str(out), "--quiet", "--resume"]) == 0
     rows = _rows(out)
     assert sorted(r["key"] for r in rows) == [f"f{i:03d}" for i in range(n)]
+
+
+def test_optional_packages_are_imported_only_when_used() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, chromaseg, chromaseg.batch, chromaseg.parallel, chromaseg.cli; "
+            "print(sorted(m for m in ('av', 'dask', 'distributed', 'skimage', 'tqdm') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r
+
+
+def test_progress_bar_in_a_real_terminal(tmp_path: Path) -> None:
+    import pty
+    import subprocess
+    import sys
+
+    d, _ = _folder(tmp_path, 3)
+    master, slave = pty.openpty()
+    try:
+        r = subprocess.run([sys.executable, "-m", "chromaseg.cli", "instrument", str(d), "--output",
+                            str(tmp_path / "o"), "--quiet"], stdout=subprocess.PIPE, stderr=slave, timeout=120)
+        os.close(slave)
+        slave = -1
+        chunks = []
+        while True:
+            try:
+                data = os.read(master, 65536)
+            except OSError:
+                break
+            if not data:
+                break
+            chunks.append(data)
+        bar = b"".join(chunks).decode(errors="replace")
+    finally:
+        os.close(master)
+        if slave >= 0:
+            os.close(slave)
+    assert r.returncode == 0
+    assert "chromaseg instrument: [" in bar and "3/3 100%" in bar and "frames/s ETA" in bar
+    assert b"frames/s ETA" not in r.stdout  # the bar goes to the terminal only
+
+
+def test_cli_fuse_on_two_videos(tmp_path: Path) -> None:
+    base = _frames(3, (40, 48), seed=9)
+    bright = [np.clip(b.astype(np.int32) * 3, 0, 255).astype(np.uint8) for b in base]
+    a = _write_video(tmp_path / "cam0.mov", bright)
+    b = _write_video(tmp_path / "cam1.mov", base)
+    out = tmp_path / "o"
+    assert main(["fuse", "--primary", str(a), "--secondary", str(b), "--output", str(out), "--quiet"]) == 0
+    rows = _rows(out)
+    assert [r["key"] for r in rows] == ["cam0_000000", "cam0_000001", "cam0_000002"]
+    ref = chromaseg.exposure.ExposureFuser().process(bright[2], base[2])
+    np.testing.assert_array_equal(imread(out / "cam0_000002_fused.png"), ref.image)
