@@ -97,6 +97,19 @@ def time_compute(step: Callable[[Frame], Any], frames: list[Frame]) -> float:
     return time.perf_counter() - t0
 
 
+class SleepStep:
+    """Returns the real step's outputs after sleeping for its compute time:
+    the batch layer's own cost with the CPU left free (``time.sleep``
+    releases the interpreter and uses no core)."""
+
+    def __init__(self, outputs: dict[int, Any], seconds: float) -> None:
+        self.outputs, self.seconds = outputs, seconds
+
+    def __call__(self, frame: Frame) -> Any:
+        time.sleep(self.seconds)
+        return self.outputs[int(frame.key[-4:])]  # f0012 / p0012: frame 12
+
+
 def write_inputs(images: list[tuple[np.ndarray, ...]], root: Path) -> list[list[Path]]:
     """One folder per image of the tuple (primary / secondary)."""
     folders: list[list[Path]] = []
@@ -167,6 +180,11 @@ def main() -> None:
                     r.setdefault("cluster", []).append(
                         time_batch(step, folders, root / name / f"outc_{rep}", mapper=mapper,
                                    decode_here=len(folders) > 1))
+                chromaseg.set_num_threads(1)
+                c1 = min(r["compute1"]) / n
+                sleeper = SleepStep({i: step(f) for i, f in enumerate(frames)}, c1)
+                for rep in range(args.repeats):
+                    r.setdefault("sleep", []).append(time_batch(sleeper, folders, root / name / f"outs_{rep}"))
                 chromaseg.set_num_threads(None)
                 # The best of the runs: on a shared machine the other processes only ever add time.
                 results[name] = {k: min(v) / n for k, v in r.items()}
@@ -201,8 +219,8 @@ def markdown(results: dict[str, dict[str, float]], n: int, repeats: int, setup: 
         "then the plain sum of decoding and encoding).",
         "",
         "| pipeline | compute, 1 thread | compute, 2 threads | batch, 1 thread | batch, 2 threads "
-        "| LocalCluster 2 x 1 | batch overhead, 1 thread | batch overhead, 2 threads |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| LocalCluster 2 x 1 | batch overhead, 1 thread | batch overhead, 2 threads | layer latency, CPU free |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
 
     def fps(s: float) -> str:
@@ -211,8 +229,10 @@ def markdown(results: dict[str, dict[str, float]], n: int, repeats: int, setup: 
     for name, r in results.items():
         o1 = r["batch1"] / r["compute1"] - 1
         o2 = r["batch2"] / r["compute2"] - 1
+        o3 = r["sleep"] / r["compute1"] - 1
         lines.append(f"| {name} | {fps(r['compute1'])} | {fps(r['compute2'])} | {fps(r['batch1'])} | "
-                     f"{fps(r['batch2'])} | {fps(r['cluster'])} | {100 * o1:+.1f} % | {100 * o2:+.1f} % |")
+                     f"{fps(r['batch2'])} | {fps(r['cluster'])} | {100 * o1:+.1f} % | {100 * o2:+.1f} % | "
+                     f"{100 * o3:+.1f} % |")
     lines += [
         "",
         "*compute* is the per-frame step on frames in memory (segment + overlay, fuse, predict); *batch* is "
@@ -220,7 +240,11 @@ def markdown(results: dict[str, dict[str, float]], n: int, repeats: int, setup: 
         "a background thread, one JSON Lines row per frame (what the command line runs, without the progress bar "
         "which is drawn only on a terminal); the overhead is batch / compute - 1. The LocalCluster column is "
         "`run_batch` with `chromaseg.parallel.frame_mapper`: two worker processes of one thread, the workers "
-        "decoding the files (fusion's pairs are decoded here and sent), the results written here.",
+        "decoding the files (fusion's pairs are decoded here and sent), the results written here. *Layer latency, "
+        "CPU free* runs the same batch with a step that sleeps for the compute time and returns the real outputs: "
+        "what the layer adds when a core is free for its reading and writing threads (the design's own cost; "
+        "the 5 % target of issue 14). When no core is free — the pipeline on all cores, or other processes on "
+        "the machine — decoding and encoding (about 3 ms and 2-4 ms per 640 x 480 frame) add to the compute.",
         "",
         f"Cluster overhead measured here: first call (plugin, scatter) {1e3 * setup:.0f} ms; "
         f"{1e3 * per_task:.2f} ms per task for a trivial task (scheduling and the round trip).",
