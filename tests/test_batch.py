@@ -470,3 +470,17 @@ def test_cli_fuse_on_two_videos(tmp_path: Path) -> None:
     assert [r["key"] for r in rows] == ["cam0_000000", "cam0_000001", "cam0_000002"]
     ref = chromaseg.exposure.ExposureFuser().process(bright[2], base[2])
     np.testing.assert_array_equal(imread(out / "cam0_000002_fused.png"), ref.image)
+
+
+def test_stale_temporaries_are_removed_and_outputs_never_read_back(tmp_path: Path) -> None:
+    d, _ = _folder(tmp_path, 2)
+    out = d / "out"  # inside the input folder
+    assert main(["instrument", str(d), "--output", str(out), "--quiet", "--recursive"]) == 0
+    stale = out / f".f0_mask.png.{os.getpid()}.1234.tmp.png"  # a killed run's temporary
+    stale.write_bytes(b"half")
+    keep = out / ".notes.tmp"
+    keep.write_text("mine")
+    assert main(["instrument", str(d), "--output", str(out), "--quiet", "--recursive", "--resume"]) == 0
+    assert not stale.exists() and keep.exists()
+    assert [r["key"] for r in _rows(out)] == ["f0", "f1"]  # its own outputs were not taken as inputs
+    assert batch.remove_stale_temporaries(out) == 0

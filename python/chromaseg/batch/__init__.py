@@ -65,7 +65,7 @@ from __future__ import annotations
 import time  # noqa: F401  (tests patch batch.time.perf_counter)
 
 from .. import io  # noqa: F401  (tests patch batch.io.imwrite)
-from ._output import Progress, ResultLog, atomic_write, write_png, write_text
+from ._output import Progress, ResultLog, atomic_write, remove_stale_temporaries, write_png, write_text
 from ._run import FRAME_ERRORS, BatchSummary, FrameOutput, Mapper, resume_filter, run_batch, serial_mapper
 from ._sources import (
     IMAGE_SUFFIXES,
@@ -106,6 +106,7 @@ __all__ = [
     "atomic_write",
     "write_png",
     "write_text",
+    "remove_stale_temporaries",
     "run_batch",
     "serial_mapper",
     "resume_filter",
@@ -116,6 +117,7 @@ _ = (_decode_error, _one_line)  # used by chromaseg.cli
 # The public objects live in chromaseg.batch (docs, doctests, pickles):
 for _obj in (BatchError, FrameRef, Frame, FrameOutput, BatchSummary, Progress, ResultLog, expand_inputs, is_video,
              frame_refs, read_frame, iter_frames, zip_frames, atomic_write, write_png, write_text, run_batch,
+             remove_stale_temporaries,
              serial_mapper, resume_filter):
     _obj.__module__ = __name__
 del _obj

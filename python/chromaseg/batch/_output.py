@@ -7,6 +7,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import threading
@@ -64,6 +65,23 @@ def atomic_write(path: str | os.PathLike[str]) -> Iterator[Path]:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+_TEMPORARY = re.compile(r"^\..+\.\d+\.\d+\.tmp(\.[^.]*)?$")
+
+
+def remove_stale_temporaries(folder: str | os.PathLike[str]) -> int:
+    """Delete the temporary files :func:`atomic_write` left in ``folder``
+    when a process was killed (SIGKILL, power loss) before renaming them;
+    the number deleted. Names that do not match its pattern are kept.
+    """
+    n = 0
+    for q in Path(folder).iterdir():
+        if _TEMPORARY.match(q.name) and q.is_file():
+            with contextlib.suppress(OSError):
+                q.unlink()
+                n += 1
+    return n
 
 
 def write_png(path: str | os.PathLike[str], image: Any) -> None:

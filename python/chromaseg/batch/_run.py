@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ChromasegError
-from ._output import Progress, ResultLog, write_png
+from ._output import Progress, ResultLog, remove_stale_temporaries, write_png
 from ._sources import BatchError, Frame, FrameRef, _decode_error, _one_line, is_video
 
 @dataclass(frozen=True)
@@ -224,6 +224,7 @@ def run_batch(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise BatchError(f"{out}: cannot create the output folder ({e.strerror or e})") from e
+    remove_stale_temporaries(out)
     log = ResultLog(out / log_name, resume=resume)
     done = set(log.done) if resume else set()
     bar = progress if isinstance(progress, Progress) else Progress(

@@ -125,7 +125,9 @@ def expand_inputs(items: Sequence[str | os.PathLike[str]], *, recursive: bool = 
         Each is a file (kept whatever its suffix, in the given order), a
         folder (its images and videos, by :data:`IMAGE_SUFFIXES` and
         :data:`VIDEO_SUFFIXES`, sorted by name), or a glob pattern with
-        ``*``, ``?`` or ``[`` (its matches, sorted by name).
+        ``*``, ``?`` or ``[`` (its matches, sorted by name). Hidden files
+        (names starting with ``.``, such as temporary outputs) are not
+        taken from folders.
     recursive : bool, optional
         Also descend into sub-folders of folders, and let ``**`` match
         across folders in globs.
@@ -170,7 +172,7 @@ def expand_inputs(items: Sequence[str | os.PathLike[str]], *, recursive: bool = 
         p = Path(s)
         if p.is_dir():
             found = sorted(q for q in (p.rglob("*") if recursive else p.iterdir())
-                           if q.is_file() and _readable_suffix(q))
+                           if q.is_file() and _readable_suffix(q) and not q.name.startswith("."))
             if not found:
                 raise InvalidInputError(f"{s}: the folder holds no image or video "
                                         f"({', '.join(IMAGE_SUFFIXES + VIDEO_SUFFIXES[:3])}, ...)")

@@ -113,9 +113,17 @@ def add_batch_options(p: argparse.ArgumentParser, default_output: str) -> None:
                         "needs chromaseg[dask])")
 
 
-def inputs(items: Sequence[str], recursive: bool) -> list[Path]:
-    """Expand the command's inputs (files, globs, folders, videos)."""
-    return batch.expand_inputs(items, recursive=recursive)
+def inputs(items: Sequence[str], recursive: bool, output: str | None = None) -> list[Path]:
+    """Expand the command's inputs (files, globs, folders, videos), less
+    anything inside the output folder (a rerun must not read its results)."""
+    paths = batch.expand_inputs(items, recursive=recursive)
+    if output is None:
+        return paths
+    out = Path(output).resolve()
+    kept = [p for p in paths if out not in p.resolve().parents]
+    if not kept:
+        raise InvalidInputError(f"inputs: every input is inside the output folder {output}")
+    return kept
 
 
 def frames(paths: Sequence[Path], args: argparse.Namespace, *, decode_here: bool = True) -> Iterator[Frame]:

@@ -102,7 +102,7 @@ def instrument_cmd(args: argparse.Namespace) -> int:
         params.validate()
     except (TypeError, ValueError) as exc:
         raise c.UsageError(f"--set: {exc}") from exc
-    paths = c.inputs(args.images, args.recursive)
+    paths = c.inputs(args.images, args.recursive, args.output)
     step = TrackStep(params) if args.track else InstrumentStep(params)
     stream = c.frames(paths, args, decode_here=not args.scheduler)
     return c.run("chromaseg instrument", args, stream, step, c.total(paths), parallel_ok=not args.track)
@@ -157,8 +157,8 @@ def fuse_cmd(args: argparse.Namespace) -> int:
         params.validate()
     except (TypeError, ValueError) as exc:
         raise c.UsageError(f"--set: {exc}") from exc
-    prim = c.inputs(args.primary, args.recursive)
-    sec = c.inputs(args.secondary, args.recursive)
+    prim = c.inputs(args.primary, args.recursive, args.output)
+    sec = c.inputs(args.secondary, args.recursive, args.output)
     n_p, n_s = c.total(prim), c.total(sec)
     if n_p is not None and n_s is not None and n_p != n_s:
         raise c.UsageError(f"{n_p} primary frame(s) but {n_s} secondary")
@@ -279,7 +279,7 @@ def sky_cmd(args: argparse.Namespace) -> int:
     except OSError as e:
         raise InvalidInputError(batch._decode_error(args.model, e)) from e
     if args.action == "classify":
-        paths = c.inputs(args.images, args.recursive)
+        paths = c.inputs(args.images, args.recursive, args.output)
         step = SkyStep(clf, _roi_spec(args.roi), args.roi)
         stream = c.frames(paths, args, decode_here=not args.scheduler)
         return c.run("chromaseg sky classify", args, stream, step, c.total(paths))
