@@ -237,7 +237,17 @@ def map_frames(
             yield (item, r) if return_inputs else r
         return
     distributed = _require_distributed()
+    own = not isinstance(client, distributed.Client)  # an address: this call's client, closed at the end
     client = connect(client)
+    try:
+        yield from _map_on(client, func, frames, window, threads, return_inputs, distributed)
+    finally:
+        if own:
+            client.close()
+
+
+def _map_on(client: Any, func: Callable[[Any], Any], frames: Iterable[Any], window: int | None,
+            threads: int | None, return_inputs: bool, distributed: Any) -> Iterator[Any]:
     try:
         from ._dask_plugin import ThreadsPlugin
 
