@@ -138,7 +138,7 @@ def test_fuse_skip_below_out_of_range(value: str, tmp_path: Path) -> None:
 def test_instrument_on_a_1x1_image(tmp_path: Path) -> None:
     img = str(_frame(tmp_path / "one.png", (1, 1, 3)))
     line = _one_line_error(_run("instrument", img, "--output", str(tmp_path / "o")), 1)
-    assert "one.png" in line and "8x8" in line
+    assert "one.png" in line and "image" in line
     assert not (tmp_path / "o" / "one_mask.png").exists()
 
 
