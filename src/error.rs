@@ -82,6 +82,14 @@ pub enum Error {
         /// The decoder's message.
         message: String,
     },
+    /// A file declares more pixels or bytes than the reading limits allow.
+    #[error("cannot decode {path}: too large: {message}")]
+    TooLarge {
+        /// The file.
+        path: String,
+        /// What was declared and what the limit is.
+        message: String,
+    },
     /// An image could not be encoded or written.
     #[error("cannot encode {path}: {message}")]
     Encode {

@@ -43,8 +43,79 @@ fn decode_error(path: &Path, e: impl std::fmt::Display) -> Error {
     }
 }
 
+/// Bounds on what reading one file may cost, checked before anything is
+/// allocated for the pixels (a decompression-bomb guard in the spirit of
+/// Pillow's `MAX_IMAGE_PIXELS`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// Largest accepted `width × height`; `None` accepts any size.
+    pub max_pixels: Option<u64>,
+    /// Most bytes read from a file that is not a regular file (a pipe, a
+    /// device such as `/dev/zero`), whose size is not known in advance.
+    pub max_stream_bytes: u64,
+}
+
+impl ReadLimits {
+    /// The default pixel limit: 2²⁶ = 67 108 864 pixels (e.g. 8192 × 8192),
+    /// at most 512 MiB of 16-bit RGBA samples.
+    pub const DEFAULT_MAX_PIXELS: u64 = 1 << 26;
+    /// Bytes allowed per pixel of the pixel limit for the decoded samples
+    /// (16-bit RGBA); float TIFFs of four channels reach half the pixels.
+    pub const BYTES_PER_PIXEL: u64 = 8;
+    /// The default read limit for non-regular files: 256 MiB.
+    pub const DEFAULT_MAX_STREAM_BYTES: u64 = 256 << 20;
+}
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        ReadLimits {
+            max_pixels: Some(Self::DEFAULT_MAX_PIXELS),
+            max_stream_bytes: Self::DEFAULT_MAX_STREAM_BYTES,
+        }
+    }
+}
+
+fn too_large(path: &Path, message: String) -> Error {
+    Error::TooLarge {
+        path: path.display().to_string(),
+        message,
+    }
+}
+
+/// Read a whole file, refusing a non-regular file (pipe, device) longer
+/// than `max_stream_bytes`.
+fn read_bounded(path: &Path, max_stream_bytes: u64) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let meta = file.metadata().map_err(|e| io_error(path, e))?;
+    if meta.is_dir() {
+        return Err(io_error(
+            path,
+            std::io::Error::from(std::io::ErrorKind::IsADirectory),
+        ));
+    }
+    let mut bytes = Vec::new();
+    if meta.is_file() {
+        bytes.reserve(meta.len().min(1 << 30) as usize);
+        (&file).read_to_end(&mut bytes).map_err(|e| io_error(path, e))?;
+        return Ok(bytes);
+    }
+    (&file)
+        .take(max_stream_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| io_error(path, e))?;
+    if bytes.len() as u64 > max_stream_bytes {
+        return Err(too_large(
+            path,
+            format!("not a regular file and longer than the {max_stream_bytes}-byte limit for streams"),
+        ));
+    }
+    Ok(bytes)
+}
+
 /// Decode an image file, keeping its channels (1 grey, 2 grey + alpha,
-/// 3 RGB, 4 RGBA) and its sample depth (8 or 16 bit, or 32-bit float).
+/// 3 RGB, 4 RGBA) and its sample depth (8 or 16 bit, or 32-bit float),
+/// within the default [`ReadLimits`].
 ///
 /// The format is recognised from the file's content, not its name. The whole
 /// file is read and decoded; a truncated or corrupt file is an error, never a
@@ -52,19 +123,38 @@ fn decode_error(path: &Path, e: impl std::fmt::Display) -> Error {
 ///
 /// # Errors
 /// [`Error::Io`] if the file cannot be read, [`Error::Decode`] if it is not a
-/// PNG, JPEG or TIFF image or is damaged.
+/// PNG, JPEG or TIFF image or is damaged, [`Error::TooLarge`] if it exceeds
+/// the limits.
 pub fn read_image(path: &Path) -> Result<Decoded> {
-    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
-    decode_bytes(&bytes, path)
+    read_image_with(path, &ReadLimits::default())
+}
+
+/// [`read_image`] with explicit limits.
+///
+/// # Errors
+/// As [`read_image`].
+pub fn read_image_with(path: &Path, limits: &ReadLimits) -> Result<Decoded> {
+    let bytes = read_bounded(path, limits.max_stream_bytes)?;
+    decode_bytes_with(&bytes, path, limits)
 }
 
 /// Decode an image held in memory (see [`read_image`]); `path` names it in
 /// error messages.
 ///
 /// # Errors
-/// [`Error::Decode`] as in [`read_image`].
+/// [`Error::Decode`] and [`Error::TooLarge`] as in [`read_image`].
 pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
-    let reader = ImageReader::new(std::io::Cursor::new(bytes))
+    decode_bytes_with(bytes, path, &ReadLimits::default())
+}
+
+/// [`decode_bytes`] with explicit limits. The header's declared size is
+/// checked against `limits` before the decoder allocates the pixels, and the
+/// decoder's own allocation limit is set to the same bound.
+///
+/// # Errors
+/// As [`decode_bytes`].
+pub fn decode_bytes_with(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<Decoded> {
+    let mut reader = ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| io_error(path, e))?;
     if reader.format().is_none() {
@@ -81,9 +171,32 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
             "truncated JPEG (no end-of-image marker after the scan data)",
         ));
     }
+    let mut decoder_limits = image::Limits::no_limits();
+    if let Some(max) = limits.max_pixels {
+        let side = u32::try_from(max).unwrap_or(u32::MAX);
+        decoder_limits.max_image_width = Some(side);
+        decoder_limits.max_image_height = Some(side);
+        decoder_limits.max_alloc = Some(max.saturating_mul(ReadLimits::BYTES_PER_PIXEL));
+    }
+    reader.limits(decoder_limits);
     // Pixels are returned as stored: no EXIF orientation is applied.
-    let decoder = reader.into_decoder().map_err(|e| decode_error(path, e))?;
-    let img = DynamicImage::from_decoder(decoder).map_err(|e| decode_error(path, e))?;
+    let decoder = reader.into_decoder().map_err(|e| limit_or_decode(path, e))?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
+    let pixels = u64::from(w) * u64::from(h);
+    if let Some(max) = limits.max_pixels {
+        let bytes_needed = image::ImageDecoder::total_bytes(&decoder);
+        let max_bytes = max.saturating_mul(ReadLimits::BYTES_PER_PIXEL);
+        if pixels > max || bytes_needed > max_bytes {
+            return Err(too_large(
+                path,
+                format!(
+                    "the file declares {w}x{h} = {pixels} pixels ({bytes_needed} bytes decoded); the limit is \
+                     max_pixels = {max} ({max_bytes} bytes)"
+                ),
+            ));
+        }
+    }
+    let img = DynamicImage::from_decoder(decoder).map_err(|e| limit_or_decode(path, e))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
     let shape = |c: usize| (h, w, c);
     let arr = |v: Vec<u8>, c| Array3::from_shape_vec(shape(c), v).map(Decoded::U8);
@@ -103,6 +216,15 @@ pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<Decoded> {
         other => arrf(other.into_rgb32f().into_raw(), 3),
     };
     out.map_err(|e| decode_error(path, e))
+}
+
+/// A decoder's limit error is [`Error::TooLarge`]; anything else a decode
+/// error.
+fn limit_or_decode(path: &Path, e: image::ImageError) -> Error {
+    match e {
+        image::ImageError::Limits(l) => too_large(path, format!("decoder limit exceeded: {l}")),
+        other => decode_error(path, other),
+    }
 }
 
 /// Whether a JPEG stream reaches its end-of-image marker: walk the marker
@@ -262,6 +384,26 @@ mod tests {
             0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02, 0x12, 0xFF, 0x00, 0xFF, 0xD0, 0x56, 0xFF, 0xD9, 0x00
         ]));
         assert!(!jpeg_is_complete(b"GIF89a"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn declared_size_is_checked_before_allocation() {
+        let a = Array3::from_shape_fn((20, 30, 3), |(y, x, c)| (y + x + c) as u8);
+        let dir = std::env::temp_dir().join(format!("chromaseg-lim-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("l.png");
+        write_png(&f, a.view()).unwrap();
+        let small = ReadLimits {
+            max_pixels: Some(599),
+            ..ReadLimits::default()
+        };
+        assert!(matches!(read_image_with(&f, &small), Err(Error::TooLarge { .. })));
+        let exact = ReadLimits {
+            max_pixels: Some(600),
+            ..ReadLimits::default()
+        };
+        assert_eq!(read_image_with(&f, &exact).unwrap(), Decoded::U8(a));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

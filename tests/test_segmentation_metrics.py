@@ -138,5 +138,5 @@ def test_bad_input() -> None:
         metrics.segmentation_scores([p, p], [p])
     with pytest.raises(InvalidInputError, match="no mask"):
         metrics.segmentation_scores([], [])
-    with pytest.raises(InvalidInputError, match="labels"):
+    with pytest.raises(InvalidDtypeError, match="labels"):  # as every label consumer (regions._labels)
         metrics.oracle_labels(np.zeros((3, 3)), p)

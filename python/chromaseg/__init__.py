@@ -47,11 +47,15 @@ from __future__ import annotations
 
 import os as _os
 
+import numpy as _np
+
 from . import _core
+from ._native import guard_native as _guard_native
 from .errors import (
     ChromasegError,
     DatabaseError,
     DecodeError,
+    ImageTooLargeError,
     EncodeError,
     InternalError,
     InvalidDtypeError,
@@ -59,6 +63,11 @@ from .errors import (
 )
 
 __version__: str = _core.__version__
+
+#: Most threads :func:`set_num_threads` accepts.
+MAX_THREADS: int = 1024
+
+_guard_native(_core)
 
 __all__ = [
     "__version__",
@@ -68,6 +77,7 @@ __all__ = [
     "InvalidInputError",
     "InvalidDtypeError",
     "DecodeError",
+    "ImageTooLargeError",
     "EncodeError",
     "InternalError",
     "DatabaseError",
@@ -93,13 +103,15 @@ def set_num_threads(n: int | None) -> None:
     Parameters
     ----------
     n : int or None
-        Number of worker threads (>= 1), or None to restore the default
-        (``RAYON_NUM_THREADS`` if set, else one per logical core).
+        Number of worker threads, 1 to :data:`MAX_THREADS` (1024), or None
+        to restore the default (``RAYON_NUM_THREADS`` if set, else one per
+        logical core). The pool is started at once.
 
     Raises
     ------
     InvalidInputError
-        ``n`` is not None or a positive int.
+        ``n`` is not None or an int in [1, MAX_THREADS], or the system
+        cannot start that many threads (the previous setting is kept).
 
     Examples
     --------
@@ -111,9 +123,9 @@ def set_num_threads(n: int | None) -> None:
     if n is None:
         _core.set_num_threads(0)
         return
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise InvalidInputError(f"n: expected a positive int or None, got {n!r}")
-    _core.set_num_threads(n)
+    if isinstance(n, bool) or not isinstance(n, (int, _np.integer)) or not 1 <= n <= MAX_THREADS:
+        raise InvalidInputError(f"n: expected an int in [1, {MAX_THREADS}] or None, got {n!r}")
+    _core.set_num_threads(int(n))
 
 
 def get_num_threads() -> int:

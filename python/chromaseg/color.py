@@ -17,7 +17,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array, color_image, mask_array, real_image, restore_channel_axis
+from ._validate import as_array, axis_param, color_image, float_param, mask_array, real_image, restore_channel_axis
 from .errors import InvalidInputError
 
 __all__ = [
@@ -201,7 +201,8 @@ def high_intensity_mask(
     >>> high_intensity_mask(img, measure="max")
     array([[ True,  True]])
     """
-    return _core.high_intensity_mask(color_image(image, channel_axis), float(threshold), str(measure))
+    img = color_image(image, channel_axis)
+    return _core.high_intensity_mask(img, float_param("threshold", threshold, 0.0, 1.0), measure)
 
 
 def purity_display(image: Any, *, channel_axis: int = -1) -> np.ndarray:
@@ -466,9 +467,7 @@ def exponential_transform(
     """
     arr = as_array(image, "image")
     if arr.ndim == 3:
-        if not -3 <= channel_axis <= 2:
-            raise InvalidInputError(f"channel_axis: must be in [-3, 2] for a 3-D image, got {channel_axis}")
-        arr = np.moveaxis(arr, channel_axis, -1)
+        arr = np.moveaxis(arr, axis_param(channel_axis), -1)
     a, two_d = real_image(arr)
     lo, hi = _pair(out_range, "out_range")
     pct = None if percentiles is None else _pair(percentiles, "percentiles")

@@ -26,8 +26,23 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import _describe, as_array, channels_last, int_param, mask_array, sample_dtype
+from ._validate import (
+    _describe,
+    as_array,
+    channels_last,
+    choice_param,
+    float_param,
+    int_param,
+    mask_array,
+    real_array,
+    sample_dtype,
+)
 from .errors import InvalidDtypeError, InvalidInputError
+
+#: Most robust-fit iterations (``max_iter``).
+MAX_ITER = 10_000
+#: Largest point coordinate accepted by the line fits (pixels).
+MAX_COORDINATE = 1e15
 
 __all__ = [
     "di_zenzo",
@@ -48,17 +63,20 @@ def _image(image: Any, channel_axis: int | None) -> np.ndarray:
     a = sample_dtype(channels_last(arr, channel_axis), "image", unit_floats=False)
     if a.size == 0:
         raise InvalidInputError(f"image: the image is empty ({_describe(arr)})")
+    if a.dtype.kind == "f":
+        hi = float(np.max(np.abs(a)))
+        if not np.isfinite(hi) or hi > MAX_SAMPLE:
+            raise InvalidInputError(f"image: samples must be finite with |x| <= {MAX_SAMPLE:g}, found {hi:g}")
     return a
 
 
+#: Largest raw sample magnitude of the gradient kernels: the float32 strength
+#: of a Sobel tensor over 16 channels stays finite.
+MAX_SAMPLE = 1e18
+
+
 def _real(name: str, value: Any, *, low: float | None = 0.0, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InvalidInputError(f"{name}: expected a real number, got {value!r}")
-    v = float(value)
-    if not np.isfinite(v) or (low is not None and v < low) or (positive and v <= 0):
-        bound = "> 0" if positive else (f">= {low}" if low is not None else "finite")
-        raise InvalidInputError(f"{name}: expected a finite number {bound}, got {value!r}")
-    return v
+    return float_param(name, value, 0.0 if positive else low, None, low_open=positive)
 
 
 def di_zenzo(image: Any, *, mask: Any = None, channel_axis: int | None = -1) -> tuple[np.ndarray, np.ndarray]:
@@ -94,7 +112,8 @@ def di_zenzo(image: Any, *, mask: Any = None, channel_axis: int | None = -1) -> 
     Raises
     ------
     InvalidInputError
-        Bad shape, empty image, non-finite samples, mask of another shape.
+        Bad shape, empty image, non-finite samples or samples larger than
+        :data:`MAX_SAMPLE` (1e18) in magnitude, mask of another shape.
     InvalidDtypeError
         Non-numeric image, non-boolean mask.
 
@@ -462,12 +481,15 @@ def hough_line_peaks(
             f"angles, dists: expected shapes ({h.shape[1]},) and ({h.shape[0]},) to match hspace {h.shape}, "
             f"got {ang.shape} and {dst.shape}"
         )
-    md = int_param("min_distance", min_distance, 0)
-    ma = int_param("min_angle", min_angle, 0)
+    if not (np.issubdtype(ang.dtype, np.number) and np.issubdtype(dst.dtype, np.number)) or ang.dtype.kind == "c" \
+            or dst.dtype.kind == "c" or not (np.isfinite(ang).all() and np.isfinite(dst).all()):
+        raise InvalidInputError("angles, dists: expected finite real values")
+    md = int_param("min_distance", min_distance, 0, 2**31 - 1)
+    ma = int_param("min_angle", min_angle, 0, 2**31 - 1)
     thr = None if threshold is None else _real("threshold", threshold, low=None)
     if isinstance(num_peaks, bool):
         raise InvalidInputError(f"num_peaks: expected an int >= 0 or inf, got {num_peaks!r}")
-    if num_peaks == np.inf:
+    if isinstance(num_peaks, (float, np.floating)) and num_peaks == np.inf:
         npk = None
     else:
         npk = int_param("num_peaks", num_peaks, 0)
@@ -582,16 +604,15 @@ def _points(points: Any) -> np.ndarray:
     if p.dtype.kind not in "uif" or p.dtype == np.bool_:
         raise InvalidDtypeError(f"points: expected real coordinates, got dtype {p.dtype}")
     p = np.ascontiguousarray(p, dtype=np.float64)
-    if not np.all(np.isfinite(p)):
-        raise InvalidInputError("points: coordinates must be finite")
+    if not np.all(np.isfinite(p)) or (p.size and np.abs(p).max() > MAX_COORDINATE):
+        raise InvalidInputError(f"points: coordinates must be finite, of magnitude <= {MAX_COORDINATE:g} (pixels)")
     return p
 
 
 def _fit_options(loss: Any, scale: Any, max_iter: Any) -> tuple[str, float | None, int]:
-    if loss not in ("huber", "tukey", "l2"):
-        raise InvalidInputError(f"loss: expected 'huber', 'tukey' or 'l2', got {loss!r}")
+    choice_param("loss", loss, ("huber", "tukey", "l2"))
     s = None if scale is None else _real("scale", scale, positive=True)
-    return str(loss), s, int_param("max_iter", max_iter, 0)
+    return str(loss), s, int_param("max_iter", max_iter, 0, MAX_ITER)
 
 
 def fit_line(
@@ -650,7 +671,7 @@ def fit_line(
     p = _points(points)
     w = None
     if weights is not None:
-        w = np.ascontiguousarray(as_array(weights, "weights"), dtype=np.float64)
+        w = real_array(weights, "weights")
         if w.shape != (p.shape[0],):
             raise InvalidInputError(f"weights: expected shape ({p.shape[0]},), got {w.shape}")
     lo, s, it = _fit_options(loss, scale, max_iter)

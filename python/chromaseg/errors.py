@@ -12,6 +12,7 @@ __all__ = [
     "InvalidInputError",
     "InvalidDtypeError",
     "DecodeError",
+    "ImageTooLargeError",
     "EncodeError",
     "InternalError",
     "DatabaseError",
@@ -27,11 +28,18 @@ class InvalidInputError(ChromasegError, ValueError):
 
 
 class InvalidDtypeError(ChromasegError, TypeError):
-    """An array has a dtype the function does not accept."""
+    """An array has a dtype, or an argument a type, that the function does
+    not accept."""
 
 
 class DecodeError(ChromasegError, ValueError):
     """A file is not a decodable image (unknown format, corrupt or truncated)."""
+
+
+class ImageTooLargeError(DecodeError):
+    """A file declares more pixels than the reader's ``max_pixels`` limit (a
+    decompression-bomb guard), or a stream is longer than the read limit.
+    Raised before the pixels are allocated."""
 
 
 class EncodeError(ChromasegError, OSError):

@@ -49,7 +49,7 @@ from typing import Any, Literal, Mapping
 import numpy as np
 
 from . import _core, filters
-from ._validate import as_array
+from ._validate import as_array, check_fields, choice_param, float_param, instance_param, int_param
 from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -282,60 +282,59 @@ class FusionParams:
             raise InvalidInputError(f"unknown fusion parameter(s): {', '.join(sorted(unknown))}")
         return dataclasses.replace(self, **changes)
 
+    def __post_init__(self) -> None:
+        self.validate()
+
     def validate(self) -> None:
-        """Raise :class:`InvalidInputError` naming the first bad parameter."""
-
-        def num(name: str, lo: float, hi: float) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-                raise InvalidInputError(f"{name}: expected a number in [{lo}, {hi}], got {v!r}")
-
-        def choice(name: str, options: tuple[str, ...]) -> None:
-            v = getattr(self, name)
-            if v not in options:
-                raise InvalidInputError(f"{name}: expected one of {options}, got {v!r}")
-
-        def integer(name: str, lo: int, hi: int) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-                raise InvalidInputError(f"{name}: expected an int in [{lo}, {hi}], got {v!r}")
-
-        choice("method", ("spatial", "fft"))
-        choice("boundary", ("mirror", "periodic"))
-        choice("threshold_mode", ("normalised", "absolute"))
-        choice("weights", ("activity", "mask"))
-        choice("radiometric", ("histogram", "joint", "ratio", "exposure", "none"))
-        choice("alignment_band", ("base", "full"))
-        choice("geometric", ("none", "phase"))
-        num("n", 1e-3, 1e4)
-        integer("median_size", 1, 99)
+        """Raise :class:`InvalidInputError` naming the first bad parameter
+        (every field has a type and bounds, :data:`_RULES`)."""
+        check_fields(self, _RULES)
         if self.median_size % 2 == 0:
             raise InvalidInputError(f"median_size: expected an odd size, got {self.median_size}")
-        num("threshold", 0.0, 1e6)
-        for name in ("over_level", "under_level", "min_fraction", "alignment_strength", "knee", "white"):
-            num(name, 0.0, 1.0)
-        num("clip_high", 0.0, 2.0)
-        num("clip_low", -1.0, 1.0)
-        integer("opening", 0, 64)
-        integer("dilation", 0, 256)
-        num("exposedness_sigma", 0.05, 10.0)
-        num("activity_floor", 0.0, 10.0)
-        num("feather", 0.0, 256.0)
-        num("gamma", 0.1, 10.0)
-        integer("alignment_level", 1, 16)
-        integer("levels", 1, 32)
         if self.white <= self.knee:
             raise InvalidInputError(f"white: must exceed knee ({self.knee}), got {self.white}")
-        if self.radiometric == "exposure":
-            ev = self.exposure_values
-            if (
-                ev is None
-                or len(ev) != 2
-                or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in ev)
-            ):
-                raise InvalidInputError(
-                    f"exposure_values: radiometric='exposure' needs (EV_primary, EV_secondary), got {ev!r}"
-                )
+        ev = self.exposure_values
+        if ev is not None:
+            if not isinstance(ev, (tuple, list)) or len(ev) != 2:
+                raise InvalidInputError(f"exposure_values: expected (EV_primary, EV_secondary), got {ev!r}")
+            for v in ev:
+                float_param("exposure_values", v, -1e3, 1e3)
+        elif self.radiometric == "exposure":
+            raise InvalidInputError("exposure_values: radiometric='exposure' needs (EV_primary, EV_secondary), got None")
+
+
+_UNIT = ("float", 0.0, 1.0)
+#: Type and bounds of every :class:`FusionParams` field.
+_RULES: dict[str, tuple[Any, ...]] = {
+    "method": ("choice", ("spatial", "fft")),
+    "n": ("float", 1e-3, 1e4),
+    "boundary": ("choice", ("mirror", "periodic")),
+    "median_size": ("int", 1, 99),
+    "threshold": ("float", 0.0, 1e6),
+    "threshold_mode": ("choice", ("normalised", "absolute")),
+    "over_level": _UNIT,
+    "under_level": _UNIT,
+    "clip_high": ("float", 0.0, 2.0),
+    "clip_low": ("float", -1.0, 1.0),
+    "opening": ("int", 0, 64),
+    "dilation": ("int", 0, 256),
+    "min_fraction": _UNIT,
+    "weights": ("choice", ("activity", "mask")),
+    "exposedness_sigma": ("float", 0.05, 10.0),
+    "activity_floor": ("float", 0.0, 10.0),
+    "feather": ("float", 0.0, 256.0),
+    "radiometric": ("choice", ("histogram", "joint", "ratio", "exposure", "none")),
+    "exposure_values": ("any",),
+    "gamma": ("float", 0.1, 10.0),
+    "alignment_strength": _UNIT,
+    "alignment_band": ("choice", ("base", "full")),
+    "alignment_level": ("int", 1, 16),
+    "knee": _UNIT,
+    "white": _UNIT,
+    "geometric": ("choice", ("none", "phase")),
+    "levels": ("int", 1, 32),
+    "protect": ("float?", 0.0, 1.0),
+}
 
 
 DEFAULT = FusionParams()
@@ -609,6 +608,7 @@ def saturation_mask(image: Any, params: FusionParams = DEFAULT, **overrides: Any
     >>> bool(s.over[:, 40:].all()), bool(s.over[:, :24].any()), s.needs_restoration
     (True, False, True)
     """
+    instance_param("params", params, FusionParams, allow_none=False)
     p = params.replace(**overrides) if overrides else params
     p.validate()
     a = _frame(image, "image")
@@ -867,8 +867,18 @@ def intensity_mapping(
     pr = _frame(primary, "primary")
     if s.shape != pr.shape:
         raise InvalidInputError(f"secondary: shape {s.shape} does not match the primary's {pr.shape}")
-    if method not in ("histogram", "joint", "ratio", "exposure", "none"):
-        raise InvalidInputError(f"method: unknown radiometric alignment {method!r}")
+    choice_param("method", method, ("histogram", "joint", "ratio", "exposure", "none"))
+    gamma = float_param("gamma", gamma, 0.1, 10.0)
+    if exposure_values is not None:
+        if not isinstance(exposure_values, (tuple, list)) or len(exposure_values) != 2:
+            raise InvalidInputError(f"exposure_values: expected (EV_primary, EV_secondary), got {exposure_values!r}")
+        exposure_values = (float_param("exposure_values", exposure_values[0], -EV_LIMIT, EV_LIMIT),
+                           float_param("exposure_values", exposure_values[1], -EV_LIMIT, EV_LIMIT))
+    if knee is not None:
+        knee = float_param("knee", knee, 0.0, 1.0)
+        white = float_param("white", white, 0.0, 1.0)
+        if white <= knee:
+            raise InvalidInputError(f"white: must exceed knee ({knee}), got {white}")
     vmask = None
     if valid is not None:
         vmask = np.ascontiguousarray(as_array(valid, "valid"), dtype=bool)
@@ -1194,6 +1204,7 @@ def fuse(
     True
     """
     t0 = time.perf_counter()
+    instance_param("params", params, FusionParams, allow_none=False)
     p = params.replace(**overrides) if overrides else params
     p.validate()
     prim, sec = _check_pair(primary, secondary)
@@ -1360,11 +1371,10 @@ class ExposureFuser:
     """
 
     def __init__(self, params: FusionParams = DEFAULT, *, skip_below: float = 0.001, **overrides: Any) -> None:
+        instance_param("params", params, FusionParams, allow_none=False)
         self.params = params.replace(**overrides) if overrides else params
         self.params.validate()
-        if isinstance(skip_below, bool) or not isinstance(skip_below, (int, float)) or not 0.0 <= skip_below <= 1.0:
-            raise InvalidInputError(f"skip_below: expected a fraction in [0, 1], got {skip_below!r}")
-        self.skip_below = float(skip_below)
+        self.skip_below = float_param("skip_below", skip_below, 0.0, 1.0)
         self.frames = 0
         self.restored = 0
         self.skipped = 0
@@ -1420,10 +1430,18 @@ def exposure_value(f_number: float, exposure_time: float) -> float:
     >>> exposure_value(2.0, 1 / 125)
     8.965784284662087
     """
-    for name, v in (("f_number", f_number), ("exposure_time", exposure_time)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise InvalidInputError(f"{name}: expected a positive number, got {v!r}")
-    return math.log2(f_number * f_number / exposure_time)
+    f = float_param("f_number", f_number, 0.0, 1e6, low_open=True)
+    t = float_param("exposure_time", exposure_time, 0.0, 1e12, low_open=True)
+    ev = 2.0 * math.log2(f) - math.log2(t)
+    if not -EV_LIMIT <= ev <= EV_LIMIT:
+        raise InvalidInputError(f"f_number, exposure_time: EV {ev:.6g} lies outside [-{EV_LIMIT}, {EV_LIMIT}]")
+    return ev
+
+
+#: Exposure values are accepted in [-EV_LIMIT, EV_LIMIT] (physical scenes span
+#: about -6 (starlight) to +20 (sunlit snow); the bound keeps every 2^EV
+#: finite).
+EV_LIMIT = 100.0
 
 
 def exposure_time(ev: float, f_number: float) -> float:
@@ -1435,11 +1453,9 @@ def exposure_time(ev: float, f_number: float) -> float:
     >>> round(exposure_time(exposure_value(2.8, 0.01), 2.8), 6)
     0.01
     """
-    if isinstance(f_number, bool) or not isinstance(f_number, (int, float)) or not f_number > 0:
-        raise InvalidInputError(f"f_number: expected a positive number, got {f_number!r}")
-    if not isinstance(ev, (int, float)) or not math.isfinite(ev):
-        raise InvalidInputError(f"ev: expected a finite number, got {ev!r}")
-    return f_number * f_number / 2.0**ev
+    f = float_param("f_number", f_number, 0.0, 1e6, low_open=True)
+    e = float_param("ev", ev, -EV_LIMIT, EV_LIMIT)
+    return f * f / 2.0**e
 
 
 def exposure_ratio(ev_primary: float, ev_secondary: float) -> float:
@@ -1451,7 +1467,9 @@ def exposure_ratio(ev_primary: float, ev_secondary: float) -> float:
     >>> exposure_ratio(8.0, 10.0)
     4.0
     """
-    return float(2.0 ** (float(ev_secondary) - float(ev_primary)))
+    p = float_param("ev_primary", ev_primary, -EV_LIMIT, EV_LIMIT)
+    s = float_param("ev_secondary", ev_secondary, -EV_LIMIT, EV_LIMIT)
+    return float(2.0 ** (s - p))
 
 
 def next_exposure_value(ev: float, brightness: float, target: float) -> float:
@@ -1475,10 +1493,10 @@ def next_exposure_value(ev: float, brightness: float, target: float) -> float:
     >>> next_exposure_value(8.0, 0.8, 0.4)
     9.0
     """
-    for name, v in (("brightness", brightness), ("target", target)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise InvalidInputError(f"{name}: expected a positive number, got {v!r}")
-    return float(ev) + math.log2(brightness) - math.log2(target)
+    e = float_param("ev", ev, -EV_LIMIT, EV_LIMIT)
+    b = float_param("brightness", brightness, 0.0, None, low_open=True)
+    t = float_param("target", target, 0.0, None, low_open=True)
+    return e + math.log2(b) - math.log2(t)
 
 
 def secondary_exposure_value(ev_primary: float, steps: float = 2.0) -> float:
@@ -1492,6 +1510,5 @@ def secondary_exposure_value(ev_primary: float, steps: float = 2.0) -> float:
     >>> secondary_exposure_value(9.0, 3)
     12.0
     """
-    if isinstance(steps, bool) or not isinstance(steps, (int, float)) or not math.isfinite(steps) or steps < 0:
-        raise InvalidInputError(f"steps: expected a non-negative number, got {steps!r}")
-    return float(ev_primary) + float(steps)
+    e = float_param("ev_primary", ev_primary, -EV_LIMIT, EV_LIMIT)
+    return e + float_param("steps", steps, 0.0, 64.0)

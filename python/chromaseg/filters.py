@@ -14,8 +14,21 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array, channels_last, int_param, restore_channel_axis, sample_dtype
+from ._validate import (
+    as_array,
+    channels_last,
+    choice_param,
+    float_param,
+    int_param,
+    restore_channel_axis,
+    sample_dtype,
+)
 from .errors import InvalidDtypeError, InvalidInputError
+
+#: Most ``iterations`` of :func:`sigma_filter`.
+MAX_ITERATIONS = 100
+#: Largest ``size`` of :func:`median_filter`.
+MAX_MEDIAN_SIZE = 255
 
 __all__ = ["sigma_filter", "gaussian_blur", "median_filter", "binary_erosion", "binary_dilation", "boundary_band"]
 
@@ -46,7 +59,8 @@ def sigma_filter(
         uint8, uint16 or float in [0, 1].
     half_window : int
         w; the window is (2w+1) × (2w+1). Default 6 (13 × 13, the
-        grey-regions paper).
+        grey-regions paper). Values past M + N are clamped to it (the
+        window is truncated at the border, so the result is the same).
     sigma : float
         Noise standard deviation on the 8-bit scale (0-255) whatever the
         dtype. Default 8 (the paper).
@@ -65,7 +79,7 @@ def sigma_filter(
         the mean of its in-image 8-neighbours (Lee's spot-noise rule; see
         Notes for WhiteboxTools).
     iterations : int
-        Number of passes.
+        Number of passes, 0 to :data:`MAX_ITERATIONS` (100).
     channel_axis : int or None, optional
         Channel axis of a 3-D image (keyword-only).
 
@@ -111,10 +125,16 @@ def sigma_filter(
     arr = as_array(image, "image")
     two_d = arr.ndim == 2
     a = sample_dtype(channels_last(arr, channel_axis), "image", unit_floats=True)
-    half_window = int_param("half_window", half_window, 0)
-    iterations = int_param("iterations", iterations, 0)
+    # The window is truncated at the border: half-widths past M + N all give
+    # the whole image, so they are clamped (time never grows with the value).
+    half_window = min(int_param("half_window", half_window, 0), a.shape[0] + a.shape[1])
+    iterations = int_param("iterations", iterations, 0, MAX_ITERATIONS)
     if min_count is not None:
-        min_count = int_param("min_count", min_count, 0)
+        min_count = int_param("min_count", min_count, 0, 2**31 - 1)
+    sigma = float_param("sigma", sigma, 0.0)
+    range_factor = float_param("range_factor", range_factor, 0.0)
+    min_fraction = float_param("min_fraction", min_fraction, 0.0, 1.0)
+    choice_param("fallback", fallback, ("keep", "neighbour_mean"))
     out = _core.sigma_filter(
         a,
         half_window,
@@ -248,7 +268,7 @@ def median_filter(image: Any, size: int = 3) -> np.ndarray:
         raise InvalidInputError(f"image: expected a non-empty (M, N) image, got shape {arr.shape} and dtype {arr.dtype}")
     if arr.dtype == np.bool_ or arr.dtype.kind not in "uif":
         raise InvalidDtypeError(f"image: expected an integer or float dtype, got {arr.dtype}")
-    size = int_param("size", size, 1)
+    size = int_param("size", size, 1, MAX_MEDIAN_SIZE)
     if size % 2 == 0:
         raise InvalidInputError(f"size: expected an odd int >= 1, got {size}")
     keep = arr.dtype.kind in "ui" and arr.dtype.itemsize <= 2
@@ -301,6 +321,9 @@ def binary_erosion(
     shape : {"square", "cross", "disk"}
     iterations : int
         Times the erosion is applied (the border rule holds at each).
+        Radii above M + N and iteration counts above M + N + 1 give the
+        same result as those values and are clamped to them, so time never
+        grows with the value.
 
     Returns
     -------
@@ -332,8 +355,7 @@ def binary_erosion(
            [1, 1, 1, 0, 0]])
     """
     m = _morph_mask(mask)
-    r = int_param("radius", radius, 0)
-    it = int_param("iterations", iterations, 1)
+    r, it = _radius_iterations(m, radius, iterations)
     return _core.binary_morphology(m, r, _shape(shape), it, False)
 
 
@@ -378,9 +400,19 @@ def binary_dilation(
            [0, 1, 0]])
     """
     m = _morph_mask(mask)
+    r, it = _radius_iterations(m, radius, iterations)
+    return _core.binary_morphology(m, r, _shape(shape), it, True)
+
+
+def _radius_iterations(m: np.ndarray, radius: Any, iterations: Any) -> tuple[int, int]:
+    """Radius and iteration count, clamped to where the result stops
+    changing: a footprint of radius >= M + N covers the whole mask, and after
+    M + N + 1 passes of radius >= 1 every pixel has seen every other, so
+    larger values give the same result (and bounded time)."""
     r = int_param("radius", radius, 0)
     it = int_param("iterations", iterations, 1)
-    return _core.binary_morphology(m, r, _shape(shape), it, True)
+    span = m.shape[0] + m.shape[1]
+    return min(r, span), (min(it, span + 1) if r > 0 else 1)
 
 
 def boundary_band(
@@ -425,6 +457,7 @@ def boundary_band(
     array([[0, 0, 0, 0, 1, 1, 1, 0, 0]])
     """
     m = _morph_mask(mask)
-    i = int_param("inner", inner, 0)
-    o = int_param("outer", outer, 0)
+    span = m.shape[0] + m.shape[1]  # wider bands cover the whole mask
+    i = min(int_param("inner", inner, 0), span)
+    o = min(int_param("outer", outer, 0), span)
     return _core.boundary_band(m, i, o, _shape(shape))

@@ -49,8 +49,20 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core, edges, filters, regions, threshold
-from ._validate import as_array, color_image
-from .errors import InvalidInputError
+from ._validate import (
+    as_array,
+    bool_param,
+    check_fields,
+    choice_param,
+    real_array,
+    color_image,
+    float_param,
+    instance_param,
+    int_param,
+    label_image,
+    mask_array,
+)
+from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
     "InstrumentParams",
@@ -251,52 +263,67 @@ class InstrumentParams:
             raise InvalidInputError(f"unknown instrument parameter(s): {', '.join(sorted(unknown))}")
         return dataclasses.replace(self, **changes)
 
+    def __post_init__(self) -> None:
+        self.validate()
+
     def validate(self) -> None:
-        """Raise :class:`InvalidInputError` naming the first bad parameter."""
+        """Raise :class:`InvalidInputError` naming the first bad parameter
+        (every field has a type and bounds, :data:`_RULES`)."""
+        check_fields(self, _RULES)
 
-        def frac(name: str, v: float | None, allow_none: bool = False) -> None:
-            if v is None and allow_none:
-                return
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0.0 <= float(v) <= 1.0:
-                raise InvalidInputError(f"{name}: expected a fraction in [0, 1], got {v!r}")
 
-        if self.deinterlace not in (None, "even", "odd"):
-            raise InvalidInputError(f"deinterlace: expected None, 'even' or 'odd', got {self.deinterlace!r}")
-        if self.feature not in ("purity", "scene_chroma"):
-            raise InvalidInputError(f"feature: expected 'purity' or 'scene_chroma', got {self.feature!r}")
-        frac("high_intensity", self.high_intensity)
-        frac("dark_level", self.dark_level, allow_none=True)
-        frac("min_region", self.min_region)
-        frac("min_area", self.min_area)
-        frac("fill_holes", self.fill_holes)
-        frac("max_border_ratio", self.max_border_ratio)
-        frac("edge_quantile", self.edge_quantile)
-        frac("eta_min", self.eta_min)
-        frac("peak_threshold", self.peak_threshold)
-        frac("min_fill", self.min_fill)
-        if self.core_level != "auto" and (isinstance(self.core_level, bool) or not isinstance(self.core_level, int)):
-            raise InvalidInputError(f"core_level: expected an int or 'auto', got {self.core_level!r}")
-        if self.connectivity not in (4, 8):
-            raise InvalidInputError(f"connectivity: expected 4 or 8, got {self.connectivity!r}")
-        if self.select not in ("lowest", "all"):
-            raise InvalidInputError(f"select: expected 'lowest' or 'all', got {self.select!r}")
-        if self.grow_space not in ("opponent", "rgb", "feature"):
-            raise InvalidInputError(f"grow_space: expected 'opponent', 'rgb' or 'feature', got {self.grow_space!r}")
-        if self.edge_source not in ("color", "mask"):
-            raise InvalidInputError(f"edge_source: expected 'color' or 'mask', got {self.edge_source!r}")
-        for name in ("max_iterations", "min_peaks", "max_line_candidates", "min_inliers", "max_candidates", "grow_scale", "n_theta", "num_peaks", "half_window"):
-            v = getattr(self, name)
-            low = 0 if name in ("max_iterations", "half_window", "min_peaks", "max_line_candidates", "min_inliers") else 1
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise InvalidInputError(f"{name}: expected an int >= {low}, got {v!r}")
-        for name in ("band_inner", "band_outer", "view_margin"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise InvalidInputError(f"{name}: expected an int >= 0, got {v!r}")
-        for name in ("sigma", "histogram_sigma", "epsilon", "max_pair_angle", "min_pair_width", "min_pixels", "max_gap", "refine_distance"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
-                raise InvalidInputError(f"{name}: expected a finite number >= 0, got {v!r}")
+_FRACTION = ("float", 0.0, 1.0)
+_LENGTH = ("float", 0.0, 1e6)
+#: Type and bounds of every :class:`InstrumentParams` field; the upper bounds
+#: keep memory and time proportional to the frame whatever the parameters.
+_RULES: dict[str, tuple[Any, ...]] = {
+    "deinterlace": ("choice", (None, "even", "odd")),
+    "feature": ("choice", ("purity", "scene_chroma")),
+    "high_intensity": _FRACTION,
+    "dark_level": ("float?", 0.0, 1.0),
+    "use_field_of_view": ("bool",),
+    "view_margin": ("int", 0, 4096),
+    "half_window": ("int", 0, 64),
+    "sigma": ("float", 0.0, 1e6),
+    "min_fraction": _FRACTION,
+    "histogram_sigma": ("float", 0.0, 256.0),
+    "max_iterations": ("int", 0, 64),
+    "eta_min": _FRACTION,
+    "min_pixels": ("float", 0.0, 1e12),
+    "min_peaks": ("int", 0, 256),
+    "core_level": ("int|choice", -256, 256, ("auto",)),
+    "background_level": ("int?", 0, 256),
+    "min_region": _FRACTION,
+    "connectivity": ("choice", (4, 8)),
+    "max_border_ratio": _FRACTION,
+    "min_area": _FRACTION,
+    "select": ("choice", ("lowest", "all")),
+    "fallback_lowest": ("bool",),
+    "max_candidates": ("int", 1, 1024),
+    "min_elongation": _LENGTH,
+    "min_contrast": _LENGTH,
+    "relative_ratio": ("float?", 0.0, 1e6),
+    "grow": ("bool",),
+    "fill_holes": _FRACTION,
+    "grow_space": ("choice", ("opponent", "rgb", "feature")),
+    "grow_scale": ("int", 1, 64),
+    "grow_queue": ("choice", ("heap", "bucket")),
+    "band_inner": ("int", 0, 4096),
+    "band_outer": ("int", 0, 4096),
+    "edge_source": ("choice", ("color", "mask")),
+    "edge_quantile": _FRACTION,
+    "n_theta": ("int", 1, 7200),
+    "num_peaks": ("int", 1, 1024),
+    "epsilon": _LENGTH,
+    "max_pair_angle": ("float", 0.0, 180.0),
+    "min_pair_width": _LENGTH,
+    "peak_threshold": _FRACTION,
+    "max_gap": _LENGTH,
+    "min_inliers": ("int", 0, 10**9),
+    "min_fill": _FRACTION,
+    "max_line_candidates": ("int", 0, 1024),
+    "refine_distance": _LENGTH,
+}
 
 
 #: The paper's configuration: purity, no dark rule, recursion "until no new
@@ -353,8 +380,11 @@ def deinterlace(image: Any, field: Literal["even", "odd"] = "even") -> np.ndarra
     a = as_array(image, "image")
     if a.ndim not in (2, 3) or a.shape[0] < 2:
         raise InvalidInputError(f"image: expected (M, N) or (M, N, C) with M >= 2, got shape {a.shape}")
-    if field not in ("even", "odd"):
-        raise InvalidInputError(f"field: expected 'even' or 'odd', got {field!r}")
+    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"image: expected an integer or float dtype, got {a.dtype}")
+    if a.dtype.kind == "f" and not np.isfinite(a).all():
+        raise InvalidInputError("image: contains NaN or infinite values")
+    choice_param("field", field, ("even", "odd"))
     start = 0 if field == "even" else 1
     out = a.copy()
     kept = a[start::2].astype(np.float64)
@@ -465,9 +495,15 @@ def grey_maps(
     array([[199,   0,  10]], dtype=uint8)
     """
     img = color_image(image, channel_axis)
-    if feature not in ("purity", "scene_chroma"):
-        raise InvalidInputError(f"feature: expected 'purity' or 'scene_chroma', got {feature!r}")
-    d = None if direction is None else (float(direction[0]), float(direction[1]))
+    choice_param("feature", feature, ("purity", "scene_chroma"))
+    high_intensity = float_param("high_intensity", high_intensity, 0.0, 1.0)
+    if dark_level is not None:
+        dark_level = float_param("dark_level", dark_level, 0.0, 1.0)
+    d = None
+    if direction is not None:
+        if not isinstance(direction, (tuple, list, np.ndarray)) or len(direction) != 2:
+            raise InvalidInputError(f"direction: expected a (u1, u2) pair, got {direction!r}")
+        d = (float_param("direction[0]", direction[0], -1e6, 1e6), float_param("direction[1]", direction[1], -1e6, 1e6))
     f, hi, dk, u = _core.grey_maps(img, feature, float(high_intensity),
                                    None if dark_level is None else float(dark_level), d)
     return GreyMaps(f, hi, dk, (float(u[0]), float(u[1])))
@@ -576,13 +612,10 @@ def border_ratios(labels: Any, outside: Any = None) -> tuple[np.ndarray, np.ndar
     >>> border_ratios(lab)[0]
     array([0. , 0.5])
     """
-    lab = np.asarray(labels)
-    if lab.ndim != 2 or lab.dtype.kind not in "ui":
-        raise InvalidInputError(f"labels: expected an integer (M, N) array, got {lab.dtype} {lab.shape}")
-    n = int(lab.max()) if lab.size else 0
-    out = np.zeros(lab.shape, bool) if outside is None else np.asarray(outside, dtype=bool)
-    if out.shape != lab.shape:
-        raise InvalidInputError(f"outside: expected shape {lab.shape}, got {out.shape}")
+    lab, n = label_image(labels)
+    n -= 1
+    m = mask_array(outside, lab.shape, "outside")
+    out = np.zeros(lab.shape, bool) if m is None else m
     rho, border, perimeter, _ = _border_stats(lab, out, n)
     return rho, border, perimeter
 
@@ -853,7 +886,25 @@ def fit_line_pair(
     LinePair or None
         None when fewer than two lines or no valid pair exist.
     """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    pts = real_array(points, "points")
+    if pts.size % 2 or (pts.ndim == 2 and pts.shape[1] != 2) or pts.ndim > 2:
+        raise InvalidInputError(f"points: expected (P, 2) (row, col) coordinates, got shape {pts.shape}")
+    pts = pts.reshape(-1, 2)
+    if not isinstance(shape, (tuple, list)) or len(shape) != 2:
+        raise InvalidInputError(f"shape: expected (rows, cols), got {shape!r}")
+    shape = (int_param("shape[0]", shape[0], 1, 2**31 - 1), int_param("shape[1]", shape[1], 1, 2**31 - 1))
+    for name, value in (("n_theta", n_theta), ("num_peaks", num_peaks), ("epsilon", epsilon),
+                        ("max_pair_angle", max_pair_angle), ("min_pair_width", min_pair_width),
+                        ("peak_threshold", peak_threshold), ("max_gap", max_gap), ("min_inliers", min_inliers),
+                        ("min_fill", min_fill)):
+        rule = _RULES[name]
+        (int_param if rule[0] == "int" else float_param)(name, value, rule[1], rule[2])
+    float_param("max_outside_fill", max_outside_fill, 0.0, 1.0)
+    bool_param("exact_peaks", exact_peaks)
+    if np.abs(pts).max(initial=0.0) > 2**31:
+        raise InvalidInputError("points: coordinates must be pixel positions (|x| <= 2**31)")
+    if region is not None:
+        region = mask_array(region, shape, "region")
     if pts.shape[0] < 4:
         return None
     ipts = np.round(pts).astype(np.intp)
@@ -1258,7 +1309,8 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     >>> r.found, bool(r.mask[50:70, :90].mean() > 0.9), int(r.mask.sum()) < 2100
     (True, True, True)
     """
-    p = (params or DEFAULT)
+    instance_param("params", params, InstrumentParams)
+    p = DEFAULT if params is None else params
     if overrides:
         p = p.replace(**overrides)
     p.validate()
@@ -1269,6 +1321,10 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         raise InvalidInputError(f"image: expected at least 8x8 pixels, got {full_shape}")
     r0 = c0 = 0
     if roi is not None:
+        if not isinstance(roi, (tuple, list, np.ndarray)) or len(roi) != 4 or not all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in roi
+        ):
+            raise InvalidInputError(f"roi: expected four ints (row0, col0, row1, col1), got {roi!r}")
         r0, c0, r1, c1 = (int(v) for v in roi)
         if not (0 <= r0 < r1 <= full_shape[0] and 0 <= c0 < c1 <= full_shape[1]) or min(r1 - r0, c1 - c0) < 8:
             raise InvalidInputError(f"roi: expected (row0, col0, row1, col1) inside {full_shape}, at least 8x8, got {roi}")
@@ -1612,6 +1668,10 @@ def overlay(image: Any, result: InstrumentResult, *, color_mask: tuple[int, int,
     """
     img = color_image(image, channel_axis)
     f, _ = _unit_rgb(img)
+    instance_param("result", result, InstrumentResult, allow_none=False)
+    alpha = float_param("alpha", alpha, 0.0, 1.0)
+    color_mask, color_lines, color_axis = (_rgb_param(n, c) for n, c in (
+        ("color_mask", color_mask), ("color_lines", color_lines), ("color_axis", color_axis)))
     if result.mask.shape != img.shape[:2]:
         raise InvalidInputError(f"result: mask shape {result.mask.shape} does not match the image {img.shape[:2]}")
     if not 0.0 <= alpha <= 1.0:
@@ -1625,6 +1685,13 @@ def overlay(image: Any, result: InstrumentResult, *, color_mask: tuple[int, int,
             _draw_segment(out8, ln.p0, ln.p1, color_lines)
         _draw_segment(out8, result.lines.axis.p0, result.lines.axis.p1, color_axis)
     return out8
+
+
+def _rgb_param(name: str, value: Any) -> tuple[int, int, int]:
+    if not isinstance(value, (tuple, list, np.ndarray)) or len(value) != 3:
+        raise InvalidInputError(f"{name}: expected an (R, G, B) triple of ints 0-255, got {value!r}")
+    r, g, b = (int_param(name, v, 0, 255) for v in value)
+    return r, g, b
 
 
 def _draw_segment(img: np.ndarray, p0: tuple[float, float], p1: tuple[float, float],
@@ -1673,18 +1740,13 @@ class InstrumentTracker:
 
     def __init__(self, params: InstrumentParams | None = None, *, margin: float = 0.15,
                  max_area_change: float = 0.5, refresh: int = 30, **overrides: Any) -> None:
-        p = params or DEFAULT
+        instance_param("params", params, InstrumentParams)
+        p = DEFAULT if params is None else params
         self.params = p.replace(**overrides) if overrides else p
         self.params.validate()
-        if not 0.0 <= margin <= 1.0:
-            raise InvalidInputError(f"margin: expected a fraction in [0, 1], got {margin!r}")
-        if not max_area_change > 0:
-            raise InvalidInputError(f"max_area_change: expected > 0, got {max_area_change!r}")
-        if isinstance(refresh, bool) or not isinstance(refresh, int) or refresh < 0:
-            raise InvalidInputError(f"refresh: expected an int >= 0, got {refresh!r}")
-        self.margin = float(margin)
-        self.max_area_change = float(max_area_change)
-        self.refresh = refresh
+        self.margin = float_param("margin", margin, 0.0, 1.0)
+        self.max_area_change = float_param("max_area_change", max_area_change, 0.0, 1e6, low_open=True)
+        self.refresh = int_param("refresh", refresh, 0)
         self.reset()
 
     def reset(self) -> None:

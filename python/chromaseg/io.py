@@ -12,15 +12,21 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array
+from ._validate import as_array, int_param
 from .errors import InvalidDtypeError, InvalidInputError
 
-__all__ = ["imread", "imwrite"]
+__all__ = ["imread", "imwrite", "MAX_PIXELS"]
 
 Mode = Literal["rgb", "gray", "unchanged"]
 
+#: Default pixel limit of :func:`imread`: 2**26 = 67 108 864 pixels (8192 x 8192).
+MAX_PIXELS: int = 1 << 26
 
-def imread(path: str | os.PathLike[str], *, mode: Mode = "rgb") -> np.ndarray:
+#: Pixels converted to grey per block (bounds the float64 temporaries).
+_GRAY_BLOCK = 1 << 20
+
+
+def imread(path: str | os.PathLike[str], *, mode: Mode = "rgb", max_pixels: int | None = MAX_PIXELS) -> np.ndarray:
     """Read a PNG, JPEG or TIFF image.
 
     The format is recognised from the file's content. Sample depth is kept:
@@ -40,6 +46,15 @@ def imread(path: str | os.PathLike[str], *, mode: Mode = "rgb") -> np.ndarray:
         (0.299 R + 0.587 G + 0.114 B, rounded half up in the file's dtype),
         alpha dropped. ``"unchanged"`` returns what the file holds:
         ``(M, N)`` for grey, ``(M, N, 2)``, ``(M, N, 3)`` or ``(M, N, 4)``.
+    max_pixels : int or None, optional
+        Largest accepted width x height (default :data:`MAX_PIXELS`, 2**26,
+        i.e. 8192 x 8192: at most 512 MiB of 16-bit RGBA samples). The
+        size a file *declares* is checked before any pixel memory is
+        allocated, so a small file claiming a huge image (a decompression
+        bomb) fails at once instead of exhausting memory; the decoder's own
+        allocation limit is set to 8 bytes per allowed pixel. ``None``
+        disables the check (only for trusted files). Files that are not
+        regular files (pipes, devices) are read up to 256 MiB.
 
     Returns
     -------
@@ -52,8 +67,11 @@ def imread(path: str | os.PathLike[str], *, mode: Mode = "rgb") -> np.ndarray:
         The file cannot be read.
     DecodeError
         The file is not a PNG, JPEG or TIFF image, or is corrupt or truncated.
+    ImageTooLargeError
+        The file declares more than ``max_pixels`` pixels (a
+        :class:`DecodeError`), or a stream exceeds the read limit.
     InvalidInputError
-        Unknown ``mode``.
+        Unknown ``mode`` or a ``max_pixels`` that is not a positive int.
 
     Examples
     --------
@@ -66,7 +84,8 @@ def imread(path: str | os.PathLike[str], *, mode: Mode = "rgb") -> np.ndarray:
     """
     if mode not in ("rgb", "gray", "unchanged"):
         raise InvalidInputError(f"mode: expected 'rgb', 'gray' or 'unchanged', got {mode!r}")
-    a = _core.imread(os.fspath(path))
+    limit = 0 if max_pixels is None else int_param("max_pixels", max_pixels, 1, 2**63 - 1)
+    a = _core.imread(_path(path), limit)
     channels = a.shape[2]
     if mode == "unchanged":
         return a[:, :, 0] if channels == 1 else a
@@ -77,10 +96,21 @@ def imread(path: str | os.PathLike[str], *, mode: Mode = "rgb") -> np.ndarray:
         return a if channels == 3 else np.ascontiguousarray(colour)
     if channels < 3:
         return np.ascontiguousarray(colour[:, :, 0])
-    y = colour.astype(np.float64) @ np.array([0.299, 0.587, 0.114])
-    if a.dtype.kind == "f":
-        return y.astype(a.dtype)
-    return np.floor(y + 0.5).astype(a.dtype)
+    return _luma(colour)
+
+
+def _luma(colour: np.ndarray) -> np.ndarray:
+    """BT.601 luma of ``(M, N, 3)`` samples in the input's dtype, in blocks of
+    rows so that the float64 temporaries stay small whatever the image size."""
+    weights = np.array([0.299, 0.587, 0.114])
+    out = np.empty(colour.shape[:2], dtype=colour.dtype)
+    rows = max(1, _GRAY_BLOCK // max(1, colour.shape[1]))
+    for r in range(0, colour.shape[0], rows):
+        y = colour[r : r + rows].astype(np.float64) @ weights
+        if colour.dtype.kind != "f":
+            np.floor(y + 0.5, out=y)
+        out[r : r + rows] = y
+    return out
 
 
 def imwrite(path: str | os.PathLike[str], image: Any) -> None:
@@ -126,4 +156,17 @@ def imwrite(path: str | os.PathLike[str], image: Any) -> None:
         a = np.floor(a.astype(np.float64) * 255 + 0.5).astype(np.uint8)
     elif a.dtype not in (np.uint8, np.uint16):
         raise InvalidDtypeError(f"image: expected uint8, uint16, bool or float in [0, 1], got {a.dtype}")
-    _core.imwrite_png(os.fspath(path), np.ascontiguousarray(a))
+    _core.imwrite_png(_path(path), np.ascontiguousarray(a))
+
+
+def _path(path: Any) -> str:
+    """``os.fspath`` as a documented error (bytes paths are decoded)."""
+    try:
+        p = os.fspath(path)
+    except TypeError:
+        raise InvalidDtypeError(f"path: expected a str or os.PathLike, got {type(path).__name__}") from None
+    if isinstance(p, bytes):
+        p = os.fsdecode(p)
+    if not p or "\x00" in p:
+        raise InvalidInputError(f"path: expected a non-empty file name without NUL characters, got {p!r}")
+    return p

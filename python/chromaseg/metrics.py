@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_array, int_param, mask_array
+from ._validate import as_array, int_param, label_image, mask_array
 from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -770,19 +770,9 @@ def oracle_labels(labels: Any, truth: Any, roi: Any = None, *, n_regions: int | 
     >>> oracle_labels(np.array([[0, 0, 0, 1]]), np.array([[1, 1, 0, 0]]))
     array([ True, False])
     """
-    lab = as_array(labels, "labels")
-    if lab.dtype.kind not in "ui" or lab.ndim != 2:
-        raise InvalidInputError(f"labels: expected a 2-D integer array, got {lab.dtype} {lab.shape}")
-    if lab.size and int(lab.min()) < 0:
-        raise InvalidInputError("labels: must be >= 0")
+    lab, n = label_image(labels, n_regions=n_regions)
     t = _binary(truth, "truth", lab.shape)
     r = mask_array(roi, (lab.shape[0], lab.shape[1]), "roi")
-    n = int(lab.max()) + 1 if lab.size else 0
-    if n_regions is not None:
-        n_regions = int_param("n_regions", n_regions, 0)
-        if n_regions < n:
-            raise InvalidInputError(f"n_regions: {n_regions} is less than the largest label + 1 = {n}")
-        n = n_regions
     total, pos = _region_counts(lab, t, r, n)
     out: np.ndarray = (total > 0) & (2 * pos >= total)
     return out
@@ -816,7 +806,7 @@ def oracle_scores(
         rois = list(roi)
     preds = []
     for lab, t, r in zip(labs, truths, rois):
-        la = as_array(lab, "labels")
+        la = label_image(lab)[0]
         preds.append(oracle_labels(la, t, r)[la])
     if single:
         return segmentation_scores(preds[0], truths[0], rois[0], zero_division=zero_division)

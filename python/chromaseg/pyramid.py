@@ -18,6 +18,9 @@ from . import _core
 from ._validate import _describe, as_array, channels_last, int_param, restore_channel_axis
 from .errors import InvalidDtypeError, InvalidInputError
 
+#: Most pyramid levels accepted (a 2**63-pixel side is 1 x 1 after 64 levels).
+MAX_LEVELS = 64
+
 __all__ = [
     "pyr_down",
     "pyr_up",
@@ -99,7 +102,7 @@ def _shape2(shape: Any) -> tuple[int, int]:
         h, w = shape
     except (TypeError, ValueError) as e:
         raise InvalidInputError(f"shape: expected (rows, cols), got {shape!r}") from e
-    return int_param("shape[0]", h, 1), int_param("shape[1]", w, 1)
+    return int_param("shape[0]", h, 1, 2**40), int_param("shape[1]", w, 1, 2**40)
 
 
 def pyr_up(image: Any, shape: Any, *, channel_axis: int | None = None) -> np.ndarray:
@@ -155,8 +158,8 @@ def gaussian_pyramid(image: Any, levels: int, *, channel_axis: int | None = None
     ----------
     image : (M, N) or (M, N, C) array_like
     levels : int
-        Number of levels, base included (>= 1). Not capped: levels past
-        1 × 1 repeat the 1 × 1 image.
+        Number of levels, base included (1 to :data:`MAX_LEVELS` = 64);
+        levels past 1 × 1 repeat the 1 × 1 image.
     channel_axis : int or None, optional
         Channel axis of a 3-D image (keyword-only).
 
@@ -176,7 +179,7 @@ def gaussian_pyramid(image: Any, levels: int, *, channel_axis: int | None = None
     >>> [g.shape for g in gaussian_pyramid(np.zeros((5, 8)), 3)]
     [(5, 8), (3, 4), (2, 2)]
     """
-    levels = int_param("levels", levels, 1)
+    levels = int_param("levels", levels, 1, MAX_LEVELS)
     a, two_d = _float_image(image, channel_axis)
     pyr = [a]
     for _ in range(levels - 1):
@@ -221,7 +224,7 @@ def laplacian_pyramid(image: Any, levels: int, *, channel_axis: int | None = Non
     >>> bool(np.allclose(collapse_pyramid(laplacian_pyramid(x, 3)), x, atol=1e-4))
     True
     """
-    levels = int_param("levels", levels, 1)
+    levels = int_param("levels", levels, 1, MAX_LEVELS)
     a, two_d = _float_image(image, channel_axis)
     g = [a]
     for _ in range(levels - 1):
@@ -258,8 +261,8 @@ def collapse_pyramid(pyramid: Sequence[Any]) -> np.ndarray:
     >>> collapse_pyramid([np.zeros((4, 4)), np.ones((2, 2))]).mean()
     np.float32(1.0)
     """
-    if isinstance(pyramid, np.ndarray) or len(pyramid) == 0:
-        raise InvalidInputError("pyramid: expected a non-empty sequence of arrays")
+    if isinstance(pyramid, (np.ndarray, str, bytes)) or not isinstance(pyramid, Sequence) or len(pyramid) == 0:
+        raise InvalidInputError(f"pyramid: expected a non-empty sequence of arrays, got {type(pyramid).__name__}")
     levels = []
     for i, p in enumerate(pyramid):
         a = as_array(p, f"pyramid[{i}]")
@@ -335,7 +338,7 @@ def laplacian_blend(a: Any, b: Any, mask: Any, *, levels: int = 5, lut_a: Any = 
     >>> float(np.abs(out - 200).max()) < 1e-3
     True
     """
-    levels = int_param("levels", levels, 1)
+    levels = int_param("levels", levels, 1, MAX_LEVELS)
     xa, xb = as_array(a, "a"), as_array(b, "b")
     for name, x in (("a", xa), ("b", xb)):
         if x.ndim not in (2, 3):

@@ -21,7 +21,18 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import _describe, as_array, channels_last, int_param, mask_array, sample_dtype
+from ._validate import (
+    _describe,
+    as_array,
+    bool_param,
+    channels_last,
+    choice_param,
+    float_param,
+    int_param,
+    label_image,
+    mask_array,
+    sample_dtype,
+)
 from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -61,28 +72,15 @@ NIELSEN: dict[str, Any] = {
 
 
 def _labels(labels: Any, name: str = "labels") -> np.ndarray:
-    """Validate a label image and return it as C-contiguous uint32."""
-    a = as_array(labels, name)
-    if a.ndim != 2:
-        raise InvalidInputError(f"{name}: expected an (M, N) label image, got {_describe(a)}")
-    if a.dtype == np.bool_ or a.dtype.kind not in "ui":
-        raise InvalidDtypeError(f"{name}: expected an integer dtype, got {a.dtype}")
-    if a.size == 0:
-        raise InvalidInputError(f"{name}: the label image is empty (shape {a.shape})")
-    if a.dtype == np.uint32:
-        return np.ascontiguousarray(a).astype(np.uint32, copy=False)
-    lo, hi = int(a.min()), int(a.max())
-    if lo < 0:
-        raise InvalidInputError(f"{name}: labels must be >= 0, found {lo}")
-    if hi > np.iinfo(np.uint32).max:
-        raise InvalidInputError(f"{name}: labels must fit uint32, found {hi}")
-    return np.ascontiguousarray(a, dtype=np.uint32)
+    """Validate a label image and return it as C-contiguous uint32 (labels
+    below :func:`chromaseg._validate.max_regions` of its pixel count)."""
+    return label_image(labels, name)[0]
 
 
 def _n_regions(n_regions: Any) -> int | None:
     if n_regions is None:
         return None
-    return int_param("n_regions", n_regions, 1)
+    return int_param("n_regions", n_regions, 1, 2**63 - 1)
 
 
 # --------------------------------------------------------------------- SRM
@@ -281,7 +279,9 @@ def srm(
         if lo < 0 or hi >= g:
             raise InvalidInputError(f"image: integer samples must lie in [0, {g - 1}], found [{lo}, {hi}]")
         a = a.astype(np.uint16)
-    if isinstance(min_size, bool) or not isinstance(min_size, (int, float, np.integer, np.floating)):
+    if isinstance(min_size, bool) or not isinstance(min_size, (int, float, np.integer, np.floating)) or not np.isfinite(
+        float(min(max(min_size, -1), 2**62))
+    ):
         raise InvalidInputError(f"min_size: expected an int or a fraction in (0, 1), got {min_size!r}")
     if isinstance(min_size, (float, np.floating)) and not float(min_size).is_integer():
         if not 0.0 < min_size < 1.0:
@@ -291,8 +291,11 @@ def srm(
         if min_size < 0:
             raise InvalidInputError(f"min_size: must be >= 0, got {min_size!r}")
         min_pixels = int(min_size)
+    q = float_param("q", q, 0.0, 1e12, low_open=True)
+    factor = float_param("factor", factor, 0.0, 1e12, low_open=True)
+    strict = bool_param("strict", strict)
     labels, means = _core.srm(
-        a, float(q), g, log_delta, float(factor), bool(strict), tie_order, min_pixels, small_regions
+        a, q, g, log_delta, factor, strict, tie_order, min(min_pixels, 2**62), small_regions
     )
     return SRMResult(labels=labels, means=means)
 
@@ -426,9 +429,11 @@ class RegionGraph:
         """
         if self.mean.shape[1] == 0:
             raise InvalidInputError("merge_similar: the graph has no region means; build it with an image")
-        min_area = int_param("min_area", min_area, 0)
+        min_area = int_param("min_area", min_area, 0, 2**63 - 1)
+        threshold = float_param("threshold", threshold)
+        choice_param("criterion", criterion, ("mean_distance", "max_channel_difference"))
         new, mapping = _core.merge_similar(
-            self.labels, self.area, self.mean, self.edges, float(threshold), int(min_area), criterion
+            self.labels, self.area, self.mean, self.edges, threshold, min_area, criterion
         )
         return (new, mapping) if return_mapping else new
 
@@ -984,14 +989,14 @@ def seeded_region_growing(
         raise InvalidDtypeError(f"seeds: expected an integer dtype, got {s.dtype}")
     if s.shape != a.shape[:2]:
         raise InvalidInputError(f"seeds: expected shape {a.shape[:2]} to match the image, got {s.shape}")
-    if s.size and s.dtype != np.uint32:
+    if s.size:
         lo, hi = int(s.min()), int(s.max())
         if lo < 0:
             raise InvalidInputError(f"seeds: labels must be >= 0, found {lo}")
-        if hi >= SRG_BOUNDARY:
+        if hi >= SRG_BOUNDARY:  # sparse ids are fine: the native core compacts them
             raise InvalidInputError(f"seeds: labels must be below {SRG_BOUNDARY}, found {hi}")
     s = np.ascontiguousarray(s, dtype=np.uint32)
     m = mask_array(mask, a.shape[:2]) if mask is not None else None
     return _core.seeded_region_growing(
-        a, s, m, _connectivity(connectivity), ties, queue, float(bucket_step)
+        a, s, m, _connectivity(connectivity), ties, queue, float_param("bucket_step", bucket_step, 0.0, 1e12, low_open=True)
     )

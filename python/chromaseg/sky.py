@@ -58,7 +58,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import __version__, _core, color, metrics, pyramid, regions
-from ._validate import as_array, color_image, mask_array
+from ._validate import _describe, as_array, bool_param, choice_param, color_image, float_param, int_param, label_image, mask_array, real_array, unit_range
 from .errors import DatabaseError, InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -248,10 +248,8 @@ def lens_roi(image: Any, *, tolerance: float = 24.0, margin: int = 2, channel_ax
     (True, False, True)
     """
     a = _unit_rgb(image, channel_axis).astype(np.float32)
-    if isinstance(margin, bool) or not isinstance(margin, (int, np.integer)) or margin < 0:
-        raise InvalidInputError(f"margin: expected an int >= 0, got {margin!r}")
-    if not np.isfinite(tolerance) or tolerance < 0:
-        raise InvalidInputError(f"tolerance: expected a finite number >= 0, got {tolerance!r}")
+    margin = int_param("margin", margin, 0, 2**31)
+    tolerance = float_param("tolerance", tolerance, 0.0)
     h, w = a.shape[:2]
     full = np.ones((h, w), dtype=bool)
     c = max(1, min(h, w) // 32)
@@ -471,8 +469,7 @@ def _unit_rgb(image: Any, channel_axis: int) -> np.ndarray:
     if src.dtype == np.uint16:
         return np.ascontiguousarray((a.astype(np.uint32) * 255 + 32767) // 65535).astype(np.uint8)
     x = np.moveaxis(src, channel_axis, -1).astype(np.float64)
-    if not np.isfinite(x).all():
-        raise InvalidInputError("image: contains NaN or infinite values")
+    unit_range(x, "image")
     return np.ascontiguousarray(np.clip(np.rint(x * 255.0), 0, 255).astype(np.uint8))
 
 
@@ -635,9 +632,9 @@ def bhattacharyya(a: Any, b: Any) -> np.ndarray:
     array([[1., 0.],
            [0., 1.]], dtype=float32)
     """
-    x = np.asarray(a, dtype=np.float32)
-    y = np.asarray(b, dtype=np.float32)
-    if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1]:
+    x = real_array(a, "a", ndim=2, dtype=np.float32)
+    y = real_array(b, "b", ndim=2, dtype=np.float32)
+    if x.shape[1] != y.shape[1]:
         raise InvalidInputError(f"a, b: expected 2-D arrays with the same number of bins, got {x.shape} and {y.shape}")
     return _bc_t(x, y.T)
 
@@ -665,9 +662,11 @@ def _topk_mean(s: np.ndarray, k: int) -> np.ndarray:
 
 
 def _k(k: Any) -> int:
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise InvalidInputError(f"k: expected an int >= 1, got {k!r}")
-    return int(k)
+    return int_param("k", k, 1, MAX_K)
+
+
+#: Largest K of MSRC / KNN.
+MAX_K = 10_000
 
 
 def msrc(similarity_sky: Any, similarity_other: Any, k: int = 5) -> tuple[np.ndarray, np.ndarray]:
@@ -700,9 +699,9 @@ def msrc(similarity_sky: Any, similarity_other: Any, k: int = 5) -> tuple[np.nda
     (False, [[0.55, 0.75]])
     """
     k = _k(k)
-    s1 = np.asarray(similarity_sky, dtype=np.float32)
-    s0 = np.asarray(similarity_other, dtype=np.float32)
-    if s1.ndim != 2 or s0.ndim != 2 or s1.shape[0] != s0.shape[0]:
+    s1 = real_array(similarity_sky, "similarity_sky", ndim=2, dtype=np.float32)
+    s0 = real_array(similarity_other, "similarity_other", ndim=2, dtype=np.float32)
+    if s1.shape[0] != s0.shape[0]:
         raise InvalidInputError("similarity_sky, similarity_other: expected 2-D arrays with the same rows")
     if s1.shape[1] == 0 or s0.shape[1] == 0:
         raise DatabaseError("database: MSRC needs learning regions of both classes")
@@ -740,8 +739,10 @@ def knn(similarity: Any, sky: Any, k: int = 5) -> tuple[np.ndarray, np.ndarray]:
     (False, [[0.333, 0.667]])
     """
     k = _k(k)
-    s = np.asarray(similarity, dtype=np.float32)
-    y = np.asarray(sky, dtype=bool)
+    s = real_array(similarity, "similarity", ndim=2, dtype=np.float32)
+    y = as_array(sky, "sky")
+    if y.dtype != np.bool_:
+        raise InvalidDtypeError(f"sky: expected a boolean array, got dtype {y.dtype}")
     if s.ndim != 2 or y.ndim != 1 or s.shape[1] != y.size:
         raise InvalidInputError("similarity, sky: expected (R, N) similarities and N labels")
     if y.size == 0:
@@ -792,18 +793,17 @@ def region_targets(
     >>> region_targets(lab, sky, purity=0.7, min_pixels=1)[:2]
     (array([ True, False]), array([ True,  True]))
     """
-    lab = as_array(labels, "labels")
-    if lab.dtype.kind not in "ui" or lab.ndim != 2:
-        raise InvalidInputError(f"labels: expected a 2-D integer array, got {lab.dtype} {lab.shape}")
+    lab, n = label_image(labels)
     t = mask_array(mask, (lab.shape[0], lab.shape[1]), "mask")
-    assert t is not None
+    if t is None:
+        raise InvalidInputError("mask: expected an (M, N) boolean array, got None")
     r = mask_array(roi, (lab.shape[0], lab.shape[1]), "roi")
-    if not 0.5 <= float(purity) <= 1.0:
-        raise InvalidInputError(f"purity: expected a value in [0.5, 1], got {purity!r}")
-    total, pos = metrics._region_counts(lab, t, r, int(lab.max()) + 1 if lab.size else 0)
+    purity = float_param("purity", purity, 0.5, 1.0)
+    min_pixels = int_param("min_pixels", min_pixels, 0, 2**62)
+    total, pos = metrics._region_counts(lab, t, r, n)
     frac = np.divide(pos, total, out=np.zeros(total.size), where=total > 0)
     sky = (total > 0) & (2 * pos >= total)
-    keep = (total >= max(1, int(min_pixels))) & (np.maximum(frac, 1.0 - frac) >= float(purity))
+    keep = (total >= max(1, min_pixels)) & (np.maximum(frac, 1.0 - frac) >= purity)
     return sky, keep, frac
 
 
@@ -881,16 +881,20 @@ class LearningDatabase:
 
     def add(self, hist: Any, sky: Any, sizes: Any = None, source: int | Any = 0) -> None:
         """Append learning regions (rows of square-rooted histograms)."""
-        h = np.ascontiguousarray(hist, dtype=np.float32)
-        if h.ndim != 2:
-            raise InvalidInputError(f"hist: expected a 2-D array, got shape {h.shape}")
+        h = real_array(hist, "hist", ndim=2, dtype=np.float32)
+        if h.size and (h.min() < 0 or h.max() > 1):
+            raise InvalidInputError("hist: square-rooted normalised histograms lie in [0, 1]")
         if len(self) and h.shape[1] != self.n_bins:
             raise DatabaseError(f"database: has {self.n_bins} bins per region, got {h.shape[1]}")
-        y = np.asarray(sky, dtype=bool).reshape(-1)
-        if y.size != h.shape[0]:
-            raise InvalidInputError(f"sky: expected {h.shape[0]} labels, got {y.size}")
-        s = np.zeros(h.shape[0], np.int64) if sizes is None else np.asarray(sizes, np.int64).reshape(-1)
-        src = np.broadcast_to(np.asarray(source, np.int64), (h.shape[0],))
+        y = as_array(sky, "sky")
+        if y.dtype != np.bool_ or y.ndim != 1 or y.size != h.shape[0]:
+            raise InvalidInputError(f"sky: expected {h.shape[0]} booleans, got {_describe(y)}")
+        n = h.shape[0]
+        s = np.zeros(n, np.int64) if sizes is None else real_array(sizes, "sizes", ndim=1, dtype=np.int64)
+        src = real_array(np.broadcast_to(as_array(source, "source"), (n,)) if np.ndim(source) == 0 else source,
+                         "source", ndim=1, dtype=np.int64)
+        if s.size != n or src.size != n:
+            raise InvalidInputError(f"sizes, source: expected {n} values each, got {s.size} and {src.size}")
         self.hist = h if not len(self) else np.concatenate([self.hist, h])
         self.sky = np.concatenate([self.sky, y])
         self.sizes = np.concatenate([self.sizes, s])
@@ -903,7 +907,15 @@ class LearningDatabase:
 
     def subset(self, keep: Any) -> LearningDatabase:
         """A new database with the rows selected by ``keep``."""
-        k = np.asarray(keep)
+        k = as_array(keep, "keep")
+        if k.dtype == np.bool_:
+            if k.shape != (len(self),):
+                raise InvalidInputError(f"keep: a boolean selection needs shape ({len(self)},), got {k.shape}")
+        elif k.dtype.kind in "ui" and k.ndim == 1:
+            if k.size and (int(k.min()) < 0 or int(k.max()) >= len(self)):
+                raise InvalidInputError(f"keep: indices must lie in [0, {len(self)}), got [{k.min()}, {k.max()}]")
+        else:
+            raise InvalidInputError(f"keep: expected a boolean mask or 1-D integer indices, got {_describe(k)}")
         return LearningDatabase(
             self.descriptor, dict(self.params), self.hist[k], self.sky[k], self.sizes[k], self.source[k]
         )
@@ -954,7 +966,9 @@ class LearningDatabase:
             )
         except KeyError as e:
             raise DatabaseError(f"database: the file lacks {e.args[0]!r}") from None
-        except InvalidInputError as e:
+        except (InvalidInputError, InvalidDtypeError, TypeError, ValueError) as e:
+            if isinstance(e, DatabaseError):
+                raise
             raise DatabaseError(f"database: {e}") from None
         if len(db) != int(header.get("n_regions", -1)) or (len(db) and db.n_bins != int(header.get("n_bins", -1))):
             raise DatabaseError("database: the header does not match the arrays (truncated or edited file)")
@@ -975,6 +989,45 @@ def _write(path: str | os.PathLike[str], header: dict[str, Any], arrays: dict[st
         np.savez(f, header=_header_bytes(header), **arrays)  # type: ignore[arg-type]
 
 
+#: Most bytes of array data a database or model file may declare (1 GiB).
+MAX_FILE_BYTES = 1 << 30
+#: The arrays a database / model file may hold, and their dtypes.
+_MEMBERS = {"header": "u1", "hist": "f4", "sky": "b1", "sizes": "i8", "source": "i8", "refine_table": "f4"}
+
+
+def _check_members(p: str, f: Any) -> None:
+    """Check every member of the archive before numpy allocates anything:
+    known names, ``.npy`` headers of the expected dtype, declared sizes that
+    match the stored bytes and stay under :data:`MAX_FILE_BYTES` in total."""
+    total = 0
+    with zipfile.ZipFile(f) as zf:
+        for info in zf.infolist():
+            name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+            if name not in _MEMBERS:
+                raise DatabaseError(f"{p}: unexpected member {info.filename!r}")
+            with zf.open(info) as m:
+                version = np.lib.format.read_magic(m)
+                if version == (1, 0):
+                    shape, fortran, dtype = np.lib.format.read_array_header_1_0(m)
+                elif version in ((2, 0), (3, 0)):
+                    shape, fortran, dtype = np.lib.format.read_array_header_2_0(m)
+                else:
+                    raise DatabaseError(f"{p}: member {name!r} has .npy version {version}")
+                offset = m.tell()
+            if dtype.str.lstrip("<>|=") != _MEMBERS[name] or dtype.fields is not None or dtype.hasobject:
+                raise DatabaseError(f"{p}: member {name!r} has dtype {dtype}, expected {np.dtype(_MEMBERS[name])}")
+            n = 1
+            for d in shape:
+                n *= int(d)
+            nbytes = n * dtype.itemsize
+            total += nbytes
+            if nbytes != info.file_size - offset or total > MAX_FILE_BYTES:
+                raise DatabaseError(
+                    f"{p}: member {name!r} declares shape {shape} ({nbytes} bytes) but stores "
+                    f"{info.file_size - offset} bytes (limit {MAX_FILE_BYTES} in all)"
+                )
+
+
 def _read(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     p = os.fspath(path)
     with open(p, "rb") as f:
@@ -982,21 +1035,30 @@ def _read(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.nd
             raise DatabaseError(f"{p}: not a chromaseg database (not an .npz archive)")
         f.seek(0)
         try:
+            _check_members(p, f)
+            f.seek(0)
             with np.load(f, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as e:
-            raise DatabaseError(f"{p}: not a readable chromaseg database ({e})") from None
-    if not isinstance(arrays, dict) or "header" not in arrays:
+        except DatabaseError:
+            raise
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError, TypeError, RuntimeError) as e:
+            raise DatabaseError(f"{p}: not a readable chromaseg database ({type(e).__name__}: {e})") from None
+    if "header" not in arrays:
         raise DatabaseError(f"{p}: not a chromaseg database (no header)")
     try:
         header = json.loads(arrays.pop("header").tobytes().decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError, AttributeError) as e:
+    except (UnicodeDecodeError, ValueError, RecursionError) as e:
         raise DatabaseError(f"{p}: corrupt header ({e})") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
-        raise DatabaseError(f"{p}: not a chromaseg sky database (format {header.get('format')!r})")
+        fmt = header.get("format") if isinstance(header, dict) else type(header).__name__
+        raise DatabaseError(f"{p}: not a chromaseg sky database (format {fmt!r})")
     v = header.get("version")
-    if not isinstance(v, int) or v < 1 or v > FORMAT_VERSION:
+    if not isinstance(v, int) or isinstance(v, bool) or v < 1 or v > FORMAT_VERSION:
         raise DatabaseError(f"{p}: format version {v!r}; this chromaseg reads versions 1..{FORMAT_VERSION}")
+    for key, kind in (("descriptor", str), ("params", dict), ("n_bins", int), ("n_regions", int)):
+        val = header.get(key)
+        if not isinstance(val, kind) or isinstance(val, bool):
+            raise DatabaseError(f"{p}: header field {key!r} must be a {kind.__name__}, got {val!r}")
     return header, arrays
 
 
@@ -1048,8 +1110,8 @@ def block_folds(n: int, folds: int = 5) -> list[np.ndarray]:
     >>> [b.tolist() for b in block_folds(7, 3)]
     [[0, 1], [2, 3], [4, 5, 6]]
     """
-    if n < 2 or not 2 <= folds <= n:
-        raise InvalidInputError(f"folds: need 2 <= folds <= n = {n}, got {folds}")
+    n = int_param("n", n, 2, 2**40)
+    folds = int_param("folds", folds, 2, n)
     edges = [i * n // folds for i in range(folds + 1)]
     return [np.arange(edges[i], edges[i + 1]) for i in range(folds)]
 
@@ -1182,28 +1244,20 @@ class SkyClassifier:
         info = descriptor_info(descriptor)
         if invariant is not None and (not isinstance(invariant, str) or invariant.lower() not in COLOR_DESCRIPTORS):
             raise InvalidInputError(f"invariant: expected None or one of {', '.join(COLOR_DESCRIPTORS)}, got {invariant!r}")
-        if transform not in ("exponential", None):
-            raise InvalidInputError(f"transform: expected 'exponential' or None, got {transform!r}")
-        if classifier not in _CLASSIFIERS:
-            raise InvalidInputError(f"classifier: expected 'msrc' or 'knn', got {classifier!r}")
-        if not (isinstance(q, (int, float, np.integer, np.floating)) and np.isfinite(q) and q > 0):
-            raise InvalidInputError(f"q: expected a positive number, got {q!r}")
-        if isinstance(refine_levels, bool) or refine_levels not in (4, 8, 16, 32, 64):
-            raise InvalidInputError(f"refine_levels: expected 4, 8, 16, 32 or 64, got {refine_levels!r}")
-        if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 64:
-            raise InvalidInputError(f"levels: expected an int in [2, 64], got {levels!r}")
-        if isinstance(purity, bool) or not isinstance(purity, (int, float, np.integer, np.floating)) or not (
-            0.5 <= float(purity) <= 1.0
-        ):
-            raise InvalidInputError(f"purity: expected a value in [0.5, 1], got {purity!r}")
-        if isinstance(min_region, bool) or not isinstance(min_region, (int, np.integer)) or min_region < 1:
-            raise InvalidInputError(f"min_region: expected an int >= 1, got {min_region!r}")
-        if isinstance(min_size, bool) or not isinstance(min_size, (int, float, np.integer, np.floating)) or not (
-            min_size >= 0 and (float(min_size).is_integer() or 0 < min_size < 1)
-        ):
+        choice_param("transform", transform, ("exponential", None))
+        choice_param("classifier", classifier, _CLASSIFIERS)
+        q = float_param("q", q, 0.0, 1e12, low_open=True)
+        refine_levels = choice_param("refine_levels", refine_levels, (4, 8, 16, 32, 64))
+        levels = int_param("levels", levels, 2, 64)
+        purity = float_param("purity", purity, 0.5, 1.0)
+        min_region = int_param("min_region", min_region, 1, 2**40)
+        ms = float_param("min_size", min_size, 0.0, 2.0**40)
+        if not (ms.is_integer() or 0 < ms < 1):
             raise InvalidInputError(f"min_size: expected an int >= 0 or a fraction in (0, 1), got {min_size!r}")
+        refine = bool_param("refine", refine)
         if texture_params is not None and (
             not isinstance(texture_params, dict) or any(k not in TEXTURE_DESCRIPTORS for k in texture_params)
+            or any(not isinstance(v, dict) for v in texture_params.values())
         ):
             raise InvalidInputError(f"texture_params: expected {{texture name: {{parameter: value}}}}, got {texture_params!r}")
         self.descriptor = info.name
@@ -1211,12 +1265,8 @@ class SkyClassifier:
         self.transform = transform
         self.q = float(q)
         self.min_size = min_size
-        if isinstance(scale, bool) or scale not in (1, 2, 4):
-            raise InvalidInputError(f"scale: expected 1, 2 or 4, got {scale!r}")
-        self.scale = int(scale)
-        if window is not None and (
-            isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0
-        ):
+        self.scale = int(choice_param("scale", scale, (1, 2, 4)))
+        if window is not None and (int_param("window", window, 1, 1001) % 2 == 0):
             raise InvalidInputError(f"window: expected None or an odd int >= 1, got {window!r}")
         self.window = None if window is None else int(window)
         self.classifier = classifier
@@ -1589,10 +1639,15 @@ class SkyClassifier:
             raise DatabaseError(f"{os.fspath(path)}: a learning database, not a model; use LearningDatabase.load")
         try:
             clf = cls(**header["settings"])
-        except (TypeError, InvalidInputError) as e:
+        except (TypeError, ValueError) as e:  # InvalidInputError / InvalidDtypeError included
             raise DatabaseError(f"{os.fspath(path)}: invalid model settings ({e})") from None
         db = LearningDatabase._from(header, arrays)
-        db.check_compatible(clf.descriptor, clf.descriptor_params())
+        try:
+            db.check_compatible(clf.descriptor, clf.descriptor_params())
+        except (TypeError, ValueError) as e:
+            if isinstance(e, DatabaseError):
+                raise
+            raise DatabaseError(f"{os.fspath(path)}: invalid model ({e})") from None
         clf.database = db
         t = arrays.get("refine_table")
         if clf.refine:

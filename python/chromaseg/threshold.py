@@ -15,7 +15,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core
-from ._validate import as_array, mask_array
+from ._validate import as_array, choice_param, float_param, int_param, mask_array, real_array
 from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -27,6 +27,10 @@ __all__ = [
     "count_peaks",
     "RecursiveOtsu",
 ]
+
+
+#: Most levels :func:`histogram` counts (2**24).
+MAX_BINS = 1 << 24
 
 
 def histogram(image: Any, mask: Any = None, *, n_bins: int = 256) -> np.ndarray:
@@ -65,17 +69,15 @@ def histogram(image: Any, mask: Any = None, *, n_bins: int = 256) -> np.ndarray:
         raise InvalidDtypeError(f"image must be uint8 or uint16, got {a.dtype}")
     if a.ndim != 2:
         raise InvalidInputError(f"image must be 2-D (M, N), got shape {a.shape}")
-    if not isinstance(n_bins, (int, np.integer)) or isinstance(n_bins, bool) or n_bins < 1:
-        raise InvalidInputError(f"n_bins must be a positive int, got {n_bins!r}")
+    n_bins = int_param("n_bins", n_bins, 1, MAX_BINS)
     m = mask_array(mask, a.shape) if mask is not None else None
     if a.dtype == np.uint8 and n_bins >= 256:
         counts = _core.masked_histogram(np.ascontiguousarray(a), m).astype(np.int64)
         return np.concatenate([counts, np.zeros(int(n_bins) - 256, np.int64)]) if n_bins > 256 else counts
     values = a if m is None else a[m]
-    counts = np.bincount(values.ravel(), minlength=int(n_bins))
-    if counts.size > n_bins:
-        raise InvalidInputError(f"image has level {int(values.max())} >= n_bins = {n_bins}")
-    return counts
+    if values.size and (int(values.min()) < 0 or int(values.max()) >= n_bins):
+        raise InvalidInputError(f"image: levels must lie in [0, n_bins = {n_bins}), found [{values.min()}, {values.max()}]")
+    return np.bincount(values.ravel(), minlength=n_bins).astype(np.int64, copy=False)
 
 
 def smooth_histogram(hist: Any, sigma: float = 2.0, *, truncate: float = 4.0) -> np.ndarray:
@@ -105,8 +107,8 @@ def smooth_histogram(hist: Any, sigma: float = 2.0, *, truncate: float = 4.0) ->
     array([0.22, 0.97, 1.6 , 0.97, 0.22])
     """
     h = _hist(hist)
-    if not np.isfinite(sigma) or sigma < 0:
-        raise InvalidInputError(f"sigma must be finite and >= 0, got {sigma!r}")
+    sigma = float_param("sigma", sigma, 0.0, 1e4)
+    truncate = float_param("truncate", truncate, 0.0, 100.0)
     if sigma == 0:
         return h.copy()
     radius = int(truncate * sigma + 0.5)
@@ -117,7 +119,7 @@ def smooth_histogram(hist: Any, sigma: float = 2.0, *, truncate: float = 4.0) ->
 
 
 def _hist(hist: Any) -> np.ndarray:
-    h = np.asarray(hist, dtype=np.float64)
+    h = real_array(hist, "hist")
     if h.ndim != 1 or h.size == 0:
         raise InvalidInputError(f"hist must be a non-empty 1-D array, got shape {h.shape}")
     if not np.all(np.isfinite(h)) or np.any(h < 0):
@@ -301,16 +303,11 @@ def recursive_otsu(
     (120, 40)
     """
     h = _hist(hist)
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 0:
-        raise InvalidInputError(f"max_iterations must be an int >= 0, got {max_iterations!r}")
-    if not 0.0 <= eta_min <= 1.0:
-        raise InvalidInputError(f"eta_min must lie in [0, 1], got {eta_min!r}")
-    if not np.isfinite(min_pixels) or min_pixels < 0:
-        raise InvalidInputError(f"min_pixels must be finite and >= 0, got {min_pixels!r}")
-    if isinstance(min_peaks, bool) or not isinstance(min_peaks, (int, np.integer)) or min_peaks < 0:
-        raise InvalidInputError(f"min_peaks must be an int >= 0, got {min_peaks!r}")
-    if keep not in ("dark", "bright"):
-        raise InvalidInputError(f"keep must be 'dark' or 'bright', got {keep!r}")
+    max_iterations = int_param("max_iterations", max_iterations, 0, 64)
+    eta_min = float_param("eta_min", eta_min, 0.0, 1.0)
+    min_pixels = float_param("min_pixels", min_pixels, 0.0)
+    min_peaks = int_param("min_peaks", min_peaks, 0, 2**31)
+    choice_param("keep", keep, ("dark", "bright"))
     total = h.sum()
     if total <= 0:
         return RecursiveOtsu((), (), "empty")

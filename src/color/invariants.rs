@@ -479,7 +479,12 @@ fn map_pixels<T: Sample, O: Real, const K: usize>(
 /// `1 / v`, or 0 when `v` is 0 (the sheet's fallback for every per-image ratio).
 #[inline]
 fn recip_or_zero<O: Real>(v: f64) -> O {
-    O::from_f64(if v != 0.0 { 1.0 / v } else { 0.0 })
+    // Below the output type's smallest normal value 1 / v would overflow it.
+    O::from_f64(if v.abs() >= O::MIN_POSITIVE.to_f64() {
+        1.0 / v
+    } else {
+        0.0
+    })
 }
 
 #[inline(always)]
@@ -536,7 +541,8 @@ fn compute<T: Sample, O: Real>(
     match inv {
         Invariant::Chromaticity => map_pixels(s, w, d, |r, g, b| {
             let sum = r + g + b;
-            if sum > O::ZERO {
+            // Subnormal denominators count as zero: 1 / x would overflow.
+            if sum >= O::MIN_POSITIVE {
                 let k = O::ONE / sum;
                 [r * k, g * k, b * k]
             } else {
@@ -547,7 +553,8 @@ fn compute<T: Sample, O: Real>(
         Invariant::L1L2L3 => map_pixels(s, w, d, |r, g, b| {
             let (x, y, z) = ((r - g) * (r - g), (r - b) * (r - b), (g - b) * (g - b));
             let den = x + y + z;
-            if den > O::ZERO {
+            // Subnormal denominators count as zero: 1 / x would overflow.
+            if den >= O::MIN_POSITIVE {
                 let k = O::ONE / den;
                 [x * k, y * k, z * k]
             } else {
@@ -557,7 +564,8 @@ fn compute<T: Sample, O: Real>(
         Invariant::L4L5L6 => map_pixels(s, w, d, |r, g, b| {
             let (x, y, z) = ((r - g).abs(), (r - b).abs(), (g - b).abs());
             let den = x + y + z;
-            if den > O::ZERO {
+            // Subnormal denominators count as zero: 1 / x would overflow.
+            if den >= O::MIN_POSITIVE {
                 let k = O::ONE / den;
                 [x * k, y * k, z * k]
             } else {
@@ -576,7 +584,8 @@ fn compute<T: Sample, O: Real>(
         }
         Invariant::L2 => map_pixels(s, w, d, |r, g, b| {
             let norm = (r * r + g * g + b * b).sqrt();
-            if norm > O::ZERO {
+            // Subnormal denominators count as zero: 1 / x would overflow.
+            if norm >= O::MIN_POSITIVE {
                 let k = O::ONE / norm;
                 [r * k, g * k, b * k]
             } else {
@@ -585,7 +594,8 @@ fn compute<T: Sample, O: Real>(
         }),
         Invariant::MIntensity => map_pixels(s, w, d, |r, g, b| {
             let mx = r.max_of(g).max_of(b);
-            if mx > O::ZERO {
+            // Subnormal denominators count as zero: 1 / x would overflow.
+            if mx >= O::MIN_POSITIVE {
                 let k = O::ONE / mx;
                 [r * k, g * k, b * k]
             } else {

@@ -35,6 +35,7 @@ pub(crate) fn to_py(py: Python<'_>, e: Error) -> PyErr {
         | Error::LabelOverflow(_)
         | Error::Unsupported(_) => chromaseg_error(py, "InvalidInputError", msg),
         Error::Decode { .. } => chromaseg_error(py, "DecodeError", msg),
+        Error::TooLarge { .. } => chromaseg_error(py, "ImageTooLargeError", msg),
         Error::Encode { .. } => chromaseg_error(py, "EncodeError", msg),
         Error::Io { kind, .. } => match kind {
             std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),

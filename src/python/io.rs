@@ -6,10 +6,16 @@ use numpy::{IntoPyArray, PyReadonlyArray3};
 use pyo3::prelude::*;
 use std::path::PathBuf;
 
-/// Decode an image file into a `(M, N, C)` array as stored.
+/// Decode an image file into a `(M, N, C)` array as stored; `max_pixels`
+/// 0 means no pixel limit.
 #[pyfunction]
-fn imread<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyAny>> {
-    let decoded = run(py, || core::read_image(&path))?;
+#[pyo3(signature = (path, max_pixels = core::ReadLimits::DEFAULT_MAX_PIXELS))]
+fn imread<'py>(py: Python<'py>, path: PathBuf, max_pixels: u64) -> PyResult<Bound<'py, PyAny>> {
+    let limits = core::ReadLimits {
+        max_pixels: (max_pixels > 0).then_some(max_pixels),
+        ..core::ReadLimits::default()
+    };
+    let decoded = run(py, || core::read_image_with(&path, &limits))?;
     Ok(match decoded {
         Decoded::U8(a) => a.into_pyarray(py).into_any(),
         Decoded::U16(a) => a.into_pyarray(py).into_any(),

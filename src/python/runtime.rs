@@ -70,15 +70,30 @@ where
     }
 }
 
-/// Set the number of worker threads (0 restores the default).
+/// Set the number of worker threads (0 restores the default). The new pool
+/// is built at once; if the system cannot start its threads, the previous
+/// setting and pool are kept and the error is raised.
 #[pyfunction]
-fn set_num_threads(n: usize) -> PyResult<()> {
-    REQUESTED.store(n, Ordering::SeqCst);
+fn set_num_threads(py: Python<'_>, n: usize) -> PyResult<()> {
     let mut guard = POOL.lock().unwrap_or_else(|p| p.into_inner());
-    // Dropping the old pool lets its idle threads exit; calls in flight hold
-    // their own Arc and finish on it.
-    *guard = None;
-    Ok(())
+    let built = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .thread_name(|i| format!("chromaseg-{i}"))
+        .build();
+    match built {
+        Ok(p) => {
+            REQUESTED.store(n, Ordering::SeqCst);
+            // Dropping the old pool lets its idle threads exit; calls in
+            // flight hold their own Arc and finish on it.
+            *guard = Some((std::process::id(), Arc::new(p)));
+            Ok(())
+        }
+        Err(e) => Err(chromaseg_error(
+            py,
+            "InvalidInputError",
+            format!("n: cannot start a pool of {n} threads ({e}); the previous setting is kept"),
+        )),
+    }
 }
 
 /// Number of worker threads of the current pool.

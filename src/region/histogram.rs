@@ -71,6 +71,25 @@ impl Code for u32 {
 /// Largest number of bins per row.
 const MAX_BINS: usize = 1 << 24;
 
+/// Most cells (regions × bins) of one histogram table: 2²⁷, 512 MiB of
+/// `f32`, so that the output stays bounded whatever the region count and
+/// bin count asked for.
+pub const MAX_CELLS: usize = 1 << 27;
+
+fn check_cells(regions: usize, bins: usize) -> Result<()> {
+    if regions.saturating_mul(bins) > MAX_CELLS {
+        return Err(Error::param(
+            "levels",
+            format!(
+                "{regions} regions × {bins} bins = {} histogram cells exceed the limit of 2^27 \
+                 (fewer bins or fewer regions)",
+                regions.saturating_mul(bins)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// A zeroed `f32` buffer obtained from the allocator's zeroed pages (no
 /// writes for bins that stay zero), or an error when it cannot be had.
 fn zeroed(len: usize) -> Result<Vec<f32>> {
@@ -470,6 +489,7 @@ pub fn color_histograms<T: Sample>(
                 format!("levels^channels = {levels}^{c} exceeds 2^24 bins"),
             )
         })?;
+    check_cells(lab.n_regions, n_bins)?;
     let img = image.as_standard_layout();
     let s = img.as_slice().expect("standard layout");
     crate::color::check_samples(s, "image", true)?;
@@ -555,6 +575,7 @@ pub fn code_histograms<C: Code>(
             format!("must be ≥ 1 with channels × n_bins ≤ 2^24, got {n_bins} for {k} channel(s)"),
         ));
     }
+    check_cells(lab.n_regions, k * n_bins)?;
     let cd = codes.as_standard_layout();
     let s = cd.as_slice().expect("standard layout");
     if let Some(i) = crate::parallel::position_first(s, |v| v.code() >= n_bins) {

@@ -65,7 +65,33 @@ impl Labels<'_> {
     }
 }
 
-/// Validate a label image; `n_regions` (if given) must exceed every label.
+/// Fewest regions a label image may always declare, whatever its size.
+pub const MIN_REGION_LIMIT: usize = 1024;
+
+/// Most regions (largest label + 1, or `n_regions`) a label image of
+/// `pixels` pixels may declare: `max(pixels, MIN_REGION_LIMIT)`. A label
+/// image cannot hold more distinct regions than pixels, so this only refuses
+/// sparse label ids, and it keeps every per-region output (and the memory
+/// and time spent on it) proportional to the image, never to a label value.
+pub fn max_regions(pixels: usize) -> usize {
+    pixels.max(MIN_REGION_LIMIT)
+}
+
+/// Check a region count against [`max_regions`].
+pub(crate) fn check_region_count(n: usize, pixels: usize, what: &'static str) -> Result<()> {
+    let limit = max_regions(pixels);
+    if n > limit {
+        return Err(Error::LabelOverflow(format!(
+            "{what} declares {n} regions, more than the {limit} allowed for {pixels} pixels \
+             (max(pixels, {MIN_REGION_LIMIT})); relabel sparse ids compactly, e.g. with \
+             numpy.unique(labels, return_inverse=True)"
+        )));
+    }
+    Ok(())
+}
+
+/// Validate a label image; `n_regions` (if given) must exceed every label,
+/// and the region count must not exceed [`max_regions`].
 pub(crate) fn labels_input<'a>(
     labels: &'a ArrayView2<'a, u32>,
     n_regions: Option<usize>,
@@ -101,6 +127,15 @@ pub(crate) fn labels_input<'a>(
             ))
         }
     };
+    check_region_count(
+        n,
+        h * w,
+        if n_regions.is_some() && n > max + 1 {
+            "n_regions"
+        } else {
+            "the largest label + 1"
+        },
+    )?;
     Ok(Labels {
         data,
         h,
