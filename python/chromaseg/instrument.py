@@ -49,6 +49,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core, edges, filters, regions, threshold
+from ._instrument_pose import (CylinderAxis, InsertionPoint, InsertionPointEstimator, Intrinsics, Undistorter, cylinder_axis, intersect_lines_2d, intersect_lines_3d, intersect_planes)  # noqa: E501
 from ._validate import as_array, color_image
 from .errors import InvalidInputError
 
@@ -71,6 +72,15 @@ __all__ = [
     "segment",
     "overlay",
     "InstrumentTracker",
+    "Undistorter",
+    "Intrinsics",
+    "CylinderAxis",
+    "cylinder_axis",
+    "InsertionPoint",
+    "intersect_lines_2d",
+    "intersect_lines_3d",
+    "intersect_planes",
+    "InsertionPointEstimator",
 ]
 
 Feature = Literal["purity", "scene_chroma"]
@@ -805,6 +815,8 @@ def fit_line_pair(
     min_fill: float = 0.7,
     max_outside_fill: float = 0.5,
     exact_peaks: bool = False,
+    axis_point: tuple[float, float] | None = None,
+    axis_tolerance: float = 20.0,
 ) -> LinePair | None:
     """The pair of straight lines bounding a cylinder's image (sheet J.3).
 
@@ -847,6 +859,14 @@ def fit_line_pair(
         scikit-image's rules, a few ms) instead of the greedy picker (the
         highest cells first, each suppressing a 9-distance × 10-angle
         window around it, with the angle wrap; about 0.1 ms).
+    axis_point : (float, float), optional
+        (row, col), possibly outside the image: pairs whose axis (the
+        bisector) passes within ``axis_tolerance`` px of it are preferred
+        to the others whatever their support (the tracker's insertion-point
+        constraint, :class:`InstrumentTracker`); when none does, the
+        unconstrained choice is kept.
+    axis_tolerance : float
+        See ``axis_point``.
 
     Returns
     -------
@@ -873,7 +893,7 @@ def fit_line_pair(
         ln = _longest_run(pts[ref.inliers], max_gap, epsilon)
         if ln is not None and ln.n_inliers >= min_inliers:
             lines.append(ln)
-    best: tuple[float, int, int] | None = None
+    best: tuple[tuple[bool, float], int, int] | None = None
     max_angle = math.radians(max_pair_angle)
     reg = None if region is None else np.asarray(region, dtype=bool)
     for i in range(len(lines)):
@@ -892,7 +912,8 @@ def fit_line_pair(
                 continue
             if reg is not None and _outside_fill(a, b, reg) > max_outside_fill:
                 continue
-            score = a.n_inliers + b.n_inliers
+            near = axis_point is None or abs(_distance_at(_bisector(a, b), *axis_point)) <= axis_tolerance
+            score = (near, float(a.n_inliers + b.n_inliers))
             if best is None or score > best[0]:
                 best = (score, i, j)
     if best is None:
@@ -1214,7 +1235,7 @@ def _empty(shape: tuple[int, int], reason: str, p: InstrumentParams, clock: _Clo
 
 def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis: int = -1,
             roi: tuple[int, int, int, int] | None = None, thresholds: tuple[int, ...] | None = None,
-            **overrides: Any) -> InstrumentResult:
+            axis_hint: tuple[float, float, float] | None = None, **overrides: Any) -> InstrumentResult:
     """Detect grey instruments in a colour laparoscopy frame.
 
     Runs the stages listed in the module docstring with ``params``
@@ -1233,6 +1254,11 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     thresholds : tuple of int, optional
         Skip recursive Otsu and use these thresholds (levels 0-255 of the
         8-bit feature; the tracker's reuse). Their η are reported as 0.
+    axis_hint : (row, col, tolerance), optional
+        Full-frame point (possibly outside the image) the shaft's axis
+        should pass within ``tolerance`` px of (the tracker's insertion
+        point): line pairs and candidates whose axis does are preferred
+        (``axis_point`` of :func:`fit_line_pair`).
     **overrides
         Fields of :class:`InstrumentParams`.
 
@@ -1273,6 +1299,7 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         if not (0 <= r0 < r1 <= full_shape[0] and 0 <= c0 < c1 <= full_shape[1]) or min(r1 - r0, c1 - c0) < 8:
             raise InvalidInputError(f"roi: expected (row0, col0, row1, col1) inside {full_shape}, at least 8x8, got {roi}")
         img = np.ascontiguousarray(img[r0:r1, c0:c1])
+    hint = _axis_hint(axis_hint, r0, c0)
     if p.deinterlace is not None:
         img = deinterlace(img, p.deinterlace)
         clock.lap("deinterlace")
@@ -1362,11 +1389,12 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         bb = tuple(int(v) for v in np.asarray(g.bbox)[r])
         cen = tuple(float(v) for v in np.asarray(g.centroid)[r])
         cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
-    pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock)
+    pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock, hint)
     cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
     with_lines = [q for q in pairs if q is not None]
-    # the best supported pair is the shaft the result reports
-    lines = max(with_lines, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if with_lines else None
+    # the best supported pair is the shaft the result reports (near the axis hint first)
+    lines = max(with_lines, key=lambda q: (hint is None or abs(_distance_at(q.axis, hint[0], hint[1])) <= hint[2],
+                                           q.lines[0].n_inliers + q.lines[1].n_inliers)) if with_lines else None
     return _wrap(InstrumentResult(
         mask=mask,
         labels=cand_labels,
@@ -1419,9 +1447,22 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     return np.where(view, out, 0).astype(np.uint32)
 
 
+def _axis_hint(hint: Any, r0: int, c0: int) -> tuple[float, float, float] | None:
+    """Validate a (row, col, tolerance) hint and move it into roi coordinates."""
+    if hint is None:
+        return None
+    try:
+        row, col, tol = (float(v) for v in hint)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"axis_hint: expected (row, col, tolerance), got {hint!r}") from None
+    if not (math.isfinite(row) and math.isfinite(col) and math.isfinite(tol) and tol > 0):
+        raise InvalidInputError(f"axis_hint: expected finite row, col and a tolerance > 0, got {hint!r}")
+    return row - r0, col - c0, tol
+
+
 def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
-           clock: _Clock, box: tuple[int, int, int, int], frame: tuple[int, int]
-           ) -> tuple[list[LinePair | None], str | None]:
+           clock: _Clock, box: tuple[int, int, int, int], frame: tuple[int, int],
+           axis_hint: tuple[float, float, float] | None = None) -> tuple[list[LinePair | None], str | None]:
     """Line pairs of the largest ``p.max_line_candidates`` candidates, in
     the box ``box`` = (r0, c0, r1, c1) of a frame of shape ``frame``."""
     mask = labels > 0
@@ -1474,7 +1515,9 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
                                    epsilon=p.epsilon, max_pair_angle=p.max_pair_angle,
                                    min_pair_width=p.min_pair_width, orientation=orient,
                                    peak_threshold=p.peak_threshold, max_gap=p.max_gap,
-                                   min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill))
+                                   min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill,
+                                   axis_point=None if axis_hint is None else (axis_hint[0], axis_hint[1]),
+                                   axis_tolerance=20.0 if axis_hint is None else axis_hint[2]))
     clock.lap("hough transform and robust line fitting")
     if p.edge_source == "mask" and p.refine_distance > 0 and any(q is not None for q in pairs):
         pairs = _refine_pairs_with_colour(img, mask, pairs, keep_out, p)
@@ -1484,7 +1527,8 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
 
 
 def _lines_in_box(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
-                  clock: _Clock) -> tuple[list[LinePair | None], str | None]:
+                  clock: _Clock, axis_hint: tuple[float, float, float] | None = None
+                  ) -> tuple[list[LinePair | None], str | None]:
     """:func:`_lines` on the bounding box of the candidates (plus a margin),
     with the results moved back to frame coordinates. The image border and
     the view's edge keep their meaning: the box is cut only where the
@@ -1498,10 +1542,11 @@ def _lines_in_box(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray,
     r0, r1 = max(int(rows[0]) - m, 0), min(int(rows[-1]) + 1 + m, h)
     c0, c1 = max(int(cols[0]) - m, 0), min(int(cols[-1]) + 1 + m, w)
     if (r0, c0, r1, c1) == (0, 0, h, w):
-        return _lines(img, labels, n, view, p, clock, (0, 0, h, w), (h, w))
+        return _lines(img, labels, n, view, p, clock, (0, 0, h, w), (h, w), axis_hint)
     sub = np.ascontiguousarray(img[r0:r1, c0:c1])
     pairs, why = _lines(sub, np.ascontiguousarray(labels[r0:r1, c0:c1]), n,
-                        np.ascontiguousarray(view[r0:r1, c0:c1]), p, clock, (r0, c0, r1, c1), (h, w))
+                        np.ascontiguousarray(view[r0:r1, c0:c1]), p, clock, (r0, c0, r1, c1), (h, w),
+                        None if axis_hint is None else (axis_hint[0] - r0, axis_hint[1] - c0, axis_hint[2]))
     out: list[LinePair | None] = []
     for q in pairs:
         if q is None:
@@ -1655,6 +1700,14 @@ class InstrumentTracker:
     ``max_area_change`` relative to the previous frame, or every
     ``refresh`` frames.
 
+    Beyond the paper, the tracker estimates the instrument's insertion point
+    online (static endoscope): each frame's axis line (the pair's bisector,
+    or with ``camera`` the perspective image of the 3-D axis,
+    :func:`cylinder_axis`) updates an :class:`InsertionPointEstimator`,
+    which rejects outlier frames. With ``axis_tolerance``, once the point is
+    known the next frame's line search prefers line pairs whose axis passes
+    within ``axis_tolerance`` px of it (``axis_hint`` of :func:`segment`).
+
     Parameters
     ----------
     params : InstrumentParams, optional
@@ -1664,15 +1717,27 @@ class InstrumentTracker:
         Relative area change that counts as a lost track.
     refresh : int
         Run the full pipeline at least every ``refresh`` frames (0: never).
+    insertion : InsertionPointEstimator, optional
+        The online insertion-point estimator (default: a new one with its
+        default settings); None turns the estimate off.
+    axis_tolerance : float, optional
+        Constrain the line search to the insertion point (px, > 0); None:
+        no constraint.
+    camera : Intrinsics, optional
+        Intrinsics for the perspective axis image; None uses the bisector.
 
     Attributes
     ----------
     n_full, n_tracked : int
         How many frames ran the full pipeline / the tracked one.
+    insertion_point : (float, float) or None
+        The current insertion-point estimate, (row, col) in pixels.
     """
 
     def __init__(self, params: InstrumentParams | None = None, *, margin: float = 0.15,
-                 max_area_change: float = 0.5, refresh: int = 30, **overrides: Any) -> None:
+                 max_area_change: float = 0.5, refresh: int = 30,
+                 insertion: InsertionPointEstimator | None | Literal["default"] = "default",
+                 axis_tolerance: float | None = None, camera: Intrinsics | None = None, **overrides: Any) -> None:
         p = params or DEFAULT
         self.params = p.replace(**overrides) if overrides else p
         self.params.validate()
@@ -1685,6 +1750,21 @@ class InstrumentTracker:
         self.margin = float(margin)
         self.max_area_change = float(max_area_change)
         self.refresh = refresh
+        if insertion == "default":
+            insertion = InsertionPointEstimator()
+        if insertion is not None and not isinstance(insertion, InsertionPointEstimator):
+            raise InvalidInputError(f"insertion: expected an InsertionPointEstimator or None, got {insertion!r}")
+        if axis_tolerance is not None:
+            if isinstance(axis_tolerance, bool) or not isinstance(axis_tolerance, (int, float)) \
+                    or not math.isfinite(axis_tolerance) or axis_tolerance <= 0:
+                raise InvalidInputError(f"axis_tolerance: expected a finite number > 0 or None, got {axis_tolerance!r}")
+            if insertion is None:
+                raise InvalidInputError("axis_tolerance: needs the insertion-point estimator (insertion is None)")
+        if camera is not None and not isinstance(camera, Intrinsics):
+            raise InvalidInputError(f"camera: expected an Intrinsics or None, got {type(camera).__name__}")
+        self.insertion = insertion
+        self.axis_tolerance = None if axis_tolerance is None else float(axis_tolerance)
+        self.camera = camera
         self.reset()
 
     def reset(self) -> None:
@@ -1693,6 +1773,30 @@ class InstrumentTracker:
         self._since_full = 0
         self.n_full = 0
         self.n_tracked = 0
+        if self.insertion is not None:
+            self.insertion.reset()
+
+    @property
+    def insertion_point(self) -> tuple[float, float] | None:
+        """The insertion-point estimate (row, col), or None."""
+        return None if self.insertion is None else self.insertion.row_col
+
+    def _observe(self, res: InstrumentResult) -> InstrumentResult:
+        """Feed the frame's axis to the insertion-point estimator."""
+        if self.insertion is not None and res.lines is not None:
+            axis: Any = res.lines.axis
+            if self.camera is not None:
+                ax = cylinder_axis(res.lines, self.camera)
+                if ax.estimable and ax.image_axis is not None:
+                    axis = ax.image_axis
+            self.insertion.update(axis)
+        return res
+
+    def _hint(self) -> tuple[float, float, float] | None:
+        rc = self.insertion_point
+        if self.axis_tolerance is None or rc is None:
+            return None
+        return rc[0], rc[1], self.axis_tolerance
 
     def _roi(self, res: InstrumentResult) -> tuple[int, int, int, int]:
         h, w = res.mask.shape
@@ -1710,7 +1814,7 @@ class InstrumentTracker:
                      and (self.refresh == 0 or self._since_full < self.refresh))
         if use_track and last is not None:
             res = segment(frame, self.params, channel_axis=channel_axis, roi=self._roi(last),
-                          thresholds=last.thresholds)
+                          thresholds=last.thresholds, axis_hint=self._hint())
             prev = float(last.mask.sum())
             ok = res.found and abs(float(res.mask.sum()) - prev) <= self.max_area_change * max(prev, 1.0)
             if ok:
@@ -1718,9 +1822,9 @@ class InstrumentTracker:
                 self.n_tracked += 1
                 self._since_full += 1
                 self._last = res
-                return res
-        res = segment(frame, self.params, channel_axis=channel_axis)
+                return self._observe(res)
+        res = segment(frame, self.params, channel_axis=channel_axis, axis_hint=self._hint())
         self.n_full += 1
         self._since_full = 0
         self._last = res
-        return res
+        return self._observe(res)
