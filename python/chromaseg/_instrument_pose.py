@@ -161,7 +161,7 @@ class Intrinsics:
     (800.0, 320.0)
     """
 
-    __slots__ = ("K", "K_inv", "fx", "fy", "cx", "cy", "skew", "_kt", "_kit", "_undistort")
+    __slots__ = ("K", "K_inv", "fx", "fy", "cx", "cy", "skew", "_kt", "_ki", "_kit", "_undistort")
 
     def __init__(self, K: Any, undistort: UndistortLike | None = None) -> None:
         try:
@@ -172,8 +172,13 @@ class Intrinsics:
             raise InvalidInputError(f"K: expected shape (3, 3), got {k.shape}")
         if not np.isfinite(k).all():
             raise InvalidInputError("K: expected finite values, got NaN or inf")
+        # 1-norm condition number ‖K‖₁ ‖K⁻¹‖₁ (cheaper than the SVD's 2-norm one, within a factor 3)
         with np.errstate(all="ignore"):
-            cond = float(np.linalg.cond(k))
+            try:
+                kinv = np.linalg.inv(k)
+                cond = float(np.abs(k).sum(axis=0).max() * np.abs(kinv).sum(axis=0).max())
+            except np.linalg.LinAlgError:
+                cond = math.inf
         if not math.isfinite(cond) or cond > 1e12:
             raise InvalidInputError(f"K: expected an invertible camera matrix, got condition number {cond:.3g}")
         if undistort is not None:
@@ -187,7 +192,6 @@ class Intrinsics:
         else:
             fn = None
         k.setflags(write=False)
-        kinv = np.linalg.inv(k)
         kinv.setflags(write=False)
         self.K = k
         self.K_inv = kinv
@@ -195,6 +199,7 @@ class Intrinsics:
         self.cx, self.cy, self.skew = float(k[0, 2]), float(k[1, 2]), float(k[0, 1])
         self._kt = [[float(v) for v in row] for row in k.T]        # K^T, python floats
         self._kit = [[float(v) for v in row] for row in kinv.T]    # K^-T
+        self._ki = [[float(v) for v in row] for row in kinv]       # K^-1
         self._undistort = fn
 
     @property
@@ -214,14 +219,23 @@ class Intrinsics:
             Points not (N, 2) finite, or the undistortion returns something
             that is not (N, 2) finite.
         """
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        try:
+            pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        except (TypeError, ValueError):
+            raise InvalidInputError("points: expected an (N, 2) array of (row, col) values") from None
         if not np.isfinite(pts).all():
             raise InvalidInputError("points: expected finite (row, col) values")
+        return self._bearings(pts)
+
+    def _bearings(self, pts: np.ndarray) -> np.ndarray:
         uv = pts[:, ::-1]
         if self._undistort is None:
             xy1 = np.concatenate([uv, np.ones((uv.shape[0], 1))], axis=1) @ self.K_inv.T
         else:
-            out = np.asarray(self._undistort(np.ascontiguousarray(uv)), dtype=np.float64)
+            try:
+                out = np.asarray(self._undistort(np.ascontiguousarray(uv)), dtype=np.float64)
+            except (TypeError, ValueError):
+                raise InvalidInputError("undistort: did not return an array of numbers") from None
             try:
                 out = out.reshape(uv.shape[0], 2)
             except ValueError:
@@ -230,7 +244,7 @@ class Intrinsics:
             if not np.isfinite(out).all():
                 raise InvalidInputError("undistort: returned non-finite normalised points")
             xy1 = np.concatenate([out, np.ones((uv.shape[0], 1))], axis=1)
-        return xy1 / np.linalg.norm(xy1, axis=1, keepdims=True)
+        return xy1 / np.sqrt(np.einsum("ni,ni->n", xy1, xy1))[:, None]
 
 
 def _as_intrinsics(K: Any, undistort: UndistortLike | None) -> Intrinsics:
@@ -315,7 +329,7 @@ def _not_estimable(reason: str, wedge: float = math.nan) -> CylinderAxis:
     return CylinderAxis(False, reason, None, None, None, None, wedge, None, None, None)
 
 
-def _ro(a: list[float] | np.ndarray) -> np.ndarray:
+def _ro(a: Any) -> np.ndarray:
     arr = np.array(a, dtype=np.float64)
     arr.setflags(write=False)
     return arr
@@ -487,31 +501,33 @@ def cylinder_axis(pair: Any, K: Any, *, radius: float | None = None, undistort: 
             (float(b.p0[0]), float(b.p0[1])), (float(b.p1[0]), float(b.p1[1]))]
     if cam.undistort is None:
         kt = cam._kt
-        ki = cam.K_inv
+        ki = cam._ki
         normals = []
         for ln in (a, b):
             c0, s0 = math.cos(ln.theta), math.sin(ln.theta)
             normals.append(_unit(_mat3(kt, (c0, s0, -float(ln.rho)))))
-        mr = sum(e[0] for e in ends) / 4.0
-        mc = sum(e[1] for e in ends) / 4.0
-        m = [float(ki[0, 0] * mc + ki[0, 1] * mr + ki[0, 2]), float(ki[1, 0] * mc + ki[1, 1] * mr + ki[1, 2]),
-             float(ki[2, 0] * mc + ki[2, 1] * mr + ki[2, 2])]
-        rays = [[float(ki[i, 0] * e[1] + ki[i, 1] * e[0] + ki[i, 2]) for i in range(3)] for e in ends]
+        mr = (ends[0][0] + ends[1][0] + ends[2][0] + ends[3][0]) / 4.0
+        mc = (ends[0][1] + ends[1][1] + ends[2][1] + ends[3][1]) / 4.0
+        m = _mat3(ki, (mc, mr, 1.0))
+        rays = [_mat3(ki, (e[1], e[0], 1.0)) for e in ends]
     else:
         for i, ln in enumerate((a, b), start=1):
             if math.hypot(ln.p1[0] - ln.p0[0], ln.p1[1] - ln.p0[1]) < 1e-9:
                 return _not_estimable(f"line {i} has a zero-length segment: its plane is undefined")
-        t = np.linspace(0.0, 1.0, ns)[:, None]
-        pts = np.concatenate([np.asarray(ends[0]) + (np.asarray(ends[1]) - np.asarray(ends[0])) * t,
-                              np.asarray(ends[2]) + (np.asarray(ends[3]) - np.asarray(ends[2])) * t,
-                              np.mean(ends, axis=0, keepdims=True)])
-        rays_np = cam.bearings(pts)
-        normals = []
-        for k in range(2):
-            _, _, vt = np.linalg.svd(rays_np[k * ns:(k + 1) * ns])
-            normals.append([float(v) for v in vt[-1]])
-        m = [float(v) for v in rays_np[-1]]
-        rays = [[float(v) for v in rays_np[i]] for i in (0, ns - 1, ns, 2 * ns - 1)]
+        e = np.array(ends)
+        t = (np.arange(ns, dtype=np.float64) / (ns - 1))[:, None]
+        pts = np.empty((2 * ns + 1, 2))
+        pts[:ns] = e[0] + (e[1] - e[0]) * t
+        pts[ns:2 * ns] = e[2] + (e[3] - e[2]) * t
+        pts[-1] = (0.25 * (ends[0][0] + ends[1][0] + ends[2][0] + ends[3][0]),
+                   0.25 * (ends[0][1] + ends[1][1] + ends[2][1] + ends[3][1]))
+        rays_np = cam._bearings(pts)
+        # each plane: the eigenvector of least eigenvalue of its rays' scatter (= last right singular vector)
+        rr = rays_np[:2 * ns].reshape(2, ns, 3)
+        _, vecs = np.linalg.eigh(np.einsum("kni,knj->kij", rr, rr))
+        normals = [vecs[0, :, 0].tolist(), vecs[1, :, 0].tolist()]
+        m = rays_np[-1].tolist()
+        rays = [rays_np[i].tolist() for i in (0, ns - 1, ns, 2 * ns - 1)]
     n1, n2 = normals
     if _dot(n1, m) < 0:
         n1 = [-v for v in n1]
@@ -763,11 +779,14 @@ def _lines_2d(lines: Any) -> np.ndarray:
             rho, th = float(ln.rho), float(ln.theta)
             rows.append((math.cos(th), math.sin(th), -rho))
             continue
-        v = np.asarray(ln, dtype=np.float64).ravel()
+        try:
+            v = np.asarray(ln, dtype=np.float64).ravel()
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"lines: item {i} is neither a Line, (rho, theta) nor (a, b, c): {ln!r}") from None
         if v.size == 2:
             rows.append((math.cos(v[1]), math.sin(v[1]), -float(v[0])))
         elif v.size == 3:
-            rows.append(tuple(float(t) for t in v))
+            rows.append((float(v[0]), float(v[1]), float(v[2])))
         else:
             raise InvalidInputError(f"lines: item {i} is neither a Line, (rho, theta) nor (a, b, c): {ln!r}")
     arr = np.array(rows, dtype=np.float64).reshape(-1, 3)
@@ -1081,6 +1100,15 @@ class InsertionPointEstimator:
 
     @staticmethod
     def _one(line: Any) -> tuple[float, float, float]:
+        if isinstance(line, (tuple, list, np.ndarray)) and len(line) == 3:
+            try:
+                a, b, c = float(line[0]), float(line[1]), float(line[2])
+            except (TypeError, ValueError):
+                raise InvalidInputError(f"line: expected (a, b, c) numbers, got {line!r}") from None
+            h = math.hypot(a, b)
+            if not (math.isfinite(h) and math.isfinite(c)) or h < 1e-15:
+                raise InvalidInputError(f"line: expected finite (a, b, c) with a, b not both 0, got {line!r}")
+            return a / h, b / h, c / h
         arr = _lines_2d([line])
         return float(arr[0, 0]), float(arr[0, 1]), float(arr[0, 2])
 
@@ -1153,6 +1181,8 @@ class InsertionPointEstimator:
             self.n_rejected += 1
             self._streak += 1
             self._rejected.append((a, b, c))
+            if len(self._rejected) > self.warmup:  # only the last warm-up's worth restarts the estimate
+                del self._rejected[0]
             if self._streak >= self.max_rejections:
                 restart = self._rejected[-self.warmup:]
                 self.reset()
@@ -1161,7 +1191,7 @@ class InsertionPointEstimator:
                     self._buf = []
             return False
         self._streak = 0
-        self._rejected = []
+        self._rejected.clear()
         self._add(a, b, c, r * r)
         self._solve()
         self.n_accepted += 1
