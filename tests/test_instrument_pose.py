@@ -429,14 +429,13 @@ def test_intersect_3d_matches_scipy() -> None:
 def test_intersect_planes_world_frame() -> None:
     # a moving endoscope with known poses: each frame's image axis gives a world plane through
     # the camera centre; the planes meet at the insertion point W (no radius needed)
+    cv2 = pytest.importorskip("cv2")
     rng = np.random.default_rng(6)
     W = np.array([40.0, -30.0, 200.0])
     normals, offsets = [], []
     for _ in range(25):
         t = rng.uniform(-30, 30, 3)
         ang = rng.uniform(-0.2, 0.2, 3)
-        import cv2
-
         R, _ = cv2.Rodrigues(ang)
         d_w = rng.normal(size=3)
         tip_w = W + 60.0 * d_w / np.linalg.norm(d_w)

@@ -601,7 +601,8 @@ class InsertionPoint:
         Final IRLS weights in [0, 1] (0: outlier, for the Huber and Cauchy
         losses weights below 1e-3 count as outliers).
     inliers : (N,) ndarray of bool or None
-        Observations whose residual is within ``threshold`` of the point.
+        Observations whose residual is within ``threshold`` of the point
+        (all of them when ``threshold`` is 0).
     residuals : (N,) ndarray or None
         Distances (pixels, or length units) from each observation to the
         point.
@@ -702,13 +703,14 @@ def _intersect(P: np.ndarray, Pp: np.ndarray, *, loss: Loss, threshold: float, m
         best_med = math.inf
         if good.any():
             xs = np.linalg.solve(Asub[good], bsub[good][..., None])[..., 0]
-            v = np.einsum("nij,kj->kni", P, xs) - Pp[None]
-            rr = np.einsum("kni,kni->kn", v, v)
-            med = np.median(rr, axis=1)
-            k = int(np.argmin(med))
-            if med[k] < best_med:
-                best_med = float(med[k])
-                x = xs[k]
+            chunk = max(1, 2_000_000 // (n * dim))  # bounded scratch memory: chunk × n × dim floats
+            for s0 in range(0, xs.shape[0], chunk):
+                v = np.einsum("nij,kj->kni", P, xs[s0:s0 + chunk]) - Pp[None]
+                med = np.median(np.einsum("kni,kni->kn", v, v), axis=1)
+                k = int(np.argmin(med))
+                if med[k] < best_med:
+                    best_med = float(med[k])
+                    x = xs[s0 + k]
     scale = min_scale
     for _ in range(max_iter):
         res = _residuals(P, Pp, x)

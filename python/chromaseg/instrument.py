@@ -34,6 +34,16 @@ and a 3 px margin inside the view, a smaller sigma-filter window (w = 4,
 an opponent colour space at half resolution from the grey cores against
 chromatic background seeds, holes filled, and the shaft lines taken from the
 grown region's outer contour and moved onto the colour edges next to it.
+
+Beyond the paper (its last step, "the 3-D localization of the insertion
+point"): :func:`cylinder_axis` turns a line pair into the shaft's 3-D axis
+given the intrinsics (:class:`Intrinsics`, optional lens undistortion) and
+the shaft radius; :func:`intersect_lines_2d`, :func:`intersect_lines_3d`,
+:func:`intersect_planes` and the online :class:`InsertionPointEstimator`
+give the insertion point, which :class:`InstrumentTracker` estimates as it
+goes and can use to constrain the line search. They live in
+``chromaseg._instrument_pose``, whose docstring says what is observable with
+a static or moving endoscope.
 """
 
 from __future__ import annotations
