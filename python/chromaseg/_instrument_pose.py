@@ -72,6 +72,7 @@ __all__ = [
     "intersect_lines_3d",
     "intersect_planes",
     "InsertionPointEstimator",
+    "segment_distance",
 ]
 
 Loss = Literal["huber", "cauchy", "l2"]
@@ -667,9 +668,22 @@ def _residuals(P: np.ndarray, Pp: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(np.einsum("ni,ni->n", v, v), 0.0))
 
 
+Lever = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _lever_g(lever: Lever | None, xs: np.ndarray) -> np.ndarray | float:
+    """gᵢ(x) = 1 / (1 + 12 tᵢ² / Lᵢ²), tᵢ the distance along line i from its
+    segment's middle to the foot of x (1 for lines without a segment)."""
+    if lever is None:
+        return 1.0
+    d, m, k = lever
+    t = np.einsum("...ni,ni->...n", xs[..., None, :] - m, d)
+    return 1.0 / (1.0 + k * t * t)
+
+
 def _intersect(P: np.ndarray, Pp: np.ndarray, *, loss: Loss, threshold: float, min_scale: float,
-               max_iter: int, max_pairs: int, rank: int, seed: int) -> InsertionPoint:
-    """IRLS on projector observations: residual rᵢ = ‖Pᵢ x − Pᵢ pᵢ‖."""
+               max_iter: int, max_pairs: int, rank: int, seed: int, lever: Lever | None = None) -> InsertionPoint:
+    """IRLS on projector observations: residual rᵢ = ‖Pᵢ x − Pᵢ pᵢ‖ (times √gᵢ(x) with lever arms)."""
     n, dim = Pp.shape
     need = -(-dim // rank)  # observations needed to fix a point
     if n < need:
@@ -706,28 +720,30 @@ def _intersect(P: np.ndarray, Pp: np.ndarray, *, loss: Loss, threshold: float, m
             chunk = max(1, 2_000_000 // (n * dim))  # bounded scratch memory: chunk × n × dim floats
             for s0 in range(0, xs.shape[0], chunk):
                 v = np.einsum("nij,kj->kni", P, xs[s0:s0 + chunk]) - Pp[None]
-                med = np.median(np.einsum("kni,kni->kn", v, v), axis=1)
+                med = np.median(np.einsum("kni,kni->kn", v, v) * _lever_g(lever, xs[s0:s0 + chunk]), axis=1)
                 k = int(np.argmin(med))
                 if med[k] < best_med:
                     best_med = float(med[k])
                     x = xs[s0 + k]
     scale = min_scale
     for _ in range(max_iter):
-        res = _residuals(P, Pp, x)
+        g = _lever_g(lever, x)
+        res = _residuals(P, Pp, x) * np.sqrt(g)
         scale = max(1.4826 * float(np.median(res)), min_scale)
         w = _weights(res, scale, loss, threshold)
-        x_new, A, cond = _solve(P, Pp, w)
+        x_new, A, cond = _solve(P, Pp, w * g)
         if x_new is None:
             break
         step = float(np.linalg.norm(x_new - x))
         x = x_new
         if step <= 1e-9 * max(1.0, float(np.linalg.norm(x))):
             break
-    res = _residuals(P, Pp, x)
+    g = _lever_g(lever, x)
+    res = _residuals(P, Pp, x) * np.sqrt(g)
     if loss != "l2":
         scale = max(1.4826 * float(np.median(res)), min_scale)
         w = _weights(res, scale, loss, threshold)
-    A = np.einsum("n,nij->ij", w, P)
+    A = np.einsum("n,nij->ij", w * g, P)
     ev = np.linalg.eigvalsh(A)
     cond = float(ev[0] / ev[-1]) if ev[-1] > 0 else 0.0
     if cond < 1e-12:
@@ -769,17 +785,77 @@ def _array(name: str, value: Any, cols: int) -> np.ndarray:
     return arr
 
 
-def _lines_2d(lines: Any) -> np.ndarray:
-    """Homogeneous (N, 3) image lines from Line objects, (ρ, θ) pairs or (a, b, c) rows."""
+def _segment(ln: Any) -> tuple[float, float, float] | None:
+    """(u, v) of a Line's segment middle and its length, or None."""
+    p0, p1 = getattr(ln, "p0", None), getattr(ln, "p1", None)
+    if p0 is None or p1 is None:
+        return None
+    try:
+        r0, c0, r1, c1 = float(p0[0]), float(p0[1]), float(p1[0]), float(p1[1])
+    except (TypeError, ValueError, IndexError):
+        raise InvalidInputError(f"lines: a Line's p0 / p1 are not (row, col) numbers: {ln!r}") from None
+    length = math.hypot(r1 - r0, c1 - c0)
+    if not math.isfinite(length):
+        raise InvalidInputError(f"lines: a Line's segment is not finite: {ln!r}")
+    return 0.5 * (c0 + c1), 0.5 * (r0 + r1), length
+
+
+def segment_distance(line: Any, row: float, col: float) -> float:
+    """Segment-weighted distance e from a point to a line (pixels).
+
+    e = r / √(1 + 12 t² / L²), r the distance from (row, col) to the line,
+    t the distance along it from its segment's middle, L the segment's
+    length (see :func:`intersect_lines_2d`): the offset at the segment's
+    middle that would explain r. Lines without a segment give r.
+
+    Parameters
+    ----------
+    line : Line
+    row, col : float
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> from chromaseg.instrument import Line
+    >>> ln = Line(0.0, 0.0, (0.0, 0.0), (100.0, 0.0), 100, 0.0)      # the column u = 0, rows 0-100
+    >>> round(segment_distance(ln, 50.0, 10.0), 6)                    # beside the middle: r
+    10.0
+    >>> round(segment_distance(ln, 1050.0, 10.0), 4)                  # 10 / √(1 + 12 · 1000² / 100²)
+    0.2886
+    """
+    (a, b, c), = _lines_2d([line])[0]
+    r = abs(a * col + b * row + c)
+    sg = _segment(line)
+    if sg is None or sg[2] <= 0:
+        return float(r)
+    t = -b * (col - sg[0]) + a * (row - sg[1])
+    return float(r / math.sqrt(1.0 + 12.0 * t * t / (sg[2] * sg[2])))
+
+
+def _lines_2d(lines: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Homogeneous (N, 3) image lines from Line objects, (ρ, θ) pairs or (a, b, c)
+    rows, and (N, 3) segment data (u, v of the middle, 12 / L², 0 without a segment)."""
     if isinstance(lines, np.ndarray):
         seq: list[Any] = [lines] if lines.ndim == 1 else list(lines)
     else:
-        seq = list(lines)
+        try:
+            seq = list(lines)
+        except TypeError:
+            raise InvalidInputError(f"lines: expected a sequence of lines, got {type(lines).__name__}") from None
     rows = []
+    segs = []
     for i, ln in enumerate(seq):
         if hasattr(ln, "rho") and hasattr(ln, "theta"):
-            rho, th = float(ln.rho), float(ln.theta)
+            try:
+                rho, th = float(ln.rho), float(ln.theta)
+            except (TypeError, ValueError):
+                raise InvalidInputError(f"lines: item {i} has a non-numeric rho / theta") from None
             rows.append((math.cos(th), math.sin(th), -rho))
+            sg = _segment(ln)
+            segs.append((0.0, 0.0, 0.0) if sg is None or sg[2] <= 0 else (sg[0], sg[1], 12.0 / (sg[2] * sg[2])))
             continue
         try:
             v = np.asarray(ln, dtype=np.float64).ravel()
@@ -791,17 +867,18 @@ def _lines_2d(lines: Any) -> np.ndarray:
             rows.append((float(v[0]), float(v[1]), float(v[2])))
         else:
             raise InvalidInputError(f"lines: item {i} is neither a Line, (rho, theta) nor (a, b, c): {ln!r}")
+        segs.append((0.0, 0.0, 0.0))
     arr = np.array(rows, dtype=np.float64).reshape(-1, 3)
     if not np.isfinite(arr).all():
         raise InvalidInputError("lines: expected finite values, got NaN or inf")
     h = np.hypot(arr[:, 0], arr[:, 1])
     if (h < 1e-15).any():
         raise InvalidInputError("lines: a line (a, b, c) has a = b = 0 (the line at infinity)")
-    return arr / h[:, None]
+    return arr / h[:, None], np.array(segs, dtype=np.float64).reshape(-1, 3)
 
 
 def intersect_lines_2d(lines: Any, *, loss: Loss = "huber", threshold: float = 5.0, min_scale: float = 0.5,
-                       max_iter: int = 50, max_pairs: int = 2000) -> InsertionPoint:
+                       max_iter: int = 50, max_pairs: int = 2000, segments: bool = True) -> InsertionPoint:
     r"""The image point all lines pass through, robustly.
 
     Parameters
@@ -823,11 +900,17 @@ def intersect_lines_2d(lines: Any, *, loss: Loss = "huber", threshold: float = 5
     max_pairs : int
         Pairs of lines tried by the least-median-of-squares start (all
         pairs when there are fewer; a fixed-seed sample otherwise).
+    segments : bool
+        For :class:`~chromaseg.instrument.Line` items, weigh each line by
+        its segment (see Notes): a line fitted to a short segment far from
+        the point says little about it. (ρ, θ) and (a, b, c) items have no
+        segment and keep the plain distance.
 
     Returns
     -------
     InsertionPoint
-        ``point`` = (u, v) = (column, row) pixels.
+        ``point`` = (u, v) = (column, row) pixels; ``residuals`` are the
+        segment-weighted distances eᵢ of the Notes.
 
     Raises
     ------
@@ -852,6 +935,21 @@ def intersect_lines_2d(lines: Any, *, loss: Loss = "huber", threshold: float = 5
     ill-conditioned; ``conditioning`` reports it and the covariance grows
     accordingly.
 
+    Segments (``segments`` True, Line items): a line fitted to N edge points
+    with independent noise σ along a segment of length L has an offset
+    error σ / √N at its middle and a direction error σ √12 / (L √N), so its
+    distance error at x, a distance tᵢ along the line from the segment's
+    middle mᵢ, has variance :math:`\sigma^2 / N \, (1 + 12 t_i^2 / L_i^2)`.
+    Each line then enters with the factor
+    :math:`g_i(x) = 1 / (1 + 12\, t_i(x)^2 / L_i^2)`,
+    :math:`t_i(x) = d_i \cdot (x - m_i)`, evaluated at the current estimate
+    (a fixed-point iteration): the residuals, the scale, ``threshold`` and
+    the LMedS start use :math:`e_i = r_i \sqrt{g_i}` (the equivalent
+    offset at the segment's middle) and the normal equations the weights
+    :math:`w_i g_i`. Far outside the image, where the insertion point of a
+    laparoscopic instrument usually lies, this is an angular criterion:
+    :math:`e_i \approx r_i L_i / (\sqrt{12}\, t_i)`.
+
     Examples
     --------
     Three lines through (u, v) = (100, 50) and one outlier:
@@ -862,11 +960,17 @@ def intersect_lines_2d(lines: Any, *, loss: Loss = "huber", threshold: float = 5
     ([100.0, 50.0], [True, True, True, False])
     """
     lo, th, ms, mi, mp = _common(loss, threshold, min_scale, max_iter, max_pairs)
-    L = _lines_2d(lines)
+    if not isinstance(segments, bool):
+        raise InvalidInputError(f"segments: expected a bool, got {segments!r}")
+    L, seg = _lines_2d(lines)
     nrm = L[:, :2]
     P = nrm[:, :, None] * nrm[:, None, :]
     Pp = -L[:, 2:3] * nrm  # Pᵢ pᵢ with pᵢ = −cᵢ nᵢ the line's point nearest the origin
-    return _intersect(P, Pp, loss=lo, threshold=th, min_scale=ms, max_iter=mi, max_pairs=mp, rank=1, seed=0)
+    lever = None
+    if segments and (seg[:, 2] > 0).any():
+        lever = (np.stack([-nrm[:, 1], nrm[:, 0]], axis=1), seg[:, :2], seg[:, 2])
+    return _intersect(P, Pp, loss=lo, threshold=th, min_scale=ms, max_iter=mi, max_pairs=mp, rank=1, seed=0,
+                      lever=lever)
 
 
 def intersect_lines_3d(points: Any, directions: Any, *, loss: Loss = "huber", threshold: float = 0.0,
@@ -1001,16 +1105,19 @@ class InsertionPointEstimator:
     :func:`intersect_lines_2d` (Huber IRLS from an LMedS start); the
     outliers among them are dropped. From then on each new line is tested
     against the current point: a line farther than ``max(threshold,
-    k_sigma · s)`` (s: the running RMS distance of the accepted lines) is
-    rejected as an outlier frame and leaves the estimate unchanged; an
-    accepted line is added to the normal equations,
+    k_sigma · s)`` (s: 1.4826 × the median distance of the last ``window``
+    accepted lines) is rejected as an outlier frame and leaves the estimate
+    unchanged; an accepted line is added to the normal equations,
 
-    .. math:: A \leftarrow \lambda A + n n^T, \qquad
-              b \leftarrow \lambda b - c\, n, \qquad x = A^{-1} b,
+    .. math:: A \leftarrow \lambda A + g\, n n^T, \qquad
+              b \leftarrow \lambda b - g\, c\, n, \qquad x = A^{-1} b,
 
     with the forgetting factor λ = ``forget`` (1: every frame counts
     equally; < 1 follows a slowly drifting point, memory about 1 / (1 − λ)
-    frames). Memory and time per update are constant (a 2 × 2 solve).
+    frames) and g the segment factor of :func:`intersect_lines_2d` at the
+    current point (1 for lines given without a segment; distances are the
+    segment-weighted e). Memory and time per update are constant (a 2 × 2
+    solve).
     After ``max_rejections`` consecutive rejections the estimate is
     considered lost and the estimator restarts its warm-up from the
     rejected lines (the camera moved or a new instrument is tracked).
@@ -1027,6 +1134,10 @@ class InsertionPointEstimator:
         Forgetting factor λ in (0, 1].
     max_rejections : int
         Consecutive rejections that restart the estimate, in [1, 1000].
+    window : int
+        Accepted lines whose median distance sets the robust scale s, in
+        [1, 1000] (a running median: the rejection distance cannot creep up
+        with the lines it accepts, as a running RMS would).
 
     Attributes
     ----------
@@ -1047,8 +1158,9 @@ class InsertionPointEstimator:
     """
 
     def __init__(self, *, warmup: int = 5, threshold: float = 10.0, k_sigma: float = 4.0, forget: float = 1.0,
-                 max_rejections: int = 10) -> None:
+                 max_rejections: int = 10, window: int = 25) -> None:
         self.warmup = _int_param("warmup", warmup, 2, 1000)
+        self.window = _int_param("window", window, 1, 1000)
         self.threshold = _finite_float("threshold", threshold, positive=True)
         self.k_sigma = _finite_float("k_sigma", k_sigma, positive=True)
         self.forget = _finite_float("forget", forget, positive=True, maximum=1.0)
@@ -1057,8 +1169,9 @@ class InsertionPointEstimator:
 
     def reset(self) -> None:
         """Forget every line."""
-        self._buf: list[tuple[float, float, float]] = []
-        self._rejected: list[tuple[float, float, float]] = []
+        self._buf: list[Any] = []
+        self._rejected: list[Any] = []
+        self._recent: list[float] = []
         self._a = [0.0, 0.0, 0.0]  # A = [[a0, a1], [a1, a2]]
         self._b = [0.0, 0.0]
         self._sw = 0.0     # Σ λ^k (weights)
@@ -1084,6 +1197,17 @@ class InsertionPointEstimator:
         return math.sqrt(self._sr2 / self._sw) if self._sw > 0 else math.nan
 
     @property
+    def scale(self) -> float:
+        """Robust scale s: 1.4826 × the median distance of the last ``window``
+        accepted lines (0 before any)."""
+        if not self._recent:
+            return 0.0
+        v = sorted(self._recent)
+        k = len(v)
+        med = v[k // 2] if k % 2 else 0.5 * (v[k // 2 - 1] + v[k // 2])
+        return 1.4826 * med
+
+    @property
     def covariance(self) -> np.ndarray | None:
         """s² A⁻¹ with s the running RMS distance (pixels²), or None."""
         if self._x is None:
@@ -1093,12 +1217,34 @@ class InsertionPointEstimator:
         s2 = self._sr2 / self._sw if self._sw > 0 else 0.0
         return _ro([[s2 * a2 / det, -s2 * a1 / det], [-s2 * a1 / det, s2 * a0 / det]])
 
+    @property
+    def sigma(self) -> float:
+        """Largest 1-σ of the estimate (px, the square root of the covariance's
+        largest eigenvalue); inf before the warm-up ends."""
+        cov = self.covariance
+        if cov is None:
+            return math.inf
+        a, b, c = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+        lam = 0.5 * (a + c) + math.sqrt(0.25 * (a - c) ** 2 + b * b)
+        return math.sqrt(max(lam, 0.0))
+
     def distance(self, line: Any) -> float | None:
-        """Distance (px) from the current point to a line, or None before warm-up."""
+        """Distance (px) from the current point to a line, or None before warm-up.
+
+        For a :class:`~chromaseg.instrument.Line`, the segment-weighted
+        distance e of :func:`intersect_lines_2d` (the equivalent offset at
+        the segment's middle)."""
         if self._x is None:
             return None
         a, b, c = self._one(line)
-        return abs(a * self._x[0] + b * self._x[1] + c)
+        return abs(a * self._x[0] + b * self._x[1] + c) * math.sqrt(self._g(line, a, b))
+
+    def _g(self, line: Any, a: float, b: float) -> float:
+        sg = _segment(line) if hasattr(line, "rho") else None
+        if sg is None or sg[2] <= 0 or self._x is None:
+            return 1.0
+        t = -b * (self._x[0] - sg[0]) + a * (self._x[1] - sg[1])
+        return 1.0 / (1.0 + 12.0 * t * t / (sg[2] * sg[2]))
 
     @staticmethod
     def _one(line: Any) -> tuple[float, float, float]:
@@ -1111,16 +1257,19 @@ class InsertionPointEstimator:
             if not (math.isfinite(h) and math.isfinite(c)) or h < 1e-15:
                 raise InvalidInputError(f"line: expected finite (a, b, c) with a, b not both 0, got {line!r}")
             return a / h, b / h, c / h
-        arr = _lines_2d([line])
+        arr, _ = _lines_2d([line])
         return float(arr[0, 0]), float(arr[0, 1]), float(arr[0, 2])
 
-    def _add(self, a: float, b: float, c: float, r2: float) -> None:
+    def _add(self, a: float, b: float, c: float, r2: float, g: float = 1.0) -> None:
         lam = self.forget
         A = self._a
-        self._a = [lam * A[0] + a * a, lam * A[1] + a * b, lam * A[2] + b * b]
-        self._b = [lam * self._b[0] - c * a, lam * self._b[1] - c * b]
+        self._a = [lam * A[0] + g * a * a, lam * A[1] + g * a * b, lam * A[2] + g * b * b]
+        self._b = [lam * self._b[0] - g * c * a, lam * self._b[1] - g * c * b]
         self._sw = lam * self._sw + 1.0
         self._sr2 = lam * self._sr2 + r2
+        self._recent.append(math.sqrt(r2))
+        if len(self._recent) > self.window:
+            del self._recent[0]
 
     def _solve(self) -> bool:
         a0, a1, a2 = self._a
@@ -1131,17 +1280,20 @@ class InsertionPointEstimator:
         self._x = ((a2 * self._b[0] - a1 * self._b[1]) / det, (a0 * self._b[1] - a1 * self._b[0]) / det)
         return True
 
-    def _start(self, lines: list[tuple[float, float, float]]) -> bool:
+    def _start(self, lines: list[Any]) -> bool:
         ip = intersect_lines_2d(lines, threshold=self.threshold)
         if not ip.estimable or ip.point is None or ip.residuals is None:
             return False
         self._a, self._b, self._sw, self._sr2 = [0.0, 0.0, 0.0], [0.0, 0.0], 0.0, 0.0
-        self._x = None
+        self._recent = []
+        self._x = (float(ip.point[0]), float(ip.point[1]))
         kept = 0
-        for (a, b, c), r in zip(lines, ip.residuals):
+        for ln, r in zip(lines, ip.residuals):
             if r <= max(self.threshold, self.k_sigma * ip.scale):
-                self._add(a, b, c, float(r) ** 2)
+                a, b, c = self._one(ln)
+                self._add(a, b, c, float(r) ** 2, self._g(ln, a, b))
                 kept += 1
+        self._x = None
         if kept < 2 or not self._solve():
             self._x = None
             return False
@@ -1169,20 +1321,20 @@ class InsertionPointEstimator:
         """
         a, b, c = self._one(line)
         if self._x is None:
-            self._buf.append((a, b, c))
+            self._buf.append(line)
             if len(self._buf) >= self.warmup:
                 if self._start(self._buf):
                     self._buf = []
                 elif len(self._buf) > 4 * self.warmup:
                     self._buf = self._buf[-self.warmup:]
             return True
-        r = abs(a * self._x[0] + b * self._x[1] + c)
-        rms = self.rms
-        limit = max(self.threshold, self.k_sigma * rms) if math.isfinite(rms) else self.threshold
+        g = self._g(line, a, b)
+        r = abs(a * self._x[0] + b * self._x[1] + c) * math.sqrt(g)
+        limit = max(self.threshold, self.k_sigma * self.scale)
         if r > limit:
             self.n_rejected += 1
             self._streak += 1
-            self._rejected.append((a, b, c))
+            self._rejected.append(line)
             if len(self._rejected) > self.warmup:  # only the last warm-up's worth restarts the estimate
                 del self._rejected[0]
             if self._streak >= self.max_rejections:
@@ -1194,7 +1346,7 @@ class InsertionPointEstimator:
             return False
         self._streak = 0
         self._rejected.clear()
-        self._add(a, b, c, r * r)
+        self._add(a, b, c, r * r, g)
         self._solve()
         self.n_accepted += 1
         return True

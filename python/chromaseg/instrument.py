@@ -59,7 +59,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core, edges, filters, regions, threshold
-from ._instrument_pose import (CylinderAxis, InsertionPoint, InsertionPointEstimator, Intrinsics, Undistorter, cylinder_axis, intersect_lines_2d, intersect_lines_3d, intersect_planes)  # noqa: E501
+from ._instrument_pose import (CylinderAxis, InsertionPoint, InsertionPointEstimator, Intrinsics, Undistorter, cylinder_axis, intersect_lines_2d, intersect_lines_3d, intersect_planes, segment_distance)  # noqa: E501
 from ._validate import as_array, color_image
 from .errors import InvalidInputError
 
@@ -91,6 +91,7 @@ __all__ = [
     "intersect_lines_3d",
     "intersect_planes",
     "InsertionPointEstimator",
+    "segment_distance",
 ]
 
 Feature = Literal["purity", "scene_chroma"]
@@ -871,7 +872,11 @@ def fit_line_pair(
         window around it, with the angle wrap; about 0.1 ms).
     axis_point : (float, float), optional
         (row, col), possibly outside the image: pairs whose axis (the
-        bisector) passes within ``axis_tolerance`` px of it are preferred
+        bisector) passes within ``axis_tolerance`` px of it
+        (:func:`segment_distance`: the offset at the axis segment's middle
+        that would explain the miss, an angular criterion far away) are
+        preferred, when they have at least half the support of the best
+        pair,
         to the others whatever their support (the tracker's insertion-point
         constraint, :class:`InstrumentTracker`); when none does, the
         unconstrained choice is kept.
@@ -903,7 +908,8 @@ def fit_line_pair(
         ln = _longest_run(pts[ref.inliers], max_gap, epsilon)
         if ln is not None and ln.n_inliers >= min_inliers:
             lines.append(ln)
-    best: tuple[tuple[bool, float], int, int] | None = None
+    best: tuple[float, int, int] | None = None
+    best_near: tuple[float, int, int] | None = None
     max_angle = math.radians(max_pair_angle)
     reg = None if region is None else np.asarray(region, dtype=bool)
     for i in range(len(lines)):
@@ -922,12 +928,16 @@ def fit_line_pair(
                 continue
             if reg is not None and _outside_fill(a, b, reg) > max_outside_fill:
                 continue
-            near = axis_point is None or abs(_distance_at(_bisector(a, b), *axis_point)) <= axis_tolerance
-            score = (near, float(a.n_inliers + b.n_inliers))
+            score = a.n_inliers + b.n_inliers
             if best is None or score > best[0]:
                 best = (score, i, j)
+            if axis_point is not None and (best_near is None or score > best_near[0]) \
+                    and segment_distance(_bisector(a, b), *axis_point) <= axis_tolerance:
+                best_near = (score, i, j)
     if best is None:
         return None
+    if best_near is not None and best_near[0] >= 0.5 * best[0]:
+        best = best_near
     a, b = lines[best[1]], lines[best[2]]
     density = (a.n_inliers + b.n_inliers) / max(a.length + b.length, 1.0)
     agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
@@ -1268,6 +1278,7 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         Full-frame point (possibly outside the image) the shaft's axis
         should pass within ``tolerance`` px of (the tracker's insertion
         point): line pairs and candidates whose axis does are preferred
+        when they have at least half the support of the best one
         (``axis_point`` of :func:`fit_line_pair`).
     **overrides
         Fields of :class:`InstrumentParams`.
@@ -1403,8 +1414,13 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
     with_lines = [q for q in pairs if q is not None]
     # the best supported pair is the shaft the result reports (near the axis hint first)
-    lines = max(with_lines, key=lambda q: (hint is None or abs(_distance_at(q.axis, hint[0], hint[1])) <= hint[2],
-                                           q.lines[0].n_inliers + q.lines[1].n_inliers)) if with_lines else None
+    lines = max(with_lines, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if with_lines else None
+    if hint is not None and lines is not None:
+        near = [q for q in with_lines if segment_distance(q.axis, hint[0], hint[1]) <= hint[2]]
+        top = lines.lines[0].n_inliers + lines.lines[1].n_inliers
+        near = [q for q in near if q.lines[0].n_inliers + q.lines[1].n_inliers >= 0.5 * top]
+        if near:
+            lines = max(near, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers)
     return _wrap(InstrumentResult(
         mask=mask,
         labels=cand_labels,
@@ -1731,8 +1747,12 @@ class InstrumentTracker:
         The online insertion-point estimator (default: a new one with its
         default settings); None turns the estimate off.
     axis_tolerance : float, optional
-        Constrain the line search to the insertion point (px, > 0); None:
-        no constraint.
+        Constrain the line search to the insertion point (px, > 0, see
+        :func:`segment_distance`); None: no constraint.
+    max_sigma : float
+        The constraint acts only while the estimate's 1-σ
+        (:attr:`InsertionPointEstimator.sigma`, px) is at most this: axes
+        that barely rotate leave the point undetermined along them.
     camera : Intrinsics, optional
         Intrinsics for the perspective axis image; None uses the bisector.
 
@@ -1747,7 +1767,8 @@ class InstrumentTracker:
     def __init__(self, params: InstrumentParams | None = None, *, margin: float = 0.15,
                  max_area_change: float = 0.5, refresh: int = 30,
                  insertion: InsertionPointEstimator | None | Literal["default"] = "default",
-                 axis_tolerance: float | None = None, camera: Intrinsics | None = None, **overrides: Any) -> None:
+                 axis_tolerance: float | None = None, max_sigma: float = 50.0, camera: Intrinsics | None = None,
+                 **overrides: Any) -> None:
         p = params or DEFAULT
         self.params = p.replace(**overrides) if overrides else p
         self.params.validate()
@@ -1770,6 +1791,10 @@ class InstrumentTracker:
                 raise InvalidInputError(f"axis_tolerance: expected a finite number > 0 or None, got {axis_tolerance!r}")
             if insertion is None:
                 raise InvalidInputError("axis_tolerance: needs the insertion-point estimator (insertion is None)")
+        if isinstance(max_sigma, bool) or not isinstance(max_sigma, (int, float)) or not max_sigma > 0 \
+                or not math.isfinite(max_sigma):
+            raise InvalidInputError(f"max_sigma: expected a finite number > 0, got {max_sigma!r}")
+        self.max_sigma = float(max_sigma)
         if camera is not None and not isinstance(camera, Intrinsics):
             raise InvalidInputError(f"camera: expected an Intrinsics or None, got {type(camera).__name__}")
         self.insertion = insertion
@@ -1804,7 +1829,11 @@ class InstrumentTracker:
 
     def _hint(self) -> tuple[float, float, float] | None:
         rc = self.insertion_point
-        if self.axis_tolerance is None or rc is None:
+        if self.axis_tolerance is None or rc is None or self.insertion is None:
+            return None
+        # only a well-determined point constrains (nearly parallel axes leave it free along them)
+        sigma = self.insertion.sigma
+        if not sigma <= self.max_sigma:
             return None
         return rc[0], rc[1], self.axis_tolerance
 
