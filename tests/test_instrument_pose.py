@@ -120,11 +120,13 @@ def random_pose(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 # ------------------------------------------------------------ cylinder pose
 
 
-def test_doctests() -> None:
-    import chromaseg._instrument_pose as mod
+@pytest.mark.parametrize("name", ["chromaseg._instrument_pose", "chromaseg._instrument_insertion"])
+def test_doctests(name: str) -> None:
+    import importlib
 
+    mod = importlib.import_module(name)
     res = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
-    assert res.attempted >= 10 and res.failed == 0
+    assert res.attempted >= 8 and res.failed == 0
 
 
 def test_renderer_limbs_are_tangent() -> None:
@@ -601,3 +603,78 @@ def test_axis_point_prefers_the_pair_through_it() -> None:
     other = instrument.fit_line_pair(np.array(pts), (240, 320), region=region, axis_point=(110.0, 0.0),
                                      axis_tolerance=5.0)
     assert other is not None and abs(other.axis.p0[0] - 50.0) < 1.0
+
+
+# ------------------------------------------------------------ segment weighting
+
+
+def _segment_line(point_uv: np.ndarray, angle: float, centre_dist: float, length: float, sigma: float,
+                  rng: np.random.Generator) -> Line:
+    """A line fitted to noisy edge points of a segment of ``length`` px whose middle lies
+    ``centre_dist`` px from ``point_uv`` along the direction ``angle``."""
+    d_uv = np.array([math.cos(angle), math.sin(angle)])
+    mid = point_uv + centre_dist * d_uv
+    t = np.linspace(-length / 2, length / 2, max(int(length / 2), 4))
+    uv = mid + t[:, None] * d_uv + rng.normal(0, sigma, (t.size, 1)) * np.array([-d_uv[1], d_uv[0]])
+    return fit_line(uv[:, ::-1])
+
+
+def test_segment_weights_fixed_point_matches_numpy() -> None:
+    rng = np.random.default_rng(11)
+    x0 = np.array([-400.0, -200.0])
+    lines = [_segment_line(x0, rng.uniform(0.3, 1.2), rng.uniform(300, 900), rng.uniform(40, 300), 1.0, rng)
+             for _ in range(12)]
+    ip = intersect_lines_2d(lines, loss="l2", threshold=0.0)
+    x = ip.point
+    # independent check of the fixed point: weighted normal equations with g at x
+    A = np.zeros((2, 2))
+    b = np.zeros(2)
+    for ln in lines:
+        n = np.array([math.cos(ln.theta), math.sin(ln.theta)])
+        c = -ln.rho
+        mid = 0.5 * (np.array(ln.p0) + np.array(ln.p1))[::-1]
+        L = ln.length
+        t = float(np.array([-n[1], n[0]]) @ (x - mid))
+        g = 1.0 / (1.0 + 12.0 * t * t / (L * L))
+        A += g * np.outer(n, n)
+        b += -g * c * n
+    np.testing.assert_allclose(x, np.linalg.solve(A, b), atol=1e-6)
+    # residuals are the equivalent offsets at the segments' middles
+    ln = lines[0]
+    assert ip.residuals[0] == pytest.approx(instrument.segment_distance(ln, x[1], x[0]), rel=1e-9)
+
+
+def test_segment_weights_help_with_short_far_segments() -> None:
+    rng = np.random.default_rng(12)
+    x0 = np.array([-600.0, 100.0])
+    e_seg, e_plain = [], []
+    for _ in range(60):
+        lines = [_segment_line(x0, rng.uniform(-0.6, 0.6), rng.uniform(500, 900), rng.choice([30.0, 300.0]), 1.0, rng)
+                 for _ in range(15)]
+        e_seg.append(np.linalg.norm(intersect_lines_2d(lines, loss="l2").point - x0))
+        e_plain.append(np.linalg.norm(intersect_lines_2d(lines, loss="l2", segments=False).point - x0))
+    assert np.median(e_seg) < 0.7 * np.median(e_plain)
+
+
+def test_estimator_sigma_is_the_covariance_axis() -> None:
+    est = InsertionPointEstimator(warmup=3)
+    rng = np.random.default_rng(13)
+    for th in rng.uniform(-0.3, 0.3, 12):
+        est.update((math.cos(th), math.sin(th), -(math.cos(th) * 10 + math.sin(th) * 20) + rng.normal(0, 1)))
+    assert est.sigma == pytest.approx(math.sqrt(np.linalg.eigvalsh(est.covariance)[-1]), rel=1e-9)
+    assert math.isinf(InsertionPointEstimator().sigma)
+
+
+def test_axis_point_needs_half_the_support() -> None:
+    # the band through the point has less than half the support of the best pair: not preferred
+    pts = []
+    for row in (40.0, 60.0):
+        pts += [(row, c) for c in range(10, 300)]
+    for row in (160.0, 176.0):
+        pts += [(row, c) for c in range(10, 110)]
+    region = np.zeros((240, 320), bool)
+    region[40:61, 10:300] = True
+    region[160:177, 10:110] = True
+    hinted = instrument.fit_line_pair(np.array(pts), (240, 320), region=region, axis_point=(168.0, -500.0),
+                                      axis_tolerance=5.0)
+    assert hinted is not None and abs(hinted.axis.p0[0] - 50.0) < 1.0

@@ -1416,11 +1416,11 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     # the best supported pair is the shaft the result reports (near the axis hint first)
     lines = max(with_lines, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if with_lines else None
     if hint is not None and lines is not None:
-        near = [q for q in with_lines if segment_distance(q.axis, hint[0], hint[1]) <= hint[2]]
         top = lines.lines[0].n_inliers + lines.lines[1].n_inliers
-        near = [q for q in near if q.lines[0].n_inliers + q.lines[1].n_inliers >= 0.5 * top]
-        if near:
-            lines = max(near, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers)
+        close = [q for q in with_lines if segment_distance(q.axis, hint[0], hint[1]) <= hint[2]
+                 and q.lines[0].n_inliers + q.lines[1].n_inliers >= 0.5 * top]
+        if close:
+            lines = max(close, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers)
     return _wrap(InstrumentResult(
         mask=mask,
         labels=cand_labels,
