@@ -136,6 +136,7 @@ def run_set(folder: Path, radius: float, tolerances: list[float], min_shaft: int
     found: dict[str, list[float]] = {c: [] for c, _ in configs}
     found_late: dict[str, list[float]] = {c: [] for c, _ in configs}
     changed = {c: 0 for c, _ in configs}
+    constrained = {c: 0 for c, _ in configs}
     stab = []
     for vid, frames in groups.items():
         imgs = [io.imread(f) for f in frames]
@@ -149,6 +150,7 @@ def run_set(folder: Path, radius: float, tolerances: list[float], min_shaft: int
             track = []
             for k, (img, comps) in enumerate(zip(imgs, shafts)):
                 active = tr.insertion_point is not None
+                constrained[name] += int(tr._hint() is not None)
                 res = tr.update(img)
                 track.append(tr.insertion_point)
                 if tol is None:
@@ -181,8 +183,8 @@ def run_set(folder: Path, radius: float, tolerances: list[float], min_shaft: int
                 if len(axes) >= 3:
                     ip3 = instrument.intersect_lines_3d([a.point for a in axes], [a.direction for a in axes],
                                                         threshold=5.0)
-                    if ip3.estimable and ip3.point is not None:
-                        p3 = (ip3.point, ip3.n_used, float(np.sqrt(np.trace(ip3.covariance)))
+                    if ip3.estimable and ip3.point is not None and ip3.inliers is not None:
+                        p3 = (ip3.point, int(ip3.inliers.sum()), float(np.sqrt(np.trace(ip3.covariance)))
                               if ip3.covariance is not None else math.nan)
                 stab.append({"video": vid, "frames": len(frames), "pairs": sum(q is not None for q in ref_axes),
                              "accepted": est.n_accepted, "rejected": est.n_rejected,
@@ -194,7 +196,8 @@ def run_set(folder: Path, radius: float, tolerances: list[float], min_shaft: int
     for name, _ in configs:
         rows[name] = {"found": float(np.mean(found[name])) if found[name] else math.nan, "n": len(found[name]),
                       "found_late": float(np.mean(found_late[name])) if found_late[name] else math.nan,
-                      "n_late": len(found_late[name]), "changed": changed[name]}
+                      "n_late": len(found_late[name]), "changed": changed[name],
+                      "constrained": constrained[name]}
         print(folder.name, name, rows[name], flush=True)
     return {"rows": rows, "stability": stab}
 
@@ -265,8 +268,9 @@ def markdown(syn: dict[str, Any], real: dict[str, dict[str, Any]], args: argpars
         "at the axis segment's middle) and that have at least half the support of the best pair.",
         "*Shaft found*: `benches/evaluate_instrument.py`'s rule (both lines within",
         f"{args.found_angle:g}° and {args.found_distance:g} px of the shaft mask's boundary) on the frames with a shaft of at",
-        f"least {args.min_shaft} px; *after warm-up*: only the frames where the constraint could act;",
-        "*changed*: frames whose reported pair differs from the unconstrained run.",
+        f"least {args.min_shaft} px; *after warm-up*: only the frames after the estimate exists; *frames",
+        "constrained*: frames (all, shaft or not) where the gate let the constraint act; *changed*:",
+        "frames whose reported pair differs from the unconstrained run.",
         "",
         "No ground truth for the pose exists in these sets and no intrinsics are given: the 3-D",
         "columns assume a nominal pinhole K (70° horizontal field of view, principal point at the",
@@ -279,22 +283,34 @@ def markdown(syn: dict[str, Any], real: dict[str, dict[str, Any]], args: argpars
         "",
     ]
     for s, r in real.items():
-        L += [f"#### {s}", "", "| tracker | shaft found | after warm-up | changed |", "|---|---|---|---|"]
+        L += [f"#### {s}", "", "| tracker | shaft found | after warm-up | frames constrained | changed |",
+              "|---|---|---|---|---|"]
         for name, row in r["rows"].items():
             fl = "—" if math.isnan(row["found_late"]) else f"{100 * row['found_late']:.0f} % of {row['n_late']}"
-            L.append(f"| {name} | {100 * row['found']:.0f} % of {row['n']} | {fl} | {row['changed']} |")
+            L.append(f"| {name} | {100 * row['found']:.0f} % of {row['n']} | {fl} | {row['constrained']} | {row['changed']} |")
         L += ["", "Stability of the online insertion point (unconstrained run): final estimate (row, col) px,",
               "RMS distance of the running estimates after warm-up from the final one, the estimator's 1-σ",
               "(largest axis of its covariance), RMS distance of the accepted axes, frames accepted /",
               "rejected; median distance to the per-frame 3-D axis and the 3-D insertion point from",
-              "`intersect_lines_3d` (nominal K and radius, mm, inliers used).", "",
-              "| video | frames | pairs | insertion point (row, col) | running spread (px) | 1-σ (px) | axes RMS (px) | accepted / rejected | axis distance (mm) | 3-D point (mm), used |",
+              "`intersect_lines_3d` (nominal K and radius, mm; axes within 5 mm of it).", "",
+              "| video | frames | pairs | insertion point (row, col) | running spread (px) | 1-σ (px) | axes RMS (px) | accepted / rejected | axis distance (mm) | 3-D point (mm), axes within 5 mm |",
               "|---|---|---|---|---|---|---|---|---|---|"]
         for st in r["stability"]:
             p3 = "—" if st["p3"] is None else f"({st['p3'][0][0]:.0f}, {st['p3'][0][1]:.0f}, {st['p3'][0][2]:.0f}), {st['p3'][1]}"
             L.append(f"| {st['video']} | {st['frames']} | {st['pairs']} | {_fmt_pt(st['final'])} | {st['spread']:.1f} | "
                      f"{st['sigma']:.1f} | {st['rms']:.1f} | {st['accepted']} / {st['rejected']} | {st['depth']:.0f} | {p3} |")
         L.append("")
+    if real:
+        L += ["**Reading** (of this run). The constraint changes few frames and the shaft-found rate does",
+              "not drop on either set; it does not rise either. The robotic sequences are short (15 frames",
+              "a second apart) and their shafts mostly translate across the image while rotating by a few",
+              "degrees, so their axes are nearly parallel and the image insertion point is poorly",
+              "determined (1-σ of tens to hundreds of pixels, far outside the image or unstable): the gate",
+              "keeps the constraint off most of the time. In video 1 the two instruments alternate as the",
+              "reported pair, and one estimator sees both; a per-instrument estimate needs per-instrument",
+              "tracks, which the tracker does not keep. The rigid images are not a sequence from one fixed",
+              "viewpoint and their running estimates wander by hundreds of pixels, as expected. The 3-D",
+              "figures rest on the nominal K and radius: they show scale and stability, not accuracy.", ""]
     return "\n".join(L)
 
 
