@@ -569,6 +569,18 @@ def test_tracker_estimates_the_insertion_point() -> None:
     assert tr.insertion_point is None
 
 
+def test_tracker_with_camera_uses_the_perspective_axis() -> None:
+    rng = np.random.default_rng(10)
+    pivot = (-60.0, 100.0)
+    tr = instrument.InstrumentTracker(camera=Intrinsics(K))
+    for k in range(8):
+        tip = (150.0 + 20 * math.sin(k), 140.0 + 60 * math.cos(1.3 * k))
+        tr.update(_frame(tip, pivot, rng))
+    rc = tr.insertion_point
+    # a flat band has parallel limbs: the perspective axis is the bisector, through the pivot
+    assert rc is not None and math.hypot(rc[0] - pivot[0], rc[1] - pivot[1]) < 3.0
+
+
 def test_tracker_parameters() -> None:
     with pytest.raises(InvalidInputError, match="axis_tolerance"):
         instrument.InstrumentTracker(axis_tolerance=0.0)

@@ -1822,8 +1822,15 @@ class InstrumentTracker:
             axis: Any = res.lines.axis
             if self.camera is not None:
                 ax = cylinder_axis(res.lines, self.camera)
-                if ax.estimable and ax.image_axis is not None:
-                    axis = ax.image_axis
+                rt = ax.image_axis_rho_theta if ax.estimable else None
+                if rt is not None:
+                    # the perspective axis, spanning the bisector's extent (its segment weighs it)
+                    rho, th = rt
+                    ends = []
+                    for r_, c_ in (axis.p0, axis.p1):
+                        off = c_ * math.cos(th) + r_ * math.sin(th) - rho
+                        ends.append((r_ - off * math.sin(th), c_ - off * math.cos(th)))
+                    axis = Line(rho, th, ends[0], ends[1], axis.n_inliers, axis.rms)
             self.insertion.update(axis)
         return res
 
