@@ -211,8 +211,9 @@ class Intrinsics:
         else:
             try:
                 out = np.asarray(self._undistort(np.ascontiguousarray(uv)), dtype=np.float64)
-            except (TypeError, ValueError):
-                raise InvalidInputError("undistort: did not return an array of numbers") from None
+            except (TypeError, ValueError) as exc:
+                raise InvalidInputError(f"undistort: calling it on an (N, 2) array of pixel points failed or did not "
+                                        f"return numbers ({exc})") from None
             try:
                 out = out.reshape(uv.shape[0], 2)
             except ValueError:
@@ -220,8 +221,11 @@ class Intrinsics:
                     f"undistort: expected an ({uv.shape[0]}, 2) array of normalised points, got shape {out.shape}") from None
             if not np.isfinite(out).all():
                 raise InvalidInputError("undistort: returned non-finite normalised points")
-            xy1 = np.concatenate([out, np.ones((uv.shape[0], 1))], axis=1)
-        return xy1 / np.sqrt(np.einsum("ni,ni->n", xy1, xy1))[:, None]
+            xy1 = np.empty((uv.shape[0], 3))
+            xy1[:, :2] = out
+            xy1[:, 2] = 1.0
+        xy1 /= np.sqrt((xy1 * xy1).sum(axis=1))[:, None]
+        return xy1
 
 
 def _as_intrinsics(K: Any, undistort: UndistortLike | None) -> Intrinsics:
@@ -485,20 +489,21 @@ def cylinder_axis(pair: Any, K: Any, *, radius: float | None = None, undistort: 
         for i, ln in enumerate((a, b), start=1):
             if math.hypot(ln.p1[0] - ln.p0[0], ln.p1[1] - ln.p0[1]) < 1e-9:
                 return _not_estimable(f"line {i} has a zero-length segment: its plane is undefined")
-        e = np.array(ends)
-        t = (np.arange(ns, dtype=np.float64) / (ns - 1))[:, None]
-        pts = np.empty((2 * ns + 1, 2))
-        pts[:ns] = e[0] + (e[1] - e[0]) * t
-        pts[ns:2 * ns] = e[2] + (e[3] - e[2]) * t
-        pts[-1] = (0.25 * (ends[0][0] + ends[1][0] + ends[2][0] + ends[3][0]),
-                   0.25 * (ends[0][1] + ends[1][1] + ends[2][1] + ends[3][1]))
-        rays_np = cam._bearings(pts)
+        # (row, col) samples along both segments (pixel points, not rays, go through the undistortion)
+        ts = [k / (ns - 1) for k in range(ns)]
+        plist = [(e0[0] + (e1[0] - e0[0]) * t, e0[1] + (e1[1] - e0[1]) * t)
+                 for e0, e1 in ((ends[0], ends[1]), (ends[2], ends[3])) for t in ts]
+        plist.append((0.25 * (ends[0][0] + ends[1][0] + ends[2][0] + ends[3][0]),
+                      0.25 * (ends[0][1] + ends[1][1] + ends[2][1] + ends[3][1])))
+        rays_np = cam._bearings(np.array(plist))
         # each plane: the eigenvector of least eigenvalue of its rays' scatter (= last right singular vector)
         rr = rays_np[:2 * ns].reshape(2, ns, 3)
-        _, vecs = np.linalg.eigh(np.einsum("kni,knj->kij", rr, rr))
-        normals = [vecs[0, :, 0].tolist(), vecs[1, :, 0].tolist()]
-        m = rays_np[-1].tolist()
-        rays = [rays_np[i].tolist() for i in (0, ns - 1, ns, 2 * ns - 1)]
+        _, vecs = np.linalg.eigh(rr.transpose(0, 2, 1) @ rr)
+        vl = vecs[:, :, 0].tolist()
+        normals = [vl[0], vl[1]]
+        rl = rays_np.tolist()
+        m = rl[-1]
+        rays = [rl[0], rl[ns - 1], rl[ns], rl[2 * ns - 1]]
     n1, n2 = normals
     if _dot(n1, m) < 0:
         n1 = [-v for v in n1]
