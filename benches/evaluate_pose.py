@@ -305,12 +305,14 @@ def markdown(syn: dict[str, Any], real: dict[str, dict[str, Any]], args: argpars
               "not drop on either set; it does not rise either. The robotic sequences are short (15 frames",
               "a second apart) and their shafts mostly translate across the image while rotating by a few",
               "degrees, so their axes are nearly parallel and the image insertion point is poorly",
-              "determined (1-σ of tens to hundreds of pixels, far outside the image or unstable): the gate",
-              "keeps the constraint off most of the time. In video 1 the two instruments alternate as the",
-              "reported pair, and one estimator sees both; a per-instrument estimate needs per-instrument",
-              "tracks, which the tracker does not keep. The rigid images are not a sequence from one fixed",
-              "viewpoint and their running estimates wander by hundreds of pixels, as expected. The 3-D",
-              "figures rest on the nominal K and radius: they show scale and stability, not accuracy.", ""]
+              "determined (the estimator's 1-σ is tens to a hundred pixels): the gate keeps the constraint",
+              "off most of the time. In video 1 the two instruments alternate as the reported pair and one",
+              "estimator sees both: its point settles inside the image where the two shafts' axes cross,",
+              "not at either insertion point; a per-instrument estimate needs per-instrument tracks, which",
+              "the tracker does not keep. The rigid images are not a sequence from one fixed viewpoint and",
+              "their running estimates wander by hundreds of pixels, as expected; their per-frame 3-D axes",
+              "share no point (one to four axes within 5 mm of the fitted one). The 3-D figures rest on the",
+              "nominal K and radius: they show scale and consistency, not accuracy.", ""]
     return "\n".join(L)
 
 
