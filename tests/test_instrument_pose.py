@@ -530,7 +530,8 @@ def test_online_estimator_restarts_after_a_jump() -> None:
 
 
 @pytest.mark.parametrize("kw", [{"warmup": 1}, {"warmup": True}, {"threshold": 0.0}, {"forget": 0.0},
-                                {"forget": 1.5}, {"k_sigma": math.nan}, {"max_rejections": 0}])
+                                {"forget": 1.5}, {"k_sigma": math.nan}, {"max_rejections": 0}, {"window": 0},
+                                {"min_scale": 0.0}])
 def test_online_estimator_bad_parameters(kw: dict[str, object]) -> None:
     with pytest.raises(InvalidInputError, match=next(iter(kw))):
         InsertionPointEstimator(**kw)  # type: ignore[arg-type]
@@ -675,6 +676,12 @@ def test_estimator_sigma_is_the_covariance_axis() -> None:
         est.update((math.cos(th), math.sin(th), -(math.cos(th) * 10 + math.sin(th) * 20) + rng.normal(0, 1)))
     assert est.sigma == pytest.approx(math.sqrt(np.linalg.eigvalsh(est.covariance)[-1]), rel=1e-9)
     assert math.isinf(InsertionPointEstimator().sigma)
+    # one edge seen again and again (a static distractor) gives no certain point
+    same = InsertionPointEstimator(warmup=3)
+    for k in range(10):
+        th = 0.3 + 1e-4 * (k % 3)
+        same.update((math.cos(th), math.sin(th), -100.0))
+    assert same.point is None or same.sigma > 1000.0
 
 
 def test_axis_point_needs_half_the_support() -> None:

@@ -624,6 +624,8 @@ class InsertionPointEstimator:
         Forgetting factor λ in (0, 1].
     max_rejections : int
         Consecutive rejections that restart the estimate, in [1, 1000].
+    min_scale : float
+        Lower bound (px, > 0) of the distance scale in the covariance.
     window : int
         Accepted lines whose median distance sets the robust scale s, in
         [1, 1000] (a running median: the rejection distance cannot creep up
@@ -648,8 +650,9 @@ class InsertionPointEstimator:
     """
 
     def __init__(self, *, warmup: int = 5, threshold: float = 10.0, k_sigma: float = 4.0, forget: float = 1.0,
-                 max_rejections: int = 10, window: int = 25) -> None:
+                 max_rejections: int = 10, window: int = 25, min_scale: float = 0.5) -> None:
         self.warmup = _int_param("warmup", warmup, 2, 1000)
+        self.min_scale = _finite_float("min_scale", min_scale, positive=True)
         self.window = _int_param("window", window, 1, 1000)
         self.threshold = _finite_float("threshold", threshold, positive=True)
         self.k_sigma = _finite_float("k_sigma", k_sigma, positive=True)
@@ -699,12 +702,14 @@ class InsertionPointEstimator:
 
     @property
     def covariance(self) -> np.ndarray | None:
-        """s² A⁻¹ with s the running RMS distance (pixels²), or None."""
+        """s² A⁻¹ (pixels²) with s the running RMS distance, at least
+        ``min_scale`` (lines that agree too well, such as one static edge
+        seen again and again, do not make a point certain), or None."""
         if self._x is None:
             return None
         a0, a1, a2 = self._a
         det = a0 * a2 - a1 * a1
-        s2 = self._sr2 / self._sw if self._sw > 0 else 0.0
+        s2 = max(self._sr2 / self._sw if self._sw > 0 else 0.0, self.min_scale ** 2)
         return _ro([[s2 * a2 / det, -s2 * a1 / det], [-s2 * a1 / det, s2 * a0 / det]])
 
     @property
