@@ -34,6 +34,16 @@ and a 3 px margin inside the view, a smaller sigma-filter window (w = 4,
 an opponent colour space at half resolution from the grey cores against
 chromatic background seeds, holes filled, and the shaft lines taken from the
 grown region's outer contour and moved onto the colour edges next to it.
+
+Beyond the paper (its last step, "the 3-D localization of the insertion
+point"): :func:`cylinder_axis` turns a line pair into the shaft's 3-D axis
+given the intrinsics (:class:`Intrinsics`, optional lens undistortion) and
+the shaft radius; :func:`intersect_lines_2d`, :func:`intersect_lines_3d`,
+:func:`intersect_planes` and the online :class:`InsertionPointEstimator`
+give the insertion point, which :class:`InstrumentTracker` estimates as it
+goes and can use to constrain the line search. They live in
+``chromaseg._instrument_pose``, whose docstring says what is observable with
+a static or moving endoscope.
 """
 
 from __future__ import annotations
@@ -49,18 +59,30 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _core, edges, filters, regions, threshold
+from ._instrument_pose import (
+    CylinderAxis,
+    InsertionPoint,
+    InsertionPointEstimator,
+    Intrinsics,
+    Undistorter,
+    cylinder_axis,
+    intersect_lines_2d,
+    intersect_lines_3d,
+    intersect_planes,
+    segment_distance,
+)
 from ._validate import (
     as_array,
     bool_param,
     check_fields,
     choice_param,
-    real_array,
     color_image,
     float_param,
     instance_param,
     int_param,
     label_image,
     mask_array,
+    real_array,
 )
 from .errors import InvalidDtypeError, InvalidInputError
 
@@ -83,6 +105,16 @@ __all__ = [
     "segment",
     "overlay",
     "InstrumentTracker",
+    "Undistorter",
+    "Intrinsics",
+    "CylinderAxis",
+    "cylinder_axis",
+    "InsertionPoint",
+    "intersect_lines_2d",
+    "intersect_lines_3d",
+    "intersect_planes",
+    "InsertionPointEstimator",
+    "segment_distance",
 ]
 
 Feature = Literal["purity", "scene_chroma"]
@@ -838,6 +870,8 @@ def fit_line_pair(
     min_fill: float = 0.7,
     max_outside_fill: float = 0.5,
     exact_peaks: bool = False,
+    axis_point: tuple[float, float] | None = None,
+    axis_tolerance: float = 20.0,
 ) -> LinePair | None:
     """The pair of straight lines bounding a cylinder's image (sheet J.3).
 
@@ -880,6 +914,18 @@ def fit_line_pair(
         scikit-image's rules, a few ms) instead of the greedy picker (the
         highest cells first, each suppressing a 9-distance × 10-angle
         window around it, with the angle wrap; about 0.1 ms).
+    axis_point : (float, float), optional
+        (row, col), possibly outside the image: pairs whose axis (the
+        bisector) passes within ``axis_tolerance`` px of it
+        (:func:`segment_distance`: the offset at the axis segment's middle
+        that would explain the miss, an angular criterion far away) are
+        preferred, when they have at least half the support of the best
+        pair,
+        to the others whatever their support (the tracker's insertion-point
+        constraint, :class:`InstrumentTracker`); when none does, the
+        unconstrained choice is kept.
+    axis_tolerance : float
+        See ``axis_point``.
 
     Returns
     -------
@@ -901,6 +947,11 @@ def fit_line_pair(
         (int_param if rule[0] == "int" else float_param)(name, value, rule[1], rule[2])
     float_param("max_outside_fill", max_outside_fill, 0.0, 1.0)
     bool_param("exact_peaks", exact_peaks)
+    axis_tolerance = float_param("axis_tolerance", axis_tolerance, 0.0, None)
+    if axis_point is not None:
+        if not isinstance(axis_point, (tuple, list, np.ndarray)) or len(axis_point) != 2:
+            raise InvalidInputError(f"axis_point: expected (row, col), got {axis_point!r}")
+        axis_point = (float_param("axis_point", axis_point[0]), float_param("axis_point", axis_point[1]))
     if np.abs(pts).max(initial=0.0) > 2**31:
         raise InvalidInputError("points: coordinates must be pixel positions (|x| <= 2**31)")
     if region is not None:
@@ -925,6 +976,7 @@ def fit_line_pair(
         if ln is not None and ln.n_inliers >= min_inliers:
             lines.append(ln)
     best: tuple[float, int, int] | None = None
+    best_near: tuple[float, int, int] | None = None
     max_angle = math.radians(max_pair_angle)
     reg = None if region is None else np.asarray(region, dtype=bool)
     for i in range(len(lines)):
@@ -946,8 +998,13 @@ def fit_line_pair(
             score = a.n_inliers + b.n_inliers
             if best is None or score > best[0]:
                 best = (score, i, j)
+            if axis_point is not None and (best_near is None or score > best_near[0]) \
+                    and segment_distance(_bisector(a, b), *axis_point) <= axis_tolerance:
+                best_near = (score, i, j)
     if best is None:
         return None
+    if best_near is not None and best_near[0] >= 0.5 * best[0]:
+        best = best_near
     a, b = lines[best[1]], lines[best[2]]
     density = (a.n_inliers + b.n_inliers) / max(a.length + b.length, 1.0)
     agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
@@ -1265,7 +1322,7 @@ def _empty(shape: tuple[int, int], reason: str, p: InstrumentParams, clock: _Clo
 
 def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis: int = -1,
             roi: tuple[int, int, int, int] | None = None, thresholds: tuple[int, ...] | None = None,
-            **overrides: Any) -> InstrumentResult:
+            axis_hint: tuple[float, float, float] | None = None, **overrides: Any) -> InstrumentResult:
     """Detect grey instruments in a colour laparoscopy frame.
 
     Runs the stages listed in the module docstring with ``params``
@@ -1284,6 +1341,12 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     thresholds : tuple of int, optional
         Skip recursive Otsu and use these thresholds (levels 0-255 of the
         8-bit feature; the tracker's reuse). Their η are reported as 0.
+    axis_hint : (row, col, tolerance), optional
+        Full-frame point (possibly outside the image) the shaft's axis
+        should pass within ``tolerance`` px of (the tracker's insertion
+        point): line pairs and candidates whose axis does are preferred
+        when they have at least half the support of the best one
+        (``axis_point`` of :func:`fit_line_pair`).
     **overrides
         Fields of :class:`InstrumentParams`.
 
@@ -1329,6 +1392,7 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         if not (0 <= r0 < r1 <= full_shape[0] and 0 <= c0 < c1 <= full_shape[1]) or min(r1 - r0, c1 - c0) < 8:
             raise InvalidInputError(f"roi: expected (row0, col0, row1, col1) inside {full_shape}, at least 8x8, got {roi}")
         img = np.ascontiguousarray(img[r0:r1, c0:c1])
+    hint = _axis_hint(axis_hint, r0, c0)
     if p.deinterlace is not None:
         img = deinterlace(img, p.deinterlace)
         clock.lap("deinterlace")
@@ -1418,11 +1482,17 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         bb = tuple(int(v) for v in np.asarray(g.bbox)[r])
         cen = tuple(float(v) for v in np.asarray(g.centroid)[r])
         cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
-    pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock)
+    pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock, hint)
     cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
     with_lines = [q for q in pairs if q is not None]
-    # the best supported pair is the shaft the result reports
+    # the best supported pair is the shaft the result reports (near the axis hint first)
     lines = max(with_lines, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers) if with_lines else None
+    if hint is not None and lines is not None:
+        top = lines.lines[0].n_inliers + lines.lines[1].n_inliers
+        close = [q for q in with_lines if segment_distance(q.axis, hint[0], hint[1]) <= hint[2]
+                 and q.lines[0].n_inliers + q.lines[1].n_inliers >= 0.5 * top]
+        if close:
+            lines = max(close, key=lambda q: q.lines[0].n_inliers + q.lines[1].n_inliers)
     return _wrap(InstrumentResult(
         mask=mask,
         labels=cand_labels,
@@ -1475,9 +1545,22 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     return np.where(view, out, 0).astype(np.uint32)
 
 
+def _axis_hint(hint: Any, r0: int, c0: int) -> tuple[float, float, float] | None:
+    """Validate a (row, col, tolerance) hint and move it into roi coordinates."""
+    if hint is None:
+        return None
+    try:
+        row, col, tol = (float(v) for v in hint)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"axis_hint: expected (row, col, tolerance), got {hint!r}") from None
+    if not (math.isfinite(row) and math.isfinite(col) and math.isfinite(tol) and tol > 0):
+        raise InvalidInputError(f"axis_hint: expected finite row, col and a tolerance > 0, got {hint!r}")
+    return row - r0, col - c0, tol
+
+
 def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
-           clock: _Clock, box: tuple[int, int, int, int], frame: tuple[int, int]
-           ) -> tuple[list[LinePair | None], str | None]:
+           clock: _Clock, box: tuple[int, int, int, int], frame: tuple[int, int],
+           axis_hint: tuple[float, float, float] | None = None) -> tuple[list[LinePair | None], str | None]:
     """Line pairs of the largest ``p.max_line_candidates`` candidates, in
     the box ``box`` = (r0, c0, r1, c1) of a frame of shape ``frame``."""
     mask = labels > 0
@@ -1530,7 +1613,9 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
                                    epsilon=p.epsilon, max_pair_angle=p.max_pair_angle,
                                    min_pair_width=p.min_pair_width, orientation=orient,
                                    peak_threshold=p.peak_threshold, max_gap=p.max_gap,
-                                   min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill))
+                                   min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill,
+                                   axis_point=None if axis_hint is None else (axis_hint[0], axis_hint[1]),
+                                   axis_tolerance=20.0 if axis_hint is None else axis_hint[2]))
     clock.lap("hough transform and robust line fitting")
     if p.edge_source == "mask" and p.refine_distance > 0 and any(q is not None for q in pairs):
         pairs = _refine_pairs_with_colour(img, mask, pairs, keep_out, p)
@@ -1540,7 +1625,8 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
 
 
 def _lines_in_box(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: InstrumentParams,
-                  clock: _Clock) -> tuple[list[LinePair | None], str | None]:
+                  clock: _Clock, axis_hint: tuple[float, float, float] | None = None
+                  ) -> tuple[list[LinePair | None], str | None]:
     """:func:`_lines` on the bounding box of the candidates (plus a margin),
     with the results moved back to frame coordinates. The image border and
     the view's edge keep their meaning: the box is cut only where the
@@ -1554,10 +1640,11 @@ def _lines_in_box(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray,
     r0, r1 = max(int(rows[0]) - m, 0), min(int(rows[-1]) + 1 + m, h)
     c0, c1 = max(int(cols[0]) - m, 0), min(int(cols[-1]) + 1 + m, w)
     if (r0, c0, r1, c1) == (0, 0, h, w):
-        return _lines(img, labels, n, view, p, clock, (0, 0, h, w), (h, w))
+        return _lines(img, labels, n, view, p, clock, (0, 0, h, w), (h, w), axis_hint)
     sub = np.ascontiguousarray(img[r0:r1, c0:c1])
     pairs, why = _lines(sub, np.ascontiguousarray(labels[r0:r1, c0:c1]), n,
-                        np.ascontiguousarray(view[r0:r1, c0:c1]), p, clock, (r0, c0, r1, c1), (h, w))
+                        np.ascontiguousarray(view[r0:r1, c0:c1]), p, clock, (r0, c0, r1, c1), (h, w),
+                        None if axis_hint is None else (axis_hint[0] - r0, axis_hint[1] - c0, axis_hint[2]))
     out: list[LinePair | None] = []
     for q in pairs:
         if q is None:
@@ -1722,6 +1809,14 @@ class InstrumentTracker:
     ``max_area_change`` relative to the previous frame, or every
     ``refresh`` frames.
 
+    Beyond the paper, the tracker estimates the instrument's insertion point
+    online (static endoscope): each frame's axis line (the pair's bisector,
+    or with ``camera`` the perspective image of the 3-D axis,
+    :func:`cylinder_axis`) updates an :class:`InsertionPointEstimator`,
+    which rejects outlier frames. With ``axis_tolerance``, once the point is
+    known the next frame's line search prefers line pairs whose axis passes
+    within ``axis_tolerance`` px of it (``axis_hint`` of :func:`segment`).
+
     Parameters
     ----------
     params : InstrumentParams, optional
@@ -1731,15 +1826,32 @@ class InstrumentTracker:
         Relative area change that counts as a lost track.
     refresh : int
         Run the full pipeline at least every ``refresh`` frames (0: never).
+    insertion : InsertionPointEstimator, optional
+        The online insertion-point estimator (default: a new one with its
+        default settings); None turns the estimate off.
+    axis_tolerance : float, optional
+        Constrain the line search to the insertion point (px, > 0, see
+        :func:`segment_distance`); None: no constraint.
+    max_sigma : float
+        The constraint acts only while the estimate's 1-σ
+        (:attr:`InsertionPointEstimator.sigma`, px) is at most this: axes
+        that barely rotate leave the point undetermined along them.
+    camera : Intrinsics, optional
+        Intrinsics for the perspective axis image; None uses the bisector.
 
     Attributes
     ----------
     n_full, n_tracked : int
         How many frames ran the full pipeline / the tracked one.
+    insertion_point : (float, float) or None
+        The current insertion-point estimate, (row, col) in pixels.
     """
 
     def __init__(self, params: InstrumentParams | None = None, *, margin: float = 0.15,
-                 max_area_change: float = 0.5, refresh: int = 30, **overrides: Any) -> None:
+                 max_area_change: float = 0.5, refresh: int = 30,
+                 insertion: InsertionPointEstimator | None | Literal["default"] = "default",
+                 axis_tolerance: float | None = None, max_sigma: float = 50.0, camera: Intrinsics | None = None,
+                 **overrides: Any) -> None:
         instance_param("params", params, InstrumentParams)
         p = DEFAULT if params is None else params
         self.params = p.replace(**overrides) if overrides else p
@@ -1747,6 +1859,18 @@ class InstrumentTracker:
         self.margin = float_param("margin", margin, 0.0, 1.0)
         self.max_area_change = float_param("max_area_change", max_area_change, 0.0, 1e6, low_open=True)
         self.refresh = int_param("refresh", refresh, 0)
+        if isinstance(insertion, str) and insertion == "default":
+            insertion = InsertionPointEstimator()
+        instance_param("insertion", insertion, InsertionPointEstimator)
+        if axis_tolerance is not None:
+            axis_tolerance = float_param("axis_tolerance", axis_tolerance, 0.0, None, low_open=True)
+            if insertion is None:
+                raise InvalidInputError("axis_tolerance: needs the insertion-point estimator (insertion is None)")
+        self.max_sigma = float_param("max_sigma", max_sigma, 0.0, None, low_open=True)
+        instance_param("camera", camera, Intrinsics)
+        self.insertion = insertion
+        self.axis_tolerance = axis_tolerance
+        self.camera = camera
         self.reset()
 
     def reset(self) -> None:
@@ -1755,6 +1879,41 @@ class InstrumentTracker:
         self._since_full = 0
         self.n_full = 0
         self.n_tracked = 0
+        if self.insertion is not None:
+            self.insertion.reset()
+
+    @property
+    def insertion_point(self) -> tuple[float, float] | None:
+        """The insertion-point estimate (row, col), or None."""
+        return None if self.insertion is None else self.insertion.row_col
+
+    def _observe(self, res: InstrumentResult) -> InstrumentResult:
+        """Feed the frame's axis to the insertion-point estimator."""
+        if self.insertion is not None and res.lines is not None:
+            axis: Any = res.lines.axis
+            if self.camera is not None:
+                ax = cylinder_axis(res.lines, self.camera)
+                rt = ax.image_axis_rho_theta if ax.estimable else None
+                if rt is not None:
+                    # the perspective axis, spanning the bisector's extent (its segment weighs it)
+                    rho, th = rt
+                    ends = []
+                    for r_, c_ in (axis.p0, axis.p1):
+                        off = c_ * math.cos(th) + r_ * math.sin(th) - rho
+                        ends.append((r_ - off * math.sin(th), c_ - off * math.cos(th)))
+                    axis = Line(rho, th, ends[0], ends[1], axis.n_inliers, axis.rms)
+            self.insertion.update(axis)
+        return res
+
+    def _hint(self) -> tuple[float, float, float] | None:
+        rc = self.insertion_point
+        if self.axis_tolerance is None or rc is None or self.insertion is None:
+            return None
+        # only a well-determined point constrains (nearly parallel axes leave it free along them)
+        sigma = self.insertion.sigma
+        if not sigma <= self.max_sigma:
+            return None
+        return rc[0], rc[1], self.axis_tolerance
 
     def _roi(self, res: InstrumentResult) -> tuple[int, int, int, int]:
         h, w = res.mask.shape
@@ -1772,7 +1931,7 @@ class InstrumentTracker:
                      and (self.refresh == 0 or self._since_full < self.refresh))
         if use_track and last is not None:
             res = segment(frame, self.params, channel_axis=channel_axis, roi=self._roi(last),
-                          thresholds=last.thresholds)
+                          thresholds=last.thresholds, axis_hint=self._hint())
             prev = float(last.mask.sum())
             ok = res.found and abs(float(res.mask.sum()) - prev) <= self.max_area_change * max(prev, 1.0)
             if ok:
@@ -1780,9 +1939,9 @@ class InstrumentTracker:
                 self.n_tracked += 1
                 self._since_full += 1
                 self._last = res
-                return res
-        res = segment(frame, self.params, channel_axis=channel_axis)
+                return self._observe(res)
+        res = segment(frame, self.params, channel_axis=channel_axis, axis_hint=self._hint())
         self.n_full += 1
         self._since_full = 0
         self._last = res
-        return res
+        return self._observe(res)
