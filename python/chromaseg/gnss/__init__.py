@@ -1,0 +1,1 @@
+"""GNSS line of sight from sky masks (placeholder, filled below)."""
