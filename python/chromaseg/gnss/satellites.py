@@ -1,0 +1,616 @@
+"""The satellites table and NMEA GSV reading.
+
+Systems are named by their RINEX letter: ``G`` GPS, ``R`` GLONASS, ``E``
+Galileo, ``C`` BeiDou, ``J`` QZSS, ``S`` SBAS, ``I`` NavIC; satellite
+numbers are the RINEX ones (``G05``, ``R12``, ``S23`` for PRN 123).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+import numpy as np
+
+from ..errors import InvalidDtypeError, InvalidInputError
+from ._common import read_text
+
+__all__ = ["Satellites", "NmeaLog", "read_nmea", "parse_nmea", "SYSTEMS", "nmea_satellite"]
+
+#: RINEX system letters known to the readers.
+SYSTEMS = ("G", "R", "E", "C", "J", "S", "I")
+
+
+def _times(value: Any, n: int) -> np.ndarray:
+    t = np.asarray(value)
+    if t.dtype.kind != "M":
+        try:
+            t = t.astype("datetime64[ns]")
+        except (ValueError, TypeError):
+            raise InvalidInputError(f"time: expected datetime64 values, got dtype {t.dtype}") from None
+    t = np.broadcast_to(t.astype("datetime64[ns]"), (n,)).copy()
+    if np.isnat(t).any():
+        raise InvalidInputError("time: NaT values")
+    return t
+
+
+@dataclass(frozen=True)
+class Satellites:
+    """A table of satellite sightings: one row per satellite and epoch.
+
+    Attributes
+    ----------
+    time : (N,) datetime64[ns]
+        Epoch of the row (the time scale of the source: UTC for NMEA, the
+        receiver's GPS time for RINEX).
+    system : (N,) str
+        RINEX system letter (:data:`SYSTEMS`).
+    prn : (N,) int
+        RINEX satellite number within the system.
+    azimuth, elevation : (N,) float64
+        Degrees (azimuth clockwise from north in [0, 360), elevation in
+        [-90, 90]); always finite.
+    cn0 : (N,) float64
+        Carrier-to-noise density, dB-Hz; NaN where the source has none (a
+        satellite in view but not tracked, or no observation file).
+    signal : (N,) str
+        Signal of the C/N0: the NMEA 4.10 signal ID ("1" = GPS L1 C/A ...),
+        or the RINEX observation code ("S1C"); "" when unknown.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.gnss import Satellites
+    >>> s = Satellites.from_arrays(time=np.datetime64("2021-10-15T04:44:00"), system=["G", "E"],
+    ...                            prn=[5, 11], azimuth=[10.0, 200.0], elevation=[45.0, 12.5])
+    >>> len(s), s.ids.tolist(), s.cn0.tolist()
+    (2, ['G05', 'E11'], [nan, nan])
+    """
+
+    time: np.ndarray
+    system: np.ndarray
+    prn: np.ndarray
+    azimuth: np.ndarray
+    elevation: np.ndarray
+    cn0: np.ndarray
+    signal: np.ndarray = field(default_factory=lambda: np.zeros(0, "U3"))
+
+    def __post_init__(self) -> None:
+        n = len(self.prn)
+        for name in ("time", "system", "azimuth", "elevation", "cn0"):
+            if len(getattr(self, name)) != n:
+                raise InvalidInputError(f"{name}: expected {n} values (one per row), got {len(getattr(self, name))}")
+        if len(self.signal) != n:
+            object.__setattr__(self, "signal", np.full(n, "", "U3"))
+
+    @classmethod
+    def from_arrays(cls, *, time: Any, system: Any, prn: Any, azimuth: Any, elevation: Any, cn0: Any = None,
+                    signal: Any = None) -> Satellites:
+        """Validated table from arrays (``time`` may be a single datetime64).
+
+        Raises
+        ------
+        InvalidInputError
+            Lengths differ, unknown system, PRN outside 1..999, non-finite or
+            out-of-range angles.
+        InvalidDtypeError
+            Non-numeric angles or PRNs.
+        """
+        sysa = np.asarray(system, dtype="U1").ravel()
+        n = sysa.size
+        bad = ~np.isin(sysa, SYSTEMS)
+        if bad.any():
+            raise InvalidInputError(f"system: expected letters among {''.join(SYSTEMS)}, got {sysa[bad][0]!r}")
+        p = np.asarray(prn)
+        if p.dtype.kind not in "iu":
+            raise InvalidDtypeError(f"prn: expected integers, got dtype {p.dtype}")
+        p = p.astype(np.int64).ravel()
+        if p.size != n or (p.size and (p.min() < 1 or p.max() > 999)):
+            raise InvalidInputError(f"prn: expected {n} integers in 1..999, got {p.size} values")
+        out = []
+        for name, v, lo, hi in (("azimuth", azimuth, -360.0, 360.0), ("elevation", elevation, -90.0, 90.0)):
+            a = np.asarray(v)
+            if a.dtype.kind not in "iuf":
+                raise InvalidDtypeError(f"{name}: expected real numbers, got dtype {a.dtype}")
+            a = a.astype(np.float64).ravel()
+            if a.size != n or not np.isfinite(a).all() or (a.size and (a.min() < lo or a.max() > hi)):
+                raise InvalidInputError(f"{name}: expected {n} finite degrees in [{lo}, {hi}]")
+            out.append(a)
+        az = out[0] % 360.0
+        c = np.full(n, np.nan) if cn0 is None else np.asarray(cn0, dtype=np.float64).ravel()
+        if c.size != n or np.isinf(c).any():
+            raise InvalidInputError(f"cn0: expected {n} finite values or NaN")
+        sig = np.full(n, "", "U3") if signal is None else np.asarray(signal, dtype="U3").ravel()
+        return cls(_times(time, n), sysa, p, az, out[1], c, sig)
+
+    def __len__(self) -> int:
+        return len(self.prn)
+
+    @property
+    def ids(self) -> np.ndarray:
+        """Satellite names such as ``"G05"``."""
+        return np.char.add(self.system, np.char.zfill(self.prn.astype("U3"), 2))
+
+    @property
+    def epochs(self) -> np.ndarray:
+        """The distinct epochs, sorted."""
+        return np.unique(self.time)
+
+    def select(self, keep: Any) -> Satellites:
+        """The rows where ``keep`` (bool mask or index array) selects."""
+        k = np.asarray(keep)
+        return Satellites(self.time[k], self.system[k], self.prn[k], self.azimuth[k], self.elevation[k],
+                          self.cn0[k], self.signal[k])
+
+    def at(self, time: Any) -> Satellites:
+        """The rows of one epoch (exact match)."""
+        return self.select(self.time == np.datetime64(time, "ns"))
+
+    def unique(self) -> Satellites:
+        """One row per (time, system, prn): the one with the highest C/N0
+        (NMEA 4.10 lists a satellite once per signal)."""
+        if not len(self):
+            return self
+        c = np.where(np.isnan(self.cn0), -np.inf, self.cn0)
+        order = np.lexsort((-c, self.prn, self.system, self.time))
+        t, s, p = self.time[order], self.system[order], self.prn[order]
+        first = np.ones(len(order), bool)
+        first[1:] = (t[1:] != t[:-1]) | (s[1:] != s[:-1]) | (p[1:] != p[:-1])
+        return self.select(order[first])
+
+    @staticmethod
+    def concat(parts: Iterable[Satellites]) -> Satellites:
+        """Rows of several tables, in order."""
+        ps = list(parts)
+        if not ps:
+            return Satellites(np.zeros(0, "datetime64[ns]"), np.zeros(0, "U1"), np.zeros(0, np.int64),
+                              np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, "U3"))
+        return Satellites(*(np.concatenate([getattr(p, f) for p in ps]) for f in
+                            ("time", "system", "prn", "azimuth", "elevation", "cn0", "signal")))
+
+
+# --------------------------------------------------------------------------------------------------- NMEA
+
+#: NMEA talker -> the system of its GSV satellites (GN: decided by number).
+_TALKERS = {"GP": "G", "GL": "R", "GA": "E", "GB": "C", "BD": "C", "GQ": "J", "QZ": "J", "GI": "I", "GN": "N"}
+
+
+def nmea_satellite(talker: str, number: int) -> tuple[str, int] | None:
+    """RINEX system and number of a GSV satellite ID, or None if unknown.
+
+    Follows NMEA 4.10 / 4.11 and the u-blox extended numbering: GPS 1-32,
+    SBAS 33-64 (PRN 120-151) and 120-158, GLONASS 65-96 (slot + 64),
+    QZSS 193-202, BeiDou 201-263 and 401-463, Galileo 301-336, and the
+    native 1..n numbers under a system's own talker.
+
+    Examples
+    --------
+    >>> from chromaseg.gnss import nmea_satellite
+    >>> nmea_satellite("GP", 5), nmea_satellite("GL", 70), nmea_satellite("GN", 301), nmea_satellite("XX", 1)
+    (('G', 5), ('R', 6), ('E', 1), None)
+    """
+    sys_ = _TALKERS.get(talker)
+    n = number
+    if sys_ is None or n < 1:
+        return None
+    if 33 <= n <= 64 and sys_ in "GN":
+        return ("S", n + 87 - 100)
+    if 120 <= n <= 158:
+        return ("S", n - 100)
+    if 65 <= n <= 96 and sys_ in "GRN":
+        return ("R", n - 64)
+    if 193 <= n <= 202:
+        return ("J", n - 192)
+    if 201 <= n <= 263 and sys_ in "CN":
+        return ("C", n - 200)
+    if 301 <= n <= 336:
+        return ("E", n - 300)
+    if 401 <= n <= 463:
+        return ("C", n - 400)
+    if sys_ == "N":
+        return ("G", n) if n <= 32 else None
+    if n <= 63 and sys_ != "N":
+        return (sys_, n)
+    return None
+
+
+@dataclass(frozen=True)
+class NmeaLog:
+    """What :func:`read_nmea` found.
+
+    Attributes
+    ----------
+    satellites : Satellites
+        One row per GSV satellite entry with an azimuth and an elevation,
+        timed by the last RMC / GGA / GNS / ZDA / GLL sentence before it
+        (UTC). NMEA 4.10 logs list a satellite once per signal; see
+        :meth:`Satellites.unique`.
+    n_lines : int
+        Non-empty lines read.
+    n_gsv : int
+        Valid GSV sentences used.
+    skipped : dict
+        Lines or entries skipped, by reason: ``"checksum"`` (bad or missing
+        checksum), ``"malformed"`` (truncated or non-numeric fields),
+        ``"talker"`` (unknown talker or satellite number), ``"no_time"``
+        (GSV before any time sentence), ``"no_position"`` (satellite without
+        azimuth or elevation), ``"incomplete_group"`` (multi-sentence groups
+        missing a part; their other sentences are kept).
+    """
+
+    satellites: Satellites
+    n_lines: int
+    n_gsv: int
+    skipped: dict[str, int]
+
+
+def _hexval(b: np.ndarray) -> np.ndarray:
+    v = np.full(b.shape, 255, np.int32)
+    d = (b >= 48) & (b <= 57)
+    v[d] = b[d] - 48
+    u = (b >= 65) & (b <= 70)
+    v[u] = b[u] - 55
+    lo = (b >= 97) & (b <= 102)
+    v[lo] = b[lo] - 87
+    return v
+
+
+def _small_ints(tokens: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Parse short decimal tokens vectorised: value, empty flag, bad flag.
+
+    Tokens up to 5 characters ('-' sign, digits, one optional '.'+digits
+    tail that is parsed exactly too)."""
+    n = len(tokens)
+    arr = np.array(tokens, dtype="S6") if n else np.zeros(0, "S6")
+    b = arr.view(np.uint8).reshape(n, 6).astype(np.int32)
+    lens = np.array([len(t) for t in tokens], np.int64) if n else np.zeros(0, np.int64)
+    empty = lens == 0
+    neg = b[:, 0] == 45
+    dot = b == 46
+    has_dot = dot.any(axis=1)
+    digit = (b >= 48) & (b <= 57)
+    pos = np.arange(6)
+    valid_char = digit | dot | ((pos == 0) & neg[:, None]) | (pos >= lens[:, None])
+    bad = ~valid_char.all(axis=1) | (lens > 6) | (dot.sum(axis=1) > 1) | (~empty & (digit.sum(axis=1) == 0))
+    # integer part ends at the dot (or the length)
+    end = np.where(has_dot, dot.argmax(axis=1), lens)
+    val = np.zeros(n)
+    for k in range(6):
+        dk = digit[:, k]
+        ip = dk & (k < end)
+        val = np.where(ip, val * 10 + (b[:, k] - 48), val)
+    frac = np.zeros(n)
+    scale = np.ones(n)
+    for k in range(6):
+        fp = digit[:, k] & (k > end) & has_dot
+        scale = np.where(fp, scale / 10, scale)
+        frac = np.where(fp, frac + (b[:, k] - 48) * scale, frac)
+    val = np.where(neg, -(val + frac), val + frac)
+    return val, empty, bad
+
+
+_TIME_TYPES = (b"RMC", b"GGA", b"GNS", b"ZDA", b"GLL")
+
+
+def parse_nmea(text: str, *, date: Any = None, engine: str = "builtin") -> NmeaLog:
+    """Satellites of NMEA 0183 text (see :func:`read_nmea`)."""
+    if not isinstance(text, str):
+        raise InvalidInputError(f"text: expected str, got {type(text).__name__}")
+    if engine == "pynmeagps":
+        return _parse_pynmeagps(text, date)
+    if engine != "builtin":
+        raise InvalidInputError(f"engine: expected 'builtin' or 'pynmeagps', got {engine!r}")
+    return _parse_builtin(text, date)
+
+
+def _day(date: Any) -> np.datetime64 | None:
+    if date is None:
+        return None
+    try:
+        d = np.datetime64(date, "D")
+    except (ValueError, TypeError):
+        raise InvalidInputError(f"date: expected a date (e.g. '2021-10-15'), got {date!r}") from None
+    if np.isnat(d):
+        raise InvalidInputError("date: NaT")
+    return d
+
+
+def _parse_builtin(text: str, date: Any) -> NmeaLog:
+    day0 = _day(date)
+    skipped = {"checksum": 0, "malformed": 0, "talker": 0, "no_time": 0, "no_position": 0, "incomplete_group": 0}
+    raw = text.encode("latin-1", errors="replace")
+    buf = np.frombuffer(raw, np.uint8)
+    nl = np.flatnonzero(buf == 10)
+    starts = np.concatenate([[0], nl + 1]).astype(np.int64)
+    ends = np.concatenate([nl, [buf.size]]).astype(np.int64)
+    # strip CR and trailing blanks cheaply: only '\r' at the end
+    cr = (ends > starts) & (buf[np.maximum(ends - 1, 0)] == 13)
+    ends = ends - cr
+    # leading blanks are not NMEA; a line is a sentence if it starts with '$'
+    nonempty = ends > starts
+    starts, ends = starts[nonempty], ends[nonempty]
+    n_lines = int(starts.size)
+    if n_lines == 0:
+        return NmeaLog(Satellites.concat([]), 0, 0, skipped)
+    first = buf[starts]
+    stars = np.flatnonzero(buf == 42)
+    if stars.size:
+        idx = np.searchsorted(stars, starts)
+        star = np.where(idx < stars.size, stars[np.minimum(idx, stars.size - 1)], -1)
+    else:
+        star = np.full(starts.size, -1, np.int64)
+    has_star = (star >= 0) & (star < ends) & (star > starts)
+    shape_ok = has_star & (first == 36) & (ends - star >= 3) & (star - starts >= 7)
+    prefix = np.bitwise_xor.accumulate(buf) if buf.size else buf
+    s_ok = np.where(shape_ok, star, starts + 1)
+    calc = prefix[np.maximum(s_ok - 1, 0)] ^ prefix[starts]
+    h1 = _hexval(buf[np.minimum(s_ok + 1, buf.size - 1)])
+    h2 = _hexval(buf[np.minimum(s_ok + 2, buf.size - 1)])
+    good = shape_ok & (h1 < 16) & (h2 < 16) & ((h1 * 16 + h2) == calc)
+    skipped["checksum"] = int((~good).sum())
+    st, sr = starts[good], star[good]
+    code = (buf[st + 3].astype(np.int32) << 16) | (buf[st + 4].astype(np.int32) << 8) | buf[st + 5]
+    gsv = code == ((71 << 16) | (83 << 8) | 86)
+    tcodes = [(t[0] << 16) | (t[1] << 8) | t[2] for t in _TIME_TYPES]
+    is_time = np.isin(code, tcodes)
+    # --- times: hhmmss(.ss) at field 1, dates from RMC (field 9) and ZDA (fields 2-4)
+    t_rows = np.flatnonzero(is_time)
+    tod = np.full(t_rows.size, -1.0)
+    tday: list[Any] = [None] * t_rows.size
+    for j, r in enumerate(t_rows.tolist()):
+        s = text[int(st[r]) + 1:int(sr[r])]
+        f = s.split(",")
+        typ = s[2:5]
+        tf = f[5] if typ == "GLL" and len(f) > 5 else (f[1] if len(f) > 1 else "")
+        if len(tf) >= 6 and tf[:6].isdigit():
+            try:
+                hh, mm, ss = int(tf[0:2]), int(tf[2:4]), float(tf[4:])
+            except ValueError:
+                continue
+            if hh < 24 and mm < 60 and ss < 61:
+                tod[j] = hh * 3600 + mm * 60 + ss
+        if typ == "RMC" and len(f) > 9 and len(f[9]) == 6 and f[9].isdigit():
+            dd, mo, yy = int(f[9][0:2]), int(f[9][2:4]), int(f[9][4:6])
+            if 1 <= dd <= 31 and 1 <= mo <= 12:
+                tday[j] = (2000 + yy if yy < 80 else 1900 + yy, mo, dd)
+        elif typ == "ZDA" and len(f) > 4 and f[2].isdigit() and f[3].isdigit() and f[4].isdigit():
+            dd, mo, yy = int(f[2]), int(f[3]), int(f[4])
+            if 1 <= dd <= 31 and 1 <= mo <= 12 and 1980 <= yy <= 2200:
+                tday[j] = (yy, mo, dd)
+    okt = tod >= 0
+    t_rows, tod = t_rows[okt], tod[okt]
+    tday = [d for d, k in zip(tday, okt.tolist()) if k]
+    # absolute epochs (ns): the date of the last dated sentence, else `date`, rolling over at midnight
+    days = np.zeros(t_rows.size, "datetime64[D]")
+    cur = day0
+    prev_tod = None
+    have_date = True
+    for j, d in enumerate(tday):
+        if d is not None:
+            cur = np.datetime64(f"{d[0]:04d}-{d[1]:02d}-{d[2]:02d}", "D")
+        elif cur is not None and prev_tod is not None and tod[j] + 43200 < prev_tod:
+            cur = cur + np.timedelta64(1, "D")
+        if cur is None:
+            have_date = False
+            break
+        days[j] = cur
+        prev_tod = tod[j]
+    if t_rows.size and not have_date:
+        # a date may come later in the file (RMC after GGA): take the first one for the earlier rows
+        firsts = [d for d in tday if d is not None]
+        if not firsts:
+            raise InvalidInputError("date: the log has no RMC or ZDA sentence giving the date; pass date=")
+        d = firsts[0]
+        start_day = np.datetime64(f"{d[0]:04d}-{d[1]:02d}-{d[2]:02d}", "D")
+        return _parse_builtin(text, start_day)
+    epoch = days.astype("datetime64[ns]") + np.round(tod * 1e9).astype("timedelta64[ns]")
+    # --- GSV sentences
+    g_rows = np.flatnonzero(gsv)
+    tok: list[str] = []
+    meta_line: list[int] = []
+    meta_group: list[int] = []
+    talkers: list[str] = []
+    signals: list[str] = []
+    heads: list[str] = []
+    for r in g_rows.tolist():
+        a, z = int(st[r]), int(sr[r])
+        body = text[a + 7:z]
+        f = body.split(",")
+        nf = len(f)
+        if not body.isascii() or nf < 3 or (nf - 3) % 4 not in (0, 1):
+            skipped["malformed"] += 1
+            continue
+        ng = (nf - 3) // 4
+        heads.extend(f[0:3])
+        talkers.append(text[a + 1:a + 3])
+        signals.append(f[-1] if (nf - 3) % 4 == 1 else "")
+        tok.extend(f[3:3 + 4 * ng])
+        meta_group.append(ng)
+        meta_line.append(r)
+    n_sent = len(meta_line)
+    hv, he, hb = _small_ints(heads)
+    hv, he, hb = hv.reshape(n_sent, 3), he.reshape(n_sent, 3), hb.reshape(n_sent, 3)
+    head_ok = ~(he | hb).any(axis=1) & (hv[:, 0] >= 1) & (hv[:, 1] >= 1) & (hv[:, 1] <= hv[:, 0])
+    sig_ok = np.array([len(s) <= 1 and (s == "" or s.isalnum()) for s in signals], bool) if n_sent else \
+        np.zeros(0, bool)
+    sent_ok = head_ok & sig_ok
+    skipped["malformed"] += int((~sent_ok).sum())
+    # incomplete groups: count (talker, signal, numMsg) runs whose msgNum sequence is not 1..numMsg
+    if n_sent:
+        nm, mn = hv[:, 0].astype(np.int64), hv[:, 1].astype(np.int64)
+        expect = 1
+        for k in np.flatnonzero(sent_ok).tolist():
+            if mn[k] != expect:
+                skipped["incomplete_group"] += 1
+            expect = 1 if mn[k] == nm[k] else mn[k] + 1
+        if expect != 1:
+            skipped["incomplete_group"] += 1
+    v, e, b = _small_ints(tok)
+    v, e, b = v.reshape(-1, 4), e.reshape(-1, 4), b.reshape(-1, 4)
+    groups = np.asarray(meta_group, np.int64)
+    rep_sent = np.repeat(np.arange(n_sent), groups)
+    line_of = np.asarray(meta_line, np.int64)[rep_sent] if n_sent else np.zeros(0, np.int64)
+    entry_ok = sent_ok[rep_sent] & ~b.any(axis=1) & ~e[:, 0]
+    skipped["malformed"] += int((sent_ok[rep_sent] & ~entry_ok & ~e[:, 0]).sum())
+    # satellite IDs -> system / prn
+    sysl = np.full(v.shape[0], "", "U1")
+    prn = np.zeros(v.shape[0], np.int64)
+    tal = np.asarray(talkers, "U2")[rep_sent] if n_sent else np.zeros(0, "U2")
+    cache: dict[tuple[str, int], tuple[str, int] | None] = {}
+    for k in np.flatnonzero(entry_ok).tolist():
+        key = (str(tal[k]), int(v[k, 0]))
+        m = cache.get(key, 0)
+        if m == 0:
+            m = cache[key] = nmea_satellite(*key) if float(v[k, 0]).is_integer() else None
+        if m is None:
+            entry_ok[k] = False
+            skipped["talker"] += 1
+        else:
+            sysl[k], prn[k] = m
+    # a talker nobody knows: its whole sentences are "talker" skips with no entries counted twice
+    pos_ok = entry_ok & ~e[:, 1] & ~e[:, 2] & (np.abs(v[:, 1]) <= 90) & (v[:, 2] >= 0) & (v[:, 2] <= 360)
+    skipped["no_position"] += int((entry_ok & ~pos_ok).sum())
+    # time of each entry: the last time sentence before its line
+    ti = np.searchsorted(t_rows, line_of, side="right") - 1
+    timed = ti >= 0
+    skipped["no_time"] += int((pos_ok & ~timed).sum())
+    keep = pos_ok & timed
+    cn0 = np.where(e[:, 3], np.nan, v[:, 3])
+    sig = np.asarray(signals, "U3")[rep_sent] if n_sent else np.zeros(0, "U3")
+    sats = Satellites(epoch[ti[keep]], sysl[keep], prn[keep], v[keep, 2] % 360.0, v[keep, 1], cn0[keep], sig[keep])
+    return NmeaLog(sats, n_lines, int(sent_ok.sum()), skipped)
+
+
+def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
+    """The same table through pynmeagps (the ``gnss`` extra)."""
+    try:
+        from pynmeagps import NMEAReader
+    except ImportError:
+        raise ImportError("engine='pynmeagps' needs pynmeagps: pip install 'chromaseg[gnss]'") from None
+    day = _day(date)
+    skipped = {"checksum": 0, "malformed": 0, "talker": 0, "no_time": 0, "no_position": 0, "incomplete_group": 0}
+    rows: list[tuple[Any, str, int, float, float, float, str]] = []
+    t_cur: Any = None
+    n_lines = n_gsv = 0
+    prev_tod = None
+    for line in text.splitlines():
+        if not line.strip():
+            continue
+        n_lines += 1
+        try:
+            msg = NMEAReader.parse(line.strip(), validate=1)  # checksum validation
+        except Exception:  # noqa: BLE001  (pynmeagps raises several types for bad sentences)
+            skipped["checksum" if "checksum" in str(_last_error(line)).lower() else "malformed"] += 1
+            continue
+        ident = getattr(msg, "msgID", "")
+        if ident in ("RMC", "GGA", "GNS", "ZDA", "GLL"):
+            tm = getattr(msg, "time", None)
+            if ident == "RMC" and getattr(msg, "date", None):
+                d = msg.date
+                day = np.datetime64(f"{d.year:04d}-{d.month:02d}-{d.day:02d}", "D")
+            elif ident == "ZDA" and getattr(msg, "year", None):
+                day = np.datetime64(f"{msg.year:04d}-{msg.month:02d}-{msg.day:02d}", "D")
+            if tm is not None and tm != "" and day is not None:
+                tod = tm.hour * 3600 + tm.minute * 60 + tm.second + tm.microsecond / 1e6
+                if prev_tod is not None and tod + 43200 < prev_tod and ident not in ("RMC", "ZDA"):
+                    day = day + np.timedelta64(1, "D")
+                prev_tod = tod
+                t_cur = day.astype("datetime64[ns]") + np.timedelta64(int(round(tod * 1e6)), "us")
+        elif ident == "GSV":
+            n_gsv += 1
+            talker = msg.talker
+            sig = str(getattr(msg, "signalID", "") or "")
+            for k in range(1, 5):
+                sv = getattr(msg, f"svid_{k:02d}", None)
+                if sv in (None, ""):
+                    continue
+                m = nmea_satellite(talker, int(sv))
+                if m is None:
+                    skipped["talker"] += 1
+                    continue
+                el, az, cn = (getattr(msg, f"{n}_{k:02d}", "") for n in ("elv", "az", "cno"))
+                if el == "" or az == "":
+                    skipped["no_position"] += 1
+                    continue
+                if t_cur is None:
+                    skipped["no_time"] += 1
+                    continue
+                rows.append((t_cur, m[0], m[1], float(az) % 360.0, float(el), np.nan if cn == "" else float(cn),
+                             sig))
+    if not rows:
+        return NmeaLog(Satellites.concat([]), n_lines, n_gsv, skipped)
+    cols = list(zip(*rows))
+    return NmeaLog(Satellites(np.array(cols[0], "datetime64[ns]"), np.array(cols[1], "U1"),
+                              np.array(cols[2], np.int64), np.array(cols[3]), np.array(cols[4]), np.array(cols[5]),
+                              np.array(cols[6], "U3")), n_lines, n_gsv, skipped)
+
+
+def _last_error(line: str) -> str:
+    from pynmeagps import NMEAReader
+
+    try:
+        NMEAReader.parse(line.strip(), validate=1)
+    except Exception as e:  # noqa: BLE001
+        return str(e)
+    return ""
+
+
+def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "builtin") -> NmeaLog:
+    """Read the satellites of an NMEA 0183 log (GSV sentences).
+
+    Every talker (GP, GL, GA, GB / BD, GQ, GI, GN), multi-sentence groups,
+    the NMEA 4.10 signal-ID field, empty C/N0 fields (NaN) and negative
+    elevations are handled. Lines with a bad or missing checksum, truncated
+    or non-numeric fields, unknown talkers or satellite numbers are skipped
+    and counted in :attr:`NmeaLog.skipped`, never fatal.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    date : str or datetime64, optional
+        The UTC date of the first sentences when the log has no RMC or ZDA
+        date (GGA only); later dates roll over at midnight.
+    engine : {"builtin", "pynmeagps"}
+        ``"builtin"``: chromaseg's vectorised reader (checksums with one XOR
+        prefix sum over the file; fast enough for a day of 1 Hz logs).
+        ``"pynmeagps"``: the same table through pynmeagps (``pip install
+        'chromaseg[gnss]'``), about 50 times slower.
+
+    Returns
+    -------
+    NmeaLog
+
+    Raises
+    ------
+    InvalidInputError
+        The file cannot be read, or it has no date and ``date`` is None.
+
+    Notes
+    -----
+    The checksum of a sentence ``$<body>*hh`` is the XOR of the bytes of
+    ``body``; with ``P`` the running XOR of the file, it is
+    ``P[star - 1] ^ P[dollar]``.
+
+    References
+    ----------
+    NMEA 0183 version 4.11, sentences GSV, RMC, GGA, ZDA; u-blox M8 / F9
+    interface descriptions (satellite numbering).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from chromaseg.gnss import read_nmea
+    >>> log = ("$GPRMC,044400.00,A,3540.04,N,13947.50,E,0.0,,151021,,,A*79\\n"
+    ...        "$GPGSV,1,1,02,05,45,010,42,12,-03,200,*57\\n"
+    ...        "$GPGSV,1,1,01,07,10,100,40*4F\\n")          # bad checksum
+    >>> path = os.path.join(tempfile.mkdtemp(), "log.nmea")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write(log)
+    >>> out = read_nmea(path)
+    >>> out.satellites.ids.tolist(), out.satellites.elevation.tolist(), out.skipped["checksum"]
+    (['G05', 'G12'], [45.0, -3.0], 1)
+    >>> str(out.satellites.time[0])
+    '2021-10-15T04:44:00.000000000'
+    """
+    return parse_nmea(read_text(path, "path"), date=date, engine=engine)
