@@ -42,7 +42,23 @@ from .camera import (
     read_ocamcalib,
     read_opencv_yaml,
 )
+from .orbits import AzEl, Ephemerides, ecef_to_azel, geodetic_to_ecef, read_rinex_nav, satellite_positions, \
+    satellites_from_nav
+from .rinex_obs import Observations, read_rinex_obs, with_cn0
 from .satellites import SYSTEMS, NmeaLog, Satellites, nmea_satellite, parse_nmea, read_nmea
+from .visibility import (
+    LOS,
+    NLOS,
+    OUTSIDE,
+    Skyline,
+    TimeMatch,
+    Visibility,
+    classify_satellites,
+    format_skyline,
+    match_times,
+    sky_view_factor,
+    skyline,
+)
 
 __all__ = [
     "RADIAL_MODELS",
@@ -63,4 +79,25 @@ __all__ = [
     "nmea_satellite",
     "parse_nmea",
     "read_nmea",
+    "AzEl",
+    "Ephemerides",
+    "ecef_to_azel",
+    "geodetic_to_ecef",
+    "read_rinex_nav",
+    "satellite_positions",
+    "satellites_from_nav",
+    "Observations",
+    "read_rinex_obs",
+    "with_cn0",
+    "LOS",
+    "NLOS",
+    "OUTSIDE",
+    "Skyline",
+    "TimeMatch",
+    "Visibility",
+    "classify_satellites",
+    "format_skyline",
+    "match_times",
+    "sky_view_factor",
+    "skyline",
 ]

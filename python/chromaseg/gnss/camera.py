@@ -381,7 +381,7 @@ class RadialCamera(FisheyeCamera):
         >>> from chromaseg.gnss import RadialCamera
         >>> cam = RadialCamera.from_lens_circle(462.0, 462.0, 462.0, width=926, height=926)
         >>> round(cam.focal, 4)     # 462 / (pi / 2)
-        294.1184
+        294.1183
         """
         if model not in RADIAL_MODELS:
             raise InvalidInputError(f"model: expected one of {', '.join(RADIAL_MODELS)}, got {model!r}")

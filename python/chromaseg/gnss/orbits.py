@@ -1,0 +1,514 @@
+"""RINEX 3 navigation files, broadcast orbits, geodesy and azimuth / elevation.
+
+Times are GPS time (GPST) labels as numpy datetime64 (RINEX observation
+epochs are GPST); BeiDou time is GPST - 14 s, GLONASS ephemerides are
+stamped in UTC (GPST - leap seconds).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import DecodeError, InvalidInputError
+from ._common import angles, read_text, real
+from .satellites import Satellites
+
+__all__ = [
+    "Ephemerides",
+    "read_rinex_nav",
+    "satellite_positions",
+    "satellites_from_nav",
+    "geodetic_to_ecef",
+    "ecef_to_azel",
+    "AzEl",
+    "GPS_EPOCH",
+]
+
+#: GPS time origin.
+GPS_EPOCH = np.datetime64("1980-01-06T00:00:00", "ns")
+WEEK = 604800.0
+#: WGS 84 ellipsoid.
+WGS84_A = 6378137.0
+WGS84_F = 1.0 / 298.257223563
+#: Earth rotation rate and gravitational constants (IS-GPS-200, Galileo OS SIS ICD, BeiDou ICD, GLONASS ICD).
+OMEGA_E = {"G": 7.2921151467e-5, "J": 7.2921151467e-5, "E": 7.2921151467e-5, "C": 7.292115e-5, "R": 7.292115e-5}
+MU = {"G": 3.986005e14, "J": 3.986005e14, "E": 3.986004418e14, "C": 3.986004418e14, "R": 3.9860044e14}
+C_LIGHT = 299792458.0
+#: BeiDou GEO satellites (PRN).
+BDS_GEO = frozenset([1, 2, 3, 4, 5, 59, 60, 61, 62, 63])
+#: Largest |t - toe| (seconds) an ephemeris is used for, per system.
+MAX_AGE = {"G": 7200.0 + 600, "J": 7200.0, "E": 10800.0, "C": 7200.0, "R": 1800.0 + 600}
+
+_KEPLER = ("toc", "af0", "af1", "af2", "iode", "crs", "dn", "m0", "cuc", "e", "cus", "sqrta", "toe", "cic",
+           "omega0", "cis", "i0", "crc", "omega", "omegadot", "idot", "x1", "week", "x2", "accuracy", "health")
+_LINES = {"G": 8, "E": 8, "C": 8, "J": 8, "I": 8, "R": 4, "S": 4}
+
+
+@dataclass(frozen=True)
+class Ephemerides:
+    """Broadcast ephemerides of a RINEX 3 navigation file.
+
+    Attributes
+    ----------
+    version : float
+        RINEX version.
+    kepler : dict
+        System letter (G, E, C, J) -> dict of (N,) arrays: ``prn``,
+        ``toc_gps`` (GPST seconds since 1980-01-06 of the clock epoch),
+        ``sqrta``, ``e``, ``i0``, ``omega0``, ``omega``, ``m0``, ``dn``,
+        ``omegadot``, ``idot``, ``cuc``, ``cus``, ``crc``, ``crs``, ``cic``,
+        ``cis``, ``toe`` (seconds of the system's week), ``week``,
+        ``health``.
+    glonass : dict
+        (N,) arrays ``prn``, ``toe_gps`` (GPST seconds), ``pos`` (N, 3) m,
+        ``vel`` (N, 3) m/s, ``acc`` (N, 3) m/s², ``health``, ``freq``.
+    leap_seconds : int
+        GPST - UTC used for GLONASS (the header's LEAP SECONDS, else 18).
+    skipped_systems : dict
+        Records of systems without an orbit model here (SBAS, NavIC), by
+        letter.
+    """
+
+    version: float
+    kepler: dict[str, dict[str, np.ndarray]]
+    glonass: dict[str, np.ndarray]
+    leap_seconds: int
+    skipped_systems: dict[str, int]
+
+    @property
+    def systems(self) -> list[str]:
+        """Systems with at least one usable ephemeris."""
+        out = [s for s, d in self.kepler.items() if d["prn"].size]
+        return out + (["R"] if self.glonass["prn"].size else [])
+
+
+def _f(s: str) -> float:
+    s = s.strip().replace("D", "E").replace("d", "e")
+    return float(s) if s else 0.0
+
+
+def _gps_seconds(t: np.ndarray) -> np.ndarray:
+    return (t.astype("datetime64[ns]") - GPS_EPOCH).astype(np.int64) / 1e9
+
+
+def _epoch_seconds(y: int, mo: int, d: int, h: int, mi: int, s: float) -> float:
+    t = np.datetime64(f"{y:04d}-{mo:02d}-{d:02d}T{h:02d}:{mi:02d}:00", "ns")
+    return float((t - GPS_EPOCH).astype(np.int64) / 1e9 + s)
+
+
+def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = None) -> Ephemerides:
+    """Read a RINEX 3 navigation file (mixed or single system).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    leap_seconds : int, optional
+        GPST - UTC for GLONASS epochs; default the header's LEAP SECONDS,
+        else 18 (since 2017).
+
+    Returns
+    -------
+    Ephemerides
+
+    Raises
+    ------
+    DecodeError
+        Not a RINEX navigation file, a version other than 3.xx (RINEX 2 and
+        4 are named in the message), or a malformed record.
+
+    References
+    ----------
+    IGS, RINEX The Receiver Independent Exchange Format, versions 3.02 -
+    3.05 (navigation message files, tables A6-A16).
+    """
+    text = read_text(path, "path")
+    lines = text.splitlines()
+    if not lines or "RINEX VERSION / TYPE" not in lines[0]:
+        raise DecodeError(f"path: {str(path)!r} is not a RINEX file (no RINEX VERSION / TYPE line)")
+    try:
+        version = float(lines[0][:9])
+    except ValueError:
+        raise DecodeError(f"path: {str(path)!r}: unreadable RINEX version {lines[0][:9]!r}") from None
+    ftype = lines[0][20:21]
+    if not 3.0 <= version < 4.0:
+        raise DecodeError(f"path: {str(path)!r} is RINEX {version:.2f}; only RINEX 3.xx navigation files are read")
+    if ftype != "N":
+        raise DecodeError(f"path: {str(path)!r} is a RINEX {ftype!r} file, not a navigation (N) file")
+    leap = 18
+    i = 1
+    while i < len(lines) and "END OF HEADER" not in lines[i]:
+        if "LEAP SECONDS" in lines[i][60:]:
+            try:
+                leap = int(lines[i][:6])
+            except ValueError:
+                pass
+        i += 1
+    if i >= len(lines):
+        raise DecodeError(f"path: {str(path)!r}: no END OF HEADER")
+    if leap_seconds is not None:
+        if isinstance(leap_seconds, bool) or not isinstance(leap_seconds, int) or not 0 <= leap_seconds <= 100:
+            raise InvalidInputError(f"leap_seconds: expected an int in [0, 100], got {leap_seconds!r}")
+        leap = leap_seconds
+    glo_lines = 5 if version >= 3.05 else 4
+    kep: dict[str, list[list[float]]] = {s: [] for s in "GECJ"}
+    glo: list[list[float]] = []
+    skipped: dict[str, int] = {}
+    i += 1
+    while i < len(lines):
+        ln = lines[i]
+        if not ln.strip():
+            i += 1
+            continue
+        sys_ = ln[0]
+        n = glo_lines if sys_ == "R" else _LINES.get(sys_, 0)
+        if n == 0:
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: unknown system {sys_!r} in a RINEX 3 record")
+        rec = lines[i:i + n]
+        if len(rec) < n:
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: truncated {sys_} record")
+        i += n
+        if sys_ not in "GECJR":
+            skipped[sys_] = skipped.get(sys_, 0) + 1
+            continue
+        try:
+            prn = int(ln[1:3])
+            y, mo, d, h, mi = (int(ln[k:k + w]) for k, w in ((4, 4), (9, 2), (12, 2), (15, 2), (18, 2)))
+            sec = float(ln[21:23])
+            vals = [_f(ln[23 + 19 * k:42 + 19 * k]) for k in range(3)]
+            for r in rec[1:]:
+                vals.extend(_f(r[4 + 19 * k:23 + 19 * k]) for k in range(4))
+            t = _epoch_seconds(y, mo, d, h, mi, sec)
+        except ValueError:
+            raise DecodeError(f"path: {str(path)!r} line {i - n + 1}: malformed {sys_} record") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise DecodeError(f"path: {str(path)!r} line {i - n + 1}: non-finite value in a {sys_} record")
+        if sys_ == "R":
+            glo.append([prn, t + leap] + vals)
+        else:
+            if sys_ == "C":
+                t += 14.0  # BDT label -> GPST
+            kep[sys_].append([prn, t] + vals)
+    kepler: dict[str, dict[str, np.ndarray]] = {}
+    for s, rows in kep.items():
+        a = np.array(rows, np.float64).reshape(-1, 2 + 3 + 4 * 7)
+        names = ("prn", "toc_gps", "af0", "af1", "af2", "iode", "crs", "dn", "m0", "cuc", "e", "cus", "sqrta",
+                 "toe", "cic", "omega0", "cis", "i0", "crc", "omega", "omegadot", "idot", "x1", "week", "x2",
+                 "accuracy", "health")
+        d = {nm: a[:, k] for k, nm in enumerate(names)}
+        d["prn"] = d["prn"].astype(np.int64)
+        ok = (d["sqrta"] > 1000) & (d["e"] >= 0) & (d["e"] < 1)
+        kepler[s] = {k: v[ok] for k, v in d.items()}
+    g = np.array(glo, np.float64).reshape(-1, 2 + 3 + 4 * (glo_lines - 1))
+    glonass = {"prn": g[:, 0].astype(np.int64), "toe_gps": g[:, 1],
+               "pos": g[:, [5, 9, 13]] * 1e3, "vel": g[:, [6, 10, 14]] * 1e3, "acc": g[:, [7, 11, 15]] * 1e3,
+               "health": g[:, 8], "freq": g[:, 12]}
+    return Ephemerides(version, kepler, glonass, leap, skipped)
+
+
+def _kepler_xyz(eph: dict[str, np.ndarray], sys_: str, t_gps: np.ndarray) -> np.ndarray:
+    """ECEF (N, 3) of Kepler ephemerides (one row per t) at GPST seconds t."""
+    mu, we = MU[sys_], OMEGA_E[sys_]
+    t_sys = t_gps - 14.0 if sys_ == "C" else t_gps
+    tk = t_sys % WEEK - eph["toe"]
+    tk = (tk + WEEK / 2) % WEEK - WEEK / 2
+    a = eph["sqrta"] ** 2
+    n = np.sqrt(mu / a**3) + eph["dn"]
+    m = eph["m0"] + n * tk
+    e = eph["e"]
+    ea = m.copy()
+    for _ in range(30):
+        ea = ea - (ea - e * np.sin(ea) - m) / (1 - e * np.cos(ea))
+    nu = np.arctan2(np.sqrt(1 - e * e) * np.sin(ea), np.cos(ea) - e)
+    phi = nu + eph["omega"]
+    s2, c2 = np.sin(2 * phi), np.cos(2 * phi)
+    u = phi + eph["cus"] * s2 + eph["cuc"] * c2
+    r = a * (1 - e * np.cos(ea)) + eph["crs"] * s2 + eph["crc"] * c2
+    inc = eph["i0"] + eph["cis"] * s2 + eph["cic"] * c2 + eph["idot"] * tk
+    xp, yp = r * np.cos(u), r * np.sin(u)
+    geo = np.isin(eph["prn"], list(BDS_GEO)) if sys_ == "C" else np.zeros(tk.shape, bool)
+    om = np.where(geo, eph["omega0"] + eph["omegadot"] * tk - we * eph["toe"],
+                  eph["omega0"] + (eph["omegadot"] - we) * tk - we * eph["toe"])
+    x = xp * np.cos(om) - yp * np.cos(inc) * np.sin(om)
+    y = xp * np.sin(om) + yp * np.cos(inc) * np.cos(om)
+    z = yp * np.sin(inc)
+    if geo.any():
+        # BeiDou GEO: rotate the inertial-like frame by -5 deg about X, then by we tk about Z (BDS ICD 5.2.4.12)
+        f = math.radians(-5.0)
+        cf, sf = math.cos(f), math.sin(f)
+        yg = cf * y + sf * z
+        zg = -sf * y + cf * z
+        ang = we * tk
+        ca, sa = np.cos(ang), np.sin(ang)
+        xg = ca * x + sa * yg
+        yg2 = -sa * x + ca * yg
+        x, y, z = np.where(geo, xg, x), np.where(geo, yg2, y), np.where(geo, zg, z)
+    return np.stack([x, y, z], axis=-1)
+
+
+def _glonass_deriv(s: np.ndarray, acc: np.ndarray) -> np.ndarray:
+    mu, ae, j2, we = 3.9860044e14, 6378136.0, 1.0826257e-3, 7.292115e-5
+    p, v = s[:, :3], s[:, 3:]
+    r2 = (p * p).sum(axis=1)
+    r = np.sqrt(r2)
+    c = -mu / (r2 * r)
+    k = 1.5 * j2 * mu * ae * ae / (r2 * r2 * r)
+    z2 = p[:, 2] ** 2 / r2
+    ax = c * p[:, 0] - k * p[:, 0] * (1 - 5 * z2) + we * we * p[:, 0] + 2 * we * v[:, 1] + acc[:, 0]
+    ay = c * p[:, 1] - k * p[:, 1] * (1 - 5 * z2) + we * we * p[:, 1] - 2 * we * v[:, 0] + acc[:, 1]
+    az = c * p[:, 2] - k * p[:, 2] * (3 - 5 * z2) + acc[:, 2]
+    return np.concatenate([v, np.stack([ax, ay, az], axis=1)], axis=1)
+
+
+def _glonass_xyz(eph: dict[str, np.ndarray], t_gps: np.ndarray) -> np.ndarray:
+    """PZ-90 ECEF of GLONASS ephemerides by RK4 integration (GLONASS ICD A.3.1.2), steps <= 60 s."""
+    dt = t_gps - eph["toe_gps"]
+    s = np.concatenate([eph["pos"], eph["vel"]], axis=1)
+    acc = eph["acc"]
+    nstep = int(np.ceil(np.abs(dt).max() / 60.0)) if dt.size else 0
+    if nstep:
+        h = (dt / nstep)[:, None]
+        for _ in range(nstep):
+            k1 = _glonass_deriv(s, acc)
+            k2 = _glonass_deriv(s + h / 2 * k1, acc)
+            k3 = _glonass_deriv(s + h / 2 * k2, acc)
+            k4 = _glonass_deriv(s + h * k3, acc)
+            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return s[:, :3]
+
+
+def _select(toes: np.ndarray, prns: np.ndarray, health: np.ndarray, t: float, max_age: float,
+            healthy_only: bool) -> np.ndarray:
+    """Index of the ephemeris nearest t per PRN (within max_age), as an index array."""
+    age = np.abs(toes - t)
+    ok = age <= max_age
+    if healthy_only:
+        ok &= health == 0
+    idx = np.flatnonzero(ok)
+    if not idx.size:
+        return idx
+    order = idx[np.lexsort((age[idx], prns[idx]))]
+    first = np.ones(order.size, bool)
+    first[1:] = prns[order][1:] != prns[order][:-1]
+    return order[first]
+
+
+def _toe_gps(d: dict[str, np.ndarray], sys_: str) -> np.ndarray:
+    week = d["week"] + (1356 if sys_ == "C" else 0)
+    return week * WEEK + d["toe"] + (14.0 if sys_ == "C" else 0.0)
+
+
+def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", healthy_only: bool = True,
+                        max_age: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ECEF positions of every satellite with a valid ephemeris at a GPST epoch.
+
+    Parameters
+    ----------
+    nav : Ephemerides
+    time : datetime64 or str
+        GPST epoch.
+    systems : str
+        System letters to compute.
+    healthy_only : bool
+        Skip ephemerides whose health field is not 0.
+    max_age : dict, optional
+        Per system, the largest ``|t - toe|`` in seconds (default
+        :data:`MAX_AGE`).
+
+    Returns
+    -------
+    system : (N,) str
+    prn : (N,) int
+    xyz : (N, 3) float64
+        Metres, ECEF (WGS 84; GLONASS in PZ-90.11, within centimetres).
+
+    Notes
+    -----
+    Kepler orbits per IS-GPS-200 table 20-IV (``A = sqrtA^2``,
+    ``n = sqrt(mu / A^3) + dn``, ``M = M0 + n tk``, ``E - e sin E = M``,
+    argument of latitude, radius and inclination corrected by the harmonic
+    terms, ``Omega = Omega0 + (Omegadot - we) tk - we toe``); Galileo and
+    QZSS are identical with their constants; BeiDou in BDT with the GEO
+    satellites' extra -5 deg rotation; GLONASS by Runge-Kutta integration
+    of the PZ-90 equations of motion with J2 and the broadcast luni-solar
+    accelerations.
+    """
+    t = float(_gps_seconds(np.asarray(np.datetime64(time, "ns"))))
+    ages = dict(MAX_AGE, **(max_age or {}))
+    out_s, out_p, out_x = [], [], []
+    for s in systems:
+        if s in nav.kepler:
+            d = nav.kepler[s]
+            sel = _select(_toe_gps(d, s), d["prn"], d["health"], t, ages[s], healthy_only)
+            if sel.size:
+                xyz = _kepler_xyz({k: v[sel] for k, v in d.items()}, s, np.full(sel.size, t))
+                out_s += [s] * sel.size
+                out_p.append(d["prn"][sel])
+                out_x.append(xyz)
+        elif s == "R":
+            g = nav.glonass
+            sel = _select(g["toe_gps"], g["prn"], g["health"], t, ages["R"], healthy_only)
+            if sel.size:
+                out_s += ["R"] * sel.size
+                out_p.append(g["prn"][sel])
+                out_x.append(_glonass_xyz({k: v[sel] for k, v in g.items()}, np.full(sel.size, t)))
+        elif s not in "SI":
+            raise InvalidInputError(f"systems: unknown system {s!r}; expected letters among GRECJ")
+    if not out_p:
+        return np.zeros(0, "U1"), np.zeros(0, np.int64), np.zeros((0, 3))
+    return np.array(out_s, "U1"), np.concatenate(out_p), np.concatenate(out_x)
+
+
+def geodetic_to_ecef(latitude: Any, longitude: Any, height: Any) -> np.ndarray:
+    """WGS 84 geodetic coordinates (degrees, metres) to ECEF metres, shape (..., 3).
+
+    ``N = a / sqrt(1 - e2 sin^2 lat)``, ``X = (N + h) cos lat cos lon``,
+    ``Y = (N + h) cos lat sin lon``, ``Z = (N (1 - e2) + h) sin lat``.
+
+    Examples
+    --------
+    >>> from chromaseg.gnss.orbits import geodetic_to_ecef
+    >>> geodetic_to_ecef(0.0, 0.0, 0.0).tolist()
+    [6378137.0, 0.0, 0.0]
+    """
+    lat, lon, h = np.broadcast_arrays(angles("latitude", latitude), angles("longitude", longitude),
+                                      angles("height", height))
+    if (np.abs(lat) > 90).any():
+        raise InvalidInputError("latitude: expected degrees in [-90, 90]")
+    la, lo = np.radians(lat), np.radians(lon)
+    e2 = WGS84_F * (2 - WGS84_F)
+    n = WGS84_A / np.sqrt(1 - e2 * np.sin(la) ** 2)
+    return np.stack([(n + h) * np.cos(la) * np.cos(lo), (n + h) * np.cos(la) * np.sin(lo),
+                     (n * (1 - e2) + h) * np.sin(la)], axis=-1)
+
+
+def _ecef_to_geodetic(xyz: np.ndarray) -> tuple[float, float]:
+    x, y, z = (float(v) for v in xyz)
+    e2 = WGS84_F * (2 - WGS84_F)
+    lon = math.atan2(y, x)
+    p = math.hypot(x, y)
+    lat = math.atan2(z, p * (1 - e2))
+    for _ in range(10):
+        n = WGS84_A / math.sqrt(1 - e2 * math.sin(lat) ** 2)
+        h = p / math.cos(lat) - n if abs(lat) < 1.5 else z / math.sin(lat) - n * (1 - e2)
+        lat = math.atan2(z, p * (1 - e2 * n / (n + h)))
+    return lat, lon
+
+
+@dataclass(frozen=True)
+class AzEl:
+    """Azimuth and elevation, degrees (azimuth in [0, 360) clockwise from north)."""
+
+    azimuth: np.ndarray
+    elevation: np.ndarray
+
+
+def ecef_to_azel(satellite: Any, receiver: Any) -> AzEl:
+    """Azimuth and elevation of ECEF satellite positions seen from an ECEF receiver.
+
+    The line of sight ``d = sat - rx`` in the receiver's local frame
+    ``e = (-sin lon, cos lon, 0)``, ``n = (-sin lat cos lon,
+    -sin lat sin lon, cos lat)``, ``u = (cos lat cos lon, cos lat sin lon,
+    sin lat)`` (geodetic latitude): ``az = atan2(d.e, d.n)``,
+    ``el = asin(d.u / |d|)``.
+
+    Parameters
+    ----------
+    satellite : (N, 3) or (3,) array_like
+        Metres.
+    receiver : (3,) array_like
+        Metres (not the Earth's centre).
+
+    Returns
+    -------
+    AzEl
+
+    Examples
+    --------
+    >>> from chromaseg.gnss.orbits import ecef_to_azel, geodetic_to_ecef
+    >>> rx = geodetic_to_ecef(0.0, 0.0, 0.0)
+    >>> r = ecef_to_azel([[7e6, 0.0, 0.0], [6378137.0, 1e5, 0.0]], rx)
+    >>> r.azimuth.round(6).tolist(), r.elevation.round(6).tolist()
+    ([0.0, 90.0], [90.0, 0.0])
+    """
+    s = angles("satellite", satellite).reshape(-1, 3)
+    r = angles("receiver", receiver).reshape(3)
+    if np.linalg.norm(r) < 1e5:
+        raise InvalidInputError("receiver: expected an ECEF position on the Earth (|r| >= 100 km), got "
+                                f"{r.tolist()}")
+    lat, lon = _ecef_to_geodetic(r)
+    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+    d = s - r
+    e = -so * d[:, 0] + co * d[:, 1]
+    n = -sl * co * d[:, 0] - sl * so * d[:, 1] + cl * d[:, 2]
+    u = cl * co * d[:, 0] + cl * so * d[:, 1] + sl * d[:, 2]
+    rng = np.sqrt(e * e + n * n + u * u)
+    if (rng <= 0).any():
+        raise InvalidInputError("satellite: a position equals the receiver's")
+    az = np.degrees(np.arctan2(e, n)) % 360.0
+    el = np.degrees(np.arcsin(np.clip(u / rng, -1.0, 1.0)))
+    return AzEl(np.where(az >= 360.0, 0.0, az), el)
+
+
+def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems: str = "GRECJ",
+                        min_elevation: float = -90.0, healthy_only: bool = True) -> Satellites:
+    """The satellites of a navigation file seen from a receiver at GPST epochs.
+
+    Each satellite is placed at its transmission time ``t - tau`` (one
+    light-time iteration, ``tau = |sat - rx| / c``) and rotated by the
+    Earth's turn ``we tau`` (Sagnac), then :func:`ecef_to_azel`.
+
+    Parameters
+    ----------
+    nav : Ephemerides
+    position : (3,) array_like
+        Receiver latitude, longitude (degrees) and ellipsoidal height (m).
+    times : datetime64 array_like
+        GPST epochs (scalar or 1-D; at most 100 000).
+    systems : str
+        System letters.
+    min_elevation : float
+        Rows below this elevation are dropped.
+    healthy_only : bool
+        Skip ephemerides flagged unhealthy.
+
+    Returns
+    -------
+    Satellites
+        ``cn0`` NaN (join observations with :func:`chromaseg.gnss.rinex_obs.with_cn0`).
+
+    Examples
+    --------
+    See ``tests/test_gnss.py`` (real navigation files).
+    """
+    p = angles("position", position).ravel()
+    if p.size != 3:
+        raise InvalidInputError(f"position: expected (latitude, longitude, height), got {p.size} values")
+    rx = geodetic_to_ecef(p[0], p[1], p[2])
+    mel = real("min_elevation", min_elevation, -90.0, 90.0)
+    ts = np.atleast_1d(np.asarray(times)).astype("datetime64[ns]").ravel()
+    if ts.size > 100_000 or np.isnat(ts).any():
+        raise InvalidInputError(f"times: expected at most 100000 valid epochs, got {ts.size}")
+    parts = []
+    for t in ts:
+        s, prn, xyz = satellite_positions(nav, t, systems=systems, healthy_only=healthy_only)
+        if not prn.size:
+            continue
+        tau = np.linalg.norm(xyz - rx, axis=1) / C_LIGHT
+        s2, prn2, xyz2 = satellite_positions(nav, t - (tau.mean() * 1e9).astype("timedelta64[ns]"),
+                                             systems=systems, healthy_only=healthy_only)
+        if prn2.size == prn.size and (prn2 == prn).all() and (s2 == s).all():
+            xyz = xyz2
+        we = np.array([OMEGA_E.get(v, 7.2921151467e-5) for v in s]) * tau
+        x = np.cos(we) * xyz[:, 0] + np.sin(we) * xyz[:, 1]
+        y = -np.sin(we) * xyz[:, 0] + np.cos(we) * xyz[:, 1]
+        ae = ecef_to_azel(np.stack([x, y, xyz[:, 2]], axis=1), rx)
+        keep = ae.elevation >= mel
+        parts.append(Satellites(np.full(int(keep.sum()), t), s[keep], prn[keep], ae.azimuth[keep],
+                                ae.elevation[keep], np.full(int(keep.sum()), np.nan),
+                                np.full(int(keep.sum()), "", "U3")))
+    return Satellites.concat(parts)

@@ -1,0 +1,205 @@
+"""RINEX 3 observation files: C/N0 per satellite and epoch."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+import numpy as np
+
+from ..errors import DecodeError, InvalidInputError
+from ._common import read_text, real
+from .satellites import Satellites
+
+__all__ = ["Observations", "read_rinex_obs", "with_cn0"]
+
+
+@dataclass(frozen=True)
+class Observations:
+    """C/N0 of a RINEX 3 observation file, one row per satellite and epoch.
+
+    Attributes
+    ----------
+    time : (N,) datetime64[ns]
+        Epoch (the file's time system, GPST for mixed files).
+    system : (N,) str
+    prn : (N,) int
+    cn0 : (N,) float64
+        dB-Hz of the chosen signal; rows without it are left out.
+    signal : (N,) str
+        Observation code, e.g. ``"S1C"``.
+    version : float
+    """
+
+    time: np.ndarray
+    system: np.ndarray
+    prn: np.ndarray
+    cn0: np.ndarray
+    signal: np.ndarray
+    version: float
+
+    def __len__(self) -> int:
+        return len(self.prn)
+
+
+def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observations:
+    """Read the C/N0 (``S`` observables) of a RINEX 3 observation file.
+
+    For each system the first ``S`` code of the header's ``SYS / # / OBS
+    TYPES`` on ``band`` is used (``S1C`` for GPS, ``S1I`` / ``S2I`` for
+    BeiDou B1I: band "1" falls back to "2" for BeiDou, as RINEX 3.02 names
+    B1 "2"). Event epochs (flag > 1) are skipped with their header lines.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    band : str
+        Frequency band digit ("1", "2", "5", "7" ...).
+
+    Returns
+    -------
+    Observations
+
+    Raises
+    ------
+    DecodeError
+        Not a RINEX 3 observation file (RINEX 2 and 4 are named), no ``S``
+        observable, or a malformed epoch.
+
+    References
+    ----------
+    IGS, RINEX The Receiver Independent Exchange Format, version 3.04,
+    section 5 and tables A1-A3.
+    """
+    if not isinstance(band, str) or len(band) != 1 or not band.isdigit():
+        raise InvalidInputError(f"band: expected one digit such as '1', got {band!r}")
+    text = read_text(path, "path")
+    lines = text.splitlines()
+    if not lines or "RINEX VERSION / TYPE" not in lines[0]:
+        raise DecodeError(f"path: {str(path)!r} is not a RINEX file (no RINEX VERSION / TYPE line)")
+    try:
+        version = float(lines[0][:9])
+    except ValueError:
+        raise DecodeError(f"path: {str(path)!r}: unreadable RINEX version {lines[0][:9]!r}") from None
+    if not 3.0 <= version < 4.0:
+        raise DecodeError(f"path: {str(path)!r} is RINEX {version:.2f}; only RINEX 3.xx observation files are read")
+    if lines[0][20:21] != "O":
+        raise DecodeError(f"path: {str(path)!r} is a RINEX {lines[0][20:21]!r} file, not an observation (O) file")
+    types: dict[str, list[str]] = {}
+    i, cur = 1, ""
+    while i < len(lines) and "END OF HEADER" not in lines[i]:
+        ln = lines[i]
+        if ln[60:].startswith("SYS / # / OBS TYPES"):
+            if ln[0] != " ":
+                cur = ln[0]
+                types[cur] = []
+            types.setdefault(cur, []).extend(ln[7:60].split())
+        i += 1
+    if i >= len(lines):
+        raise DecodeError(f"path: {str(path)!r}: no END OF HEADER")
+    col: dict[str, tuple[int, str]] = {}
+    for s, ts in types.items():
+        bands = (band, "2") if (s == "C" and band == "1") else (band,)
+        for b in bands:
+            k = next((j for j, t in enumerate(ts) if t[0] == "S" and t[1] == b), None)
+            if k is not None:
+                col[s] = (k, ts[k])
+                break
+    if not col:
+        raise DecodeError(f"path: {str(path)!r}: no S (C/N0) observable on band {band}")
+    times: list[np.datetime64] = []
+    t_idx: list[int] = []
+    sysl: list[str] = []
+    prns: list[int] = []
+    vals: list[float] = []
+    sigs: list[str] = []
+    i += 1
+    n = len(lines)
+    while i < n:
+        ln = lines[i]
+        if not ln.startswith(">"):
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: expected an epoch record '>'")
+        try:
+            y, mo, d, h, mi = int(ln[2:6]), int(ln[7:9]), int(ln[10:12]), int(ln[13:15]), int(ln[16:18])
+            sec = float(ln[18:29])
+            flag_ = int(ln[31:32] or 0)
+            nsat = int(ln[32:35])
+        except ValueError:
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: malformed epoch record") from None
+        if nsat < 0 or i + 1 + nsat > n:
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: epoch announces {nsat} records past the end")
+        if flag_ > 1:
+            i += 1 + nsat
+            continue
+        try:
+            t = np.datetime64(f"{y:04d}-{mo:02d}-{d:02d}T{h:02d}:{mi:02d}", "ns") + \
+                np.timedelta64(int(round(sec * 1e9)), "ns")
+        except ValueError:
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: invalid epoch date") from None
+        times.append(t)
+        for r in lines[i + 1:i + 1 + nsat]:
+            s = r[0:1]
+            c = col.get(s)
+            if c is None:
+                continue
+            field_ = r[3 + 16 * c[0]:3 + 16 * c[0] + 14].strip()
+            if not field_:
+                continue
+            try:
+                v = float(field_)
+                p = int(r[1:3])
+            except ValueError:
+                raise DecodeError(f"path: {str(path)!r}: malformed observation line {r[:20]!r}") from None
+            if v > 0 and np.isfinite(v):
+                t_idx.append(len(times) - 1)
+                sysl.append(s)
+                prns.append(p)
+                vals.append(v)
+                sigs.append(c[1])
+        i += 1 + nsat
+    tarr = np.array(times, "datetime64[ns]")
+    return Observations(tarr[np.array(t_idx, np.int64)] if t_idx else np.zeros(0, "datetime64[ns]"),
+                        np.array(sysl, "U1"), np.array(prns, np.int64), np.array(vals, np.float64),
+                        np.array(sigs, "U3"), version)
+
+
+def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: float = 0.5) -> Satellites:
+    """The satellites with the C/N0 of the observation nearest in time.
+
+    A row takes the C/N0 of the same satellite's observation whose epoch is
+    within ``max_offset`` seconds (the nearest one); NaN if none.
+
+    Parameters
+    ----------
+    satellites : Satellites
+    observations : Observations
+    max_offset : float
+        Seconds (>= 0).
+
+    Returns
+    -------
+    Satellites
+    """
+    mo = real("max_offset", max_offset, 0.0)
+    cn0 = np.full(len(satellites), np.nan)
+    sig = np.array(satellites.signal, copy=True)
+    keys = np.char.add(observations.system, observations.prn.astype("U3"))
+    skeys = np.char.add(satellites.system, satellites.prn.astype("U3"))
+    tns = observations.time.astype(np.int64)
+    for key in np.unique(skeys):
+        rows = np.flatnonzero(skeys == key)
+        obs = np.flatnonzero(keys == key)
+        if not obs.size:
+            continue
+        ot = tns[obs]
+        order = np.argsort(ot)
+        ot, obs = ot[order], obs[order]
+        st = satellites.time[rows].astype(np.int64)
+        j = np.clip(np.searchsorted(ot, st), 1, max(ot.size - 1, 1))
+        cand = np.stack([np.clip(j - 1, 0, ot.size - 1), np.clip(j, 0, ot.size - 1)])
+        dist = np.abs(ot[cand] - st)
+        best = cand[np.argmin(dist, axis=0), np.arange(st.size)]
+        ok = np.abs(ot[best] - st) <= mo * 1e9
+        cn0[rows[ok]] = observations.cn0[obs[best[ok]]]
+        sig[rows[ok]] = observations.signal[obs[best[ok]]]
+    return Satellites(satellites.time, satellites.system, satellites.prn, satellites.azimuth, satellites.elevation,
+                      cn0, sig)
