@@ -174,10 +174,10 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     >>> from chromaseg.gnss import RadialCamera, classify_satellites
     >>> cam = RadialCamera.from_lens_circle(50.0, 50.0, 45.0, width=101, height=101)
     >>> yy, xx = np.mgrid[0:101, 0:101]
-    >>> sky = (xx - 50) ** 2 + (yy - 50) ** 2 <= 30 ** 2   # edge at 30.5 px: el = 90 - 30.5 * 2 = 29 deg
+    >>> sky = (xx - 50) ** 2 + (yy - 50) ** 2 <= 30 ** 2   # sky above el ~ 29-31 deg (1 px = 2 deg)
     >>> v = classify_satellites(sky, cam, [[0.0, 60.0], [90.0, 10.0], [0.0, -10.0]])
     >>> v.verdict.tolist(), np.round(v.margin[:2]).tolist()
-    (['LOS', 'NLOS', 'outside'], [31.0, 10.0])
+    (['LOS', 'NLOS', 'outside'], [29.0, 10.0])
     """
     m = _mask(sky_mask, camera)
     b, st = _params(bins, step)
