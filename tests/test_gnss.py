@@ -1,0 +1,619 @@
+"""chromaseg.gnss: camera models, satellites (NMEA, RINEX), visibility, command.
+
+References: hand-computed projections, OpenCV's cv2.fisheye, a numpy
+transcription of OCamCalib's world2cam and of Suzuki's proj_fisheye.m,
+pynmeagps (independent NMEA parser), Google's GSDC 2023 azimuth / elevation
+table, gnss_lib_py's broadcast orbits (tests/data/gnss/glp_reference.csv) and
+the consistency of consecutive broadcast ephemerides.
+"""
+
+from __future__ import annotations
+
+import csv
+import doctest
+import importlib
+import math
+from functools import reduce
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import chromaseg
+from chromaseg import gnss
+from chromaseg.errors import DecodeError, InvalidDtypeError, InvalidInputError
+from chromaseg.gnss import orbits
+
+DATA = Path(__file__).parent / "data" / "gnss"
+
+
+def nmea(body: str) -> str:
+    """A sentence with its checksum (XOR of the body), computed here."""
+    return f"${body}*{reduce(lambda a, c: a ^ c, body.encode(), 0):02X}"
+
+
+# ------------------------------------------------------------------------------------------------ camera
+
+def test_equidistant_hand_pixels_and_mirror() -> None:
+    # f = 90 px / (pi / 2); (az, el) = (90, 45): theta = 45 deg -> r = 45 px
+    cam = gnss.RadialCamera.from_lens_circle(100.0, 100.0, 90.0, width=201, height=201, mirror=True)
+    p = cam.project([0.0, 90.0, 180.0, 270.0], [45.0] * 4)
+    # mirror (camera view from below): north up, east LEFT, south down, west right
+    np.testing.assert_allclose(p.x, [100, 55, 100, 145], atol=1e-9)
+    np.testing.assert_allclose(p.y, [55, 100, 145, 100], atol=1e-9)
+    q = cam.oriented(mirror=False).project([90.0], [45.0])  # sky-plot view: east right
+    np.testing.assert_allclose([q.x[0], q.y[0]], [145, 100], atol=1e-9)
+
+
+def test_heading_puts_that_azimuth_at_the_top() -> None:
+    cam = gnss.RadialCamera.from_lens_circle(100.0, 100.0, 90.0, width=201, height=201, heading=30.0)
+    p = cam.project([30.0, 120.0], [0.0, 0.0])
+    np.testing.assert_allclose([p.x[0], p.y[0]], [100, 10], atol=1e-9)   # heading at the top
+    np.testing.assert_allclose([p.x[1], p.y[1]], [10, 100], atol=1e-9)   # heading + 90 on the left (mirror)
+
+
+def test_pitch_and_roll_move_the_zenith() -> None:
+    # pitch 10: the axis tilts towards the heading (north), so the zenith is 10 deg behind it (below the centre)
+    cam = gnss.RadialCamera.from_lens_circle(100.0, 100.0, 90.0, width=201, height=201, pitch=10.0)
+    p = cam.project([0.0], [90.0])
+    np.testing.assert_allclose([p.x[0], p.y[0]], [100, 110], atol=1e-9)
+    # roll 10: axis towards heading + 90 (east); the zenith moves to the west, image right when mirrored
+    cam = gnss.RadialCamera.from_lens_circle(100.0, 100.0, 90.0, width=201, height=201, roll=10.0)
+    p = cam.project([0.0], [90.0])
+    np.testing.assert_allclose([p.x[0], p.y[0]], [110, 100], atol=1e-9)
+    # the axis direction itself lands on the centre
+    p = cam.project([90.0], [80.0])
+    np.testing.assert_allclose([p.x[0], p.y[0]], [100, 100], atol=1e-9)
+
+
+@pytest.mark.parametrize("model,g", [("equidistant", lambda t: t), ("equisolid", lambda t: 2 * math.sin(t / 2)),
+                                     ("orthographic", math.sin), ("stereographic", lambda t: 2 * math.tan(t / 2))])
+def test_radial_models_formulas(model: str, g) -> None:  # type: ignore[no-untyped-def]
+    cam = gnss.RadialCamera(width=400, height=400, cx=200.0, cy=200.0, focal=100.0, model=model, fov=180.0,
+                            mirror=False)
+    for el in (80.0, 50.0, 20.0):
+        p = cam.project([90.0], [el])
+        assert p.x[0] == pytest.approx(200 + 100 * g(math.radians(90 - el)), abs=1e-9)
+        assert p.y[0] == pytest.approx(200.0, abs=1e-9)
+
+
+def _roundtrip(cam: gnss.FisheyeCamera, rng: np.random.Generator, max_theta: float) -> None:
+    az = rng.uniform(0, 360, 2000)
+    el = rng.uniform(90 - max_theta, 89.5, 2000)
+    p = cam.project(az, el)
+    assert p.inside.mean() > 0.9
+    d = cam.unproject(p.x, p.y)
+    m = p.inside
+    assert d.valid[m].all()
+    np.testing.assert_allclose(d.elevation[m], el[m], atol=1e-6)
+    np.testing.assert_allclose(((d.azimuth - az + 180) % 360 - 180)[m], 0, atol=1e-5)
+
+
+@pytest.mark.parametrize("model", gnss.RADIAL_MODELS)
+def test_radial_roundtrip_with_orientation(model: str, rng: np.random.Generator) -> None:
+    cam = gnss.RadialCamera.from_lens_circle(300.0, 290.0, 280.0, width=600, height=600, model=model,
+                                             fov=170.0, heading=37.0, pitch=4.0, roll=-3.0)
+    _roundtrip(cam, rng, 75.0)
+
+
+def test_kannala_brandt_matches_opencv(rng: np.random.Generator) -> None:
+    cv2 = pytest.importorskip("cv2")
+    K = np.array([[300.0, 0.0, 640.0], [0.0, 302.0, 480.0], [0.0, 0.0, 1.0]])
+    D = np.array([0.05, -0.01, 0.003, -0.0005])
+    cam = gnss.KannalaBrandtCamera(width=1280, height=960, K=K, D=D, fov=180.0, mirror=True)
+    az, el = rng.uniform(0, 360, 500), rng.uniform(5, 89, 500)
+    p = cam.project(az, el)
+    # the camera frame of an unrotated upward camera, mirror: X = -east, Y = -north, Z = up
+    e, n, u = np.cos(np.radians(el)) * np.sin(np.radians(az)), np.cos(np.radians(el)) * np.cos(np.radians(az)), \
+        np.sin(np.radians(el))
+    obj = np.stack([-e, -n, u], axis=1).reshape(-1, 1, 3)
+    ref, _ = cv2.fisheye.projectPoints(obj, np.zeros(3), np.zeros(3), K, D)
+    np.testing.assert_allclose(p.x, ref[:, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(p.y, ref[:, 0, 1], atol=1e-6)
+    und = cv2.fisheye.undistortPoints(np.stack([p.x, p.y], axis=1).reshape(-1, 1, 2), K, D)
+    d = cam.unproject(p.x, p.y)
+    # OpenCV's undistorted normalised coordinates are tan(theta) (ux, uy); its solver loses
+    # accuracy near theta = 90 deg, so compare up to 75 deg
+    th = np.radians(90 - d.elevation)
+    low = th < np.radians(75)
+    np.testing.assert_allclose(np.hypot(und[:, 0, 0], und[:, 0, 1])[low], np.tan(th)[low], rtol=1e-5)
+    np.testing.assert_allclose(d.elevation, el, atol=1e-6)
+    _roundtrip(cam, rng, 80.0)
+
+
+def test_opencv_yaml_written_by_opencv(tmp_path: Path) -> None:
+    cv2 = pytest.importorskip("cv2")
+    K = np.array([[310.5, 0.0, 400.25], [0.0, 309.75, 300.5], [0.0, 0.0, 1.0]])
+    D = np.array([[0.01], [-0.002], [0.0003], [-0.00004]])
+    path = str(tmp_path / "cam.yaml")
+    fs = cv2.FileStorage(path, cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 800)
+    fs.write("image_height", 600)
+    fs.write("K", K)
+    fs.write("D", D)
+    fs.release()
+    cam = gnss.read_opencv_yaml(path, heading=10.0)
+    assert (cam.width, cam.height, cam.heading) == (800, 600, 10.0)
+    np.testing.assert_array_equal(cam.K, K)
+    np.testing.assert_array_equal(cam.D, D.ravel())
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("%YAML:1.0\n---\nK: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 2. ]\n")
+    with pytest.raises(DecodeError, match="declares 3x3"):
+        gnss.read_opencv_yaml(bad)
+
+
+OCAM = """#polynomial coefficients for the DIRECT mapping function (ocam_model.ss in MATLAB). These are used by cam2world
+
+5 -2.600000e+02 0.000000e+00 1.200000e-03 -1.000000e-06 2.000000e-09
+
+#polynomial coefficients for the inverse mapping function (ocam_model.invpol in MATLAB). These are used by world2cam
+
+{inv}
+
+#center: "row" and "column", starting from 0 (C convention)
+
+380.250000 510.750000
+
+#affine parameters "c", "d", "e"
+
+1.000500 0.000200 0.000300
+
+#image size: "height" and "width"
+
+768 1024
+"""
+
+
+def _world2cam_c(p3: np.ndarray, invpol: np.ndarray, xc: float, yc: float, c: float, d: float, e: float):
+    """ocam_functions.c world2cam, transcribed."""
+    out = []
+    for x, y, z in p3:
+        norm = math.sqrt(x * x + y * y)
+        theta = math.atan(z / norm)
+        rho, t_i = invpol[0], 1.0
+        for a in invpol[1:]:
+            t_i *= theta
+            rho += t_i * a
+        xx, yy = x / norm * rho, y / norm * rho
+        out.append((xx * c + yy * d + xc, xx * e + yy + yc))
+    return np.array(out)
+
+
+def test_ocamcalib_reader_and_world2cam(tmp_path: Path, rng: np.random.Generator) -> None:
+    pol = np.array([-260.0, 0.0, 1.2e-3, -1.0e-6, 2.0e-9])
+    # fit the inverse polynomial rho(t) as OCamCalib does (t = atan(z / rho) of the direct model)
+    rho = np.linspace(0, 420, 400)
+    t = np.arctan2(np.polynomial.polynomial.polyval(rho, pol), rho)
+    inv = np.polynomial.polynomial.polyfit(t, rho, 12)
+    path = tmp_path / "calib_results.txt"
+    path.write_text(OCAM.format(inv=" ".join([str(inv.size)] + [repr(float(v)) for v in inv])))
+    cam = gnss.read_ocamcalib(path, fov=180.0)
+    assert (cam.width, cam.height, cam.xc, cam.yc) == (1024, 768, 380.25, 510.75)
+    az, el = rng.uniform(0, 360, 300), rng.uniform(20, 89, 300)
+    p = cam.project(az, el)
+    ce = np.cos(np.radians(el))
+    en = np.stack([ce * np.sin(np.radians(az)), ce * np.cos(np.radians(az)), np.sin(np.radians(el))], axis=1)
+    # OCam frame of an unrotated, mirrored upward camera: x = rows = -north, y = cols = -east, z = -up
+    p3 = np.stack([-en[:, 1], -en[:, 0], -en[:, 2]], axis=1)
+    ref = _world2cam_c(p3, inv, 380.25, 510.75, 1.0005, 0.0002, 0.0003)
+    np.testing.assert_allclose(p.y, ref[:, 0], atol=1e-9)
+    np.testing.assert_allclose(p.x, ref[:, 1], atol=1e-9)
+    d = cam.unproject(p.x, p.y)   # cam2world with the direct polynomial: consistent to the fit's accuracy
+    np.testing.assert_allclose(d.elevation, el, atol=0.05)
+    (tmp_path / "short.txt").write_text("3 1 2\n")
+    with pytest.raises(DecodeError):
+        gnss.read_ocamcalib(tmp_path / "short.txt")
+
+
+def test_fishcam_xml_matches_proj_fisheye_m(shared_data: Path, rng: np.random.Generator) -> None:
+    cam = gnss.read_fishcam_xml(shared_data / "gnss" / "taroz_ge_gnss_visibility" / "fishcam.xml")
+    az, el = rng.uniform(0, 360, 500), rng.uniform(0, 90, 500)
+    # proj_fisheye.m: r = polyval(polyfit(el, r, 1), el); mx = r cosd(-az+90) + xc; my = H - (r sind(-az+90) + yc)
+    p = np.polyfit([90.0, 0.0], [0.0, 300.0], 1)
+    r = np.polyval(p, el)
+    mx = r * np.cos(np.radians(-az + 90)) + 300
+    my = 600 - (r * np.sin(np.radians(-az + 90)) + 300)
+    q = cam.project(az, el)
+    np.testing.assert_allclose(q.x, mx, atol=1e-9)
+    np.testing.assert_allclose(q.y, my, atol=1e-9)
+    _roundtrip(cam.oriented(heading=20.0), rng, 85.0)
+
+
+pytestmark = pytest.mark.filterwarnings("error")
+
+
+def test_camera_errors() -> None:
+    with pytest.raises(InvalidInputError, match="model"):
+        gnss.RadialCamera(width=10, height=10, model="pinhole")
+    with pytest.raises(InvalidInputError, match="orthographic"):
+        gnss.RadialCamera(width=10, height=10, model="orthographic", fov=190.0)
+    with pytest.raises(InvalidInputError, match="width"):
+        gnss.RadialCamera(width=True, height=10)
+    with pytest.raises(InvalidInputError, match="heading"):
+        gnss.RadialCamera(width=10, height=10, heading=float("nan"))
+    with pytest.raises(InvalidInputError, match="mirror"):
+        gnss.RadialCamera(width=10, height=10, mirror=1)  # type: ignore[arg-type]
+    cam = gnss.RadialCamera(width=10, height=10, cx=5.0, cy=5.0, focal=3.0)
+    with pytest.raises(InvalidInputError, match="azimuth"):
+        cam.project([np.inf], [0.0])
+    with pytest.raises(InvalidDtypeError, match="elevation"):
+        cam.project([0.0], ["a"])
+    with pytest.raises(InvalidInputError, match="roi"):
+        gnss.RadialCamera.from_roi(np.zeros((5, 5), bool))
+
+
+def test_outside_field_of_view_flagged() -> None:
+    cam = gnss.RadialCamera.from_lens_circle(50.0, 50.0, 45.0, width=101, height=101, fov=120.0)
+    p = cam.project([0.0, 0.0], [35.0, 25.0])    # theta 55 (in) and 65 (out of the 60 deg half-fov)
+    assert p.inside.tolist() == [True, False]
+    d = cam.unproject([50.0, 50.0], [50.0, 0.0])  # centre; beyond the circle
+    assert d.valid.tolist() == [True, False]
+
+
+# -------------------------------------------------------------------------------------------------- NMEA
+
+LOG = [
+    nmea("GNRMC,235959.00,A,3540.04,N,13947.50,E,0.0,,151021,,,A"),
+    nmea("GPGSV,2,1,05,05,45,010,42,12,-03,200,,13,,,30,15,80,359,50,1"),
+    nmea("GPGSV,2,2,05,33,20,150,35,1"),
+    nmea("GLGSV,1,1,01,70,30,090,38"),
+    nmea("XXGSV,1,1,01,70,30,090,38"),
+    nmea("GAGSV,1,1,01,11,30,090,"),
+    nmea("GBGSV,1,1,01,07,10,100,40"),
+    nmea("GQGSV,1,1,01,02,70,005,44,1"),
+    nmea("GNGSV,1,1,02,301,15,120,33,401,55,240,41"),
+    nmea("GPGGA,000000.00,3540.04,N,13947.50,E,1,12,0.8,2.0,M,39.0,M,,"),   # next second, past midnight
+    nmea("GPGSV,1,1,01,05,46,011,41").replace("*", "*0") [:-1],           # broken checksum digits
+    "$GPGSV,1,1,01,05,46,011",                                            # truncated, no checksum
+    nmea("GPGSV,1,1,01,05,46,011,41,1"),
+    nmea("GPGSV,1,1,01,0x,46,011,41"),                                    # non-numeric field
+]
+
+
+@pytest.mark.parametrize("engine", ["builtin", "pynmeagps"])
+def test_nmea_log(engine: str, tmp_path: Path) -> None:
+    if engine == "pynmeagps":
+        pytest.importorskip("pynmeagps")
+    path = tmp_path / "log.nmea"
+    path.write_text("\r\n".join(LOG) + "\r\n")
+    out = gnss.read_nmea(path, engine=engine)
+    s = out.satellites
+    got = list(zip(s.ids.tolist(), s.elevation.tolist(), s.azimuth.tolist(), s.cn0.tolist(), s.signal.tolist(),
+                   s.time.astype("datetime64[s]").astype(str).tolist()))
+    t0, t1 = "2021-10-15T23:59:59", "2021-10-16T00:00:00"
+    nan = got[1][3]
+    assert math.isnan(nan)
+    expect = [("G05", 45.0, 10.0, 42.0, "1", t0), ("G12", -3.0, 200.0, nan, "1", t0),
+              ("G15", 80.0, 359.0, 50.0, "1", t0), ("S20", 20.0, 150.0, 35.0, "1", t0),
+              ("R06", 30.0, 90.0, 38.0, "", t0), ("E11", 30.0, 90.0, nan, "", t0),
+              ("C07", 10.0, 100.0, 40.0, "", t0), ("J02", 70.0, 5.0, 44.0, "1", t0),
+              ("E01", 15.0, 120.0, 33.0, "", t0), ("C01", 55.0, 240.0, 41.0, "", t0),
+              ("G05", 46.0, 11.0, 41.0, "1", t1)]
+    assert len(got) == len(expect)
+    for g, e in zip(got, expect):
+        assert g[:3] == e[:3] and g[4:] == e[4:]
+        assert (math.isnan(g[3]) and math.isnan(e[3])) or g[3] == e[3]
+    assert out.n_lines == len(LOG)
+    assert out.skipped["no_position"] == 1            # G13 without azimuth / elevation
+    assert out.skipped["talker"] == 1                 # XX
+    if engine == "builtin":
+        assert out.skipped["checksum"] == 2
+        assert out.skipped["malformed"] == 1
+
+
+def test_nmea_builtin_agrees_with_pynmeagps_on_a_long_log(tmp_path: Path, rng: np.random.Generator) -> None:
+    pytest.importorskip("pynmeagps")
+    lines = []
+    for k in range(120):
+        hh, mm, ss = 10, k // 60, k % 60
+        lines.append(nmea(f"GNRMC,{hh:02d}{mm:02d}{ss:02d}.00,A,3540.04,N,13947.50,E,0.0,,010124,,,A"))
+        for talker, ids in (("GP", range(1, 11)), ("GL", range(65, 72)), ("GA", range(1, 9)), ("GB", range(1, 13))):
+            ids = list(ids)
+            nmsg = (len(ids) + 3) // 4
+            for m in range(nmsg):
+                f = []
+                for sv in ids[4 * m:4 * m + 4]:
+                    cn = "" if rng.random() < 0.1 else str(int(rng.integers(20, 50)))
+                    f.append(f"{sv:02d},{int(rng.integers(-5, 90)):02d},{int(rng.integers(0, 360)):03d},{cn}")
+                sent = nmea(f"{talker}GSV,{nmsg},{m + 1},{len(ids):02d}," + ",".join(f))
+                if rng.random() < 0.02:
+                    sent = sent[:-2] + "00"
+                lines.append(sent)
+    path = tmp_path / "long.nmea"
+    path.write_text("\n".join(lines) + "\n")
+    a = gnss.read_nmea(path).satellites
+    b = gnss.read_nmea(path, engine="pynmeagps").satellites
+    assert len(a) == len(b) > 3000
+    for f in ("prn", "azimuth", "elevation", "time"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    np.testing.assert_array_equal(a.system, b.system)
+    np.testing.assert_array_equal(np.isnan(a.cn0), np.isnan(b.cn0))
+
+
+def test_nmea_without_date() -> None:
+    text = nmea("GPGGA,120000.00,3540.04,N,13947.50,E,1,12,0.8,2.0,M,39.0,M,,") + "\n" + \
+        nmea("GPGSV,1,1,01,05,45,010,42") + "\n"
+    with pytest.raises(InvalidInputError, match="date"):
+        gnss.parse_nmea(text)
+    s = gnss.parse_nmea(text, date="2024-01-02").satellites
+    assert str(s.time[0].astype("datetime64[s]")) == "2024-01-02T12:00:00"
+    out = gnss.parse_nmea("garbage\n\x00\xff\n$GPGSV,,,\n", date="2024-01-02")
+    assert len(out.satellites) == 0 and out.skipped["checksum"] == 3
+
+
+def test_nmea_satellite_numbering() -> None:
+    assert gnss.nmea_satellite("GP", 32) == ("G", 32)
+    assert gnss.nmea_satellite("GP", 46) == ("S", 33)       # PRN 133
+    assert gnss.nmea_satellite("GN", 193) == ("J", 1)
+    assert gnss.nmea_satellite("BD", 14) == ("C", 14)
+    assert gnss.nmea_satellite("GA", 0) is None
+
+
+def test_satellites_table() -> None:
+    s = gnss.Satellites.from_arrays(time=np.array(["2021-01-01T00:00:00"] * 3, "datetime64[s]"),
+                                    system=["G", "G", "E"], prn=[5, 5, 3], azimuth=[10.0, 10.0, 370 - 360.0],
+                                    elevation=[20.0, 20.0, 30.0], cn0=[30.0, 40.0, np.nan], signal=["1", "7", ""])
+    u = s.unique()
+    assert u.ids.tolist() == ["E03", "G05"] and u.cn0[1] == 40.0
+    with pytest.raises(InvalidInputError, match="system"):
+        gnss.Satellites.from_arrays(time=np.datetime64("2021"), system=["X"], prn=[1], azimuth=[0.0],
+                                    elevation=[0.0])
+    with pytest.raises(InvalidInputError, match="elevation"):
+        gnss.Satellites.from_arrays(time=np.datetime64("2021"), system=["G"], prn=[1], azimuth=[0.0],
+                                    elevation=[91.0])
+    with pytest.raises(InvalidDtypeError, match="prn"):
+        gnss.Satellites.from_arrays(time=np.datetime64("2021"), system=["G"], prn=[1.5], azimuth=[0.0],
+                                    elevation=[1.0])
+
+
+# -------------------------------------------------------------------------------------------------- RINEX
+
+@pytest.mark.realdata
+def test_azel_matches_gsdc_table(shared_data: Path) -> None:
+    with open(shared_data / "gnss" / "gnss_lib_py_unit_test" / "gsdc2023_pixel7pro" / "device_gnss.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r["SvElevationDegrees"] and r["WlsPositionXEcefMeters"]]
+    assert len(rows) > 100
+    for r in rows:
+        sat = [float(r[f"SvPosition{a}EcefMeters"]) for a in "XYZ"]
+        rx = [float(r[f"WlsPosition{a}EcefMeters"]) for a in "XYZ"]
+        ae = gnss.ecef_to_azel(sat, rx)
+        assert ae.elevation[0] == pytest.approx(float(r["SvElevationDegrees"]), abs=1e-6)
+        assert ((ae.azimuth[0] - float(r["SvAzimuthDegrees"]) + 180) % 360 - 180) == pytest.approx(0, abs=1e-6)
+
+
+@pytest.mark.realdata
+def test_orbits_match_gnss_lib_py(shared_data: Path) -> None:
+    nav = gnss.read_rinex_nav(shared_data / "gnss" / "taroz_ge_gnss_visibility" / "static" / "rover.nav")
+    with open(DATA / "glp_reference.csv") as f:
+        ref = list(csv.DictReader(f))
+    tol = {"gps": 0.01, "qzss": 0.1, "galileo": 1.0}   # gnss_lib_py uses GPS's mu for Galileo (0.4 m here)
+    n = 0
+    for r in ref:
+        s, p, x = gnss.satellite_positions(nav, np.datetime64(r["time_gpst"]), healthy_only=False)
+        g, prn = r["sv"].split(":")
+        k = np.flatnonzero((s == {"gps": "G", "galileo": "E", "qzss": "J"}[g]) & (p == int(prn)))
+        assert k.size == 1
+        assert np.linalg.norm(x[k[0]] - [float(r[a]) for a in "xyz"]) < tol[g]
+        n += 1
+    assert n == 32
+
+
+@pytest.mark.realdata
+def test_consecutive_ephemerides_agree(shared_data: Path) -> None:
+    """Two broadcast ephemerides of one satellite, fitted independently, give the
+    same position half way between their reference times (BeiDou GEO included)."""
+    nav = gnss.read_rinex_nav(shared_data / "gnss" / "gnss_lib_py_unit_test" / "rinex_nav" /
+                              "BRDM00DLR_S_20230730000_01D_MN.rnx")
+    checked = {"G": 0, "E": 0, "C": 0, "J": 0, "geo": 0, "R": 0}
+    for sys_, d in nav.kepler.items():
+        toe = orbits._toe_gps(d, sys_)
+        for prn in np.unique(d["prn"]):
+            idx = np.flatnonzero(d["prn"] == prn)
+            idx = idx[np.argsort(toe[idx])]
+            for a, b in zip(idx[:-1], idx[1:]):
+                if not 0 < toe[b] - toe[a] <= 7200:
+                    continue
+                t = np.array([(toe[a] + toe[b]) / 2])
+                pa = orbits._kepler_xyz({k: v[[a]] for k, v in d.items()}, sys_, t)
+                pb = orbits._kepler_xyz({k: v[[b]] for k, v in d.items()}, sys_, t)
+                assert np.linalg.norm(pa - pb) < 15.0, (sys_, prn)
+                assert 2.0e7 < np.linalg.norm(pa) < 4.6e7   # up to QZSS's IGSO apogee
+                checked[sys_] += 1
+                if sys_ == "C" and prn in orbits.BDS_GEO:
+                    checked["geo"] += 1
+    g = nav.glonass
+    for prn in np.unique(g["prn"]):
+        idx = np.flatnonzero(g["prn"] == prn)
+        idx = idx[np.argsort(g["toe_gps"][idx])]
+        for a, b in zip(idx[:-1], idx[1:]):
+            if not 0 < g["toe_gps"][b] - g["toe_gps"][a] <= 1800:
+                continue
+            pa = orbits._glonass_xyz({k: v[[a]] for k, v in g.items()}, g["toe_gps"][[b]])
+            assert np.linalg.norm(pa[0] - g["pos"][b]) < 60.0, prn
+            checked["R"] += 1
+    assert all(v > 0 for v in checked.values()), checked
+
+
+@pytest.mark.realdata
+def test_beidou_geo_is_geostationary(shared_data: Path) -> None:
+    nav = gnss.read_rinex_nav(shared_data / "gnss" / "taroz_ge_gnss_visibility" / "static" / "rover.nav")
+    t0 = np.datetime64("2021-10-15T04:45:00")
+    s0, p0, x0 = gnss.satellite_positions(nav, t0, systems="C")
+    s1, p1, x1 = gnss.satellite_positions(nav, t0 + np.timedelta64(600, "s"), systems="C")
+    k = np.flatnonzero(p0 == 3)[0]
+    assert np.linalg.norm(x0[k]) == pytest.approx(42164e3, rel=2e-3)
+    # an inclined GEO moves ~0.1 km/s (46 km in 600 s here); without the GEO rotation it would be ~3 km/s
+    assert np.linalg.norm(x1[k] - x0[k]) < 100e3
+    lon = math.degrees(math.atan2(x0[k, 1], x0[k, 0]))
+    assert lon == pytest.approx(110.5, abs=1.5)          # C03 stands at 110.5 E
+
+
+@pytest.mark.realdata
+def test_static_constellation(shared_data: Path) -> None:
+    base = shared_data / "gnss" / "taroz_ge_gnss_visibility" / "static"
+    nav = gnss.read_rinex_nav(base / "rover.nav")
+    assert sorted(nav.systems) == ["C", "E", "G", "J", "R"]
+    obs = gnss.read_rinex_obs(base / "rover.obs")
+    assert len(np.unique(obs.time)) == 356
+    first = obs.time == obs.time[0]
+    got = dict(zip(np.char.add(obs.system[first], obs.prn[first].astype("U2")).tolist(), obs.cn0[first].tolist()))
+    assert got["G28"] == 36.0 and got["G13"] == 48.0     # the file's first epoch, read by hand
+    s = gnss.satellites_from_nav(nav, (35.667387, 139.791677, 2.0), obs.time[0], healthy_only=False)
+    s = gnss.with_cn0(s, obs)
+    seen = set(np.char.add(obs.system[first], np.char.zfill(obs.prn[first].astype("U2"), 2)).tolist())
+    ids = set(s.ids.tolist())
+    assert len(seen & ids) >= 0.9 * len(seen)
+    assert (s.elevation[np.isin(s.ids, list(seen))] > -1).all()   # the tracked satellites are above the horizon
+    assert np.isfinite(s.cn0).sum() >= 0.9 * len(seen & ids)
+
+
+def test_rinex_version_errors(tmp_path: Path, shared_data: Path) -> None:
+    with pytest.raises(DecodeError, match="RINEX 2.00"):
+        gnss.read_rinex_nav(shared_data / "gnss" / "gnss_lib_py_unit_test" / "rinex_nav" / "brdc1180.21n")
+    p = tmp_path / "v4.rnx"
+    p.write_text("     4.01           N: GNSS NAV DATA    M: MIXED            RINEX VERSION / TYPE\n")
+    with pytest.raises(DecodeError, match="RINEX 4.01"):
+        gnss.read_rinex_nav(p)
+    with pytest.raises(DecodeError, match="RINEX 4.01"):
+        gnss.read_rinex_obs(p)
+    p.write_text("     3.04           N: GNSS NAV DATA    M: MIXED            RINEX VERSION / TYPE\n"
+                 "                                                            END OF HEADER\n"
+                 "X01 2023 03 14 00 00 00 2.030883915722e-04-3.865352482535e-12 0.000000000000e+00\n")
+    with pytest.raises(DecodeError, match="unknown system 'X'"):
+        gnss.read_rinex_nav(p)
+
+
+# --------------------------------------------------------------------------------------------- visibility
+
+def _circle_camera(n: int = 801) -> gnss.RadialCamera:
+    c = (n - 1) / 2
+    return gnss.RadialCamera.from_lens_circle(c, c, c, width=n, height=n)
+
+
+def test_classify_and_margin_on_a_wall() -> None:
+    cam = _circle_camera()
+    d = cam.pixel_directions()
+    # a wall to the east (az 45..135) up to 40 deg; sky elsewhere
+    sky = d.valid & ~((d.azimuth > 45) & (d.azimuth < 135) & (d.elevation < 40))
+    sats = gnss.Satellites.from_arrays(time=np.datetime64("2021-01-01"), system=["G"] * 4, prn=[1, 2, 3, 4],
+                                       azimuth=[90.0, 90.0, 270.0, 90.0], elevation=[20.0, 60.0, 50.0, -5.0])
+    v = gnss.classify_satellites(sky, cam, sats)
+    assert v.verdict.tolist() == ["NLOS", "LOS", "LOS", "outside"]
+    assert v.margin[0] == pytest.approx(20.0, abs=0.5)     # to the wall's top at 40 deg
+    assert v.margin[1] == pytest.approx(20.0, abs=0.5)
+    assert v.margin[2] == pytest.approx(50.0, abs=0.5)     # to the horizon (the FOV edge)
+    assert math.isnan(v.margin[3])
+    sk = gnss.skyline(sky, cam)
+    assert sk.elevation.size == 360
+    np.testing.assert_allclose(sk.elevation[60:121], 40.0, atol=0.6)
+    np.testing.assert_allclose(sk.elevation[150:360], 0.0, atol=0.6)
+    txt = gnss.format_skyline(sk).splitlines()
+    assert len(txt) == 361 and txt[91].split()[0] == "90"
+
+
+def test_sky_view_factor_analytic() -> None:
+    cam = _circle_camera()
+    d = cam.pixel_directions()
+    e0 = 30.0
+    sky = d.valid & (d.elevation >= e0)
+    # cosine-weighted: 1 - sin^2 e0 = cos^2 e0; solid angle: 1 - sin e0
+    assert gnss.sky_view_factor(sky, cam) == pytest.approx(math.cos(math.radians(e0)) ** 2, abs=0.01)
+    assert gnss.sky_view_factor(sky, cam, weighting="solid_angle") == pytest.approx(0.5, abs=0.01)
+    assert gnss.sky_view_factor(np.zeros(cam.shape, bool), cam) == 0.0
+
+
+def test_visibility_errors() -> None:
+    cam = _circle_camera(101)
+    with pytest.raises(InvalidInputError, match=r"sky_mask: expected shape \(101, 101\)"):
+        gnss.skyline(np.ones((100, 101), bool), cam)
+    with pytest.raises(InvalidDtypeError, match="sky_mask"):
+        gnss.classify_satellites(np.ones((101, 101)), cam, [[0.0, 10.0]])
+    with pytest.raises(InvalidInputError, match="bins"):
+        gnss.skyline(np.ones((101, 101), bool), cam, bins=2)
+    with pytest.raises(InvalidInputError, match="weighting"):
+        gnss.sky_view_factor(np.ones((101, 101), bool), cam, weighting="x")
+    with pytest.raises(InvalidInputError, match="max_offset"):
+        gnss.match_times(np.zeros(1, "datetime64[s]"), np.zeros(1, "datetime64[s]"), max_offset=-1.0)
+
+
+def test_match_times() -> None:
+    ep = np.array(["2021-01-01T00:00:00", "2021-01-01T00:00:02", "2021-01-01T00:00:01"], "datetime64[s]")
+    fr = np.array(["2021-01-01T00:00:01.4", "2021-01-01T00:00:01.6", "2021-01-01T00:00:03.5",
+                   "2020-12-31T23:59:59.9"], "datetime64[ms]")
+    m = gnss.match_times(fr, ep, max_offset=0.5)
+    assert m.index.tolist() == [2, 1, -1, 0]
+    np.testing.assert_allclose(m.offset[[0, 1, 3]], [0.4, -0.4, -0.1], atol=1e-9)
+
+
+def test_plots_draw_the_verdicts() -> None:
+    from chromaseg.gnss.plot import VERDICT_COLORS, overlay, sky_plot
+
+    cam = _circle_camera(201)
+    d = cam.pixel_directions()
+    sky = d.valid & (d.elevation >= 30)
+    sats = gnss.Satellites.from_arrays(time=np.datetime64("2021-01-01"), system=["G", "G"], prn=[1, 2],
+                                       azimuth=[0.0, 180.0], elevation=[60.0, 10.0])
+    v = gnss.classify_satellites(sky, cam, sats)
+    img = overlay(np.zeros((201, 201, 3), np.uint8), v, sky_mask=sky)
+    for k, verdict in enumerate(["LOS", "NLOS"]):
+        assert img[int(round(v.y[k])), int(round(v.x[k]))].tolist() == list(VERDICT_COLORS[verdict])
+    sp = sky_plot(sats, v, skyline=gnss.skyline(sky, cam), size=201)
+    # south satellite at el 10: r = 80/90 * 95 px below the centre
+    assert sp[100 + round(80 / 90 * 95), 100].tolist() == list(VERDICT_COLORS["NLOS"])
+
+
+# ---------------------------------------------------------------------------------------------- command
+
+def test_command_end_to_end(tmp_path: Path) -> None:
+    import argparse
+
+    from chromaseg import io, sky
+    from chromaseg.gnss import cli
+
+    n = 121
+    yy, xx = np.mgrid[0:n, 0:n]
+    c = (n - 1) / 2
+    lens = (xx - c) ** 2 + (yy - c) ** 2 <= c * c
+    truth = lens & ((xx - c) ** 2 + (yy - c) ** 2 <= 30 ** 2)
+    img = np.zeros((n, n, 3), np.uint8)
+    img[lens] = (90, 80, 70)
+    img[truth] = (120, 170, 250)
+    clf = sky.SkyClassifier().fit([img, img], [truth, truth])
+    clf.save(tmp_path / "sky.npz")
+    io.imwrite(tmp_path / "f1.png", img)
+    log = tmp_path / "log.nmea"
+    log.write_text("\n".join([nmea("GPRMC,120000.00,A,3540.04,N,13947.50,E,0.0,,010124,,,A"),
+                              nmea("GPGSV,1,1,02,05,80,010,42,12,10,200,30")]) + "\n")
+    ap = argparse.ArgumentParser()
+    cli.add_parser(ap.add_subparsers(dest="command"))
+    args = ap.parse_args(["gnss", "--images", str(tmp_path / "f1.png"), "--model", str(tmp_path / "sky.npz"),
+                          "--nmea", str(log), "--time", "2024-01-01T12:00:00.2", "--output", str(tmp_path / "out")])
+    assert args.func(args) == 0
+    with open(tmp_path / "out" / "satellites.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["satellite"], r["verdict"]) for r in rows] == [("G05", "LOS"), ("G12", "NLOS")]
+    assert (tmp_path / "out" / "f1_skyline.txt").read_text().count("\n") == 361
+    assert io.imread(tmp_path / "out" / "f1_gnss.png").shape == (n, n, 3)
+    args = ap.parse_args(["gnss", "--images", str(tmp_path / "f1.png"), "--model", str(tmp_path / "sky.npz"),
+                          "--nmea", str(log), "--output", str(tmp_path / "out2")])
+    assert args.func(args) == 2     # no way to date the frame: a clear error, not a traceback
+
+
+def test_import_chromaseg_stays_numpy_only() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys, chromaseg, chromaseg.gnss; print(any(m.startswith('pynmeagps') for m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("module", ["chromaseg.gnss.camera", "chromaseg.gnss.satellites", "chromaseg.gnss.orbits",
+                                    "chromaseg.gnss.visibility", "chromaseg.gnss.plot"])
+def test_docstring_examples(module: str) -> None:
+    res = doctest.testmod(importlib.import_module(module), optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted > 0 and res.failed == 0
+
+
+def test_version_is_there() -> None:
+    assert chromaseg.__version__
