@@ -14,6 +14,9 @@ filters
     Lee's sigma filter, Gaussian blur, median filter and binary morphology.
 geometry
     Homography warp.
+gnss
+    GNSS line of sight from the sky mask: fisheye camera models, satellites
+    from NMEA / RINEX, LOS / NLOS verdicts, skyline and sky-view factor.
 instrument
     The grey-region surgical-instrument pipeline (segment, overlay,
     InstrumentTracker) and its stages.
@@ -75,6 +78,7 @@ __all__ = [
     "edges",
     "exposure",
     "geometry",
+    "gnss",
     "instrument",
     "metrics",
     "pyramid",
@@ -132,6 +136,7 @@ from . import (  # noqa: E402  (after the fork hook)
     exposure,
     filters,
     geometry,
+    gnss,
     instrument,
     io,
     metrics,

@@ -199,10 +199,10 @@ def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = N
         names = ("prn", "toc_gps", "af0", "af1", "af2", "iode", "crs", "dn", "m0", "cuc", "e", "cus", "sqrta",
                  "toe", "cic", "omega0", "cis", "i0", "crc", "omega", "omegadot", "idot", "x1", "week", "x2",
                  "accuracy", "health")
-        d = {nm: a[:, k] for k, nm in enumerate(names)}
-        d["prn"] = d["prn"].astype(np.int64)
-        ok = (d["sqrta"] > 1000) & (d["e"] >= 0) & (d["e"] < 1)
-        kepler[s] = {k: v[ok] for k, v in d.items()}
+        cols: dict[str, np.ndarray] = {nm: a[:, j] for j, nm in enumerate(names)}
+        cols["prn"] = cols["prn"].astype(np.int64)
+        ok = (cols["sqrta"] > 1000) & (cols["e"] >= 0) & (cols["e"] < 1)
+        kepler[s] = {nm: col[ok] for nm, col in cols.items()}
     g = np.array(glo, np.float64).reshape(-1, 2 + 3 + 4 * (glo_lines - 1))
     glonass = {"prn": g[:, 0].astype(np.int64), "toe_gps": g[:, 1],
                "pos": g[:, [5, 9, 13]] * 1e3, "vel": g[:, [6, 10, 14]] * 1e3, "acc": g[:, [7, 11, 15]] * 1e3,

@@ -460,9 +460,9 @@ def _parse_builtin(text: str, date: Any) -> NmeaLog:
     cache: dict[tuple[str, int], tuple[str, int] | None] = {}
     for k in np.flatnonzero(entry_ok).tolist():
         key = (str(tal[k]), int(v[k, 0]))
-        m = cache.get(key, 0)
-        if m == 0:
-            m = cache[key] = nmea_satellite(*key) if float(v[k, 0]).is_integer() else None
+        if key not in cache:
+            cache[key] = nmea_satellite(*key) if float(v[k, 0]).is_integer() else None
+        m = cache[key]
         if m is None:
             entry_ok[k] = False
             skipped["talker"] += 1
@@ -485,7 +485,7 @@ def _parse_builtin(text: str, date: Any) -> NmeaLog:
 def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
     """The same table through pynmeagps (the ``gnss`` extra)."""
     try:
-        from pynmeagps import NMEAReader
+        from pynmeagps import NMEAReader  # type: ignore[import-untyped]
     except ImportError:
         raise ImportError("engine='pynmeagps' needs pynmeagps: pip install 'chromaseg[gnss]'") from None
     day = _day(date)
@@ -547,7 +547,7 @@ def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
 
 
 def _last_error(line: str) -> str:
-    from pynmeagps import NMEAReader
+    from pynmeagps import NMEAReader  # type: ignore[import-untyped]
 
     try:
         NMEAReader.parse(line.strip(), validate=1)
