@@ -62,6 +62,11 @@ def angles(name: str, value: Any) -> np.ndarray:
 
 def read_text(path: str | os.PathLike[str], name: str) -> str:
     """Read a text file (ASCII / Latin-1 tolerant) with a size limit."""
+    return read_bytes(path, name).decode("latin-1")
+
+
+def read_bytes(path: str | os.PathLike[str], name: str) -> bytes:
+    """Read a file's bytes with a size limit."""
     p = Path(path)
     try:
         size = p.stat().st_size
@@ -69,4 +74,7 @@ def read_text(path: str | os.PathLike[str], name: str) -> str:
         raise InvalidInputError(f"{name}: cannot read {str(p)!r}: {e.strerror}") from None
     if size > MAX_TEXT_BYTES:
         raise InvalidInputError(f"{name}: {str(p)!r} is {size} bytes, more than the {MAX_TEXT_BYTES} accepted")
-    return p.read_bytes().decode("latin-1")
+    try:
+        return p.read_bytes()
+    except OSError as e:
+        raise InvalidInputError(f"{name}: cannot read {str(p)!r}: {e.strerror}") from None

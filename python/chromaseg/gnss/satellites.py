@@ -14,7 +14,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from ..errors import InvalidDtypeError, InvalidInputError
-from ._common import read_text
+from ._common import read_bytes, read_text
 
 __all__ = ["Satellites", "NmeaLog", "read_nmea", "parse_nmea", "SYSTEMS", "nmea_satellite"]
 
@@ -245,54 +245,6 @@ class NmeaLog:
     skipped: dict[str, int]
 
 
-def _hexval(b: np.ndarray) -> np.ndarray:
-    v = np.full(b.shape, 255, np.int32)
-    d = (b >= 48) & (b <= 57)
-    v[d] = b[d] - 48
-    u = (b >= 65) & (b <= 70)
-    v[u] = b[u] - 55
-    lo = (b >= 97) & (b <= 102)
-    v[lo] = b[lo] - 87
-    return v
-
-
-def _small_ints(tokens: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Parse short decimal tokens vectorised: value, empty flag, bad flag.
-
-    Tokens up to 5 characters ('-' sign, digits, one optional '.'+digits
-    tail that is parsed exactly too)."""
-    n = len(tokens)
-    arr = np.array(tokens, dtype="S6") if n else np.zeros(0, "S6")
-    b = arr.view(np.uint8).reshape(n, 6).astype(np.int32)
-    lens = np.array([len(t) for t in tokens], np.int64) if n else np.zeros(0, np.int64)
-    empty = lens == 0
-    neg = b[:, 0] == 45
-    dot = b == 46
-    has_dot = dot.any(axis=1)
-    digit = (b >= 48) & (b <= 57)
-    pos = np.arange(6)
-    valid_char = digit | dot | ((pos == 0) & neg[:, None]) | (pos >= lens[:, None])
-    bad = ~valid_char.all(axis=1) | (lens > 6) | (dot.sum(axis=1) > 1) | (~empty & (digit.sum(axis=1) == 0))
-    # integer part ends at the dot (or the length)
-    end = np.where(has_dot, dot.argmax(axis=1), lens)
-    val = np.zeros(n)
-    for k in range(6):
-        dk = digit[:, k]
-        ip = dk & (k < end)
-        val = np.where(ip, val * 10 + (b[:, k] - 48), val)
-    frac = np.zeros(n)
-    scale = np.ones(n)
-    for k in range(6):
-        fp = digit[:, k] & (k > end) & has_dot
-        scale = np.where(fp, scale / 10, scale)
-        frac = np.where(fp, frac + (b[:, k] - 48) * scale, frac)
-    val = np.where(neg, -(val + frac), val + frac)
-    return val, empty, bad
-
-
-_TIME_TYPES = (b"RMC", b"GGA", b"GNS", b"ZDA", b"GLL")
-
-
 def parse_nmea(text: str, *, date: Any = None, engine: str = "builtin") -> NmeaLog:
     """Satellites of NMEA 0183 text (see :func:`read_nmea`)."""
     if not isinstance(text, str):
@@ -301,7 +253,7 @@ def parse_nmea(text: str, *, date: Any = None, engine: str = "builtin") -> NmeaL
         return _parse_pynmeagps(text, date)
     if engine != "builtin":
         raise InvalidInputError(f"engine: expected 'builtin' or 'pynmeagps', got {engine!r}")
-    return _parse_builtin(text, date)
+    return _parse_builtin(text.encode("latin-1", errors="replace"), date)
 
 
 def _day(date: Any) -> np.datetime64 | None:
@@ -316,170 +268,17 @@ def _day(date: Any) -> np.datetime64 | None:
     return d
 
 
-def _parse_builtin(text: str, date: Any) -> NmeaLog:
-    day0 = _day(date)
-    skipped = {"checksum": 0, "malformed": 0, "talker": 0, "no_time": 0, "no_position": 0, "incomplete_group": 0}
-    raw = text.encode("latin-1", errors="replace")
-    buf = np.frombuffer(raw, np.uint8)
-    nl = np.flatnonzero(buf == 10)
-    starts = np.concatenate([[0], nl + 1]).astype(np.int64)
-    ends = np.concatenate([nl, [buf.size]]).astype(np.int64)
-    # strip CR and trailing blanks cheaply: only '\r' at the end
-    cr = (ends > starts) & (buf[np.maximum(ends - 1, 0)] == 13)
-    ends = ends - cr
-    # leading blanks are not NMEA; a line is a sentence if it starts with '$'
-    nonempty = ends > starts
-    starts, ends = starts[nonempty], ends[nonempty]
-    n_lines = int(starts.size)
-    if n_lines == 0:
-        return NmeaLog(Satellites.concat([]), 0, 0, skipped)
-    first = buf[starts]
-    stars = np.flatnonzero(buf == 42)
-    if stars.size:
-        idx = np.searchsorted(stars, starts)
-        star = np.where(idx < stars.size, stars[np.minimum(idx, stars.size - 1)], -1)
-    else:
-        star = np.full(starts.size, -1, np.int64)
-    has_star = (star >= 0) & (star < ends) & (star > starts)
-    shape_ok = has_star & (first == 36) & (ends - star >= 3) & (star - starts >= 7)
-    prefix = np.bitwise_xor.accumulate(buf) if buf.size else buf
-    s_ok = np.where(shape_ok, star, starts + 1)
-    calc = prefix[np.maximum(s_ok - 1, 0)] ^ prefix[starts]
-    h1 = _hexval(buf[np.minimum(s_ok + 1, buf.size - 1)])
-    h2 = _hexval(buf[np.minimum(s_ok + 2, buf.size - 1)])
-    good = shape_ok & (h1 < 16) & (h2 < 16) & ((h1 * 16 + h2) == calc)
-    skipped["checksum"] = int((~good).sum())
-    st, sr = starts[good], star[good]
-    code = (buf[st + 3].astype(np.int32) << 16) | (buf[st + 4].astype(np.int32) << 8) | buf[st + 5]
-    gsv = code == ((71 << 16) | (83 << 8) | 86)
-    tcodes = [(t[0] << 16) | (t[1] << 8) | t[2] for t in _TIME_TYPES]
-    is_time = np.isin(code, tcodes)
-    # --- times: hhmmss(.ss) at field 1, dates from RMC (field 9) and ZDA (fields 2-4)
-    t_rows = np.flatnonzero(is_time)
-    tod = np.full(t_rows.size, -1.0)
-    tday: list[Any] = [None] * t_rows.size
-    for j, r in enumerate(t_rows.tolist()):
-        s = text[int(st[r]) + 1:int(sr[r])]
-        f = s.split(",")
-        typ = s[2:5]
-        tf = f[5] if typ == "GLL" and len(f) > 5 else (f[1] if len(f) > 1 else "")
-        if len(tf) >= 6 and tf[:6].isdigit():
-            try:
-                hh, mm, ss = int(tf[0:2]), int(tf[2:4]), float(tf[4:])
-            except ValueError:
-                continue
-            if hh < 24 and mm < 60 and ss < 61:
-                tod[j] = hh * 3600 + mm * 60 + ss
-        if typ == "RMC" and len(f) > 9 and len(f[9]) == 6 and f[9].isdigit():
-            dd, mo, yy = int(f[9][0:2]), int(f[9][2:4]), int(f[9][4:6])
-            if 1 <= dd <= 31 and 1 <= mo <= 12:
-                tday[j] = (2000 + yy if yy < 80 else 1900 + yy, mo, dd)
-        elif typ == "ZDA" and len(f) > 4 and f[2].isdigit() and f[3].isdigit() and f[4].isdigit():
-            dd, mo, yy = int(f[2]), int(f[3]), int(f[4])
-            if 1 <= dd <= 31 and 1 <= mo <= 12 and 1980 <= yy <= 2200:
-                tday[j] = (yy, mo, dd)
-    okt = tod >= 0
-    t_rows, tod = t_rows[okt], tod[okt]
-    tday = [d for d, k in zip(tday, okt.tolist()) if k]
-    # absolute epochs (ns): the date of the last dated sentence, else `date`, rolling over at midnight
-    days = np.zeros(t_rows.size, "datetime64[D]")
-    cur = day0
-    prev_tod = None
-    have_date = True
-    for j, d in enumerate(tday):
-        if d is not None:
-            cur = np.datetime64(f"{d[0]:04d}-{d[1]:02d}-{d[2]:02d}", "D")
-        elif cur is not None and prev_tod is not None and tod[j] + 43200 < prev_tod:
-            cur = cur + np.timedelta64(1, "D")
-        if cur is None:
-            have_date = False
-            break
-        days[j] = cur
-        prev_tod = tod[j]
-    if t_rows.size and not have_date:
-        # a date may come later in the file (RMC after GGA): take the first one for the earlier rows
-        firsts = [d for d in tday if d is not None]
-        if not firsts:
-            raise InvalidInputError("date: the log has no RMC or ZDA sentence giving the date; pass date=")
-        d = firsts[0]
-        start_day = np.datetime64(f"{d[0]:04d}-{d[1]:02d}-{d[2]:02d}", "D")
-        return _parse_builtin(text, start_day)
-    epoch = days.astype("datetime64[ns]") + np.round(tod * 1e9).astype("timedelta64[ns]")
-    # --- GSV sentences
-    g_rows = np.flatnonzero(gsv)
-    tok: list[str] = []
-    meta_line: list[int] = []
-    meta_group: list[int] = []
-    talkers: list[str] = []
-    signals: list[str] = []
-    heads: list[str] = []
-    for r in g_rows.tolist():
-        a, z = int(st[r]), int(sr[r])
-        body = text[a + 7:z]
-        f = body.split(",")
-        nf = len(f)
-        if not body.isascii() or nf < 3 or (nf - 3) % 4 not in (0, 1):
-            skipped["malformed"] += 1
-            continue
-        ng = (nf - 3) // 4
-        heads.extend(f[0:3])
-        talkers.append(text[a + 1:a + 3])
-        signals.append(f[-1] if (nf - 3) % 4 == 1 else "")
-        tok.extend(f[3:3 + 4 * ng])
-        meta_group.append(ng)
-        meta_line.append(r)
-    n_sent = len(meta_line)
-    hv, he, hb = _small_ints(heads)
-    hv, he, hb = hv.reshape(n_sent, 3), he.reshape(n_sent, 3), hb.reshape(n_sent, 3)
-    head_ok = ~(he | hb).any(axis=1) & (hv[:, 0] >= 1) & (hv[:, 1] >= 1) & (hv[:, 1] <= hv[:, 0])
-    sig_ok = np.array([len(s) <= 1 and (s == "" or s.isalnum()) for s in signals], bool) if n_sent else \
-        np.zeros(0, bool)
-    sent_ok = head_ok & sig_ok
-    skipped["malformed"] += int((~sent_ok).sum())
-    # incomplete groups: count (talker, signal, numMsg) runs whose msgNum sequence is not 1..numMsg
-    if n_sent:
-        nm, mn = hv[:, 0].astype(np.int64), hv[:, 1].astype(np.int64)
-        expect = 1
-        for k in np.flatnonzero(sent_ok).tolist():
-            if mn[k] != expect:
-                skipped["incomplete_group"] += 1
-            expect = 1 if mn[k] == nm[k] else mn[k] + 1
-        if expect != 1:
-            skipped["incomplete_group"] += 1
-    v, e, b = _small_ints(tok)
-    v, e, b = v.reshape(-1, 4), e.reshape(-1, 4), b.reshape(-1, 4)
-    groups = np.asarray(meta_group, np.int64)
-    rep_sent = np.repeat(np.arange(n_sent), groups)
-    line_of = np.asarray(meta_line, np.int64)[rep_sent] if n_sent else np.zeros(0, np.int64)
-    entry_ok = sent_ok[rep_sent] & ~b.any(axis=1) & ~e[:, 0]
-    skipped["malformed"] += int((sent_ok[rep_sent] & ~entry_ok & ~e[:, 0]).sum())
-    # satellite IDs -> system / prn
-    sysl = np.full(v.shape[0], "", "U1")
-    prn = np.zeros(v.shape[0], np.int64)
-    tal = np.asarray(talkers, "U2")[rep_sent] if n_sent else np.zeros(0, "U2")
-    cache: dict[tuple[str, int], tuple[str, int] | None] = {}
-    for k in np.flatnonzero(entry_ok).tolist():
-        key = (str(tal[k]), int(v[k, 0]))
-        if key not in cache:
-            cache[key] = nmea_satellite(*key) if float(v[k, 0]).is_integer() else None
-        m = cache[key]
-        if m is None:
-            entry_ok[k] = False
-            skipped["talker"] += 1
-        else:
-            sysl[k], prn[k] = m
-    # a talker nobody knows: its whole sentences are "talker" skips with no entries counted twice
-    pos_ok = entry_ok & ~e[:, 1] & ~e[:, 2] & (np.abs(v[:, 1]) <= 90) & (v[:, 2] >= 0) & (v[:, 2] <= 360)
-    skipped["no_position"] += int((entry_ok & ~pos_ok).sum())
-    # time of each entry: the last time sentence before its line
-    ti = np.searchsorted(t_rows, line_of, side="right") - 1
-    timed = ti >= 0
-    skipped["no_time"] += int((pos_ok & ~timed).sum())
-    keep = pos_ok & timed
-    cn0 = np.where(e[:, 3], np.nan, v[:, 3])
-    sig = np.asarray(signals, "U3")[rep_sent] if n_sent else np.zeros(0, "U3")
-    sats = Satellites(epoch[ti[keep]], sysl[keep], prn[keep], v[keep, 2] % 360.0, v[keep, 1], cn0[keep], sig[keep])
-    return NmeaLog(sats, n_lines, int(sent_ok.sum()), skipped)
+def _parse_builtin(raw: bytes, date: Any) -> NmeaLog:
+    from ._nmea_fast import parse
+
+    try:
+        c = parse(raw, _day(date), nmea_satellite)
+    except ValueError:
+        raise InvalidInputError("date: the log has no RMC or ZDA sentence giving the date; pass date=") from None
+    if "time" not in c:
+        return NmeaLog(Satellites.concat([]), c["n_lines"], c["n_gsv"], c["skipped"])
+    sats = Satellites(c["time"], c["system"], c["prn"], c["azimuth"], c["elevation"], c["cn0"], c["signal"])
+    return NmeaLog(sats, c["n_lines"], c["n_gsv"], c["skipped"])
 
 
 def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
@@ -613,4 +412,6 @@ def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "
     >>> str(out.satellites.time[0])
     '2021-10-15T04:44:00.000000000'
     """
+    if engine == "builtin":
+        return _parse_builtin(read_bytes(path, "path"), date)
     return parse_nmea(read_text(path, "path"), date=date, engine=engine)
