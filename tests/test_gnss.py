@@ -656,3 +656,28 @@ def test_pseudoranges_fit_the_broadcast_orbits(shared_data: Path) -> None:
     assert geo and len(resid) >= 15
     for sv, v in resid.items():
         assert abs(v - bias) < 150.0, (sv, v - bias)     # atmosphere, multipath and inter-system biases: tens of metres
+
+
+def test_nmea_chunks_give_the_same_table(monkeypatch: pytest.MonkeyPatch, rng: np.random.Generator) -> None:
+    from chromaseg.gnss import _nmea_fast
+
+    lines = []
+    for k in range(400):
+        t = (86400 - 200 + k) % 86400          # crosses midnight; GGA only: the date comes from date=
+        hh, mm, ss = t // 3600, (t // 60) % 60, t % 60
+        lines.append(nmea(f"GPGGA,{hh:02d}{mm:02d}{ss:02d}.50,3540.04,N,13947.50,E,1,12,0.8,2.0,M,39.0,M,,"))
+        for m in range(3):
+            if k == 100 and m == 1:
+                continue                          # an incomplete group
+            f = ",".join(f"{4 * m + j + 1:02d},{int(rng.integers(0, 90)):02d},{int(rng.integers(0, 360)):03d},40"
+                         for j in range(4))
+            lines.append(nmea(f"GPGSV,3,{m + 1},12,{f}"))
+    text = "\n".join(lines) + "\n"
+    whole = gnss.parse_nmea(text, date="2024-02-28")
+    monkeypatch.setattr(_nmea_fast, "CHUNK", 997)
+    parts = gnss.parse_nmea(text, date="2024-02-28")
+    for f in ("time", "system", "prn", "azimuth", "elevation", "cn0", "signal"):
+        np.testing.assert_array_equal(getattr(whole.satellites, f), getattr(parts.satellites, f))
+    assert whole.skipped == parts.skipped and whole.skipped["incomplete_group"] == 1
+    times = whole.satellites.time.astype("datetime64[ms]").astype(str)
+    assert times[0] == "2024-02-28T23:56:40.500" and times[-1] == "2024-02-29T00:03:19.500"

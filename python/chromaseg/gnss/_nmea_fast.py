@@ -104,7 +104,7 @@ def _numbers_general(buf: np.ndarray, fs: np.ndarray, fe: np.ndarray) -> tuple[n
 
 
 #: Bytes per chunk: the arrays of a chunk stay in cache and memory is bounded.
-CHUNK = 1 << 22
+CHUNK = 1 << 21
 
 
 def parse(raw: bytes, day0: np.datetime64 | None,
