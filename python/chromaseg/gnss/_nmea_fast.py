@@ -59,12 +59,14 @@ def numbers(buf: np.ndarray, fs: np.ndarray, fe: np.ndarray) -> tuple[np.ndarray
 
 def _at_boundaries(buf: np.ndarray, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Value of the field between separators q and p (exclusive) for fields of
-    up to three digits with an optional '-': (value int16, empty, fast)."""
+    up to three digits with an optional '-': (value int16, empty, fast).
+
+    ``p - 3`` may be negative (a separator at the very start of the chunk):
+    it wraps, and such a field is never part of a valid sentence."""
     L = p - q - 1
-    top = max(buf.size - 1, 0)
-    d = [buf[np.clip(p - k, 0, top)].astype(np.int16) - 48 for k in (1, 2, 3)]
+    d = [buf.take(p - k).astype(np.int16) - 48 for k in (1, 2, 3)]
     isd = [(x >= 0) & (x <= 9) for x in d]
-    neg = (L >= 2) & (buf[np.clip(q + 1, 0, top)] == 45)
+    neg = (L >= 2) & (buf.take(q + 1) == 45)
     nd = L - neg
     fast = ((nd == 1) & isd[0]) | ((nd == 2) & isd[0] & isd[1]) | ((nd == 3) & isd[0] & isd[1] & isd[2])
     v = d[0] + np.where(nd >= 2, d[1] * 10, 0) + np.where(nd >= 3, d[2] * 100, 0)
@@ -153,7 +155,8 @@ def _parse_chunk(raw: bytes, carry: dict[str, Any],
     keep = ends > starts
     starts, ends = starts[keep], ends[keep]
     out: dict[str, Any] = {"n_lines": int(starts.size), "n_gsv": 0, "skipped": skipped}
-    if starts.size == 0:
+    if buf.size < 8:                 # no room for "$ttGSV,*hh": every line is malformed
+        skipped["checksum"] = int(starts.size)
         return out
     stars = np.flatnonzero(buf == 42)
     if stars.size:
@@ -162,9 +165,12 @@ def _parse_chunk(raw: bytes, carry: dict[str, Any],
     else:
         star = np.full(starts.size, -1, np.int64)
     shape_ok = (buf[starts] == 36) & (star > starts + 6) & (star < ends) & (ends - star >= 3)
-    prefix = np.bitwise_xor.accumulate(buf)
-    s_ok = np.where(shape_ok, star, starts + 1)
-    calc = prefix[s_ok - 1] ^ prefix[starts]
+    s_ok = np.where(shape_ok, star, np.minimum(starts + 2, buf.size))
+    # XOR of each body [start + 1, star): reduceat over the interleaved segment bounds (the odd
+    # segments, between a star and the next line, are dropped)
+    seg = np.empty(2 * starts.size, np.int64)
+    seg[0::2], seg[1::2] = starts + 1, s_ok
+    calc = np.bitwise_xor.reduceat(np.append(buf, np.uint8(0)), seg)[0::2]
     h1 = _hexval(buf[np.minimum(s_ok + 1, buf.size - 1)])
     h2 = _hexval(buf[np.minimum(s_ok + 2, buf.size - 1)])
     high = np.flatnonzero(buf >= 128)            # non-ASCII bytes: their lines are not NMEA
@@ -361,5 +367,5 @@ def _parse_chunk(raw: bytes, carry: dict[str, Any],
     k = pos_ok & timed
     sig_tab = np.array([""] + [chr(c) for c in range(1, 256)], "U1")
     out.update(time=epoch[ti[k]], system=system[k], prn=prn[k], azimuth=az[k] % 360.0, elevation=el[k],
-               cn0=np.where(cne.astype(bool), np.nan, cn)[k], signal=sig_tab[sig_byte[ln[k]]].astype("U3"))
+               cn0=np.where(cne.astype(bool), np.nan, cn)[k], signal=sig_tab[sig_byte[ln[k]]])
     return out
