@@ -85,7 +85,7 @@ def main() -> None:
     pred = predicted_masks(imgs, masks, roi, Path(args.cache) if args.cache else None)
     sats, obs = constellation(root)
     n_epochs = len(sats.epochs)
-    truth_all, pred_all, cn0_all, el_all = [], [], [], []
+    truth_all, pred_all, cn0_all, el_all, margin_all = [], [], [], [], []
     sky_err: list[np.ndarray] = []
     per_heading: dict[float, list[tuple[np.ndarray, np.ndarray]]] = {h: [] for h in HEADINGS}
     for h in HEADINGS:
@@ -99,12 +99,13 @@ def main() -> None:
             pred_all.append(pn)
             cn0_all.append(sats.cn0[inside])
             el_all.append(sats.elevation[inside])
+            margin_all.append(vp.margin[inside])
             per_heading[h].append((tn, pn))
             if h == HEADINGS[0]:
                 st, sp = gnss.skyline(masks[i], cam), gnss.skyline(pred[i], cam)
                 sky_err.append(np.abs(np.maximum(st.elevation, MIN_EL) - np.maximum(sp.elevation, MIN_EL)))
     tn, pn = np.concatenate(truth_all), np.concatenate(pred_all)
-    cn0, el = np.concatenate(cn0_all), np.concatenate(el_all)
+    cn0, el, margin = np.concatenate(cn0_all), np.concatenate(el_all), np.concatenate(margin_all)
     agree, rec, prec = scores(tn, pn)
     err = np.concatenate(sky_err)
     lines = [
@@ -133,7 +134,15 @@ def main() -> None:
     a, r, p = scores(tn[hi], pn[hi])
     lines.append(f"| elevation >= 30 deg only | {int(hi.sum())} | {100 * a:.2f} % | {100 * r:.2f} % | "
                  f"{100 * p:.2f} % | |")
+    for mm in (2.0, 5.0):
+        sel = margin >= mm
+        a, r, p = scores(tn[sel], pn[sel])
+        lines.append(f"| predicted margin >= {mm:g} deg ({100 * sel.mean():.0f} % of them) | {int(sel.sum())} | "
+                     f"{100 * a:.2f} % | {100 * r:.2f} % | {100 * p:.2f} % | |")
     lines += [
+        "",
+        "The margin (angle to the nearest sky boundary of the *predicted* mask) tells which verdicts to "
+        "trust: the disagreements sit near the boundaries.",
         "",
         f"True-mask NLOS share: {100 * tn.mean():.1f} % of the satellites.",
         "",

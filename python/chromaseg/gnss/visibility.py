@@ -58,10 +58,10 @@ class _Grid:
     step: float
     az: np.ndarray        # (J,)
     el: np.ndarray        # (K,) increasing
-    index: np.ndarray     # (J, K) flat pixel index, -1 outside the FOV / image
+    index: np.ndarray     # (J, K) flat pixel index (0 where not valid)
     valid: np.ndarray     # (J, K)
-    edge_el: np.ndarray   # (J, K, 3) midpoint below each sample (the first row: half a step under the edge)
-    edge_az: np.ndarray   # (J, K, 3) midpoint between column j and j + 1
+    edge_el: np.ndarray   # (J * K, 3) midpoint below each sample (the first row: half a step under the edge)
+    edge_az: np.ndarray   # (J * K, 3) midpoint between column j and j + 1
     weight_cos: np.ndarray
     weight_solid: np.ndarray
     norm_cos: float
@@ -86,9 +86,9 @@ def _grid(camera: FisheyeCamera, bins: int, step: float) -> _Grid:
     p = camera.project(aa, ee)
     xi, yi = np.floor(p.x + 0.5).astype(np.int64), np.floor(p.y + 0.5).astype(np.int64)
     valid = p.inside
-    index = np.where(valid, yi * camera.width + np.clip(xi, 0, camera.width - 1), -1)
-    edge_el = _unit(aa, ee - step / 2.0)
-    edge_az = _unit(aa + 180.0 / bins, ee)
+    index = np.where(valid, yi * camera.width + np.clip(xi, 0, camera.width - 1), 0).astype(np.intp)
+    edge_el = np.ascontiguousarray(_unit(aa, ee - step / 2.0).reshape(-1, 3))
+    edge_az = np.ascontiguousarray(_unit(aa + 180.0 / bins, ee).reshape(-1, 3))
     da, de = math.radians(360.0 / bins), math.radians(step)
     up = ee > 0
     wc = np.where(up, np.sin(np.radians(ee)) * np.cos(np.radians(ee)), 0.0) * da * de
@@ -192,14 +192,16 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     sky = m[yi, xi]
     verdict = np.where(~p.inside, OUTSIDE, np.where(sky, LOS, NLOS))
     g = _grid(camera, b, st)
-    flat = m.ravel()
-    samp = flat[np.maximum(g.index, 0)] & g.valid
+    samp = m.ravel().take(g.index)
     cls = np.where(g.valid, samp.astype(np.int8), np.int8(-1))
-    below = np.concatenate([np.full((cls.shape[0], 1), -1, np.int8), cls[:, :-1]], axis=1)
-    e_el = g.edge_el[cls != below]
-    right = np.roll(cls, -1, axis=0)
-    e_az = g.edge_az[cls != right]
-    bnd = np.concatenate([e_el, e_az])
+    diff_el = np.empty(cls.shape, bool)
+    diff_el[:, 0] = cls[:, 0] != -1
+    np.not_equal(cls[:, 1:], cls[:, :-1], out=diff_el[:, 1:])
+    diff_az = np.empty(cls.shape, bool)
+    np.not_equal(cls[:-1], cls[1:], out=diff_az[:-1])
+    np.not_equal(cls[-1], cls[0], out=diff_az[-1])
+    bnd = np.concatenate([g.edge_el.take(np.flatnonzero(diff_el), axis=0),
+                          g.edge_az.take(np.flatnonzero(diff_az), axis=0)])
     margin = np.full(az.shape, np.nan)
     inside = p.inside
     if inside.any():
@@ -261,7 +263,7 @@ def skyline(sky_mask: Any, camera: FisheyeCamera, *, bins: int = 360, step: floa
     m = _mask(sky_mask, camera)
     b, st = _params(bins, step)
     g = _grid(camera, b, st)
-    samp = m.ravel()[np.maximum(g.index, 0)]
+    samp = m.ravel().take(g.index)
     blocked = g.valid & ~samp
     k = g.el.size
     # highest blocked sample per ray (rows run from low to high elevation)
@@ -308,7 +310,7 @@ def sky_view_factor(sky_mask: Any, camera: FisheyeCamera, *, weighting: str = "c
     if weighting not in ("cosine", "solid_angle"):
         raise InvalidInputError(f"weighting: expected 'cosine' or 'solid_angle', got {weighting!r}")
     g = _grid(camera, b, st)
-    samp = m.ravel()[np.maximum(g.index, 0)] & g.valid
+    samp = m.ravel().take(g.index) & g.valid
     w, n = (g.weight_cos, g.norm_cos) if weighting == "cosine" else (g.weight_solid, g.norm_solid)
     return float(min(1.0, (w * samp).sum() / n))
 
