@@ -681,3 +681,52 @@ def test_nmea_chunks_give_the_same_table(monkeypatch: pytest.MonkeyPatch, rng: n
     assert whole.skipped == parts.skipped and whole.skipped["incomplete_group"] == 1
     times = whole.satellites.time.astype("datetime64[ms]").astype(str)
     assert times[0] == "2024-02-28T23:56:40.500" and times[-1] == "2024-02-29T00:03:19.500"
+
+
+@pytest.mark.realdata
+def test_command_with_rinex(tmp_path: Path, shared_data: Path) -> None:
+    import argparse
+
+    from chromaseg import io, sky
+    from chromaseg.gnss import cli
+
+    n = 121
+    yy, xx = np.mgrid[0:n, 0:n]
+    c = (n - 1) / 2
+    lens = (xx - c) ** 2 + (yy - c) ** 2 <= c * c
+    truth = lens & ((xx - c) ** 2 + (yy - c) ** 2 <= 30 ** 2)   # open above ~45 deg
+    img = np.zeros((n, n, 3), np.uint8)
+    img[lens] = (90, 80, 70)
+    img[truth] = (120, 170, 250)
+    sky.SkyClassifier().fit([img, img], [truth, truth]).save(tmp_path / "sky.npz")
+    io.imwrite(tmp_path / "f.png", img)
+    base = shared_data / "gnss" / "taroz_ge_gnss_visibility" / "static"
+    ap = argparse.ArgumentParser()
+    cli.add_parser(ap.add_subparsers(dest="command"))
+    args = ap.parse_args(["gnss", "--images", str(tmp_path / "f.png"), "--model", str(tmp_path / "sky.npz"),
+                          "--rinex-nav", str(base / "rover.nav"), "--position", "35.667387,139.791677,2.0",
+                          "--rinex-obs", str(base / "rover.obs"), "--time", "2021-10-15T04:43:55.001",
+                          "--output", str(tmp_path / "out")])
+    assert args.func(args) == 0
+    with open(tmp_path / "out" / "satellites.csv") as f:
+        rows = {r["satellite"]: r for r in csv.DictReader(f)}
+    assert float(rows["G13"]["cn0"]) == 48.0          # the observation file's first epoch
+    for r in rows.values():
+        el = float(r["elevation"])
+        if el > 50:
+            assert r["verdict"] == "LOS", r
+        elif el < 40:
+            assert r["verdict"] == "NLOS", r
+    assert (tmp_path / "out" / "f_skyplot.png").exists()
+    bad = ap.parse_args(["gnss", "--images", str(tmp_path / "f.png"), "--model", str(tmp_path / "sky.npz"),
+                         "--rinex-nav", str(base / "rover.nav"), "--time", "2021-10-15T04:43:55",
+                         "--output", str(tmp_path / "out3")])
+    assert bad.func(bad) == 2                          # --position missing
+
+
+def test_bad_satellite_input() -> None:
+    cam = _circle_camera(101)
+    with pytest.raises(InvalidDtypeError, match="satellites"):
+        gnss.classify_satellites(np.ones((101, 101), bool), cam, [["a", "b"]])
+    with pytest.raises(InvalidInputError, match="satellites"):
+        gnss.classify_satellites(np.ones((101, 101), bool), cam, [1.0, 2.0, 3.0])

@@ -140,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``chromaseg gnss`` (a plain loop over the frames)."""
     from .. import io, sky
     from .orbits import read_rinex_nav, satellites_from_nav
-    from .plot import overlay
+    from .plot import overlay, sky_plot
     from .rinex_obs import read_rinex_obs, with_cn0
     from .satellites import read_nmea
 
@@ -196,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
             (out / f"{stem}_skyline.txt").write_text(format_skyline(res["skyline"]) + "\n")
             if not args.no_overlays:
                 io.imwrite(out / f"{stem}_gnss.png", overlay(img, v, sky_mask=res["sky_mask"]))
+                io.imwrite(out / f"{stem}_skyplot.png", sky_plot(sats, v, skyline=res["skyline"]))
             n_los, n_nlos = int(v.los.sum()), int(v.nlos.sum())
             summary.append({"image": Path(name).name, "los": n_los, "nlos": n_nlos,
                             "sky_view_factor": round(res["sky_view_factor"], 4)})

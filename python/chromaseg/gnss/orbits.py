@@ -337,7 +337,13 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
     of the PZ-90 equations of motion with J2 and the broadcast luni-solar
     accelerations.
     """
-    t = float(_gps_seconds(np.asarray(np.datetime64(time, "ns"))))
+    try:
+        t64 = np.datetime64(time, "ns")
+    except (ValueError, TypeError):
+        raise InvalidInputError(f"time: expected a datetime64 or ISO 8601 string, got {time!r}") from None
+    if np.isnat(t64):
+        raise InvalidInputError("time: NaT")
+    t = float(_gps_seconds(np.asarray(t64)))
     ages = dict(MAX_AGE, **(max_age or {}))
     out_s, out_p, out_x = [], [], []
     for s in systems:
@@ -490,7 +496,10 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
         raise InvalidInputError(f"position: expected (latitude, longitude, height), got {p.size} values")
     rx = geodetic_to_ecef(p[0], p[1], p[2])
     mel = real("min_elevation", min_elevation, -90.0, 90.0)
-    ts = np.atleast_1d(np.asarray(times)).astype("datetime64[ns]").ravel()
+    try:
+        ts = np.atleast_1d(np.asarray(times)).astype("datetime64[ns]").ravel()
+    except (ValueError, TypeError):
+        raise InvalidInputError("times: expected datetime64 values or ISO 8601 strings") from None
     if ts.size > 100_000 or np.isnat(ts).any():
         raise InvalidInputError(f"times: expected at most 100000 valid epochs, got {ts.size}")
     parts = []

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInputError
-from ._common import integer
+from ._common import integer, real
 from .satellites import Satellites
 from .visibility import LOS, NLOS, Skyline, Visibility
 
@@ -79,6 +79,7 @@ def overlay(image: Any, visibility: Visibility, *, sky_mask: Any = None, radius:
     """
     img = _rgb(image)
     r = integer("radius", radius, 1, 200)
+    alpha = real("alpha", alpha, 0.0, 1.0)
     if sky_mask is not None:
         m = np.asarray(sky_mask, bool)
         if m.shape != img.shape[:2]:

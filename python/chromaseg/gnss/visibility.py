@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidDtypeError, InvalidInputError
-from ._common import integer, real
+from ._common import angles, integer, real
 from .camera import FisheyeCamera
 from .satellites import Satellites
 
@@ -184,7 +184,10 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     if isinstance(satellites, Satellites):
         az, el = satellites.azimuth, satellites.elevation
     else:
-        a = np.asarray(satellites, dtype=np.float64).reshape(-1, 2)
+        a = angles("satellites", satellites)
+        if a.ndim != 2 or a.shape[1] != 2:
+            raise InvalidInputError(f"satellites: expected a Satellites table or (N, 2) azimuth, elevation pairs, "
+                                    f"got shape {a.shape}")
         az, el = a[:, 0], a[:, 1]
     p = camera.project(az, el)
     xi = np.clip(np.floor(p.x + 0.5).astype(np.int64), 0, camera.width - 1)
