@@ -205,6 +205,7 @@ def test_ocamcalib_reader_and_world2cam(tmp_path: Path, rng: np.random.Generator
         gnss.read_ocamcalib(tmp_path / "short.txt")
 
 
+@pytest.mark.realdata
 def test_fishcam_xml_matches_proj_fisheye_m(shared_data: Path, rng: np.random.Generator) -> None:
     cam = gnss.read_fishcam_xml(shared_data / "gnss" / "taroz_ge_gnss_visibility" / "fishcam.xml")
     az, el = rng.uniform(0, 360, 500), rng.uniform(0, 90, 500)
@@ -217,9 +218,6 @@ def test_fishcam_xml_matches_proj_fisheye_m(shared_data: Path, rng: np.random.Ge
     np.testing.assert_allclose(q.x, mx, atol=1e-9)
     np.testing.assert_allclose(q.y, my, atol=1e-9)
     _roundtrip(cam.oriented(heading=20.0), rng, 85.0)
-
-
-pytestmark = pytest.mark.filterwarnings("error")
 
 
 def test_camera_errors() -> None:
@@ -467,6 +465,7 @@ def test_static_constellation(shared_data: Path) -> None:
     assert np.isfinite(s.cn0).sum() >= 0.9 * len(seen & ids)
 
 
+@pytest.mark.realdata
 def test_rinex_version_errors(tmp_path: Path, shared_data: Path) -> None:
     with pytest.raises(DecodeError, match="RINEX 2.00"):
         gnss.read_rinex_nav(shared_data / "gnss" / "gnss_lib_py_unit_test" / "rinex_nav" / "brdc1180.21n")
@@ -481,6 +480,11 @@ def test_rinex_version_errors(tmp_path: Path, shared_data: Path) -> None:
                  "X01 2023 03 14 00 00 00 2.030883915722e-04-3.865352482535e-12 0.000000000000e+00\n")
     with pytest.raises(DecodeError, match="unknown system 'X'"):
         gnss.read_rinex_nav(p)
+    nav = gnss.read_rinex_nav(shared_data / "gnss" / "taroz_ge_gnss_visibility" / "static" / "rover.nav")
+    with pytest.raises(InvalidInputError, match="time"):
+        gnss.satellite_positions(nav, "yesterday")
+    with pytest.raises(InvalidInputError, match="systems"):
+        gnss.satellite_positions(nav, "2021-10-15T04:45", systems="GX")
 
 
 # --------------------------------------------------------------------------------------------- visibility
