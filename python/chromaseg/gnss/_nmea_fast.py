@@ -64,13 +64,16 @@ def _at_boundaries(buf: np.ndarray, p: np.ndarray, q: np.ndarray) -> tuple[np.nd
     ``p - 3`` may be negative (a separator at the very start of the chunk):
     it wraps, and such a field is never part of a valid sentence."""
     L = p - q - 1
-    d = [buf.take(p - k).astype(np.int16) - 48 for k in (1, 2, 3)]
-    isd = [(x >= 0) & (x <= 9) for x in d]
-    neg = (L >= 2) & (buf.take(q + 1) == 45)
+    d1, d2, d3 = (buf.take(p - k) - np.uint8(48) for k in (1, 2, 3))   # uint8: non-digits wrap above 9
+    i1, i2, i3 = d1 <= 9, d2 <= 9, d3 <= 9
+    neg = buf.take(q + 1) == 45
+    neg &= L >= 2
     nd = L - neg
-    fast = ((nd == 1) & isd[0]) | ((nd == 2) & isd[0] & isd[1]) | ((nd == 3) & isd[0] & isd[1] & isd[2])
-    v = d[0] + np.where(nd >= 2, d[1] * 10, 0) + np.where(nd >= 3, d[2] * 100, 0)
-    v = np.where(neg, -v, v)
+    fast = ((nd == 1) & i1) | ((nd == 2) & i1 & i2) | ((nd == 3) & i1 & i2 & i3)
+    v = d1.astype(np.int16)
+    v += np.where(nd >= 2, d2 * np.int16(10), np.int16(0))
+    v += np.where(nd >= 3, d3 * np.int16(100), np.int16(0))
+    np.negative(v, out=v, where=neg)
     return v, L <= 0, fast
 
 
@@ -103,6 +106,25 @@ def _numbers_general(buf: np.ndarray, fs: np.ndarray, fe: np.ndarray) -> tuple[n
         frac = np.where(fk, frac + (b[:, k] - 48) * scale, frac)
     val = val + frac
     return np.where(neg, -val, val), empty, bad
+
+
+_TABLES: dict[tuple[str, Any], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _talker_table(talker: str, satellite: Callable[[str, int], tuple[str, int] | None]) -> tuple[np.ndarray,
+                                                                                                 np.ndarray]:
+    """System letter and number of satellite IDs 0..999 under one talker (cached)."""
+    key = (talker, satellite)
+    t = _TABLES.get(key)
+    if t is None:
+        sys_ = np.full(1000, "", "U1")
+        prn = np.zeros(1000, np.int64)
+        for n in range(1, 1000):
+            m = satellite(talker, n)
+            if m is not None:
+                sys_[n], prn[n] = m
+        t = _TABLES[key] = (sys_, prn)
+    return t
 
 
 #: Bytes per chunk: the arrays of a chunk stay in cache and memory is bounded.
@@ -343,17 +365,15 @@ def _parse_chunk(raw: bytes, carry: dict[str, Any],
     entry &= ~bad
     # talker + number -> system, prn (Python per distinct pair)
     row = grow[ln]
-    talker = (buf[st[row] + 1].astype(np.int64) << 8) | buf[st[row] + 2]
-    key = talker * 1000 + np.where(entry, sv, 0).astype(np.int64)
-    uk, inv = np.unique(key, return_inverse=True)
-    sys_u = np.full(uk.size, "", "U1")
-    prn_u = np.zeros(uk.size, np.int64)
-    for i, kk in enumerate(uk.tolist()):
-        t = chr(kk // 1000 >> 8) + chr((kk // 1000) & 255)
-        m = satellite(t, kk % 1000) if kk % 1000 else None
-        if m is not None:
-            sys_u[i], prn_u[i] = m
-    system, prn = sys_u[inv], prn_u[inv]
+    line_talker = (buf[st[grow] + 1].astype(np.int64) << 8) | buf[st[grow] + 2]
+    tal_u, tal_inv = np.unique(line_talker, return_inverse=True)       # a few talkers per log
+    sys_tab = np.full((tal_u.size, 1000), "", "U1")
+    prn_tab = np.zeros((tal_u.size, 1000), np.int64)
+    for i, tc in enumerate(tal_u.tolist()):
+        sys_tab[i], prn_tab[i] = _talker_table(chr(tc >> 8) + chr(tc & 255), satellite)
+    tid = tal_inv.ravel()[ln]
+    svi = np.where(entry, sv, 0).astype(np.int64)
+    system, prn = sys_tab[tid, svi], prn_tab[tid, svi]
     known = entry & (system != "")
     skipped["talker"] += int((entry & ~known).sum())
     pos_ok = known & ~ele.astype(bool) & ~aze.astype(bool) & (np.abs(el) <= 90) & (az >= 0) & (az <= 360)
