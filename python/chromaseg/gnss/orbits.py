@@ -125,6 +125,43 @@ def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = N
     ----------
     IGS, RINEX The Receiver Independent Exchange Format, versions 3.02 -
     3.05 (navigation message files, tables A6-A16).
+
+    Examples
+    --------
+    A one-record file (GPS PRN 1 of the DLR/GSOC BRDM file of 2023-03-14,
+    MIT-licensed test data of gnss_lib_py):
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from chromaseg.gnss import read_rinex_nav, satellite_positions
+    >>> rec = '''     3.04           NAVIGATION DATA     M                   RINEX VERSION / TYPE
+    ...                                                             END OF HEADER
+    ... G01 2023 03 14 00 00 00 2.030883915722e-04-3.865352482535e-12 0.000000000000e+00
+    ...      1.200000000000e+01-7.940625000000e+01 3.783729036073e-09 2.407791404577e+00
+    ...     -4.297122359276e-06 1.251155254431e-02 6.118789315224e-06 5.153655818939e+03
+    ...      1.728000000000e+05-5.587935447693e-09-2.637111594763e+00-1.918524503708e-07
+    ...      9.897955881821e-01 2.768750000000e+02 9.405539660537e-01-7.681391389355e-09
+    ...     -1.153619481453e-10 1.000000000000e+00 2.253000000000e+03 0.000000000000e+00
+    ...      2.000000000000e+00 0.000000000000e+00 4.656612873077e-09 1.200000000000e+01
+    ...      1.656180000000e+05 4.000000000000e+00
+    ... '''
+    >>> path = os.path.join(tempfile.mkdtemp(), "brdm.rnx")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write(rec)
+    >>> nav = read_rinex_nav(path)
+    >>> nav.systems, nav.kepler["G"]["prn"].tolist()
+    (['G'], [1])
+    >>> system, prn, xyz = satellite_positions(nav, "2023-03-14T00:30:00")
+    >>> r = float(np.linalg.norm(xyz[0])) / 1e3     # km: a (1 - e) < r < a (1 + e)
+    >>> system.tolist(), 26228 < r < 26893
+    (['G'], True)
+
+    Its satellite seen from Tokyo (:func:`satellites_from_nav`):
+
+    >>> from chromaseg.gnss import satellites_from_nav
+    >>> s = satellites_from_nav(nav, (35.667387, 139.791677, 2.0), np.datetime64("2023-03-14T00:30:00"))
+    >>> s.ids.tolist(), s.elevation.round(1).tolist(), s.azimuth.round(1).tolist()   # below the horizon
+    (['G01'], [-35.5], [258.7])
     """
     text = read_text(path, "path")
     lines = text.splitlines()
@@ -464,9 +501,11 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
                         min_elevation: float = -90.0, healthy_only: bool = True) -> Satellites:
     """The satellites of a navigation file seen from a receiver at GPST epochs.
 
-    Each satellite is placed at its transmission time ``t - tau`` (one
-    light-time iteration, ``tau = |sat - rx| / c``) and rotated by the
-    Earth's turn ``we tau`` (Sagnac), then :func:`ecef_to_azel`.
+    Each satellite is placed at its transmission time ``t - tau`` (``tau``
+    the mean light time ``|sat - rx| / c`` of the epoch's satellites; the
+    spread of tau, < 30 ms, moves a satellite by < 120 m, under 0.001 deg)
+    and rotated by the Earth's turn ``we tau_i`` during its own light time
+    (Sagnac), then :func:`ecef_to_azel`.
 
     Parameters
     ----------
@@ -485,11 +524,16 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
     Returns
     -------
     Satellites
-        ``cn0`` NaN (join observations with :func:`chromaseg.gnss.rinex_obs.with_cn0`).
+        ``cn0`` NaN (join observations with :func:`chromaseg.gnss.with_cn0`).
+
+    Raises
+    ------
+    InvalidInputError
+        Bad position, times or elevation.
 
     Examples
     --------
-    See ``tests/test_gnss.py`` (real navigation files).
+    See :func:`read_rinex_nav`.
     """
     p = angles("position", position).ravel()
     if p.size != 3:

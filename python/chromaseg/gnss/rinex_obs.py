@@ -42,7 +42,7 @@ class Observations:
 
 
 def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observations:
-    """Read the C/N0 (``S`` observables) of a RINEX 3 observation file.
+    r"""Read the C/N0 (``S`` observables) of a RINEX 3 observation file.
 
     For each system the first ``S`` code of the header's ``SYS / # / OBS
     TYPES`` on ``band`` is used (``S1C`` for GPS, ``S1I`` / ``S2I`` for
@@ -69,6 +69,28 @@ def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observat
     ----------
     IGS, RINEX The Receiver Independent Exchange Format, version 3.04,
     section 5 and tables A1-A3.
+
+    Examples
+    --------
+    The first epoch of taroz/ge-gnss-visibility's static file (MIT), two
+    satellites:
+
+    >>> import os, tempfile
+    >>> from chromaseg.gnss import read_rinex_obs
+    >>> text = (
+    ...     "     3.02           OBSERVATION DATA    M: Mixed            RINEX VERSION / TYPE\n"
+    ...     "G    4 C1C L1C D1C S1C                                      SYS / # / OBS TYPES\n"
+    ...     "C    4 C1I L1I D1I S1I                                      SYS / # / OBS TYPES\n"
+    ...     "                                                            END OF HEADER\n"
+    ...     "> 2021 10 15  4 43 55.0010000  0  2\n"
+    ...     "G28  23974091.067   125984698.023        -649.716          36.000\n"
+    ...     "C 3  38087310.904   198330622.457       -1419.514          43.000\n")
+    >>> path = os.path.join(tempfile.mkdtemp(), "rover.obs")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write(text)
+    >>> obs = read_rinex_obs(path)
+    >>> obs.system.tolist(), obs.prn.tolist(), obs.cn0.tolist(), obs.signal.tolist()
+    (['G', 'C'], [28, 3], [36.0, 43.0], ['S1C', 'S1I'])
     """
     if not isinstance(band, str) or len(band) != 1 or not band.isdigit():
         raise InvalidInputError(f"band: expected one digit such as '1', got {band!r}")
@@ -178,6 +200,18 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     Returns
     -------
     Satellites
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chromaseg.gnss import Observations, Satellites, with_cn0
+    >>> t = np.datetime64("2021-10-15T04:43:55", "ns")
+    >>> obs = Observations(np.array([t, t]), np.array(["G", "C"]), np.array([28, 3]), np.array([36.0, 43.0]),
+    ...                    np.array(["S1C", "S1I"]), 3.02)
+    >>> s = Satellites.from_arrays(time=t + np.timedelta64(200, "ms"), system=["G", "G"], prn=[28, 5],
+    ...                            azimuth=[10.0, 20.0], elevation=[30.0, 40.0])
+    >>> with_cn0(s, obs).cn0.tolist()
+    [36.0, nan]
     """
     mo = real("max_offset", max_offset, 0.0)
     cn0 = np.full(len(satellites), np.nan)
