@@ -13,7 +13,7 @@ import pytest
                                     "chromaseg.exposure", "chromaseg.pyramid", "chromaseg.metrics",
                                     "chromaseg.geometry", "chromaseg.sky", "chromaseg.texture",
                                     "chromaseg.gnss.camera", "chromaseg.gnss.satellites", "chromaseg.gnss.orbits",
-                                    "chromaseg.gnss.visibility", "chromaseg.gnss.plot"])
+                                    "chromaseg.gnss.rinex_obs", "chromaseg.gnss.visibility", "chromaseg.gnss.plot"])
 def test_docstring_examples(module: str) -> None:
     mod = importlib.import_module(module)
     result = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)

@@ -613,6 +613,7 @@ def test_import_chromaseg_stays_numpy_only() -> None:
 
 
 @pytest.mark.parametrize("module", ["chromaseg.gnss.camera", "chromaseg.gnss.satellites", "chromaseg.gnss.orbits",
+                                    "chromaseg.gnss.rinex_obs",
                                     "chromaseg.gnss.visibility", "chromaseg.gnss.plot"])
 def test_docstring_examples(module: str) -> None:
     res = doctest.testmod(importlib.import_module(module), optionflags=doctest.NORMALIZE_WHITESPACE)

@@ -266,6 +266,14 @@ class FisheyeCamera:
         """Azimuth and elevation of every pixel centre, (height, width) arrays.
 
         Computed once per camera and cached (read-only arrays).
+
+        Examples
+        --------
+        >>> from chromaseg.gnss import RadialCamera
+        >>> cam = RadialCamera.from_lens_circle(2.0, 2.0, 2.0, width=5, height=5)
+        >>> d = cam.pixel_directions()
+        >>> d.elevation[2].round(1).tolist(), d.valid[0].tolist()
+        ([0.0, 45.0, 90.0, 45.0, 0.0], [False, False, True, False, False])
         """
         d = self._cache.get("pixels")
         if d is None:
@@ -282,7 +290,15 @@ class FisheyeCamera:
 
     def oriented(self, *, heading: float | None = None, pitch: float | None = None, roll: float | None = None,
                  mirror: bool | None = None) -> FisheyeCamera:
-        """A copy with another orientation (the model parameters kept)."""
+        """A copy with another orientation (the model parameters kept).
+
+        Examples
+        --------
+        >>> from chromaseg.gnss import RadialCamera
+        >>> cam = RadialCamera.from_lens_circle(100.0, 100.0, 90.0, width=201, height=201)
+        >>> cam.oriented(heading=90.0).project([90.0], [0.0]).y.round(6).tolist()   # east at the top
+        [10.0]
+        """
         import dataclasses
 
         kw: dict[str, Any] = {}
@@ -733,6 +749,32 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
     ------
     DecodeError
         A matrix or the image size is missing or malformed.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from chromaseg.gnss import read_opencv_yaml
+    >>> text = """%YAML:1.0
+    ... ---
+    ... image_width: 1280
+    ... image_height: 960
+    ... K: !!opencv-matrix
+    ...    rows: 3
+    ...    cols: 3
+    ...    dt: d
+    ...    data: [ 300., 0., 640., 0., 300., 480., 0., 0., 1. ]
+    ... D: !!opencv-matrix
+    ...    rows: 4
+    ...    cols: 1
+    ...    dt: d
+    ...    data: [ 0.05, -0.01, 0.003, -0.0005 ]
+    ... """
+    >>> path = os.path.join(tempfile.mkdtemp(), "fisheye.yaml")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write(text)
+    >>> cam = read_opencv_yaml(path)
+    >>> cam.shape, cam.D.tolist(), cam.project([0.0], [90.0]).x.tolist()
+    ((960, 1280), [0.05, -0.01, 0.003, -0.0005], [640.0])
     """
     text = read_text(path, "path")
     mats, scalars = _opencv_matrices(text, str(path))
@@ -761,6 +803,20 @@ def read_ocamcalib(path: str | os.PathLike[str], **orientation: Any) -> OCamCame
     ------
     DecodeError
         Fewer lines or values than that, or non-numbers.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from chromaseg.gnss import read_ocamcalib
+    >>> text = "\n".join(["#polynomial coefficients for the DIRECT mapping function", "",
+    ...                   "3 -200.0 0.0 0.001", "", "#inverse", "", "2 200.0 120.0", "", "#center", "",
+    ...                   "240.0 320.0", "", "#affine", "", "1.0 0.0 0.0", "", "#size", "", "480 640"])
+    >>> path = os.path.join(tempfile.mkdtemp(), "calib_results.txt")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write(text)
+    >>> cam = read_ocamcalib(path)
+    >>> cam.shape, (cam.xc, cam.yc), cam.project([0.0], [90.0]).x.tolist()   # zenith at column yc
+    ((480, 640), (240.0, 320.0), [320.0])
     """
     text = read_text(path, "path")
     lines = [ln.split() for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
@@ -795,6 +851,20 @@ def read_fishcam_xml(path: str | os.PathLike[str], **orientation: Any) -> Polyno
     DecodeError
         Not XML, a tag missing or not numeric, fewer samples than
         ``degree + 1``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from chromaseg.gnss import read_fishcam_xml
+    >>> text = ("<struct><width>600</width><hight>600</hight><xc>300</xc><yc>300</yc>"
+    ...         "<r>0, 300</r><el>90, 0</el><degree>1</degree></struct>")
+    >>> path = os.path.join(tempfile.mkdtemp(), "fishcam.xml")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write(text)
+    >>> cam = read_fishcam_xml(path)
+    >>> p = cam.project([90.0], [45.0])       # east, half way down: 150 px right of the centre
+    >>> p.x.round(6).tolist(), p.y.round(6).tolist(), cam.mirror
+    ([450.0], [300.0], False)
     """
     text = read_text(path, "path")
     if "<!ENTITY" in text or "<!DOCTYPE" in text:
@@ -826,8 +896,26 @@ def read_fishcam_xml(path: str | os.PathLike[str], **orientation: Any) -> Polyno
 
 
 def read_camera(path: str | os.PathLike[str], **orientation: Any) -> FisheyeCamera:
-    """Read a camera file by its extension: ``.yaml`` / ``.yml`` (OpenCV),
-    ``.xml`` (fishcam table), else OCamCalib text."""
+    """Read a camera file by its extension.
+
+    ``.yaml`` / ``.yml``: :func:`read_opencv_yaml`; ``.xml``:
+    :func:`read_fishcam_xml`; anything else: :func:`read_ocamcalib`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    **orientation
+        ``heading``, ``pitch``, ``roll``, ``mirror``, ``fov``.
+
+    Returns
+    -------
+    FisheyeCamera
+
+    Raises
+    ------
+    DecodeError
+        The file does not parse as its format.
+    """
     p = str(path).lower()
     if p.endswith((".yaml", ".yml")):
         return read_opencv_yaml(path, **orientation)
