@@ -754,7 +754,7 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
     --------
     >>> import os, tempfile
     >>> from chromaseg.gnss import read_opencv_yaml
-    >>> text = """%YAML:1.0
+    >>> text = '''%YAML:1.0
     ... ---
     ... image_width: 1280
     ... image_height: 960
@@ -768,7 +768,7 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
     ...    cols: 1
     ...    dt: d
     ...    data: [ 0.05, -0.01, 0.003, -0.0005 ]
-    ... """
+    ... '''
     >>> path = os.path.join(tempfile.mkdtemp(), "fisheye.yaml")
     >>> with open(path, "w") as f:
     ...     _ = f.write(text)
@@ -792,7 +792,7 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
 
 
 def read_ocamcalib(path: str | os.PathLike[str], **orientation: Any) -> OCamCamera:
-    """Read OCamCalib's ``calib_results.txt``.
+    r"""Read OCamCalib's ``calib_results.txt``.
 
     The file holds, on its non-comment lines in this order: the direct
     polynomial (its length, then the coefficients), the inverse polynomial
