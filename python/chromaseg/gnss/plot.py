@@ -98,9 +98,10 @@ def overlay(image: Any, visibility: Visibility, *, sky_mask: Any = None, radius:
 
 def sky_plot(satellites: Satellites, visibility: Visibility | None = None, *, skyline: Skyline | None = None,
              size: int = 512) -> np.ndarray:
-    """A polar sky plot: north up, east right (seen from below the sky
-    dome, as receivers draw it), elevation rings every 30 degrees, the
-    skyline filled grey, satellites coloured by verdict.
+    """A polar sky plot as receivers draw it: north up, east right (a map
+    view, the mirror image of an upward camera's frame), elevation rings
+    every 30 degrees, azimuth spokes every 30, the skyline filled grey,
+    satellites coloured by verdict (:data:`VERDICT_COLORS`).
 
     Radius ``(90 - el) / 90 * R`` (equidistant), ``x = c + r sin az``,
     ``y = c - r cos az``.
