@@ -534,6 +534,8 @@ def test_visibility_errors() -> None:
         gnss.classify_satellites(np.ones((101, 101)), cam, [[0.0, 10.0]])
     with pytest.raises(InvalidInputError, match="bins"):
         gnss.skyline(np.ones((101, 101), bool), cam, bins=2)
+    with pytest.raises(InvalidInputError, match="grid samples"):
+        gnss.skyline(np.ones((101, 101), bool), cam, bins=7200, step=0.01)
     with pytest.raises(InvalidInputError, match="weighting"):
         gnss.sky_view_factor(np.ones((101, 101), bool), cam, weighting="x")
     with pytest.raises(InvalidInputError, match="max_offset"):

@@ -299,8 +299,8 @@ def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
         n_lines += 1
         try:
             msg = NMEAReader.parse(line.strip(), validate=1)  # checksum validation
-        except Exception:  # noqa: BLE001  (pynmeagps raises several types for bad sentences)
-            skipped["checksum" if "checksum" in str(_last_error(line)).lower() else "malformed"] += 1
+        except Exception as err:  # noqa: BLE001  (pynmeagps raises several types for bad sentences)
+            skipped["checksum" if "checksum" in str(err).lower() else "malformed"] += 1
             continue
         ident = getattr(msg, "msgID", "")
         if ident in ("RMC", "GGA", "GNS", "ZDA", "GLL"):
@@ -343,16 +343,6 @@ def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
     return NmeaLog(Satellites(np.array(cols[0], "datetime64[ns]"), np.array(cols[1], "U1"),
                               np.array(cols[2], np.int64), np.array(cols[3]), np.array(cols[4]), np.array(cols[5]),
                               np.array(cols[6], "U3")), n_lines, n_gsv, skipped)
-
-
-def _last_error(line: str) -> str:
-    from pynmeagps import NMEAReader  # type: ignore[import-untyped]
-
-    try:
-        NMEAReader.parse(line.strip(), validate=1)
-    except Exception as e:  # noqa: BLE001
-        return str(e)
-    return ""
 
 
 def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "builtin") -> NmeaLog:

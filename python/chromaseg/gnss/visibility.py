@@ -99,8 +99,16 @@ def _grid(camera: FisheyeCamera, bins: int, step: float) -> _Grid:
     return g
 
 
+#: Largest polar grid (rays x elevation samples over 180 degrees) accepted.
+MAX_GRID = 4_000_000
+
+
 def _params(bins: Any, step: Any) -> tuple[int, float]:
-    return integer("bins", bins, 4, 7200), real("step", step, 0.01, 5.0)
+    b, st = integer("bins", bins, 4, 7200), real("step", step, 0.01, 5.0)
+    if b * math.ceil(180.0 / st) > MAX_GRID:
+        raise InvalidInputError(f"bins, step: {b} rays of {math.ceil(180.0 / st)} samples exceed the "
+                                f"{MAX_GRID} grid samples accepted; use fewer bins or a larger step")
+    return b, st
 
 
 @dataclass(frozen=True)
