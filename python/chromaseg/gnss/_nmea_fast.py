@@ -301,21 +301,21 @@ def _parse_chunk(raw: bytes, carry: dict[str, Any],
     vc, ec, fc = _at_boundaries(buf, commas, prev_c)
     last_c = commas[np.maximum(gh - 1, 0)] if commas.size else np.zeros(grow.size, np.int64)
     vs, es, fsf = _at_boundaries(buf, sr[grow], last_c)
+    # separators of the GSV lines' fields with each star inserted after its line's commas: field k of
+    # the j-th GSV line ends at index gl[j] + j + k (k = 1 .. nf)
+    vx, ex, fx = np.insert(vc, gh, vs), np.insert(ec, gh, es), np.insert(fc, gh, fsf)
+    px = np.insert(commas, gh, sr[grow])
+    base = gl + np.arange(grow.size)
 
     def gval(rows: np.ndarray, k: int | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(value, empty, bad) of field k (1 = after the address) of GSV rows r (k <= nf[r])."""
-        p = gl[rows] + k
-        at_star = np.asarray(k >= nf[rows])
-        pc = np.minimum(p, max(commas.size - 1, 0))
-        v = np.where(at_star, vs[rows], vc[pc]).astype(np.float64)
-        e = np.where(at_star, es[rows], ec[pc])
-        f = np.where(at_star, fsf[rows], fc[pc])
-        slow = np.flatnonzero(~f & ~e)
+        idx = base[rows] + k
+        v = vx.take(idx).astype(np.float64)
+        e = ex.take(idx)
+        slow = np.flatnonzero(~fx.take(idx) & ~e)
         bad = np.zeros(rows.size, bool)
         if slow.size:
-            end = np.where(at_star[slow] if at_star.ndim else at_star, sr[grow[rows[slow]]], commas[pc[slow]])
-            beg = commas[np.minimum(p[slow] - 1, max(commas.size - 1, 0))] + 1
-            v2, _, b2 = _numbers_general(buf, beg, end)
+            v2, _, b2 = _numbers_general(buf, px[idx[slow] - 1] + 1, px[idx[slow]])
             v[slow], bad[slow] = v2, b2
         return v, e, bad
 
