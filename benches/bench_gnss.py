@@ -88,11 +88,12 @@ def main() -> None:
         path = Path(tmp) / "day.nmea"
         n_lines = synthetic_day(path)
         size = os.path.getsize(path)
-        runs = []
+        runs, cpu = [], []
         for _ in range(5):
-            a = time.perf_counter()
+            a, c = time.perf_counter(), time.process_time()
             log = gnss.read_nmea(path)
             runs.append(time.perf_counter() - a)
+            cpu.append(time.process_time() - c)
         n_rows = len(log.satellites)
         # pynmeagps on a 10-minute slice, for scale
         lines = path.read_text().splitlines()[: n_lines * 600 // 86400]
@@ -120,7 +121,7 @@ def main() -> None:
         f"| both (per frame, camera grid cached) | {both:.2f} ms | <= 2 ms |",
         f"| first call (builds and caches the camera's polar grid) | {first * 1e3:.1f} ms | |",
         f"| `read_nmea`, a day of 1 Hz NMEA ({n_lines} lines, {size / 1e6:.0f} MB, {n_rows} satellite rows) | "
-        f"{day:.2f} s | <= 2 s |",
+        f"{day:.2f} s (CPU {float(np.median(cpu)):.2f} s) | <= 2 s |",
         f"| the same day through `engine=\"pynmeagps\"` (extrapolated from 10 minutes) | {t_pyn:.0f} s | |",
     ])
     print(text)
