@@ -87,6 +87,7 @@ def main() -> None:
     n_epochs = len(sats.epochs)
     truth_all, pred_all, cn0_all, el_all, margin_all = [], [], [], [], []
     sky_err: list[np.ndarray] = []
+    sky_true: list[np.ndarray] = []
     per_heading: dict[float, list[tuple[np.ndarray, np.ndarray]]] = {h: [] for h in HEADINGS}
     for h in HEADINGS:
         cam = gnss.RadialCamera.from_roi(roi, model="equidistant", fov=180.0, heading=h)
@@ -104,10 +105,12 @@ def main() -> None:
             if h == HEADINGS[0]:
                 st, sp = gnss.skyline(masks[i], cam), gnss.skyline(pred[i], cam)
                 sky_err.append(np.abs(np.maximum(st.elevation, MIN_EL) - np.maximum(sp.elevation, MIN_EL)))
+                sky_true.append(st.elevation)
     tn, pn = np.concatenate(truth_all), np.concatenate(pred_all)
     cn0, el, margin = np.concatenate(cn0_all), np.concatenate(el_all), np.concatenate(margin_all)
     agree, rec, prec = scores(tn, pn)
     err = np.concatenate(sky_err)
+    high = np.concatenate(sky_true) >= MIN_EL
     lines = [
         "## GNSS line of sight (issue 18)",
         "",
@@ -151,6 +154,11 @@ def main() -> None:
         "|---|---:|---:|---:|---|",
         f"| abs(predicted - true), degrees | {np.median(err):.2f} | {np.percentile(err, 90):.2f} | "
         f"{err.mean():.2f} | median <= 2 deg |",
+        f"| the same on the azimuths whose true skyline is >= 10 deg ({100 * high.mean():.0f} %) | "
+        f"{np.median(err[high]):.2f} | {np.percentile(err[high], 90):.2f} | {err[high].mean():.2f} | |",
+        "",
+        f"Both skylines are read on the same 0.5 deg polar grid, so they are equal (error 0) wherever the "
+        f"masks agree along the ray: {100 * (err == 0).mean():.0f} % of the azimuths.",
         "",
         "### C/N0-threshold baseline (for reference)",
         "",
