@@ -387,7 +387,8 @@ def test_orbits_match_gnss_lib_py(shared_data: Path) -> None:
     tol = {"gps": 0.01, "qzss": 0.1, "galileo": 1.0}   # gnss_lib_py uses GPS's mu for Galileo (0.4 m here)
     n = 0
     for r in ref:
-        s, p, x = gnss.satellite_positions(nav, np.datetime64(r["time_gpst"]), healthy_only=False)
+        sp = gnss.satellite_positions(nav, np.datetime64(r["time_gpst"]), healthy_only=False)
+        s, p, x = sp.system, sp.prn, sp.xyz
         g, prn = r["sv"].split(":")
         k = np.flatnonzero((s == {"gps": "G", "galileo": "E", "qzss": "J"}[g]) & (p == int(prn)))
         assert k.size == 1
@@ -436,8 +437,10 @@ def test_consecutive_ephemerides_agree(shared_data: Path) -> None:
 def test_beidou_geo_is_geostationary(shared_data: Path) -> None:
     nav = gnss.read_rinex_nav(shared_data / "gnss" / "taroz_ge_gnss_visibility" / "static" / "rover.nav")
     t0 = np.datetime64("2021-10-15T04:45:00")
-    s0, p0, x0 = gnss.satellite_positions(nav, t0, systems="C")
-    s1, p1, x1 = gnss.satellite_positions(nav, t0 + np.timedelta64(600, "s"), systems="C")
+    a = gnss.satellite_positions(nav, t0, systems="C")
+    b = gnss.satellite_positions(nav, t0 + np.timedelta64(600, "s"), systems="C")
+    p0, x0, x1 = a.prn, a.xyz, b.xyz
+    assert (a.prn == b.prn).all()
     k = np.flatnonzero(p0 == 3)[0]
     assert np.linalg.norm(x0[k]) == pytest.approx(42164e3, rel=2e-3)
     # an inclined GEO moves ~0.1 km/s (46 km in 600 s here); without the GEO rotation it would be ~3 km/s
@@ -650,8 +653,8 @@ def test_pseudoranges_fit_the_broadcast_orbits(shared_data: Path) -> None:
             continue
         k = k[0]
         tx = t - np.timedelta64(int(p / orbits.C_LIGHT * 1e9), "ns")
-        s, n, x = gnss.satellite_positions(nav, tx, systems=sys_, healthy_only=False)
-        x = x[np.flatnonzero(n == prn)[0]]
+        sp = gnss.satellite_positions(nav, tx, systems=sys_, healthy_only=False)
+        x = sp.xyz[np.flatnonzero(sp.prn == prn)[0]]
         tau = p / orbits.C_LIGHT
         w = orbits.OMEGA_E[sys_] * tau
         x = np.array([math.cos(w) * x[0] + math.sin(w) * x[1], -math.sin(w) * x[0] + math.cos(w) * x[1], x[2]])

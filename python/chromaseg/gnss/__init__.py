@@ -42,7 +42,7 @@ from .camera import (
     read_ocamcalib,
     read_opencv_yaml,
 )
-from .orbits import AzEl, Ephemerides, ecef_to_azel, geodetic_to_ecef, read_rinex_nav, satellite_positions, \
+from .orbits import AzEl, Ephemerides, SatellitePositions, ecef_to_azel, geodetic_to_ecef, read_rinex_nav, satellite_positions, \
     satellites_from_nav
 from .rinex_obs import Observations, read_rinex_obs, with_cn0
 from .satellites import SYSTEMS, NmeaLog, Satellites, nmea_satellite, parse_nmea, read_nmea
@@ -81,6 +81,7 @@ __all__ = [
     "read_nmea",
     "AzEl",
     "Ephemerides",
+    "SatellitePositions",
     "ecef_to_azel",
     "geodetic_to_ecef",
     "read_rinex_nav",

@@ -23,6 +23,7 @@ __all__ = [
     "read_rinex_nav",
     "satellite_positions",
     "satellites_from_nav",
+    "SatellitePositions",
     "geodetic_to_ecef",
     "ecef_to_azel",
     "AzEl",
@@ -151,9 +152,9 @@ def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = N
     >>> nav = read_rinex_nav(path)
     >>> nav.systems, nav.kepler["G"]["prn"].tolist()
     (['G'], [1])
-    >>> system, prn, xyz = satellite_positions(nav, "2023-03-14T00:30:00")
-    >>> r = float(np.linalg.norm(xyz[0])) / 1e3     # km: a (1 - e) < r < a (1 + e)
-    >>> system.tolist(), 26228 < r < 26893
+    >>> pos = satellite_positions(nav, "2023-03-14T00:30:00")
+    >>> r = float(np.linalg.norm(pos.xyz[0])) / 1e3     # km: a (1 - e) < r < a (1 + e)
+    >>> pos.system.tolist(), 26228 < r < 26893
     (['G'], True)
 
     Its satellite seen from Tokyo (:func:`satellites_from_nav`):
@@ -339,8 +340,28 @@ def _toe_gps(d: dict[str, np.ndarray], sys_: str) -> np.ndarray:
     return week * WEEK + d["toe"] + (14.0 if sys_ == "C" else 0.0)
 
 
+@dataclass(frozen=True)
+class SatellitePositions:
+    """ECEF positions of satellites at one epoch.
+
+    Attributes
+    ----------
+    system : (N,) str
+    prn : (N,) int
+    xyz : (N, 3) float64
+        Metres, ECEF (WGS 84; GLONASS in PZ-90.11, within centimetres).
+    """
+
+    system: np.ndarray
+    prn: np.ndarray
+    xyz: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.prn)
+
+
 def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", healthy_only: bool = True,
-                        max_age: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                        max_age: dict[str, float] | None = None) -> SatellitePositions:
     """ECEF positions of every satellite with a valid ephemeris at a GPST epoch.
 
     Parameters
@@ -358,10 +379,12 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
 
     Returns
     -------
-    system : (N,) str
-    prn : (N,) int
-    xyz : (N, 3) float64
-        Metres, ECEF (WGS 84; GLONASS in PZ-90.11, within centimetres).
+    SatellitePositions
+
+    Raises
+    ------
+    InvalidInputError
+        Bad time or unknown system letter.
 
     Notes
     -----
@@ -402,8 +425,8 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
         elif s not in "SI":
             raise InvalidInputError(f"systems: unknown system {s!r}; expected letters among GRECJ")
     if not out_p:
-        return np.zeros(0, "U1"), np.zeros(0, np.int64), np.zeros((0, 3))
-    return np.array(out_s, "U1"), np.concatenate(out_p), np.concatenate(out_x)
+        return SatellitePositions(np.zeros(0, "U1"), np.zeros(0, np.int64), np.zeros((0, 3)))
+    return SatellitePositions(np.array(out_s, "U1"), np.concatenate(out_p), np.concatenate(out_x))
 
 
 def geodetic_to_ecef(latitude: Any, longitude: Any, height: Any) -> np.ndarray:
@@ -548,12 +571,14 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
         raise InvalidInputError(f"times: expected at most 100000 valid epochs, got {ts.size}")
     parts = []
     for t in ts:
-        s, prn, xyz = satellite_positions(nav, t, systems=systems, healthy_only=healthy_only)
+        sp = satellite_positions(nav, t, systems=systems, healthy_only=healthy_only)
+        s, prn, xyz = sp.system, sp.prn, sp.xyz
         if not prn.size:
             continue
         tau = np.linalg.norm(xyz - rx, axis=1) / C_LIGHT
-        s2, prn2, xyz2 = satellite_positions(nav, t - (tau.mean() * 1e9).astype("timedelta64[ns]"),
-                                             systems=systems, healthy_only=healthy_only)
+        sp2 = satellite_positions(nav, t - (tau.mean() * 1e9).astype("timedelta64[ns]"), systems=systems,
+                                  healthy_only=healthy_only)
+        s2, prn2, xyz2 = sp2.system, sp2.prn, sp2.xyz
         if prn2.size == prn.size and (prn2 == prn).all() and (s2 == s).all():
             xyz = xyz2
         we = np.array([OMEGA_E.get(v, 7.2921151467e-5) for v in s]) * tau
