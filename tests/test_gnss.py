@@ -142,11 +142,11 @@ def test_opencv_yaml_written_by_opencv(tmp_path: Path) -> None:
         gnss.read_opencv_yaml(bad)
 
 
-OCAM = """#polynomial coefficients for the DIRECT mapping function (ocam_model.ss in MATLAB). These are used by cam2world
+OCAM = """#polynomial coefficients for the DIRECT mapping function (ocam_model.ss in MATLAB)
 
 5 -2.600000e+02 0.000000e+00 1.200000e-03 -1.000000e-06 2.000000e-09
 
-#polynomial coefficients for the inverse mapping function (ocam_model.invpol in MATLAB). These are used by world2cam
+#polynomial coefficients for the inverse mapping function (ocam_model.invpol in MATLAB)
 
 {inv}
 

@@ -42,8 +42,16 @@ from .camera import (
     read_ocamcalib,
     read_opencv_yaml,
 )
-from .orbits import AzEl, Ephemerides, SatellitePositions, ecef_to_azel, geodetic_to_ecef, read_rinex_nav, satellite_positions, \
-    satellites_from_nav
+from .orbits import (
+    AzEl,
+    Ephemerides,
+    SatellitePositions,
+    ecef_to_azel,
+    geodetic_to_ecef,
+    read_rinex_nav,
+    satellite_positions,
+    satellites_from_nav,
+)
 from .rinex_obs import Observations, read_rinex_obs, with_cn0
 from .satellites import SYSTEMS, NmeaLog, Satellites, nmea_satellite, parse_nmea, read_nmea
 from .visibility import (
