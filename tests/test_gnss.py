@@ -634,8 +634,9 @@ def test_pseudoranges_fit_the_broadcast_orbits(shared_data: Path) -> None:
     """The receiver's own code measurements (first epoch of the static file)
     agree with the geometric ranges to the computed satellites, once the
     satellite clocks and one receiver clock bias are removed: an independent
-    check of every Kepler system, BeiDou GEO included (its -5 deg rotation
-    moves the satellite by ~3400 km)."""
+    check of every system: the Kepler ones, BeiDou GEO included (its -5 deg
+    rotation moves the satellite by ~3400 km, the range by ~300 km), and
+    GLONASS (a UTC / GPST mix-up would move it by ~70 km)."""
     base = shared_data / "gnss" / "taroz_ge_gnss_visibility" / "static"
     nav = gnss.read_rinex_nav(base / "rover.nav")
     lines = (base / "rover.obs").read_text().splitlines()
@@ -643,24 +644,39 @@ def test_pseudoranges_fit_the_broadcast_orbits(shared_data: Path) -> None:
     t = np.datetime64("2021-10-15T04:43:55.001", "ns")
     rx = np.array([-3961834.7597, 3348984.6847, 3698304.9852])   # APPROX POSITION XYZ of the header
     pr = {ln[:3].replace(" ", "0"): float(ln[3:17]) for ln in lines[i + 1:i + 1 + int(lines[i][32:35])]
-          if ln[0] in "GECJ" and ln[3:17].strip()}
+          if ln[0] in "GRECJ" and ln[3:17].strip()}
     resid = {}
     for sv, p in pr.items():
         sys_, prn = sv[0], int(sv[1:])
-        d = nav.kepler[sys_]
-        k = np.flatnonzero(d["prn"] == prn)
-        if not k.size:
-            continue
-        k = k[0]
         tx = t - np.timedelta64(int(p / orbits.C_LIGHT * 1e9), "ns")
+        tx_s = float((tx - orbits.GPS_EPOCH).astype(np.int64)) / 1e9
+        if sys_ == "R":
+            g = nav.glonass
+            k = np.flatnonzero(g["prn"] == prn)
+            if not k.size:
+                continue
+            k = k[0]
+            clk = g["clock"][k] + g["gamma"][k] * (tx_s - g["toe_gps"][k])
+        else:
+            d = nav.kepler[sys_]
+            k = np.flatnonzero(d["prn"] == prn)
+            if not k.size:
+                continue
+            k = k[0]
+            dt = tx_s - d["toc_gps"][k]
+            clk = d["af0"][k] + d["af1"][k] * dt + d["af2"][k] * dt * dt
         sp = gnss.satellite_positions(nav, tx, systems=sys_, healthy_only=False)
         x = sp.xyz[np.flatnonzero(sp.prn == prn)[0]]
         tau = p / orbits.C_LIGHT
         w = orbits.OMEGA_E[sys_] * tau
         x = np.array([math.cos(w) * x[0] + math.sin(w) * x[1], -math.sin(w) * x[0] + math.cos(w) * x[1], x[2]])
-        dt = float((tx - orbits.GPS_EPOCH).astype(np.int64)) / 1e9 - d["toc_gps"][k]
-        clk = d["af0"][k] + d["af1"][k] * dt + d["af2"][k] * dt * dt
         resid[sv] = p - np.linalg.norm(x - rx) + orbits.C_LIGHT * clk
+    # GLONASS has its own receiver clock bias (inter-system and inter-frequency biases): its residuals
+    # are compared among themselves
+    glo = [v for s, v in resid.items() if s[0] == "R"]
+    assert len(glo) >= 3
+    assert max(glo) - min(glo) < 150.0, glo
+    resid = {s: v for s, v in resid.items() if s[0] != "R"}
     bias = np.median([v for s, v in resid.items() if s[0] == "G"])
     geo = [s for s in resid if s[0] == "C" and int(s[1:]) in orbits.BDS_GEO]
     assert geo and len(resid) >= 15

@@ -67,7 +67,9 @@ class Ephemerides:
         ``health``.
     glonass : dict
         (N,) arrays ``prn``, ``toe_gps`` (GPST seconds), ``pos`` (N, 3) m,
-        ``vel`` (N, 3) m/s, ``acc`` (N, 3) m/s², ``health``, ``freq``.
+        ``vel`` (N, 3) m/s, ``acc`` (N, 3) m/s², ``health``, ``freq``,
+        ``clock`` (-TauN, s) and ``gamma`` (GammaN): the satellite clock
+        offset is ``clock + gamma (t - toe)``.
     leap_seconds : int
         GPST - UTC used for GLONASS (the header's LEAP SECONDS, else 18).
     skipped_systems : dict
@@ -244,7 +246,7 @@ def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = N
     g = np.array(glo, np.float64).reshape(-1, 2 + 3 + 4 * (glo_lines - 1))
     glonass = {"prn": g[:, 0].astype(np.int64), "toe_gps": g[:, 1],
                "pos": g[:, [5, 9, 13]] * 1e3, "vel": g[:, [6, 10, 14]] * 1e3, "acc": g[:, [7, 11, 15]] * 1e3,
-               "health": g[:, 8], "freq": g[:, 12]}
+               "health": g[:, 8], "freq": g[:, 12], "clock": g[:, 2], "gamma": g[:, 3]}
     return Ephemerides(version, kepler, glonass, leap, skipped)
 
 
