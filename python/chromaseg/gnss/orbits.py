@@ -528,7 +528,8 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
 
     Each satellite is placed at its transmission time ``t - tau`` (``tau``
     the mean light time ``|sat - rx| / c`` of the epoch's satellites; the
-    spread of tau, < 30 ms, moves a satellite by < 120 m, under 0.001 deg)
+    spread of tau, < 70 ms with GEO / IGSO satellites, moves a satellite by
+    < 300 m, under 0.001 deg seen from the ground)
     and rotated by the Earth's turn ``we tau_i`` during its own light time
     (Sagnac), then :func:`ecef_to_azel`.
 
