@@ -77,7 +77,7 @@ def test_threads_out_of_bounds_is_a_usage_error(n: str, tmp_path: Path) -> None:
 def test_threads_maximum_is_four_per_core() -> None:
     from chromaseg.cli import max_threads
 
-    assert max_threads() == max(4, 4 * (os.cpu_count() or 1))
+    assert max_threads() == min(1024, max(4, 4 * (os.cpu_count() or 1)))
 
 
 @pytest.mark.parametrize("kind", ["missing", "directory", "corrupt", "empty", "devnull"])

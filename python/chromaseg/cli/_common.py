@@ -19,8 +19,9 @@ from ..errors import ChromasegError, InvalidInputError
 
 
 def max_threads() -> int:
-    """The largest ``--threads`` accepted: 4 per logical core (at least 4)."""
-    return max(4, 4 * (os.cpu_count() or 1))
+    """The largest ``--threads`` accepted: 4 per logical core (at least 4),
+    at most 1024 (the bound of :func:`chromaseg.set_num_threads`)."""
+    return min(1024, max(4, 4 * (os.cpu_count() or 1)))
 
 
 class UsageError(ChromasegError, ValueError):
