@@ -222,3 +222,11 @@ def test_instrument_writes_rows_and_atomic_outputs(tmp_path: Path) -> None:
     ref = instrument.segment(imread(paths[1]))
     np.testing.assert_array_equal(imread(out / "f1_mask.png", mode="unchanged") == 255, ref.mask)
     assert rows[1]["found"] == ref.found and rows[1]["area"] == int(ref.mask.sum())
+
+
+def test_gnss_command_is_wired() -> None:
+    r = _run("gnss", "--help")
+    assert r.returncode == 0 and "--nmea" in r.stdout
+    r = _run("gnss", "--images", "none.png", "--model", "none.npz", "--nmea", "none.nmea")
+    out = (r.stdout + r.stderr).strip().splitlines()
+    assert r.returncode != 0 and "Traceback" not in r.stderr and len(out) == 1 and "none.npz" in out[0]

@@ -5,7 +5,8 @@ colour kernels) on real photos and writes an HTML page of the results;
 ``chromaseg instrument`` segments surgical instruments in frames;
 ``chromaseg fuse`` restores saturated regions from a second exposure;
 ``chromaseg sky train | classify | evaluate`` learns, applies and scores a
-sky / not-sky region classifier.
+sky / not-sky region classifier; ``chromaseg gnss`` classifies GNSS
+satellites as line of sight or not from the sky mask of fisheye frames.
 
 The pipeline commands read image files, globs, folders and videos
 (``chromaseg[video]``), show a progress bar on a terminal, write results as
@@ -45,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     demo.add_parser(sub)
     pipelines.add_parsers(sub)
+    from ..gnss import cli as gnss_cli  # numpy only; its per-frame work is gnss.cli.process_frame
+
+    gnss_cli.add_parser(sub)
     return parser
 
 
