@@ -134,7 +134,9 @@ def _repair(app, what, name, obj, options, lines):  # type: ignore[no-untyped-de
             continue
         if in_literal and stripped and not line.startswith((" ", "\t")):
             in_literal = False
-        if not in_literal and not stripped.startswith(("|", "+")):
+        grid_row = stripped.startswith("+-") or (stripped.startswith("|") and stripped.endswith("|")
+                                                 and stripped.count("|") > 2)
+        if not in_literal and not grid_row:
             fixed[k] = _fix_literals(_ABS.sub(r"\\|\1\\|", line))
     if fixed != before:
         lines[:] = fixed
