@@ -15,7 +15,7 @@ import pytest
 
 import chromaseg
 from chromaseg import batch
-from chromaseg.batch import BatchError, Frame, FrameOutput, FrameRef, Progress, expand_inputs, iter_frames, run_batch
+from chromaseg.batch import BatchError, Frame, FrameOutput, Progress, expand_inputs, iter_frames, run_batch
 from chromaseg.cli import main
 from chromaseg.errors import InvalidInputError
 from chromaseg.io import imread, imwrite
@@ -255,7 +255,7 @@ def test_rejected_frame_is_logged(tmp_path: Path) -> None:
 
 def test_full_disk_leaves_no_partial_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     d, _ = _folder(tmp_path, 4)
-    real = batch.io.imwrite
+    real = chromaseg.io.imwrite
     calls = {"n": 0}
 
     def filling(path, image) -> None:  # type: ignore[no-untyped-def]
@@ -266,7 +266,7 @@ def test_full_disk_leaves_no_partial_file(tmp_path: Path, monkeypatch: pytest.Mo
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
         real(path, image)
 
-    monkeypatch.setattr(batch.io, "imwrite", filling)
+    monkeypatch.setattr(chromaseg.io, "imwrite", filling)
     out = tmp_path / "out"
     with pytest.raises(BatchError) as e:
         run_batch(iter_frames(expand_inputs([d])), _mean_step, out)
@@ -274,7 +274,7 @@ def test_full_disk_leaves_no_partial_file(tmp_path: Path, monkeypatch: pytest.Mo
     names = sorted(p.name for p in out.iterdir())
     assert names == ["f0_bright.png", "f1_bright.png", "results.jsonl"]  # nothing partial, no temporary
     assert [r["key"] for r in _rows(out)] == ["f0", "f1"]
-    monkeypatch.setattr(batch.io, "imwrite", real)
+    monkeypatch.setattr(chromaseg.io, "imwrite", real)
     s = run_batch(iter_frames(expand_inputs([d])), _mean_step, out, resume=True)
     assert (s.skipped, s.processed) == (2, 2)
 
@@ -302,7 +302,7 @@ def test_atomic_write_keeps_the_old_content_on_failure(tmp_path: Path) -> None:
 
 def test_progress_text_rate_and_eta(monkeypatch: pytest.MonkeyPatch) -> None:
     clock = iter([100.0, 104.0, 104.0])
-    monkeypatch.setattr(batch.time, "perf_counter", lambda: next(clock))
+    monkeypatch.setattr(batch._output.time, "perf_counter", lambda: next(clock))
     p = Progress(10, stream=pyio.StringIO(), label="x")
     p.done = 2
     # 2 frames in 4 s: 0.5 frames/s, 8 left: 16 s

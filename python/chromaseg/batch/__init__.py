@@ -62,9 +62,6 @@ Examples
 
 from __future__ import annotations
 
-import time  # noqa: F401  (tests patch batch.time.perf_counter)
-
-from .. import io  # noqa: F401  (tests patch batch.io.imwrite)
 from ._output import Progress, ResultLog, atomic_write, remove_stale_temporaries, write_png, write_text
 from ._run import FRAME_ERRORS, BatchSummary, FrameOutput, Mapper, resume_filter, run_batch, serial_mapper
 from ._sources import (
