@@ -23,6 +23,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._validate import float_param
 from .errors import InvalidInputError
 
 __all__ = [
@@ -316,6 +317,8 @@ def segment_distance(line: Any, row: float, col: float) -> float:
     >>> round(segment_distance(ln, 1050.0, 10.0), 4)                  # 10 / √(1 + 12 · 1000² / 100²)
     0.2886
     """
+    row = float_param("row", row)
+    col = float_param("col", col)
     (a, b, c), = _lines_2d([line])[0]
     r = abs(a * col + b * row + c)
     sg = _segment(line)

@@ -393,10 +393,10 @@ def invariant(
         name,
         mask=m,
         window=window,
-        offset=float(offset),
-        tolerance=float(tolerance),
+        offset=float_param("offset", offset),
+        tolerance=float_param("tolerance", tolerance),
         max_iter=_positive_int(max_iter, "max_iter"),
-        method=str(method),
+        method=method,
     )
     return restore_channel_axis(out, channel_axis)
 
@@ -479,8 +479,6 @@ def exponential_transform(
 
 
 def _pair(v: Any, name: str) -> tuple[float, float]:
-    try:
-        lo, hi = (float(x) for x in v)
-    except (TypeError, ValueError) as e:
-        raise InvalidInputError(f"{name}: expected a pair of numbers, got {v!r}") from e
-    return lo, hi
+    if not isinstance(v, (tuple, list, np.ndarray)) or len(v) != 2:
+        raise InvalidInputError(f"{name}: expected a pair of numbers, got {v!r}")
+    return float_param(name, v[0]), float_param(name, v[1])

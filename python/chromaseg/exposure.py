@@ -49,7 +49,7 @@ from typing import Any, Literal, Mapping
 import numpy as np
 
 from . import _core, filters
-from ._validate import as_array, check_fields, choice_param, float_param, instance_param, int_param
+from ._validate import as_array, bool_param, check_fields, choice_param, float_param, instance_param, int_param, real_array
 from .errors import InvalidDtypeError, InvalidInputError
 
 __all__ = [
@@ -480,13 +480,11 @@ def activity(
     True
     """
     a = _frame(image, "image")
-    if isinstance(n, bool) or not isinstance(n, (int, float)) or not math.isfinite(n) or n <= 0:
-        raise InvalidInputError(f"n: expected a positive diffusion time, got {n!r}")
-    if method not in ("spatial", "fft"):
-        raise InvalidInputError(f"method: expected 'spatial' or 'fft', got {method!r}")
-    if boundary not in ("mirror", "periodic"):
-        raise InvalidInputError(f"boundary: expected 'mirror' or 'periodic', got {boundary!r}")
-    if per_channel and a.ndim == 3:
+    n = float_param("n", n, 1e-3, 1e4)
+    choice_param("method", method, ("spatial", "fft"))
+    choice_param("boundary", boundary, ("mirror", "periodic"))
+    truncate = float_param("truncate", truncate, 0.5, 100.0)
+    if bool_param("per_channel", per_channel) and a.ndim == 3:
         planes = [np.ascontiguousarray(a[:, :, c]) for c in range(a.shape[2])]
         return np.stack([_activity_plane(p, n, method, boundary, truncate) for p in planes], axis=-1)
     plane = _luma(a) if a.ndim == 3 else a
@@ -1220,8 +1218,8 @@ def fuse(
     cover = None
     mat = None
     if homography is not None:
-        mat = np.asarray(homography, dtype=np.float64)
-        if mat.shape != (3, 3) or not np.isfinite(mat).all():
+        mat = real_array(homography, "homography")
+        if mat.shape != (3, 3):
             raise InvalidInputError(f"homography: expected a finite (3, 3) matrix, got shape {mat.shape}")
     elif p.geometric == "phase":
         dy, dx, _ = phase_correlation(prim, sec)

@@ -604,9 +604,11 @@ def field_of_view(dark: Any, *, connectivity: int = 4) -> np.ndarray:
            [0, 1, 1, 1, 1],
            [0, 1, 1, 1, 1]])
     """
-    d = np.asarray(dark, dtype=bool)
-    if d.ndim != 2:
-        raise InvalidInputError(f"dark: expected an (M, N) mask, got shape {d.shape}")
+    raw = as_array(dark, "dark")
+    if raw.ndim != 2:
+        raise InvalidInputError(f"dark: expected an (M, N) mask, got shape {raw.shape}")
+    d = mask_array(raw, raw.shape, "dark")
+    assert d is not None
     labels = regions.label(d, connectivity=connectivity)
     edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
     touching = np.unique(edge[edge > 0])

@@ -796,6 +796,10 @@ def oracle_scores(
     0.75
     """
     single = isinstance(labels, np.ndarray) and labels.ndim == 2
+    if not single and not isinstance(labels, (list, tuple)):
+        raise InvalidInputError(f"labels: expected an (M, N) label image or a sequence of them, got {type(labels).__name__}")
+    if not single and not isinstance(truth, (list, tuple)):
+        raise InvalidInputError(f"truth: expected a sequence of masks to match labels, got {type(truth).__name__}")
     labs = [labels] if single else list(labels)
     truths = [truth] if single else list(truth)
     if len(labs) != len(truths):

@@ -501,7 +501,8 @@ fn hsl_r<O: Real>(r: O, g: O, b: O) -> [O; 3] {
     let mn = r.min_of(g).min_of(b);
     let l = (mx + mn) * half;
     let d = mx - mn;
-    if d == O::ZERO {
+    // A subnormal spread counts as grey: 1 / d would overflow.
+    if d < O::MIN_POSITIVE {
         return [O::ZERO, O::ZERO, l];
     }
     let den = if l <= half { mx + mn } else { two - mx - mn };

@@ -41,7 +41,8 @@ MODULES = [color, filters, threshold, regions, edges, pyramid, geometry, texture
 SKIP = {
     "SRMResult", "RegionGraph", "Components", "LineFit", "RefinedLine", "Candidate", "Line", "LinePair",
     "InstrumentResult", "GreyMaps", "SaturationMask", "FusionResult", "DescriptorInfo", "RegionDescriptors",
-    "RegionPrediction", "SegmentationScores", "Confusion", "RecursiveOtsu",
+    "RegionPrediction", "SegmentationScores", "Confusion", "RecursiveOtsu", "CylinderAxis", "InsertionPoint",
+    "Undistorter",
 }
 
 
@@ -103,7 +104,7 @@ def garbage_array(rng: np.random.Generator, base: np.ndarray | None = None) -> A
     b = base if isinstance(base, np.ndarray) and base.size else color_image(rng)
     try:
         return _garbage_array(rng, b)
-    except (IndexError, ValueError, TypeError):
+    except (IndexError, ValueError, TypeError, OverflowError):
         return b.astype(np.float64) * np.nan
 
 
