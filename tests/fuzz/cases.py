@@ -25,6 +25,7 @@ from chromaseg import (
     exposure,
     filters,
     geometry,
+    gnss,
     instrument,
     io,
     metrics,
@@ -35,14 +36,16 @@ from chromaseg import (
     threshold,
 )
 
-MODULES = [color, filters, threshold, regions, edges, pyramid, geometry, texture, metrics, instrument, exposure, sky, io]
+MODULES = [color, filters, threshold, regions, edges, pyramid, geometry, texture, metrics, instrument, exposure, sky, io,
+           gnss]
 
 #: Containers of results: building them with garbage says nothing.
 SKIP = {
     "SRMResult", "RegionGraph", "Components", "LineFit", "RefinedLine", "Candidate", "Line", "LinePair",
     "InstrumentResult", "GreyMaps", "SaturationMask", "FusionResult", "DescriptorInfo", "RegionDescriptors",
     "RegionPrediction", "SegmentationScores", "Confusion", "RecursiveOtsu", "CylinderAxis", "InsertionPoint",
-    "Undistorter",
+    "Undistorter", "AzEl", "Directions", "Ephemerides", "NmeaLog", "Observations", "Pixels", "SatellitePositions",
+    "Skyline", "TimeMatch", "Visibility",
 }
 
 
@@ -247,11 +250,77 @@ def _special(name: str, rng: np.random.Generator, shape: tuple[int, int]) -> dic
         return {"descriptor": _pick(rng, ["rgb", "affine", "rgb+lbp", "lbp", "c1c2c3", "sdh"])}
     if name == "color.invariant":
         return {"name": _pick(rng, list(color.INVARIANTS))}
+    if name.startswith("gnss."):
+        return _gnss_special(name, rng, shape)
     if name == "io.imread":
         return {"path": os.devnull}
     if name == "io.imwrite":
         return {"path": os.path.join(tempfile.gettempdir(), f"chromaseg-fuzz-{os.getpid()}.png")}
     return {}
+
+
+NMEA_GSV = [
+    "$GPGSV,3,1,11,03,03,111,00,04,15,270,00,06,01,010,00,13,06,292,00*74",
+    "$GPGSV,3,2,11,14,25,170,00,16,57,208,39,18,67,296,40,19,40,246,00*74",
+    "$GPGSV,3,3,11,22,42,067,42,24,14,311,43,27,05,244,00,,,,*4D",
+    "$GLGSV,1,1,04,65,45,120,35,66,-5,200,,72,80,010,41,81,20,300,30,1*7A",
+    "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W*6A",
+    "$GAGSV,1,1,02,07,33,045,38,12,71,133,44,7*6E",
+]
+
+
+def _nmea_text(rng: np.random.Generator) -> str:
+    lines = [NMEA_GSV[int(rng.integers(len(NMEA_GSV)))] for _ in range(int(rng.integers(0, 12)))]
+    out = []
+    for ln in lines:
+        r = rng.random()
+        if r < 0.15:
+            ln = ln[: int(rng.integers(len(ln)))]
+        elif r < 0.3:
+            i = int(rng.integers(len(ln)))
+            ln = ln[:i] + _pick(rng, ["9" * 30, "-", ",,,,", "*", "\x00", "nan", "1e309", "$"]) + ln[i + 1:]
+        elif r < 0.4:
+            ln = ln.replace("GP", _pick(rng, ["XX", "GB", "BD", "GQ", "GN", ""]), 1)
+        out.append(ln)
+    return "\r\n".join(out)
+
+
+RINEX_NAV_HEAD = (
+    "     3.04           N: GNSS NAV DATA    M: MIXED            RINEX VERSION / TYPE\n"
+    "                                                            END OF HEADER\n"
+    "G01 2022 01 01 00 00 00 1.234567890123E-04-1.136868377216E-12 0.000000000000E+00\n"
+    "     1.000000000000E+01 2.000000000000E+01 4.000000000000E-09 1.000000000000E+00\n"
+    "     1.000000000000E-06 5.000000000000E-03 8.000000000000E-06 5.153700000000E+03\n"
+    "     5.184000000000E+05 1.000000000000E-08 2.000000000000E+00-1.000000000000E-08\n"
+    "     9.600000000000E-01 2.000000000000E+02 1.000000000000E+00-8.000000000000E-09\n"
+    "     1.000000000000E-10 1.000000000000E+00 2.190000000000E+03 0.000000000000E+00\n"
+    "     2.000000000000E+00 0.000000000000E+00 1.000000000000E-09 1.000000000000E+01\n"
+    "     5.184000000000E+05 4.000000000000E+00\n"
+)
+
+
+def _mutate_text(rng: np.random.Generator, t: str) -> str:
+    b = _mutate(rng, t.encode())
+    return b.decode("latin-1")
+
+
+def _gnss_special(name: str, rng: np.random.Generator, shape: tuple[int, int]) -> dict[str, Any]:
+    m = max(shape)
+    cam = gnss.RadialCamera(m, m, cx=(m - 1) / 2, cy=(m - 1) / 2, focal=m / np.pi, heading=float(rng.uniform(0, 360)))
+    k = int(rng.integers(0, 12))
+    sats = gnss.Satellites(time=np.zeros(k), system=np.array(["G"] * k), prn=np.arange(k),
+                           azimuth=rng.uniform(0, 360, k), elevation=rng.uniform(-10, 90, k), cn0=rng.uniform(0, 50, k))
+    tmp = tempfile.mkdtemp(prefix="chromaseg-fuzz-gnss-")
+    path = os.path.join(tmp, "f.txt")
+    text = _mutate_text(rng, _pick(rng, [RINEX_NAV_HEAD, "\n".join(NMEA_GSV), "%YAML:1.0\nK: !!opencv-matrix\n",
+                                          "<opencv_storage><poly>1 2 3</poly></opencv_storage>", "#polynomial\n5 1 2"]))
+    with open(path, "w", encoding="latin-1") as fh:
+        fh.write(text)
+    return {"sky_mask": bool_mask(rng, (m, m)), "camera": cam, "satellites": sats, "text": _nmea_text(rng),
+            "path": path, "frame_times": rng.uniform(0, 100, 5), "epoch_times": np.sort(rng.uniform(0, 100, 7)),
+            "satellite": rng.normal(0, 2e7, (k, 3)), "receiver": np.array([-3.9e6, 3.4e6, 3.7e6]),
+            "latitude": rng.uniform(-90, 90, 3), "longitude": rng.uniform(-180, 180, 3), "height": rng.uniform(0, 100, 3),
+            "width": m, "height_": m}
 
 
 def _base_value(pname: str, rng: np.random.Generator, shape: tuple[int, int], img: np.ndarray) -> Any:
