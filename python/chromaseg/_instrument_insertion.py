@@ -98,9 +98,9 @@ class InsertionPoint:
     residuals : (N,) ndarray or None
         Distances (pixels, or length units) from each observation to the
         point.
-    scale : float
+    scale : float or None
         The robust scale s used for the weights (1.4826 · MAD, at least
-        ``min_scale``).
+        ``min_scale``); None when not estimable.
     conditioning : float
         Ratio of the smallest to the largest eigenvalue of the normal
         matrix (0: the point is unconstrained along some direction).
@@ -115,7 +115,7 @@ class InsertionPoint:
     weights: np.ndarray | None
     inliers: np.ndarray | None
     residuals: np.ndarray | None
-    scale: float
+    scale: float | None
     conditioning: float
     n_used: int
 
@@ -179,12 +179,12 @@ def _intersect(P: np.ndarray, Pp: np.ndarray, *, loss: Loss, threshold: float, m
     need = -(-dim // rank)  # observations needed to fix a point
     if n < need:
         return InsertionPoint(False, f"need at least {need} observations, got {n}", None, None, None, None, None,
-                              math.nan, 0.0, 0)
+                              None, 0.0, 0)
     w = np.ones(n)
     x, A, cond = _solve(P, Pp, w)
     if x is None:
         return InsertionPoint(False, "the observations do not fix a point (all parallel or all through one line)",
-                              None, None, None, None, None, math.nan, cond, 0)
+                              None, None, None, None, None, None, cond, 0)
     if loss != "l2" and n > need:
         # least median of squares over minimal subsets (a deterministic sample when there are many)
         if need == 1:
@@ -688,9 +688,9 @@ class InsertionPointEstimator:
         return None if self._x is None else (self._x[1], self._x[0])
 
     @property
-    def rms(self) -> float:
-        """Running RMS distance (px) of the accepted lines to the point."""
-        return math.sqrt(self._sr2 / self._sw) if self._sw > 0 else math.nan
+    def rms(self) -> float | None:
+        """Running RMS distance (px) of the accepted lines to the point (None before any)."""
+        return math.sqrt(self._sr2 / self._sw) if self._sw > 0 else None
 
     @property
     def scale(self) -> float:
@@ -780,7 +780,7 @@ class InsertionPointEstimator:
 
     def _start(self, lines: list[Any]) -> bool:
         ip = intersect_lines_2d(lines, threshold=self.threshold)
-        if not ip.estimable or ip.point is None or ip.residuals is None:
+        if not ip.estimable or ip.point is None or ip.residuals is None or ip.scale is None:
             return False
         self._a, self._b, self._sw, self._sr2 = [0.0, 0.0, 0.0], [0.0, 0.0], 0.0, 0.0
         self._recent = []

@@ -704,6 +704,8 @@ def segmentation_scores(
         if roi is None or (isinstance(roi, np.ndarray) and roi.ndim == 2):
             rois = [roi] * len(preds)
         else:
+            if not isinstance(roi, Iterable) or isinstance(roi, (str, bytes)):
+                raise InvalidInputError(f"roi: expected a mask or a sequence of masks, got {type(roi).__name__}")
             rois = list(roi)
             if len(rois) != len(preds):
                 raise InvalidInputError(f"roi: expected one mask or {len(preds)}, got {len(rois)}")
