@@ -704,6 +704,8 @@ def segmentation_scores(
         if roi is None or (isinstance(roi, np.ndarray) and roi.ndim == 2):
             rois = [roi] * len(preds)
         else:
+            if not isinstance(roi, Iterable) or isinstance(roi, (str, bytes)):
+                raise InvalidInputError(f"roi: expected a mask or a sequence of masks, got {type(roi).__name__}")
             rois = list(roi)
             if len(rois) != len(preds):
                 raise InvalidInputError(f"roi: expected one mask or {len(preds)}, got {len(rois)}")
@@ -796,6 +798,10 @@ def oracle_scores(
     0.75
     """
     single = isinstance(labels, np.ndarray) and labels.ndim == 2
+    if not single and not isinstance(labels, (list, tuple)):
+        raise InvalidInputError(f"labels: expected an (M, N) label image or a sequence of them, got {type(labels).__name__}")
+    if not single and not isinstance(truth, (list, tuple)):
+        raise InvalidInputError(f"truth: expected a sequence of masks to match labels, got {type(truth).__name__}")
     labs = [labels] if single else list(labels)
     truths = [truth] if single else list(truth)
     if len(labs) != len(truths):
