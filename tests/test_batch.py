@@ -115,6 +115,7 @@ def test_video_frames_are_decoded_exactly(tmp_path: Path) -> None:
     frames = _frames(6, (36, 52))
     v = _write_video(tmp_path / "clip.mov", frames)
     assert batch.is_video(v) and batch.frame_refs([v]) is None
+    assert batch.count_frames([v, tmp_path / "x.png"]) == 7  # the container's count + one image
     got = list(iter_frames([v]))
     assert [f.key for f in got] == [f"clip_{i:06d}" for i in range(6)]
     assert [f.ref.index for f in got] == list(range(6))

@@ -73,6 +73,7 @@ from ._sources import (
     FrameRef,
     _decode_error,
     _one_line,
+    count_frames,
     expand_inputs,
     frame_refs,
     is_video,
@@ -96,6 +97,7 @@ __all__ = [
     "ResultLog",
     "expand_inputs",
     "is_video",
+    "count_frames",
     "frame_refs",
     "read_frame",
     "iter_frames",
@@ -113,7 +115,7 @@ _ = (_decode_error, _one_line)  # used by chromaseg.cli
 
 # The public objects live in chromaseg.batch (docs, doctests, pickles):
 for _obj in (BatchError, FrameRef, Frame, FrameOutput, BatchSummary, Progress, ResultLog, expand_inputs, is_video,
-             frame_refs, read_frame, iter_frames, zip_frames, atomic_write, write_png, write_text, run_batch,
+             count_frames, frame_refs, read_frame, iter_frames, zip_frames, atomic_write, write_png, write_text, run_batch,
              remove_stale_temporaries,
              serial_mapper, resume_filter):
     _obj.__module__ = __name__

@@ -262,6 +262,37 @@ def _video_frames(path: str, stem: str) -> Iterator[tuple[FrameRef, np.ndarray |
         container.close()
 
 
+def count_frames(paths: Sequence[str | os.PathLike[str]]) -> int | None:
+    """Frames that :func:`iter_frames` will yield for ``paths``, from the
+    files' headers (one per image file; a video's frame count as its
+    container declares it), for a progress bar's ETA; None when a video
+    declares none (or cannot be opened: the batch reports it later).
+
+    Examples
+    --------
+    >>> from chromaseg.batch import count_frames
+    >>> count_frames(["a.png", "b.jpg"])
+    2
+    """
+    n = 0
+    for p in paths:
+        if not is_video(p):
+            n += 1
+            continue
+        try:
+            container = _open_video(os.fspath(p))
+        except (ChromasegError, OSError):
+            return None
+        try:
+            declared = int(container.streams.video[0].frames or 0)
+        finally:
+            container.close()
+        if declared <= 0:
+            return None
+        n += declared
+    return n
+
+
 def frame_refs(paths: Sequence[str | os.PathLike[str]]) -> list[FrameRef] | None:
     """The frames of image files, without decoding; None when a video is
     among ``paths`` (its frame count is known only by decoding it).

@@ -134,9 +134,8 @@ def frames(paths: Sequence[Path], args: argparse.Namespace, *, decode_here: bool
 
 
 def total(paths: Sequence[Path]) -> int | None:
-    """Frames expected, when known without decoding (no video)."""
-    refs = batch.frame_refs(paths)
-    return None if refs is None else len(refs)
+    """Frames expected, from the headers (None: a video declares no count)."""
+    return batch.count_frames(paths)
 
 
 def run(prog: str, args: argparse.Namespace, stream: Iterator[Frame], process: Callable[[Frame], FrameOutput],

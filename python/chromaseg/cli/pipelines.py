@@ -159,9 +159,11 @@ def fuse_cmd(args: argparse.Namespace) -> int:
         raise c.UsageError(f"--set: {exc}") from exc
     prim = c.inputs(args.primary, args.recursive, args.output)
     sec = c.inputs(args.secondary, args.recursive, args.output)
-    n_p, n_s = c.total(prim), c.total(sec)
-    if n_p is not None and n_s is not None and n_p != n_s:
-        raise c.UsageError(f"{n_p} primary frame(s) but {n_s} secondary")
+    refs_p, refs_s = batch.frame_refs(prim), batch.frame_refs(sec)
+    if refs_p is not None and refs_s is not None and len(refs_p) != len(refs_s):
+        # image files only (a video's count is known only by decoding it)
+        raise c.UsageError(f"{len(refs_p)} primary frame(s) but {len(refs_s)} secondary")
+    n_p = c.total(prim)
     step = FuseStep(params, args.skip_below, args.masks)
     skip = batch.resume_filter(args.output) if args.resume else None
     # A pair is done when its primary's key is in the log.
