@@ -402,6 +402,22 @@ def test_large_iteration_counts_are_clamped_exactly() -> None:
     np.testing.assert_array_equal(filters.boundary_band(MASK, 10**30, 1), filters.boundary_band(MASK, 56, 1))
 
 
+def test_hough_peak_windows_wider_than_the_accumulator() -> None:
+    """min_distance = 2**31 - 1 used to allocate a window of that size and
+    abort; wider than the accumulator it is clamped, as scikit-image's
+    result confirms."""
+    from skimage.transform import hough_line_peaks
+
+    m = np.zeros((40, 40), bool)
+    m[10, :] = True
+    m[:, 20] = True
+    h, a, d = edges.hough_line(m)
+    ours = edges.hough_line_peaks(h, a, d, min_distance=2**31 - 1)
+    ref = hough_line_peaks(h.astype(np.int64), a, d, min_distance=h.shape[0])
+    np.testing.assert_array_equal(ours[0], ref[0])
+    np.testing.assert_allclose(ours[1], ref[1])
+
+
 def test_huge_min_size_merges_everything() -> None:
     """``min_size`` larger than the image: every region is small, so SRM's
     small-region pass leaves one region (no OverflowError)."""

@@ -484,8 +484,9 @@ def hough_line_peaks(
     if not (np.issubdtype(ang.dtype, np.number) and np.issubdtype(dst.dtype, np.number)) or ang.dtype.kind == "c" \
             or dst.dtype.kind == "c" or not (np.isfinite(ang).all() and np.isfinite(dst).all()):
         raise InvalidInputError("angles, dists: expected finite real values")
-    md = int_param("min_distance", min_distance, 0, 2**31 - 1)
-    ma = int_param("min_angle", min_angle, 0, 2**31 - 1)
+    # Windows wider than the accumulator cover all of it: clamp (same result).
+    md = min(int_param("min_distance", min_distance, 0, 2**31 - 1), h.shape[0])
+    ma = min(int_param("min_angle", min_angle, 0, 2**31 - 1), h.shape[1])
     thr = None if threshold is None else _real("threshold", threshold, low=None)
     if isinstance(num_peaks, bool):
         raise InvalidInputError(f"num_peaks: expected an int >= 0 or inf, got {num_peaks!r}")
