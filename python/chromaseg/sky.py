@@ -764,8 +764,13 @@ def knn(similarity: Any, sky: Any, k: int = 5) -> tuple[np.ndarray, np.ndarray]:
 #: Format name recorded in every database / model file.
 FORMAT = "chromaseg-sky"
 #: Version of the file format written by this release (files of a newer
-#: version are refused).
-FORMAT_VERSION = 1
+#: version are refused). Version 2 adds the model's ROI policy (header
+#: ``roi_policy`` and the optional ``roi_mask`` member); version-1 models
+#: load with the policy ``"none"``.
+FORMAT_VERSION = 2
+
+#: ROI policies a model can remember (:attr:`SkyClassifier.roi_policy`).
+ROI_POLICIES = ("none", "auto", "mask")
 
 
 def region_targets(
@@ -992,7 +997,8 @@ def _write(path: str | os.PathLike[str], header: dict[str, Any], arrays: dict[st
 #: Most bytes of array data a database or model file may declare (1 GiB).
 MAX_FILE_BYTES = 1 << 30
 #: The arrays a database / model file may hold, and their dtypes.
-_MEMBERS = {"header": "u1", "hist": "f4", "sky": "b1", "sizes": "i8", "source": "i8", "refine_table": "f4"}
+_MEMBERS = {"header": "u1", "hist": "f4", "sky": "b1", "sizes": "i8", "source": "i8", "refine_table": "f4",
+            "roi_mask": "b1"}
 
 
 def _check_members(p: str, f: Any) -> None:
@@ -1279,6 +1285,12 @@ class SkyClassifier:
         self.texture_params = texture_params
         self.database = LearningDatabase(self.descriptor, self.descriptor_params())
         self.refine_table: np.ndarray | None = None
+        #: How :meth:`fit` was told to find the valid pixels, used by default
+        #: in :meth:`predict` / :meth:`predict_regions`: ``"none"`` (the whole
+        #: image), ``"auto"`` (:func:`lens_roi` on each frame) or ``"mask"``
+        #: (:attr:`roi_mask`, one fixed lens mask).
+        self.roi_policy: str = "none"
+        self.roi_mask: np.ndarray | None = None
         self._refine_counts = np.zeros((2, 2, 0), np.float64)
 
     @classmethod
@@ -1338,7 +1350,37 @@ class SkyClassifier:
         rgb = _unit_rgb(image, -1)
         if rgb.shape[0] * rgb.shape[1] == 0:
             raise InvalidInputError("image: is empty")
+        if isinstance(roi, str) and roi == "model":
+            if self.roi_policy == "auto":
+                roi = "auto"
+            elif self.roi_policy == "mask":
+                assert self.roi_mask is not None
+                if self.roi_mask.shape != rgb.shape[:2]:
+                    raise InvalidInputError(
+                        f"image: the model's stored ROI mask is {self.roi_mask.shape}, the image "
+                        f"{rgb.shape[:2]}; pass roi= explicitly for images of another size"
+                    )
+                roi = self.roi_mask
+            else:
+                roi = None
         return rgb, _roi(roi, rgb)
+
+    def _remember_rois(self, rois: Any) -> None:
+        """Record the ROI policy of :meth:`fit`: none, ``"auto"`` or one mask
+        (a list of identical masks counts as one; differing per-image masks
+        leave the policy at ``"none"``: pass ``roi=`` to :meth:`predict`)."""
+        policy, mask = "none", None
+        if isinstance(rois, str):
+            policy = "auto"
+        elif rois is not None:
+            items = [rois] if isinstance(rois, np.ndarray) and rois.ndim == 2 else list(rois)
+            if items and all(isinstance(r, str) for r in items):
+                policy = "auto"
+            elif items and all(r is not None and not isinstance(r, str) for r in items):
+                first = np.asarray(items[0]) != 0
+                if all(np.array_equal(np.asarray(r) != 0, first) for r in items[1:]):
+                    policy, mask = "mask", np.ascontiguousarray(first)
+        self.roi_policy, self.roi_mask = policy, mask
 
     def _segment(self, rgb: np.ndarray, roi: np.ndarray | None) -> np.ndarray:
         seg = segment(
@@ -1382,8 +1424,11 @@ class SkyClassifier:
         masks : iterable of (M, N) array_like of bool
             True (or nonzero) = sky.
         rois : None, one mask, ``"auto"`` or one per image
+            Also remembered as the model's :attr:`roi_policy` (saved with
+            it): :meth:`predict` then uses the same rule by default.
         append : bool
-            Add to the current database instead of replacing it.
+            Add to the current database instead of replacing it (the ROI
+            policy is kept).
 
         Returns
         -------
@@ -1405,6 +1450,8 @@ class SkyClassifier:
             raise InvalidInputError(f"masks: expected {len(imgs)} masks, got {len(msks)}")
         roi_list = _roi_list(rois, len(imgs))
         self._learn((self._frame(img, m, r) for img, m, r in zip(imgs, msks, roi_list)), append=append)
+        if not append:
+            self._remember_rois(rois)
         return self
 
     def _frame(self, image: Any, mask: Any, roi: Any) -> _Frame:
@@ -1471,15 +1518,17 @@ class SkyClassifier:
             return msrc(_bc_t(x, sky_t), _bc_t(x, other_t), kk)
         return knn(_bc_t(x, every), self.database.sky, kk)
 
-    def predict_regions(self, image: Any, roi: Any = None) -> RegionPrediction:
+    def predict_regions(self, image: Any, roi: Any = "model") -> RegionPrediction:
         """Segment the image and classify every region.
 
         Parameters
         ----------
         image : (M, N, 3) array_like
             RGB image (uint8, uint16 or float in [0, 1]).
-        roi : (M, N) array_like of bool, ``"auto"`` or None
+        roi : (M, N) array_like of bool, ``"auto"``, None or ``"model"``
             Valid pixels (None: the whole image; ``"auto"``: :func:`lens_roi`).
+            The default ``"model"`` applies the ROI rule the model was
+            trained with (:attr:`roi_policy`); an explicit value overrides it.
 
         Returns
         -------
@@ -1491,7 +1540,8 @@ class SkyClassifier:
         DatabaseError
             The classifier has not learned anything.
         InvalidInputError
-            Bad image or ROI (including a ROI that covers no pixel).
+            Bad image or ROI (including a ROI that covers no pixel, and an
+            image of another size than the model's stored ROI mask).
         """
         self._check_database()
         rgb, r = self._prepare(image, roi)
@@ -1510,7 +1560,7 @@ class SkyClassifier:
             scores[valid] = sc
         return RegionPrediction(labels=labels, sky=sky, scores=scores, counts=d.counts, roi=r)
 
-    def predict(self, image: Any, roi: Any = None) -> np.ndarray:
+    def predict(self, image: Any, roi: Any = "model") -> np.ndarray:
         """The sky mask of an image: True = sky, False elsewhere and outside the ROI.
 
         See :meth:`predict_regions` for the arguments. With ``refine``, each
@@ -1619,9 +1669,12 @@ class SkyClassifier:
         header = self.database.header()
         header["kind"] = "model"
         header["settings"] = self.settings()
+        header["roi_policy"] = self.roi_policy
         arrays = self.database._arrays()
         if self.refine_table is not None:
             arrays["refine_table"] = self.refine_table
+        if self.roi_mask is not None:
+            arrays["roi_mask"] = self.roi_mask
         _write(path, header, arrays)
 
     @classmethod
@@ -1654,6 +1707,13 @@ class SkyClassifier:
             if t is None or t.shape != (2, clf.refine_levels**3) or t.dtype != np.float32 or not np.isfinite(t).all():
                 raise DatabaseError(f"{os.fspath(path)}: missing or malformed refine_table")
             clf.refine_table = t
+        policy = header.get("roi_policy", "none")
+        if not isinstance(policy, str) or policy not in ROI_POLICIES:
+            raise DatabaseError(f"{os.fspath(path)}: roi_policy must be one of {ROI_POLICIES}, got {policy!r}")
+        m = arrays.get("roi_mask")
+        if (policy == "mask") != (m is not None) or (m is not None and (m.ndim != 2 or not m.any())):
+            raise DatabaseError(f"{os.fspath(path)}: roi_policy {policy!r} and the roi_mask member do not agree")
+        clf.roi_policy, clf.roi_mask = policy, None if m is None else np.ascontiguousarray(m, dtype=bool)
         return clf
 
 
