@@ -1,0 +1,265 @@
+"""Stage-by-stage tests of :func:`chromaseg.exposure.fuse` (issue 15, item 0).
+
+Each test builds a synthetic scene from a known radiance (so the truth is
+known without chromaseg) in which one stage of the pipeline is needed, and
+either compares the stage with an independent transcription (scipy, OpenCV,
+numpy formulas from the docstrings) or turns the stage off through the
+public parameters and asserts that the result gets measurably worse, by a
+stated margin. The measured values (current main) are in the comments next
+to each margin; the margins are about half the measured gaps.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from scipy import ndimage as ndi
+from scipy.stats import spearmanr
+
+from chromaseg import exposure as ex
+
+H, W = 96, 128
+
+
+# --------------------------------------------------------------------------
+# scenes and measures (numpy / scipy only)
+# --------------------------------------------------------------------------
+
+
+def texture(h: int, w: int, seed: int, sigma: float = 1.5) -> np.ndarray:
+    """A smooth random texture on [0, 1]."""
+    t = ndi.gaussian_filter(np.random.default_rng(seed).random((h, w)), sigma)
+    return (t - t.min()) / np.ptp(t)
+
+
+def ramp_scene(h: int = H, w: int = W, seed: int = 0) -> np.ndarray:
+    """Radiance on [0, 1]: a left-to-right ramp times a texture, tinted."""
+    base = np.linspace(0.05, 1.0, w)[None, :] * (0.6 + 0.4 * texture(h, w, seed))
+    return np.stack([base * 0.95, base, base * 0.9], axis=-1)
+
+
+def camera(radiance: np.ndarray, gain: float, offset: float = 0.0) -> np.ndarray:
+    """A linear 8-bit camera: clip(round(255 · gain · L − offset))."""
+    return np.clip(np.round(radiance * 255.0 * gain - offset), 0, 255).astype(np.uint8)
+
+
+def luma(img: np.ndarray) -> np.ndarray:
+    x = np.asarray(img, dtype=np.float64) / 255.0
+    return 0.299 * x[..., 0] + 0.587 * x[..., 1] + 0.114 * x[..., 2]
+
+
+def saturated_share(img: np.ndarray) -> float:
+    y = luma(img)
+    return float(((y >= 0.98) | (y <= 0.02)).mean())
+
+
+def corr(a: np.ndarray, b: np.ndarray, where: np.ndarray) -> float:
+    """Pearson correlation of two images over a region (0 when one is flat)."""
+    x, y = np.asarray(a, np.float64)[where], np.asarray(b, np.float64)[where]
+    if x.std() < 1e-12 or y.std() < 1e-12:
+        return 0.0
+    return float(np.corrcoef(x, y)[0, 1])
+
+
+def seam_score(out: np.ndarray, truth: np.ndarray, region: np.ndarray) -> float:
+    """Correlation of the output's Laplacian with the truth's in a band of
+    ±4 px around the boundary of ``region``: 1 when the blend leaves the
+    scene's structure there intact, low when it adds seams or halos."""
+    band = ndi.binary_dilation(region, iterations=4) & ~ndi.binary_erosion(region, iterations=4)
+    return corr(ndi.laplace(luma(out)), ndi.laplace(truth), band)
+
+
+def highlight_rolloff(x: np.ndarray, knee: float, white: float) -> np.ndarray:
+    """The documented roll-off: knee + s (1 − e^{−(x − knee)/s}) above the
+    knee, s = white − knee, slope 1 at the knee (8-bit scale)."""
+    span = white - knee
+    x = np.asarray(x, dtype=np.float64)
+    return np.where(x > knee, knee + span * -np.expm1(-(np.maximum(x, knee) - knee) / span), x)
+
+
+def bright_bracket(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(primary, secondary, truth luma): a primary at gain 2 (a third of it
+    clipped) and a secondary 2 EV darker (gain 1/2)."""
+    s = ramp_scene(seed=seed)
+    return camera(s, 2.0), camera(s, 0.5), luma(s * 255.0)
+
+
+# --------------------------------------------------------------------------
+# a dark primary restored from a brighter secondary
+# --------------------------------------------------------------------------
+
+
+def dark_bracket() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A dark primary whose shadows are crushed to 0 (gain 1/2, black level
+    20) and a secondary 2 EV brighter (gain 2)."""
+    s = ramp_scene(seed=4)
+    return camera(s, 0.5, offset=20.0), camera(s, 2.0), luma(s * 255.0)
+
+
+def test_dark_primary_is_restored_from_a_brighter_secondary() -> None:
+    prim, sec, truth = dark_bracket()
+    crushed = prim.max(axis=-1) == 0
+    assert 0.15 < crushed.mean() < 0.4  # measured 0.20
+    r = ex.fuse(prim, sec)
+    assert r.restored and r.saturation.under_fraction > 0.15 and r.saturation.over_fraction == 0.0
+    # the crushed shadows are under-exposed and taken from the secondary
+    assert float(r.weights[crushed].mean()) > 0.8  # measured 0.95
+    assert saturated_share(r.image) < 0.01  # measured 0.0000 (primary 0.23)
+    # they carry the scene's structure (the primary is flat there)
+    assert corr(luma(prim), truth, crushed) == 0.0
+    assert corr(luma(r.image), truth, crushed) > 0.75  # measured 0.86
+    # the whole image still orders like the scene
+    assert spearmanr(luma(r.image).ravel(), truth.ravel())[0] > 0.98  # measured 0.996
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "darkening table: _rolloff's mirrored toe (knee=0.5) maps every table value below 255·(1 − knee) = 127.5 "
+        "into (51, 127.5], and the histogram table of a crushed primary is ~0 for secondary levels 0-90, so the "
+        "aligned secondary is a flat ~65 levels there; blended by the soft weights it lifts the dark primary's "
+        "well-exposed pixels by +39 levels on average (the mirrored bright case moves them 12), and with "
+        "alignment_band='full' the restored shadows are flat (spread < 2 levels, structure lost)"
+    ),
+)
+def test_dark_primary_stays_photometrically_consistent() -> None:
+    prim, sec, truth = dark_bracket()
+    r = ex.fuse(prim, sec)
+    y = luma(prim)
+    good = (y > 0.1) & (y < 0.9)
+    # the mirrored bright case (bright_bracket) measures 11.8 levels
+    change = float(np.abs(r.image[good].astype(int) - prim[good]).mean())
+    assert change < 15.0, change  # measured 39.1
+    # the restored shadows keep the scene's structure with the full-band alignment too
+    full = ex.fuse(prim, sec, alignment_band="full")
+    assert corr(luma(full.image), truth, prim.max(axis=-1) == 0) > 0.75  # measured -0.85
+
+
+# --------------------------------------------------------------------------
+# geometric alignment
+# --------------------------------------------------------------------------
+
+
+def _homography() -> np.ndarray:
+    """Secondary pixel → primary pixel: 2° rotation about the centre, a
+    (6, −4) px shift and a slight perspective."""
+    c, s = np.cos(np.deg2rad(2.0)), np.sin(np.deg2rad(2.0))
+    t = np.array([[1, 0, W / 2], [0, 1, H / 2], [0, 0, 1.0]])
+    rot = np.array([[c, -s, 6.0], [s, c, -4.0], [2e-5, -1e-5, 1.0]])
+    return t @ rot @ np.linalg.inv(t)
+
+
+def test_non_identity_homography_aligns_the_secondary() -> None:
+    s = ramp_scene(seed=1)
+    prim, truth = camera(s, 2.0), luma(s * 255.0)
+    mat = _homography()
+    # the secondary camera sees the scene at H q: sec(q) = scene(H q) (OpenCV)
+    sec = camera(cv2.warpPerspective(s, mat, (W, H), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                     borderMode=cv2.BORDER_REPLICATE), 0.5)
+    clipped = luma(prim) >= 0.98
+    inner = ndi.binary_erosion(clipped, iterations=3)
+    inner[:10], inner[-10:], inner[:, -10:] = False, False, False
+    r = ex.fuse(prim, sec, homography=mat)
+    off = ex.fuse(prim, sec)  # the stage turned off: the misregistered secondary as it is
+    # the aligned secondary, warped back by OpenCV, as the reference of the warp stage
+    back = cv2.warpPerspective(sec, mat, (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    ref = ex.fuse(prim, back)
+    assert float(np.abs(r.image[inner].astype(int) - ref.image[inner]).mean()) < 1.5  # measured 0.4
+    good = corr(luma(r.image), truth, inner)
+    bad = corr(luma(off.image), truth, inner)
+    assert good > 0.97  # measured 0.99
+    assert good - bad > 0.1  # measured gap 0.4
+
+
+def test_phase_alignment_stage_off_is_worse() -> None:
+    big = ramp_scene(H + 20, W + 20, seed=2)
+    s = big[10:-10, 10:-10]
+    prim, truth = camera(s, 2.0), luma(s * 255.0)
+    sec = camera(big[10:-10, 16:W + 16], 0.5)  # the secondary sees the scene 6 px further right
+    clipped = ndi.binary_erosion(luma(prim) >= 0.98, iterations=3)
+    on = ex.fuse(prim, sec, geometric="phase")
+    off = ex.fuse(prim, sec)
+    assert on.shift is not None and abs(on.shift[1] - 6.0) < 0.5 and abs(on.shift[0]) < 0.5
+    good, bad = corr(luma(on.image), truth, clipped), corr(luma(off.image), truth, clipped)
+    assert good > 0.97  # measured 0.99
+    assert good - bad > 0.1  # measured gap 0.5
+
+
+# --------------------------------------------------------------------------
+# radiometric alignment: strength, band, level, roll-off (transcriptions)
+# --------------------------------------------------------------------------
+
+#: A per-pixel blend (one level, binary unfeathered mask weights) so that,
+#: where the weight is 1, the output is the aligned secondary itself.
+PLAIN = dict(weights="mask", feather=0.0, levels=1, protect=None, radiometric="exposure",
+             exposure_values=(0.0, 2.0 * 2.2), gamma=2.2)
+
+
+@pytest.mark.parametrize("strength", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize(("knee", "white"), [(0.5, 0.8), (0.7, 0.95)])
+def test_full_band_alignment_matches_the_roll_off_transcription(strength: float, knee: float, white: float) -> None:
+    prim, sec, _ = bright_bracket()
+    r = ex.fuse(prim, sec, alignment_band="full", alignment_strength=strength, knee=knee, white=white, **PLAIN)
+    inside = r.weights == 1.0
+    assert inside.mean() > 0.25
+    # exposure gain 2^((EV_s − EV_p)/γ) = 4, rolled off above the knee, mixed with strength λ
+    table = highlight_rolloff(4.0 * np.arange(256), 255.0 * knee, 255.0 * white)
+    expected = np.clip(np.round((1 - strength) * sec + strength * table[sec]), 0, 255)
+    assert np.abs(r.image[inside].astype(int) - expected[inside]).max() <= 1
+    # elsewhere the weight is 0 and the primary is kept as it is
+    np.testing.assert_array_equal(r.image[r.weights == 0.0], prim[r.weights == 0.0])
+
+
+def test_base_band_alignment_keeps_the_secondary_detail() -> None:
+    """alignment_band="base": only the low-pass band is mapped, so the
+    restored detail has the secondary's own contrast (the full band
+    multiplies it by the table's slope)."""
+    prim, sec, _ = bright_bracket()
+    base = ex.fuse(prim, sec, alignment_band="base", **PLAIN)
+    full = ex.fuse(prim, sec, alignment_band="full", **PLAIN)
+    inside = ndi.binary_erosion(base.weights == 1.0, iterations=6)
+    assert inside.mean() > 0.1
+
+    def detail(x: np.ndarray) -> np.ndarray:
+        y = luma(x)
+        return y - ndi.gaussian_filter(y, 2.0)
+
+    ds, db, df = detail(sec), detail(base.image), detail(full.image)
+    assert corr(db, ds, inside) > 0.95  # measured 0.99
+    ratio_base = float(db[inside].std() / ds[inside].std())
+    ratio_full = float(df[inside].std() / ds[inside].std())
+    assert 0.8 < ratio_base < 1.25, ratio_base  # measured 1.0
+    assert abs(ratio_full - ratio_base) > 0.3, (ratio_full, ratio_base)  # measured full 0.5
+    # the base band is the aligned one: far above the unaligned secondary, near the full band
+    mb, mf, ms = (float(luma(x)[inside].mean()) for x in (base.image, full.image, sec))
+    assert mb > ms + 0.3 and abs(mb - mf) < 0.1, (mb, mf, ms)  # measured 0.70, 0.77, 0.25
+
+
+def test_protect_matches_its_transcription() -> None:
+    """After the blend, values above 255·protect are rolled off towards
+    255·(protect + 0.6 (1 − protect)) in proportion to min(1, 2w)."""
+    prim, sec, _ = bright_bracket()
+    kw = dict(knee=0.7, white=0.99)
+    raw = ex.fuse(prim, sec, protect=None, **kw)
+    got = ex.fuse(prim, sec, protect=0.92, **kw)
+    np.testing.assert_array_equal(raw.weights, got.weights)
+    x = raw.image.astype(np.float64)
+    soft = highlight_rolloff(x, 255 * 0.92, 255 * (0.92 + 0.6 * 0.08))
+    k = np.minimum(2.0 * raw.weights, 1.0)[..., None]
+    expected = np.round(x + k * (soft - x))
+    ok = raw.image < 255  # the transcription starts from the rounded, clipped output
+    assert (got.image != raw.image).any()
+    assert np.abs(got.image[ok].astype(int) - expected[ok]).max() <= 1
+    # the pixels the secondary has no weight in are left as the blend made them
+    np.testing.assert_array_equal(got.image[got.weights == 0], raw.image[got.weights == 0])
+
+
+def test_feathered_mask_weights_match_scipy() -> None:
+    prim, sec, _ = bright_bracket()
+    for sigma in (1.5, 4.0):
+        r = ex.fuse(prim, sec, weights="mask", feather=sigma)
+        ys = luma(sec)
+        m = (r.saturation.over & (ys < 0.97)) | (r.saturation.under & (ys > 0.03))
+        ref = np.clip(ndi.gaussian_filter(m.astype(np.float64), sigma, mode="reflect", truncate=4.0), 0, 1)
+        np.testing.assert_allclose(r.weights, ref, atol=1e-3)
