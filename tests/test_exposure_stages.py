@@ -263,3 +263,141 @@ def test_feathered_mask_weights_match_scipy() -> None:
         m = (r.saturation.over & (ys < 0.97)) | (r.saturation.under & (ys > 0.03))
         ref = np.clip(ndi.gaussian_filter(m.astype(np.float64), sigma, mode="reflect", truncate=4.0), 0, 1)
         np.testing.assert_allclose(r.weights, ref, atol=1e-3)
+
+
+# --------------------------------------------------------------------------
+# one stage turned off at a time: the result gets measurably worse
+# --------------------------------------------------------------------------
+
+
+def plateau_scene() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A camera with a soft shoulder: the bright half is a flat plateau at
+    230 (luma 0.9, above over_level but below the clip rule's 0.97), so only
+    the near-zero activity finds it."""
+    s = ramp_scene(seed=0)
+    return np.minimum(camera(s, 2.0), 230).astype(np.uint8), camera(s, 0.5), luma(s * 255.0)
+
+
+def glints_scene() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Twelve small specular glints (σ 2.5 px, clipped in the primary) on a
+    mid-grey texture: too small for a zero-activity plateau, so only the
+    clip rule finds them."""
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[:H, :W]
+    glint = np.zeros((H, W))
+    for cy, cx in rng.integers(8, [H - 8, W - 8], (12, 2)):
+        glint += 1.2 * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * 2.5**2))
+    s = np.repeat((0.35 + 0.2 * texture(H, W, 5) + glint)[..., None], 3, axis=-1)
+    return camera(s, 1.0), camera(s, 0.5), luma(s * 255.0)
+
+
+def hot_pixels_scene() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bright bracket with 40 isolated hot pixels (255) in the primary's
+    well-exposed part: the clip rule flags them, the opening must remove them."""
+    s = ramp_scene(seed=7)
+    prim, sec = camera(s, 2.0), camera(s, 0.5)
+    hot = np.zeros((H, W), bool)
+    hot.flat[np.random.default_rng(3).integers(0, H * W, 40)] = True
+    hot &= (luma(prim) > 0.15) & (luma(prim) < 0.6)
+    prim[hot] = 255
+    return prim, sec, hot
+
+
+def test_activity_detection_off_leaves_an_unclipped_plateau() -> None:
+    prim, sec, truth = plateau_scene()
+    plateau = luma(prim) >= 0.89
+    assert plateau.mean() > 0.3 and not (luma(prim) >= 0.97).any()
+    on = ex.fuse(prim, sec)
+    off = ex.fuse(prim, sec, threshold=0.0)  # nothing has |a| <= 0
+    assert on.restored and not off.restored
+    good, bad = corr(luma(on.image), truth, plateau), corr(luma(off.image), truth, plateau)
+    assert good > 0.95  # measured 0.978
+    assert good - bad > 0.25  # measured 0.978 against 0.423
+
+
+def test_clip_rule_off_misses_small_glints() -> None:
+    prim, sec, truth = glints_scene()
+    glints = luma(prim) >= 0.98
+    assert 0.02 < glints.mean() < 0.06
+    on = ex.fuse(prim, sec)
+    off = ex.fuse(prim, sec, clip_high=2.0, clip_low=-1.0)
+    assert saturated_share(on.image) < 0.002  # measured 0.0000
+    assert saturated_share(off.image) - saturated_share(on.image) > 0.015  # measured 0.034
+    assert corr(luma(on.image), truth, glints) - corr(luma(off.image), truth, glints) > 0.3  # 0.81 against 0.23
+
+
+def test_opening_off_restores_around_hot_pixels() -> None:
+    prim, sec, hot = hot_pixels_scene()
+    assert hot.sum() >= 10
+    around = ndi.binary_dilation(hot, iterations=5) & ~hot
+    on = ex.fuse(prim, sec, weights="mask")
+    off = ex.fuse(prim, sec, weights="mask", opening=0)
+    cover_on, cover_off = float(on.weights[around].mean()), float(off.weights[around].mean())
+    assert cover_on < 0.05 and cover_off - cover_on > 0.2, (cover_on, cover_off)
+    change = [float(np.abs(r.image[around].astype(int) - prim[around]).mean()) for r in (on, off)]
+    assert change[1] - change[0] > 0.4, change  # measured 7.4 against 8.3 levels
+
+
+@pytest.mark.parametrize(
+    ("stage", "on", "off", "margin"),
+    [
+        # weights="mask": the dilation covers the clipped region's rim
+        ("dilation", {}, dict(dilation=0), 0.06),  # seam 0.922 against 0.795
+        ("feather", {}, dict(feather=0.0), 0.05),  # seam 0.922 against 0.817
+        # the pyramid blend of a hard (unfeathered) mask
+        ("pyramid", dict(feather=0.0), dict(feather=0.0, levels=1), 0.3),  # seam 0.817 against 0.179
+    ],
+)
+def test_mask_blend_stage_off_adds_seams(stage: str, on: dict, off: dict, margin: float) -> None:
+    prim, sec, truth = bright_bracket()
+    clipped = luma(prim) >= 0.98
+    kept = ex.fuse(prim, sec, weights="mask", **on)
+    worse = ex.fuse(prim, sec, weights="mask", **off)
+    good, bad = seam_score(kept.image, truth, clipped), seam_score(worse.image, truth, clipped)
+    assert good > 0.78, good  # measured 0.922 (0.817 unfeathered)
+    assert good - bad > margin, (stage, good, bad)
+
+
+def test_pyramid_off_adds_seams_with_the_default_weights() -> None:
+    prim, sec, truth = bright_bracket()
+    clipped = luma(prim) >= 0.98
+    good = seam_score(ex.fuse(prim, sec).image, truth, clipped)
+    bad = seam_score(ex.fuse(prim, sec, levels=1).image, truth, clipped)
+    assert good > 0.7 and good - bad > 0.4, (good, bad)  # measured 0.757 against -0.026
+
+
+def test_radiometric_alignment_off_moves_the_primary() -> None:
+    prim, sec, _ = bright_bracket()
+    y = luma(prim)
+    good = (y > 0.1) & (y < 0.9)
+    change = {}
+    for tag, kw in (("on", {}), ("none", dict(radiometric="none")), ("strength 0", dict(alignment_strength=0.0))):
+        change[tag] = float(np.abs(ex.fuse(prim, sec, **kw).image[good].astype(int) - prim[good]).mean())
+    assert change["on"] < 15.0, change  # measured 11.8
+    assert change["none"] - change["on"] > 15.0 and change["strength 0"] - change["on"] > 15.0, change  # 42.6
+
+
+@pytest.mark.parametrize(("off", "margin"), [(dict(alignment_band="full"), 0.01), (dict(alignment_level=1), 0.03)])
+def test_base_band_alignment_off_loses_the_restored_structure(off: dict, margin: float) -> None:
+    prim, sec, truth = bright_bracket()
+    clipped = luma(prim) >= 0.98
+    good = corr(luma(ex.fuse(prim, sec).image), truth, clipped)
+    bad = corr(luma(ex.fuse(prim, sec, **off).image), truth, clipped)
+    assert good > 0.99, good  # measured 0.995
+    assert good - bad > margin, (off, good, bad)  # full 0.969, level 1 0.924
+
+
+def test_protect_and_roll_off_off_clip_restored_highlights() -> None:
+    prim, sec, _ = bright_bracket()
+    clipped = luma(prim) >= 0.98
+    share = {}
+    for tag, kw in (
+        ("default", {}),
+        ("protect off", dict(knee=0.7, white=0.99, protect=None)),
+        ("roll-off and protect off", dict(knee=0.98, white=1.0, protect=None)),
+    ):
+        out = ex.fuse(prim, sec, **kw).image
+        share[tag] = float((out[clipped] >= 250).any(axis=-1).mean())
+    assert share["default"] < 0.001, share  # measured 0.0
+    assert share["protect off"] - share["default"] > 0.002, share  # measured 0.0057
+    assert share["roll-off and protect off"] - share["default"] > 0.008, share  # measured 0.0159
