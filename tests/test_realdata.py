@@ -130,26 +130,55 @@ def _saturated(img: np.ndarray) -> float:
     return float(((y >= 0.98) | (y <= 0.02)).mean())
 
 
-@pytest.mark.parametrize("scene", [("pmef-dataset4-mefdb", "Office"), ("pmef-dataset4-mefdb", "House"),
-                                   ("mefb", "Lake1"), ("merianos-ist2016", "SeaRock")])
+#: Per scene, measured with the current main (2026-12-18) by this test's own
+#: computations: MEF-SSIM of the default fusion, its saturated share, the mean
+#: change of the primary's well-exposed pixels (levels), and the MEF-SSIM of the
+#: dark frame restored from the bright one. The floors below are these values
+#: within 0.01 (MEF-SSIM), +0.002 (share) and +1 level (change).
+_MEASURED = {
+    ("pmef-dataset4-mefdb", "Office"): dict(q=0.9718, sat=0.0000, change=8.13, q_dark=0.9197),
+    ("pmef-dataset4-mefdb", "House"): dict(q=0.9714, sat=0.0016, change=3.60, q_dark=0.9869),
+    ("mefb", "Lake1"): dict(q=0.9599, sat=0.0000, change=26.27, q_dark=0.9911),
+    ("merianos-ist2016", "SeaRock"): dict(q=0.9843, sat=0.0000, change=6.95, q_dark=0.9725),
+}
+
+
+@pytest.mark.parametrize("scene", list(_MEASURED), ids=lambda s: s[1])
 def test_fusion_on_real_brackets(shared_data: Path, scene: tuple[str, str]) -> None:
     """Regression guard on four darkest/brightest pairs; the full figures are
-    in docs/evaluation.md (benches/evaluate_exposure.py)."""
+    in docs/evaluation.md (benches/evaluate_exposure.py). A 50/50 average of
+    the two frames has no saturated pixels either, so the guard also checks
+    MEF-SSIM and the primary's photometric consistency against it."""
     from chromaseg import exposure, metrics
 
+    m = _MEASURED[scene]
     bright, dark = _bracket_ends(shared_data, *scene)
     r = exposure.fuse(bright, dark)
     paper = exposure.fuse(bright, dark, exposure.PAPER)
     assert r.restored and r.image.shape == bright.shape and r.image.dtype == np.uint8
     q = metrics.mef_ssim([dark, bright], r.image)
-    assert q >= 0.95, (scene, q)  # set mean 0.978 (docs/evaluation.md)
+    assert q >= m["q"] - 0.01, (scene, q)
     assert q > metrics.mef_ssim([dark, bright], bright)
     assert q >= metrics.mef_ssim([dark, bright], paper.image) - 0.005
+    assert _saturated(r.image) <= m["sat"] + 0.002, scene
     assert _saturated(r.image) < min(_saturated(bright), _saturated(dark)), scene
     # photometric consistency: the primary's well-exposed pixels barely move
     y = (0.299 * bright[..., 0] + 0.587 * bright[..., 1] + 0.114 * bright[..., 2]) / 255.0
     good = (y >= 0.1) & (y <= 0.9)
-    assert np.abs(r.image[good].astype(int) - bright[good]).mean() < 30  # set mean: ~11 levels
+    change = float(np.abs(r.image[good].astype(int) - bright[good]).mean())
+    assert change <= m["change"] + 1.0, (scene, change)
+    # the guard rejects the 50/50 average (measured: MEF-SSIM 0.917 / 0.909 /
+    # 0.954 / 0.922, change 86.5 / 76.9 / 103.5 / 42.4 levels)
+    avg = np.round((bright.astype(np.float64) + dark) / 2.0).astype(np.uint8)
+    assert q > metrics.mef_ssim([dark, bright], avg) + 0.003, scene
+    assert float(np.abs(avg[good].astype(int) - bright[good]).mean()) > m["change"] + 1.0, scene
+    # the other direction: the dark frame restored from the bright one
+    rd = exposure.fuse(dark, bright)
+    assert rd.restored and rd.image.shape == dark.shape
+    q_dark = metrics.mef_ssim([dark, bright], rd.image)
+    assert q_dark >= m["q_dark"] - 0.01, (scene, q_dark)
+    assert q_dark > metrics.mef_ssim([dark, bright], dark)
+    assert _saturated(rd.image) < _saturated(dark), scene
     # the spatial activity is the FFT one on a real frame
     g = bright[..., 1]
     a_fft = exposure.activity(g, 5.0, method="fft")
