@@ -326,6 +326,25 @@ def test_clip_rule_off_misses_small_glints() -> None:
     assert corr(luma(on.image), truth, glints) - corr(luma(off.image), truth, glints) > 0.3  # 0.81 against 0.23
 
 
+def test_median_off_keeps_the_primary_noise_in_crushed_shadows() -> None:
+    """A dark primary whose crushed shadows hold sensor noise (σ 6 levels):
+    without the activity median, the noise's activity gives the primary
+    weight there (noise looks like information) and the restored shadows
+    keep the noise instead of the secondary's structure."""
+    s = ramp_scene(seed=4)
+    noise = np.random.default_rng(9).normal(0.0, 6.0, (H, W, 1))
+    prim = np.clip(np.round(s * 255 * 0.5 - 20 + noise), 0, 255).astype(np.uint8)
+    sec, truth = camera(s, 2.0), luma(s * 255.0)
+    crushed = (s * 255 * 0.5 - 20).max(axis=-1) < 0
+    assert crushed.mean() > 0.1
+    on = ex.fuse(prim, sec)
+    off = ex.fuse(prim, sec, median_size=1)
+    good, bad = corr(luma(on.image), truth, crushed), corr(luma(off.image), truth, crushed)
+    assert good > 0.8, good  # measured 0.869
+    assert good - bad > 0.2, (good, bad)  # measured 0.869 against 0.503
+    assert float(on.weights[crushed].mean()) > float(off.weights[crushed].mean())
+
+
 def test_opening_off_restores_around_hot_pixels() -> None:
     prim, sec, hot = hot_pixels_scene()
     assert hot.sum() >= 10
