@@ -11,6 +11,8 @@ to each margin; the margins are about half the measured gaps.
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 import pytest
@@ -78,6 +80,12 @@ def highlight_rolloff(x: np.ndarray, knee: float, white: float) -> np.ndarray:
     return np.where(x > knee, knee + span * -np.expm1(-(np.maximum(x, knee) - knee) / span), x)
 
 
+def weights(r: ex.FusionResult) -> np.ndarray:
+    """The secondary's weights of a restored result."""
+    assert r.restored and r.weights is not None
+    return r.weights
+
+
 def bright_bracket(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(primary, secondary, truth luma): a primary at gain 2 (a third of it
     clipped) and a secondary 2 EV darker (gain 1/2)."""
@@ -100,21 +108,22 @@ def dark_bracket() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_dark_primary_is_restored_from_a_brighter_secondary() -> None:
     prim, sec, truth = dark_bracket()
     crushed = prim.max(axis=-1) == 0
-    assert 0.15 < crushed.mean() < 0.4  # measured 0.20
+    assert 0.1 < crushed.mean() < 0.4  # measured 0.16
     r = ex.fuse(prim, sec)
     assert r.restored and r.saturation.under_fraction > 0.15 and r.saturation.over_fraction == 0.0
     # the crushed shadows are under-exposed and taken from the secondary
-    assert float(r.weights[crushed].mean()) > 0.8  # measured 0.95
+    assert float(weights(r)[crushed].mean()) > 0.8  # measured 1.0
     assert saturated_share(r.image) < 0.01  # measured 0.0000 (primary 0.23)
     # they carry the scene's structure (the primary is flat there)
     assert corr(luma(prim), truth, crushed) == 0.0
-    assert corr(luma(r.image), truth, crushed) > 0.75  # measured 0.86
+    assert corr(luma(r.image), truth, crushed) > 0.75  # measured 0.88
     # the whole image still orders like the scene
     assert spearmanr(luma(r.image).ravel(), truth.ravel())[0] > 0.98  # measured 0.996
 
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason=(
         "darkening table: _rolloff's mirrored toe (knee=0.5) maps every table value below 255·(1 − knee) = 127.5 "
         "into (51, 127.5], and the histogram table of a crushed primary is ~0 for secondary levels 0-90, so the "
@@ -165,11 +174,17 @@ def test_non_identity_homography_aligns_the_secondary() -> None:
     # the aligned secondary, warped back by OpenCV, as the reference of the warp stage
     back = cv2.warpPerspective(sec, mat, (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     ref = ex.fuse(prim, back)
-    assert float(np.abs(r.image[inner].astype(int) - ref.image[inner]).mean()) < 1.5  # measured 0.4
+    assert float(np.abs(r.image[inner].astype(int) - ref.image[inner]).mean()) < 1.5  # measured 0.43
     good = corr(luma(r.image), truth, inner)
     bad = corr(luma(off.image), truth, inner)
-    assert good > 0.97  # measured 0.99
-    assert good - bad > 0.1  # measured gap 0.4
+    assert good > 0.97  # measured 0.996
+    assert good - bad > 0.15  # measured 0.996 against 0.667
+    # primary pixels the warped secondary does not reach get no weight (OpenCV's coverage)
+    reach = cv2.warpPerspective(np.ones((H, W), np.float32), mat, (W, H), flags=cv2.INTER_LINEAR,
+                                borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    outside = reach < 0.5
+    assert outside.sum() > 300
+    assert float(np.abs(weights(r)[outside]).max()) == 0.0
 
 
 def test_phase_alignment_stage_off_is_worse() -> None:
@@ -182,8 +197,8 @@ def test_phase_alignment_stage_off_is_worse() -> None:
     off = ex.fuse(prim, sec)
     assert on.shift is not None and abs(on.shift[1] - 6.0) < 0.5 and abs(on.shift[0]) < 0.5
     good, bad = corr(luma(on.image), truth, clipped), corr(luma(off.image), truth, clipped)
-    assert good > 0.97  # measured 0.99
-    assert good - bad > 0.1  # measured gap 0.5
+    assert good > 0.97  # measured 0.988 (shift 5.82 px)
+    assert good - bad > 0.2  # measured 0.988 against 0.512
 
 
 # --------------------------------------------------------------------------
@@ -192,8 +207,9 @@ def test_phase_alignment_stage_off_is_worse() -> None:
 
 #: A per-pixel blend (one level, binary unfeathered mask weights) so that,
 #: where the weight is 1, the output is the aligned secondary itself.
-PLAIN = dict(weights="mask", feather=0.0, levels=1, protect=None, radiometric="exposure",
-             exposure_values=(0.0, 2.0 * 2.2), gamma=2.2)
+PLAIN: dict[str, Any] = dict(
+    weights="mask", feather=0.0, levels=1, protect=None, radiometric="exposure", exposure_values=(0.0, 2.0 * 2.2), gamma=2.2
+)
 
 
 @pytest.mark.parametrize("strength", [0.0, 0.5, 1.0])
@@ -201,14 +217,14 @@ PLAIN = dict(weights="mask", feather=0.0, levels=1, protect=None, radiometric="e
 def test_full_band_alignment_matches_the_roll_off_transcription(strength: float, knee: float, white: float) -> None:
     prim, sec, _ = bright_bracket()
     r = ex.fuse(prim, sec, alignment_band="full", alignment_strength=strength, knee=knee, white=white, **PLAIN)
-    inside = r.weights == 1.0
+    inside = weights(r) == 1.0
     assert inside.mean() > 0.25
     # exposure gain 2^((EV_s − EV_p)/γ) = 4, rolled off above the knee, mixed with strength λ
     table = highlight_rolloff(4.0 * np.arange(256), 255.0 * knee, 255.0 * white)
     expected = np.clip(np.round((1 - strength) * sec + strength * table[sec]), 0, 255)
     assert np.abs(r.image[inside].astype(int) - expected[inside]).max() <= 1
     # elsewhere the weight is 0 and the primary is kept as it is
-    np.testing.assert_array_equal(r.image[r.weights == 0.0], prim[r.weights == 0.0])
+    np.testing.assert_array_equal(r.image[weights(r) == 0.0], prim[weights(r) == 0.0])
 
 
 def test_base_band_alignment_keeps_the_secondary_detail() -> None:
@@ -218,7 +234,7 @@ def test_base_band_alignment_keeps_the_secondary_detail() -> None:
     prim, sec, _ = bright_bracket()
     base = ex.fuse(prim, sec, alignment_band="base", **PLAIN)
     full = ex.fuse(prim, sec, alignment_band="full", **PLAIN)
-    inside = ndi.binary_erosion(base.weights == 1.0, iterations=6)
+    inside = ndi.binary_erosion(weights(base) == 1.0, iterations=6)
     assert inside.mean() > 0.1
 
     def detail(x: np.ndarray) -> np.ndarray:
@@ -226,11 +242,11 @@ def test_base_band_alignment_keeps_the_secondary_detail() -> None:
         return y - ndi.gaussian_filter(y, 2.0)
 
     ds, db, df = detail(sec), detail(base.image), detail(full.image)
-    assert corr(db, ds, inside) > 0.95  # measured 0.99
+    assert corr(db, ds, inside) > 0.95  # measured 0.999
     ratio_base = float(db[inside].std() / ds[inside].std())
     ratio_full = float(df[inside].std() / ds[inside].std())
     assert 0.8 < ratio_base < 1.25, ratio_base  # measured 1.0
-    assert abs(ratio_full - ratio_base) > 0.3, (ratio_full, ratio_base)  # measured full 0.5
+    assert abs(ratio_full - ratio_base) > 0.3, (ratio_full, ratio_base)  # measured full 0.465
     # the base band is the aligned one: far above the unaligned secondary, near the full band
     mb, mf, ms = (float(luma(x)[inside].mean()) for x in (base.image, full.image, sec))
     assert mb > ms + 0.3 and abs(mb - mf) < 0.1, (mb, mf, ms)  # measured 0.70, 0.77, 0.25
@@ -240,19 +256,19 @@ def test_protect_matches_its_transcription() -> None:
     """After the blend, values above 255·protect are rolled off towards
     255·(protect + 0.6 (1 − protect)) in proportion to min(1, 2w)."""
     prim, sec, _ = bright_bracket()
-    kw = dict(knee=0.7, white=0.99)
+    kw: dict[str, Any] = dict(knee=0.7, white=0.99)
     raw = ex.fuse(prim, sec, protect=None, **kw)
     got = ex.fuse(prim, sec, protect=0.92, **kw)
-    np.testing.assert_array_equal(raw.weights, got.weights)
+    np.testing.assert_array_equal(weights(raw), weights(got))
     x = raw.image.astype(np.float64)
     soft = highlight_rolloff(x, 255 * 0.92, 255 * (0.92 + 0.6 * 0.08))
-    k = np.minimum(2.0 * raw.weights, 1.0)[..., None]
+    k = np.minimum(2.0 * weights(raw), 1.0)[..., None]
     expected = np.round(x + k * (soft - x))
     ok = raw.image < 255  # the transcription starts from the rounded, clipped output
     assert (got.image != raw.image).any()
     assert np.abs(got.image[ok].astype(int) - expected[ok]).max() <= 1
     # the pixels the secondary has no weight in are left as the blend made them
-    np.testing.assert_array_equal(got.image[got.weights == 0], raw.image[got.weights == 0])
+    np.testing.assert_array_equal(got.image[weights(got) == 0], raw.image[weights(got) == 0])
 
 
 def test_feathered_mask_weights_match_scipy() -> None:
@@ -262,7 +278,7 @@ def test_feathered_mask_weights_match_scipy() -> None:
         ys = luma(sec)
         m = (r.saturation.over & (ys < 0.97)) | (r.saturation.under & (ys > 0.03))
         ref = np.clip(ndi.gaussian_filter(m.astype(np.float64), sigma, mode="reflect", truncate=4.0), 0, 1)
-        np.testing.assert_allclose(r.weights, ref, atol=1e-3)
+        np.testing.assert_allclose(weights(r), ref, atol=1e-3)
 
 
 # --------------------------------------------------------------------------
@@ -342,7 +358,7 @@ def test_median_off_keeps_the_primary_noise_in_crushed_shadows() -> None:
     good, bad = corr(luma(on.image), truth, crushed), corr(luma(off.image), truth, crushed)
     assert good > 0.8, good  # measured 0.869
     assert good - bad > 0.2, (good, bad)  # measured 0.869 against 0.503
-    assert float(on.weights[crushed].mean()) > float(off.weights[crushed].mean())
+    assert float(weights(on)[crushed].mean()) > float(weights(off)[crushed].mean())
 
 
 def test_opening_off_restores_around_hot_pixels() -> None:
@@ -351,8 +367,8 @@ def test_opening_off_restores_around_hot_pixels() -> None:
     around = ndi.binary_dilation(hot, iterations=5) & ~hot
     on = ex.fuse(prim, sec, weights="mask")
     off = ex.fuse(prim, sec, weights="mask", opening=0)
-    cover_on, cover_off = float(on.weights[around].mean()), float(off.weights[around].mean())
-    assert cover_on < 0.05 and cover_off - cover_on > 0.2, (cover_on, cover_off)
+    cover_on, cover_off = float(weights(on)[around].mean()), float(weights(off)[around].mean())
+    assert cover_on < 0.05 and cover_off - cover_on > 0.2, (cover_on, cover_off)  # measured 0.002 against 0.384
     change = [float(np.abs(r.image[around].astype(int) - prim[around]).mean()) for r in (on, off)]
     assert change[1] - change[0] > 0.4, change  # measured 7.4 against 8.3 levels
 
@@ -367,7 +383,7 @@ def test_opening_off_restores_around_hot_pixels() -> None:
         ("pyramid", dict(feather=0.0), dict(feather=0.0, levels=1), 0.3),  # seam 0.817 against 0.179
     ],
 )
-def test_mask_blend_stage_off_adds_seams(stage: str, on: dict, off: dict, margin: float) -> None:
+def test_mask_blend_stage_off_adds_seams(stage: str, on: dict[str, Any], off: dict[str, Any], margin: float) -> None:
     prim, sec, truth = bright_bracket()
     clipped = luma(prim) >= 0.98
     kept = ex.fuse(prim, sec, weights="mask", **on)
@@ -390,14 +406,15 @@ def test_radiometric_alignment_off_moves_the_primary() -> None:
     y = luma(prim)
     good = (y > 0.1) & (y < 0.9)
     change = {}
-    for tag, kw in (("on", {}), ("none", dict(radiometric="none")), ("strength 0", dict(alignment_strength=0.0))):
+    cases: list[tuple[str, dict[str, Any]]] = [("on", {}), ("none", dict(radiometric="none")), ("strength 0", dict(alignment_strength=0.0))]
+    for tag, kw in cases:
         change[tag] = float(np.abs(ex.fuse(prim, sec, **kw).image[good].astype(int) - prim[good]).mean())
     assert change["on"] < 15.0, change  # measured 11.8
     assert change["none"] - change["on"] > 15.0 and change["strength 0"] - change["on"] > 15.0, change  # 42.6
 
 
 @pytest.mark.parametrize(("off", "margin"), [(dict(alignment_band="full"), 0.01), (dict(alignment_level=1), 0.03)])
-def test_base_band_alignment_off_loses_the_restored_structure(off: dict, margin: float) -> None:
+def test_base_band_alignment_off_loses_the_restored_structure(off: dict[str, Any], margin: float) -> None:
     prim, sec, truth = bright_bracket()
     clipped = luma(prim) >= 0.98
     good = corr(luma(ex.fuse(prim, sec).image), truth, clipped)
@@ -410,11 +427,12 @@ def test_protect_and_roll_off_off_clip_restored_highlights() -> None:
     prim, sec, _ = bright_bracket()
     clipped = luma(prim) >= 0.98
     share = {}
-    for tag, kw in (
+    cases: list[tuple[str, dict[str, Any]]] = [
         ("default", {}),
         ("protect off", dict(knee=0.7, white=0.99, protect=None)),
         ("roll-off and protect off", dict(knee=0.98, white=1.0, protect=None)),
-    ):
+    ]
+    for tag, kw in cases:
         out = ex.fuse(prim, sec, **kw).image
         share[tag] = float((out[clipped] >= 250).any(axis=-1).mean())
     assert share["default"] < 0.001, share  # measured 0.0
