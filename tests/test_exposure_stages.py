@@ -208,7 +208,8 @@ def test_phase_alignment_stage_off_is_worse() -> None:
 #: A per-pixel blend (one level, binary unfeathered mask weights) so that,
 #: where the weight is 1, the output is the aligned secondary itself.
 PLAIN: dict[str, Any] = dict(
-    weights="mask", feather=0.0, levels=1, protect=None, radiometric="exposure", exposure_values=(0.0, 2.0 * 2.2), gamma=2.2
+    weights="mask", feather=0.0, levels=1, protect=None,
+    radiometric="exposure", exposure_values=(0.0, 2.0 * 2.2), gamma=2.2,
 )
 
 
@@ -406,7 +407,9 @@ def test_radiometric_alignment_off_moves_the_primary() -> None:
     y = luma(prim)
     good = (y > 0.1) & (y < 0.9)
     change = {}
-    cases: list[tuple[str, dict[str, Any]]] = [("on", {}), ("none", dict(radiometric="none")), ("strength 0", dict(alignment_strength=0.0))]
+    cases: list[tuple[str, dict[str, Any]]] = [
+        ("on", {}), ("none", dict(radiometric="none")), ("strength 0", dict(alignment_strength=0.0)),
+    ]
     for tag, kw in cases:
         change[tag] = float(np.abs(ex.fuse(prim, sec, **kw).image[good].astype(int) - prim[good]).mean())
     assert change["on"] < 15.0, change  # measured 11.8
