@@ -103,17 +103,21 @@ def _tiff(w: int, h: int) -> bytes:
     return b"II*\0" + struct.pack("<I", 8 + 16) + bytes(16) + ifd
 
 
+def _refused_in_subprocess(path: Path) -> None:
+    _expect_in_subprocess(f"""
+        from chromaseg import io, DecodeError
+        try:
+            io.imread({str(path)!r})
+        except DecodeError as e:
+            print("refused", type(e).__name__)
+    """, "refused")
+
+
 @pytest.mark.parametrize("side", [10**5, 10**6])
 def test_huge_tiff_is_refused(tmp_path: Path, side: int) -> None:
     p = tmp_path / "big.tif"
     p.write_bytes(_tiff(side, side))
-    _expect_in_subprocess(f"""
-        from chromaseg import io, DecodeError
-        try:
-            io.imread({str(p)!r})
-        except DecodeError as e:
-            print("refused", type(e).__name__)
-    """, "refused")
+    _refused_in_subprocess(p)
 
 
 def test_huge_jpeg_is_refused(tmp_path: Path) -> None:
@@ -124,13 +128,7 @@ def test_huge_jpeg_is_refused(tmp_path: Path) -> None:
     b[i + 5:i + 9] = struct.pack(">HH", 65500, 65500)
     p = tmp_path / "big.jpg"
     p.write_bytes(bytes(b))
-    _expect_in_subprocess(f"""
-        from chromaseg import io, DecodeError
-        try:
-            io.imread({str(p)!r})
-        except DecodeError as e:
-            print("refused", type(e).__name__)
-    """, "refused")
+    _refused_in_subprocess(p)
 
 
 def test_valid_png_over_the_pixel_limit(tmp_path: Path) -> None:
