@@ -177,19 +177,41 @@ def test_lens_roi_matches_the_dataset_roi(shared_data: Path) -> None:
 
 
 def test_sky_classifier_on_held_out_fisheye_frames(shared_data: Path) -> None:
+    """Floors within 0.02 of the values measured on 2026-12-18 (main at dcbf2f1;
+    train frames 0, 3, ..., 27, test frames 36, 40, 44, scored inside the lens)."""
     from chromaseg import metrics, sky
 
     root = shared_data / "sky" / "fisheye_gnss"
     roi = imread(root / "roi_mask.png", mode="gray") > 127
     train = _sky_frames(root, range(0, 30, 3))
     test = _sky_frames(root, range(36, 45, 4))  # a later block of the walk
-    clf = sky.SkyClassifier().fit(*train, roi)  # the default refines
-    assert len(clf.database) > 300  # about 50 learning regions per frame
-    preds = [clf.predict(img, roi) for img in test[0]]
-    s = metrics.segmentation_scores(preds, test[1], roi)
-    assert s.accuracy > 0.85 and s.mcc > 0.65  # the walk's last block is its hardest (CV mean 0.95)
-    assert all(not p[~roi].any() for p in preds)
+
+    def score(clf: sky.SkyClassifier) -> metrics.SegmentationScores:
+        clf.fit(*train, roi)
+        preds = [clf.predict(img, roi) for img in test[0]]
+        assert all(not p[~roi].any() for p in preds)
+        return metrics.segmentation_scores(preds, test[1], roi)
+
+    # Predicting "no sky" everywhere scores accuracy 0.732 here (1 - the sky
+    # fraction, computed from the masks alone), MCC 0.
+    none = np.mean([1 - t[roi].mean() for t in test[1]])
+    assert none == pytest.approx(0.7322, abs=5e-4)
+    clf = sky.SkyClassifier()  # the default refines
+    s = score(clf)
+    assert len(clf.database) > 300  # about 50 learning regions per frame (measured 490)
+    assert s.accuracy >= 0.87  # measured 0.8903; the walk's last block is its hardest (CV mean 0.95)
+    assert s.mcc >= 0.73  # measured 0.7529
     # The refinement recovers part of what the regions cannot separate.
-    plain = sky.SkyClassifier(refine=False).fit(*train, roi)
-    s0 = metrics.segmentation_scores([plain.predict(img, roi) for img in test[0]], test[1], roi)
-    assert s.accuracy > s0.accuracy
+    plain = score(sky.SkyClassifier(refine=False))
+    assert plain.accuracy >= 0.855 and plain.mcc >= 0.68  # measured 0.8759 / 0.7042
+    assert s.accuracy >= plain.accuracy + 0.01  # measured +0.0144
+    assert s.mcc >= plain.mcc + 0.03  # measured +0.0487
+    # Without the exponential transform SRM merges more of the bright detail.
+    no_et = score(sky.SkyClassifier(transform=None))
+    assert no_et.accuracy <= s.accuracy - 0.01  # measured 0.8716 / 0.7173: -0.0187 / -0.0356
+    assert no_et.mcc <= s.mcc - 0.02
+    # The paper's configuration (Q = 32 at full resolution, no merging, no
+    # refinement, learning regions of 20+ pixels).
+    paper = score(sky.SkyClassifier.paper())
+    assert paper.accuracy >= 0.845 and paper.mcc >= 0.66  # measured 0.8649 / 0.6805
+    assert s.accuracy >= paper.accuracy + 0.015  # measured +0.0254
