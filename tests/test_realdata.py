@@ -173,7 +173,7 @@ def test_lens_roi_matches_the_dataset_roi(shared_data: Path) -> None:
     roi = imread(root / "roi_mask.png", mode="gray") > 127
     for img in _sky_frames(root, range(0, 45, 15))[0]:
         got = sky.lens_roi(img, margin=0)
-        assert (got & roi).sum() / (got | roi).sum() > 0.98
+        assert (got & roi).sum() / (got | roi).sum() > 0.99  # measured 0.9958 on frames 0, 15, 30
 
 
 def test_sky_classifier_on_held_out_fisheye_frames(shared_data: Path) -> None:

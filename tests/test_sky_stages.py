@@ -51,6 +51,50 @@ def foliage(seed: int, h: int = 64, w: int = 64) -> tuple[np.ndarray, np.ndarray
     return np.clip(img, 0, 255).astype(np.uint8), truth
 
 
+def litter(seed: int, h: int = 64, w: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """Blue sky above dark ground strewn with 4 x 4 patches of exactly the
+    sky's colour that are not sky (blue litter, puddles reflecting it). Alone,
+    a patch is a tiny region with a sky histogram; merged into the ground
+    around it (``min_size``), it takes the ground's class, which the
+    refinement table then keeps for that colour."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[:h, :w]
+    cut = h // 3 + int(rng.integers(-3, 4)) // 2 * 2
+    img = np.empty((h, w, 3))
+    img[:] = (70, 60, 55)
+    truth = yy < cut
+    img[truth] = (95, 150, 225)
+    patches = (yy >= cut + 4) & ((yy - cut) % 12 < 4) & (xx % 12 < 4) & (yy < h - 2)
+    img[patches] = (95, 150, 225)
+    img += rng.normal(0, 4, img.shape)
+    return np.clip(img, 0, 255).astype(np.uint8), truth
+
+
+def facade(seed: int, h: int = 64, w: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """Bright sky (190, 205, 235) above a bright facade 30 levels away in R
+    and B, above dark ground. The ET stretches bright differences: with it
+    SRM keeps sky and facade apart at half resolution; without it the
+    pyramid's blended boundary row bridges them into one region."""
+    rng = np.random.default_rng(seed)
+    yy, _ = np.mgrid[:h, :w]
+    cut = h // 2 + int(rng.integers(-4, 5))
+    img = np.empty((h, w, 3))
+    img[:] = (20, 20, 20)
+    truth = yy < cut
+    img[truth] = (190, 205, 235)
+    img[(yy >= cut) & (yy < cut + 14)] = (220, 205, 205)
+    img += rng.normal(0, 2, img.shape)
+    return np.clip(img, 0, 255).astype(np.uint8), truth
+
+
+def lensed(gen: Any, seed: int, surround: int = 255) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A scene inside a fisheye lens circle, ``surround`` outside."""
+    img, truth = gen(seed)
+    roi = _lens(*truth.shape)
+    img[~roi] = surround
+    return img, truth & roi, roi
+
+
 def dataset(gen: Any, n: int, **kw: Any) -> tuple[list[np.ndarray], list[np.ndarray]]:
     frames = [gen(s, **kw) for s in range(n)]
     return [f[0] for f in frames], [f[1] for f in frames]
@@ -255,3 +299,78 @@ def test_predict_matches_a_numpy_transcription(refine: bool) -> None:
         valid = rp.counts > 0
         assert np.abs(scores[valid, 0] - scores[valid, 1]).min() > 1e-4
         np.testing.assert_array_equal(clf.predict(img, roi), want)
+
+
+# ------------------------------------------- each stage turned off: worse
+
+
+def _accuracy(clf: sky.SkyClassifier, imgs: list[np.ndarray], masks: list[np.ndarray], roi: Any = None) -> float:
+    return float(np.mean([(clf.predict(i, roi) == m).mean() for i, m in zip(imgs, masks)]))
+
+
+def test_stage_refinement_off_loses_the_sky_through_leaves() -> None:
+    imgs, masks = dataset(foliage, 5)
+    on = _accuracy(sky.SkyClassifier(min_region=50).fit(imgs[:3], masks[:3]), imgs[3:], masks[3:])
+    off = _accuracy(sky.SkyClassifier(min_region=50, refine=False).fit(imgs[:3], masks[:3]), imgs[3:], masks[3:])
+    # The gaps are 6 % of the canopy (about 4 % of the frame): region
+    # classes cannot recover any of them, the refinement recovers most.
+    assert on >= 0.98  # measured 0.9854
+    assert on - off >= 0.03  # measured 0.9854 - 0.9402 = 0.045
+
+
+def test_stage_small_region_merging_off_keeps_litter_as_sky() -> None:
+    imgs, masks = dataset(litter, 5)
+    on = _accuracy(sky.SkyClassifier(min_region=50).fit(imgs[:3], masks[:3]), imgs[3:], masks[3:])
+    off = _accuracy(sky.SkyClassifier(min_region=50, min_size=0).fit(imgs[:3], masks[:3]), imgs[3:], masks[3:])
+    assert on >= 0.975  # measured 0.9844
+    assert on - off >= 0.03  # measured 0.9844 - 0.9338 = 0.051 (the patches: about 6 % of the frame)
+
+
+def _oracle(labels: np.ndarray, truth: np.ndarray) -> float:
+    """Accuracy of the regions labelled by their truth majority (numpy)."""
+    _, _, maj = _majority(labels, truth, None)
+    return float((maj[labels] == truth).mean())
+
+
+def test_stage_exponential_transform_off_merges_bright_facade_and_sky() -> None:
+    imgs, masks = dataset(facade, 5)
+    with_et = sky.SkyClassifier(min_region=50)
+    without = sky.SkyClassifier(min_region=50, transform=None)
+    on = np.mean([_oracle(_labels(with_et, i, None), m) for i, m in zip(imgs, masks)])
+    off = np.mean([_oracle(_labels(without, i, None), m) for i, m in zip(imgs, masks)])
+    # The facade is 14 of 64 rows (22 % of the frame): merged with the sky,
+    # the best any region classifier can do loses most of it.
+    assert on >= 0.98  # measured 0.9906
+    assert on - off >= 0.15  # measured 0.9906 - 0.7906 = 0.200
+    assert _accuracy(with_et.fit(imgs[:3], masks[:3]), imgs[3:], masks[3:]) >= 0.98  # measured 0.999
+    # Without the ET no learning region is sky (every sky region is mixed
+    # with the facade beyond the purity), so MSRC cannot even be trained.
+    with pytest.raises(sky.DatabaseError, match="both classes"):
+        without.fit(imgs[:3], masks[:3])
+
+
+def test_stage_lens_roi_off_at_prediction_calls_the_white_surround_sky() -> None:
+    frames = [lensed(foliage, s, 255) for s in range(5)]
+    imgs, masks, rois = [f[0] for f in frames], [f[1] for f in frames], [f[2] for f in frames]
+    clf = sky.SkyClassifier(min_region=50).fit(imgs[:3], masks[:3], rois[:3])
+    on = np.mean([(clf.predict(i, r) == m).mean() for i, m, r in zip(imgs[3:], masks[3:], rois[3:])])
+    auto = np.mean([(clf.predict(i, "auto") == m).mean() for i, m in zip(imgs[3:], masks[3:])])
+    off = np.mean([(clf.predict(i) == m).mean() for i, m in zip(imgs[3:], masks[3:])])
+    assert 1 - rois[0].mean() == pytest.approx(0.2617, abs=1e-4)  # the surround
+    # lens_roi's 2-pixel margin drops the lens rim (488 of the 64 x 64 pixels).
+    assert on >= 0.975 and auto >= 0.92  # measured 0.9828 / 0.9341
+    # Without the ROI, most of the white surround is classified sky.
+    assert on - off >= 0.12  # measured 0.9828 - 0.8264 = 0.156
+
+
+def test_stage_invariant_is_inert_with_the_default_global_window() -> None:
+    """Not a stage to turn off: the ET is invariant to any per-channel
+    positive affine map, so affine normalisation over the whole image
+    (``window=None``, the default) followed by the ET is RGB + ET
+    (documented). Turning the invariant off must change nothing; a local
+    window does change the segmentation."""
+    imgs, masks = dataset(foliage, 4)
+    a = sky.SkyClassifier(min_region=50).fit(imgs[:3], masks[:3])
+    b = sky.SkyClassifier(min_region=50, invariant=None).fit(imgs[:3], masks[:3])
+    np.testing.assert_array_equal(a.predict(imgs[3]), b.predict(imgs[3]))
+    np.testing.assert_array_equal(_labels(a, imgs[3], None), _labels(b, imgs[3], None))
