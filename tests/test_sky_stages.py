@@ -374,3 +374,56 @@ def test_stage_invariant_is_inert_with_the_default_global_window() -> None:
     b = sky.SkyClassifier(min_region=50, invariant=None).fit(imgs[:3], masks[:3])
     np.testing.assert_array_equal(a.predict(imgs[3]), b.predict(imgs[3]))
     np.testing.assert_array_equal(_labels(a, imgs[3], None), _labels(b, imgs[3], None))
+
+
+# ------------------------------------- the paper's configuration, every invariant
+
+#: The invariants computed from 3 x 3 derivatives: zero on flat areas.
+DERIVATIVE_INVARIANTS = ("ccci", "m1m2m3", "m4m5m6")
+
+
+@pytest.mark.parametrize("name", [n for n in color.INVARIANTS if n not in DERIVATIVE_INVARIANTS])
+def test_every_pixel_and_image_invariant_simplification_classifies(name: str) -> None:
+    imgs, masks = dataset(facade, 4)
+    clf = sky.SkyClassifier(invariant=name, min_region=50).fit(imgs[:3], masks[:3])
+    assert _accuracy(clf, imgs[3:], masks[3:]) >= 0.99, name  # measured 0.9978 or 1.0 for every one
+
+
+@pytest.mark.parametrize("name", DERIVATIVE_INVARIANTS)
+def test_derivative_invariant_simplification_leaves_no_pure_learning_region(name: str) -> None:
+    """A derivative invariant is zero on every flat area, so its ET image
+    hardly separates sky from facade: the regions mix the classes beyond the
+    purity, and nothing is learned (the paper ranks these couples last)."""
+    imgs, masks = dataset(facade, 4)
+    clf = sky.SkyClassifier(invariant=name, min_region=1)
+    oracle = np.mean([_oracle(_labels(clf, i, None), m) for i, m in zip(imgs, masks)])
+    assert oracle < 0.9
+    with pytest.raises(sky.DatabaseError):
+        clf.fit(imgs[:3], masks[:3])
+
+
+@pytest.mark.xfail(strict=True, reason="fit() that leaves every learning region out (purity / min_region) raises "
+                   "DatabaseError('database: empty; fit the classifier (or load a model) first'), which tells a user "
+                   "who just called fit to call fit; it should say that no region passed purity / min_region")
+def test_fit_that_learns_nothing_says_why() -> None:
+    imgs, masks = dataset(facade, 3)
+    with pytest.raises(sky.DatabaseError, match="purity|min_region"):
+        sky.SkyClassifier(invariant="ccci", min_region=1).fit(imgs, masks)
+
+
+def test_paper_configuration_is_the_papers_and_classifies() -> None:
+    p = sky.SkyClassifier.paper().settings()
+    d = sky.SkyClassifier().settings()
+    assert {k: p[k] for k in ("q", "min_size", "scale", "min_region", "refine")} == {
+        "q": 32.0, "min_size": 0, "scale": 1, "min_region": 20, "refine": False}
+    assert {k: p[k] for k in ("descriptor", "invariant", "transform", "classifier", "k", "levels", "window")} == {
+        "descriptor": "rgb", "invariant": "affine", "transform": "exponential", "classifier": "msrc", "k": 5,
+        "levels": 16, "window": None}
+    assert p != d
+    for gen, floor in ((facade, 0.99), (foliage, 0.99), (litter, 0.92)):  # measured 1.0, 0.9998, 0.9355
+        imgs, masks = dataset(gen, 5)
+        clf = sky.SkyClassifier.paper().fit(imgs[:3], masks[:3])
+        assert _accuracy(clf, imgs[3:], masks[3:]) >= floor, gen.__name__
+        # The paper's predict is the region classes, nothing more.
+        rp = clf.predict_regions(imgs[3])
+        np.testing.assert_array_equal(clf.predict(imgs[3]), rp.sky[rp.labels])
