@@ -100,18 +100,46 @@ def test_lens_roi_of_an_ordinary_image_is_everything() -> None:
 # ------------------------------------------------------- simplification and SRM
 
 
+def _numpy_invariant(img: np.ndarray, name: str, roi: np.ndarray) -> np.ndarray:
+    """The invariants' definitions (color.invariant's table), in float64 on the 8-bit scale."""
+    x = img.astype(np.float64)
+    r, g, b = x[..., 0], x[..., 1], x[..., 2]
+    if name == "affine":
+        return (x - x[roi].mean(axis=0)) / x[roi].std(axis=0)
+    if name == "greyworld":
+        return x / x[roi].mean(axis=0)
+    if name == "o1o2":
+        return np.stack([(r - g) / np.sqrt(2), (r + g - 2 * b) / np.sqrt(6)], axis=-1)
+    assert name == "c1c2c3"
+    return np.stack([np.arctan2(r, np.maximum(g, b)), np.arctan2(g, np.maximum(r, b)),
+                     np.arctan2(b, np.maximum(r, g))], axis=-1)
+
+
+def _numpy_et(v: np.ndarray, roi: np.ndarray) -> np.ndarray:
+    """Eq. 1: exp((I - I_min) / xi) - 1 with xi = (I_max - I_min) / ln 256,
+    extremes over the ROI, values outside clipped to them."""
+    lo, hi = v[roi].min(axis=0), v[roi].max(axis=0)
+    xi = (hi - lo) / np.log(256.0)
+    out: np.ndarray = np.exp((np.clip(v, lo, hi) - lo) / xi) - 1.0
+    return out
+
+
 @pytest.mark.parametrize("name", ["affine", "greyworld", "o1o2", "c1c2c3"])
 def test_simplify_is_the_invariant_then_the_et_inside_the_roi(name: str) -> None:
     img, _, roi = scene(2, lens=True)
-    ref = color.exponential_transform(color.invariant(img, name, roi), mask=roi)
-    np.testing.assert_allclose(sky.simplify(img, name, roi=roi), ref, rtol=1e-6, atol=1e-4)
+    assert roi is not None
+    ref = _numpy_et(_numpy_invariant(img, name, roi), roi)
+    got = sky.simplify(img, name, roi=roi)
+    # float32 invariants (relative 1.2e-7) through the ET's largest slope,
+    # 256 ln 256 / range, and the float32 exponential: measured <= 4.2e-4.
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-3)
+    assert got[roi].min() == 0.0 and got[roi].max() == pytest.approx(255.0, abs=1e-3)
     # Changing pixels outside the ROI changes nothing inside it.
     other = img.copy()
-    assert roi is not None
     other[~roi] = 255
-    np.testing.assert_allclose(sky.simplify(other, name, roi=roi)[roi], sky.simplify(img, name, roi=roi)[roi], atol=1e-4)
+    np.testing.assert_array_equal(sky.simplify(other, name, roi=roi)[roi], got[roi])
     raw = sky.simplify(img, name, roi=roi, transform=None)
-    np.testing.assert_allclose(raw, color.invariant(img, name, roi), rtol=1e-6)
+    np.testing.assert_allclose(raw, _numpy_invariant(img, name, roi), rtol=2.5e-7, atol=1e-6)
 
 
 def test_simplify_rgb_and_bad_arguments() -> None:
@@ -141,13 +169,22 @@ def test_segment_is_srm_of_the_simplified_image() -> None:
 
 
 def _numpy_color_hist(values: np.ndarray, ranges, labels, roi, levels: int) -> np.ndarray:
-    """Joint histogram of each region from the definition (eqs. 2-4)."""
+    """Joint histogram of each region from the definition (eqs. 2-4).
+
+    uint8 RGB: bin ``v * levels // 256``. Invariants: the float32 values
+    scaled to [0, 1] over their range in float32 (as the descriptor stage
+    does, so that no value moves across a bin edge), then
+    ``min(floor(x * levels), levels - 1)``."""
     c = values.shape[2]
     q = np.zeros(values.shape[:2], np.int64)
     for k in range(c):
-        lo, hi = ranges[k]
-        b = np.floor((values[:, :, k].astype(np.float64) - lo) / (hi - lo) * levels)
-        q = q * levels + np.clip(b, 0, levels - 1).astype(np.int64)
+        if values.dtype == np.uint8:
+            b = values[:, :, k].astype(np.int64) * levels // 256
+        else:
+            lo, hi = np.float32(ranges[k][0]), np.float32(ranges[k][1])
+            x = np.clip((values[:, :, k].astype(np.float32) - lo) / np.float32(hi - lo), 0, 1)
+            b = np.minimum(np.floor(x.astype(np.float64) * levels), levels - 1).astype(np.int64)
+        q = q * levels + b
     n = labels.max() + 1
     out = np.zeros((n, levels**c))
     for r in range(n):
@@ -163,13 +200,13 @@ def test_color_descriptors_match_a_numpy_transcription(name: str) -> None:
     img, _, roi = scene(7, lens=True)
     labels = sky.segment(img, roi=roi).labels
     d = sky.region_descriptors(img, labels, name, roi=roi, levels=8)
+    # The invariant's values are this stage's input (their own references are
+    # in test_invariants.py); the quantisation and counting are transcribed.
     vals = img if name == "rgb" else color.invariant(img, name, roi)
     ref = _numpy_color_hist(vals, sky.INVARIANT_RANGES[name], labels, roi, 8)
-    # float32 invariants can sit on a bin edge: allow a few pixels to move.
-    assert np.abs(d.hist - ref).max() < 0.2
-    np.testing.assert_allclose((d.hist @ d.hist.T).diagonal()[d.counts > 0], 1.0, rtol=1e-5)
-    if name == "rgb":
-        np.testing.assert_allclose(d.hist, ref, atol=1e-6)
+    # float32 square roots of exact ratios: one float32 ulp near 1.
+    np.testing.assert_allclose(d.hist, ref, rtol=0, atol=1.2e-7)
+    assert (ref > 0).sum() > 2 * labels.max()  # not trivially one bin per region
     cnt = np.bincount(labels[roi], minlength=labels.max() + 1)
     np.testing.assert_array_equal(d.counts, cnt)
 
