@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import json
+import sys
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from chromaseg import DatabaseError, InvalidInputError, color, regions, sky
+from chromaseg import DatabaseError, InvalidInputError, color, sky
 from chromaseg.cli import main as cli_main
 from chromaseg.io import imwrite
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 # --------------------------------------------------------------- synthetic scenes
 
@@ -154,15 +157,24 @@ def test_simplify_rgb_and_bad_arguments() -> None:
         sky.simplify(img, roi="lens")
 
 
+def _quantised(s: np.ndarray) -> np.ndarray:
+    """SRM's input: round(v / 255 * 255) over the ET's range (0, 255)."""
+    return np.clip(np.floor(s.astype(np.float64) + 0.5), 0, 255).astype(np.int64)
+
+
 def test_segment_is_srm_of_the_simplified_image() -> None:
+    import reference_regions as ref
+
     img, _, roi = scene(4, lens=True)
-    s = sky.simplify(img, roi=roi)
-    ref = regions.srm(s, 32.0, data_range=(0, 255))
+    s = sky.simplify(img, roi=roi)  # checked against numpy above
     got = sky.segment(img, roi=roi)
-    np.testing.assert_array_equal(got.labels, ref.labels)
-    merged = sky.segment(img, roi=roi, min_size=30)
+    # The slow transcription of SRM (spec A.1-A.3) with the paper's ln(6 n^2).
+    np.testing.assert_array_equal(got.labels, ref.srm_slow(_quantised(s), 32.0))
+    fine = sky.segment(img, roi=roi, q=512)
+    merged = sky.segment(img, roi=roi, q=512, min_size=30)
+    np.testing.assert_array_equal(merged.labels, ref.srm_slow(_quantised(s), 512.0, min_size=30, small_pass="sorted"))
     sizes = np.bincount(merged.labels.ravel())
-    assert sizes[sizes > 0].min() >= 30 and merged.n_regions <= got.n_regions
+    assert sizes[sizes > 0].min() >= 30 and merged.n_regions < fine.n_regions
 
 
 # ----------------------------------------------------------- region descriptors
@@ -214,11 +226,12 @@ def test_color_descriptors_match_a_numpy_transcription(name: str) -> None:
 def test_hybrid_is_the_mean_of_its_parts_coefficients() -> None:
     img, _, _ = scene(3)
     labels = sky.segment(img).labels
-    a = sky.region_descriptors(img, labels, "rgb")
-    b = sky.region_descriptors(img, labels, "greyworld")
+    a = _numpy_color_hist(img, sky.INVARIANT_RANGES["rgb"], labels, None, 16)
+    b = _numpy_color_hist(color.invariant(img, "greyworld"), sky.INVARIANT_RANGES["greyworld"], labels, None, 16)
     hy = sky.region_descriptors(img, labels, "rgb+greyworld")
-    assert hy.hist.shape[1] == a.hist.shape[1] + b.hist.shape[1]
-    np.testing.assert_allclose(hy.hist @ hy.hist.T, 0.5 * (a.hist @ a.hist.T + b.hist @ b.hist.T), atol=1e-5)
+    # Eq. 5 with equal weights: the two blocks side by side, each scaled by 1/sqrt(2).
+    np.testing.assert_allclose(hy.hist, np.concatenate([a, b], axis=1) / np.sqrt(2), rtol=0, atol=1.2e-7)
+    np.testing.assert_allclose(hy.hist @ hy.hist.T, 0.5 * (a @ a.T + b @ b.T), atol=1e-6)
 
 
 def test_region_descriptors_accept_every_dtype() -> None:
@@ -425,6 +438,17 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
     imgs, masks, _ = dataset(6)
     clf = sky.SkyClassifier(classifier=classifier, k=3).fit(imgs[:4], masks[:4])
     assert clf.database.n_sky > 0 and clf.database.n_other > 0
+    counts = np.zeros((2, 2, 64**3))
+    for im, m in zip(imgs[:4], masks[:4]):
+        lab = sky.segment(im, q=clf.q, min_size=clf.min_size, scale=clf.scale).labels
+        region_sky = (2 * np.bincount(lab.ravel(), weights=m.ravel()) >= np.bincount(lab.ravel()))[lab]
+        qq = im.astype(np.int64) >> 2
+        b = ((qq[..., 0] * 64 + qq[..., 1]) * 64 + qq[..., 2])
+        for c in (0, 1):
+            sel = region_sky == bool(c)
+            counts[c, 0] += np.bincount(b[sel], minlength=64**3)
+            counts[c, 1] += np.bincount(b[sel], weights=m[sel].astype(float), minlength=64**3)
+    table = (counts[:, 1] + np.array([[0.0], [2.0]])) / (counts[:, 0] + 2.0)
     for img, m in zip(imgs[4:], masks[4:]):
         pred = clf.predict(img)
         assert pred.dtype == bool and pred.shape == m.shape
@@ -432,11 +456,13 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
         rp = clf.predict_regions(img)
         np.testing.assert_array_equal(rp.mask, rp.sky[rp.labels])
         # predict = the refinement table read at each pixel's colour (64 levels
-        # per channel) and its region's class.
+        # per channel) and its region's class; the table recounted here from
+        # the training pixels: (sky + 2c) / (pixels + 2) per region class c.
         q = img.astype(np.int64) >> 2
         bins = (q[..., 0] * 64 + q[..., 1]) * 64 + q[..., 2]
+        np.testing.assert_array_equal(pred, table[rp.mask.astype(int), bins] > 0.5)
         assert clf.refine_table is not None
-        np.testing.assert_array_equal(pred, clf.refine_table[rp.mask.astype(int), bins] > 0.5)
+        np.testing.assert_allclose(clf.refine_table, table, rtol=1.2e-7, atol=0)
         plain = sky.SkyClassifier(classifier=classifier, k=3, refine=False).fit(imgs[:4], masks[:4])
         np.testing.assert_array_equal(plain.predict_regions(img).mask, plain.predict(img))
         assert rp.sky.shape == rp.counts.shape == (rp.labels.max() + 1,)
@@ -600,15 +626,18 @@ def test_every_descriptor_classifies_a_synthetic_scene() -> None:
 
 
 def test_segment_at_half_scale() -> None:
+    import reference_regions as ref
+
+    cv2 = pytest.importorskip("cv2")
     img, _, roi = scene(6, h=64, w=80, lens=True)
     seg = sky.segment(img, roi=roi, scale=2, q=64)
     assert seg.labels.shape == img.shape[:2]
-    # The labels are those of the reduced simplified frame, repeated 2x2.
-    from chromaseg import pyramid
-
-    small = pyramid.pyr_down(sky.simplify(img, roi=roi), channel_axis=-1)
-    ref = regions.srm(small, 64.0, data_range=(0, 255)).labels
-    np.testing.assert_array_equal(seg.labels, np.repeat(np.repeat(ref, 2, 0), 2, 1))
+    # The labels are those of the reduced simplified frame (OpenCV's
+    # pyrDown), repeated 2 x 2.
+    small = cv2.pyrDown(np.ascontiguousarray(sky.simplify(img, roi=roi)))
+    want = ref.srm_slow(_quantised(small), 64.0)
+    np.testing.assert_array_equal(seg.labels, np.repeat(np.repeat(want, 2, 0), 2, 1))
+    assert seg.n_regions > 2
     with pytest.raises(InvalidInputError, match="scale"):
         sky.segment(img, scale=3)
 
