@@ -642,10 +642,39 @@ def test_segment_at_half_scale() -> None:
         sky.segment(img, scale=3)
 
 
+def _numpy_local_affine(img: np.ndarray, window: int) -> np.ndarray:
+    """(C - local mean) / local deviation over a window x window square
+    clipped at the border (box sums from cumulative sums); flat windows
+    (variance < 1e-9) give 0."""
+    x = img.astype(np.float64)
+    h, w = x.shape[:2]
+    r = window // 2
+
+    def box(v: np.ndarray) -> np.ndarray:
+        c = np.zeros((h + 1, w + 1) + v.shape[2:])
+        c[1:, 1:] = v.cumsum(0).cumsum(1)
+        y0, y1 = np.clip(np.arange(h) - r, 0, h), np.clip(np.arange(h) + r + 1, 0, h)
+        x0, x1 = np.clip(np.arange(w) - r, 0, w), np.clip(np.arange(w) + r + 1, 0, w)
+        out: np.ndarray = c[y1][:, x1] - c[y0][:, x1] - c[y1][:, x0] + c[y0][:, x0]
+        return out
+
+    n = box(np.ones((h, w)))[..., None]
+    mean = box(x) / n
+    var = np.maximum(box(x * x) / n - mean**2, 0.0)
+    return np.where(var < 1e-9, 0.0, (x - mean) / np.sqrt(np.where(var < 1e-9, 1.0, var)))
+
+
 def test_classifier_window_is_the_local_affine_simplification() -> None:
+    import reference_regions as ref
+
     imgs, masks, _ = dataset(3, h=96, w=96)
     clf = sky.SkyClassifier.paper(window=31, min_region=1, purity=0.5).fit(imgs[:2], masks[:2])
     labels = clf.predict_regions(imgs[2]).labels
-    np.testing.assert_array_equal(labels, sky.segment(imgs[2], window=31).labels)
+    full = np.ones(imgs[2].shape[:2], bool)
+    simplified = sky.simplify(imgs[2], window=31)
+    raw = sky.simplify(imgs[2], window=31, transform=None)
+    np.testing.assert_allclose(raw, _numpy_local_affine(imgs[2], 31), rtol=0, atol=1e-6)  # measured 1.2e-7
+    np.testing.assert_allclose(simplified, _numpy_et(_numpy_local_affine(imgs[2], 31), full), rtol=0, atol=1e-3)
+    np.testing.assert_array_equal(labels, ref.srm_slow(_quantised(simplified), 32.0))
     assert clf.settings()["window"] == 31
     assert not np.array_equal(labels, sky.segment(imgs[2]).labels)  # local, unlike window=None
