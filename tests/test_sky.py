@@ -340,6 +340,19 @@ def test_region_targets_matches_numpy() -> None:
         assert skyl[r] == (n > 0 and f >= 0.5)
         assert keep[r] == (n >= 5 and max(f, 1 - f) >= 0.8)
     assert keep[3] and skyl[3]
+    # At the thresholds: purity 9/10 is kept at 0.9, 7/8 is not; 5 pixels
+    # are kept at min_pixels = 5, 4 are not; a 5/10 tie is sky.
+    lab = np.repeat(np.arange(5), [10, 8, 5, 4, 10])[None, :]
+    m = np.zeros(lab.shape, bool)
+    m[0, :9] = True  # region 0: 9 of 10 sky
+    m[0, 10:11] = True  # region 1: 1 of 8 sky (7 of 8 other)
+    m[0, 18:23] = True  # region 2: 5 of 5 sky
+    m[0, 23:27] = True  # region 3: 4 of 4 sky
+    m[0, 27:32] = True  # region 4: 5 of 10 sky
+    skyl, keep, frac = sky.region_targets(lab, m, purity=0.9, min_pixels=5)
+    np.testing.assert_array_equal(skyl, [True, False, True, True, True])
+    np.testing.assert_array_equal(keep, [True, False, True, False, False])
+    np.testing.assert_allclose(frac, [0.9, 0.125, 1.0, 1.0, 0.5])
 
 
 # ------------------------------------------------------------------ databases
