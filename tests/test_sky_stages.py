@@ -374,6 +374,15 @@ def test_stage_invariant_is_inert_with_the_default_global_window() -> None:
     b = sky.SkyClassifier(min_region=50, invariant=None).fit(imgs[:3], masks[:3])
     np.testing.assert_array_equal(a.predict(imgs[3]), b.predict(imgs[3]))
     np.testing.assert_array_equal(_labels(a, imgs[3], None), _labels(b, imgs[3], None))
+    # Likewise every invariant that is a per-channel positive scale of RGB
+    # over the image: greyworld (C / mean C), maxrgb (C / max C) and redcoord
+    # (the global z-score) -- the ET undoes the scale.
+    for name in ("greyworld", "maxrgb", "redcoord"):
+        c = sky.SkyClassifier(min_region=50, invariant=name)
+        np.testing.assert_array_equal(_labels(c, imgs[3], None), _labels(b, imgs[3], None))
+    # A local window is not a global scale: it changes the segmentation.
+    local = sky.SkyClassifier(min_region=50, window=15)
+    assert not np.array_equal(_labels(local, imgs[3], None), _labels(a, imgs[3], None))
 
 
 # ------------------------------------- the paper's configuration, every invariant
