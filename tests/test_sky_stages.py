@@ -223,8 +223,7 @@ def test_database_and_refinement_table_match_a_numpy_transcription(refine_levels
     np.testing.assert_allclose(clf.refine_table, ref["table"], rtol=1.2e-7, atol=0)
     # The transcription is not vacuous: both classes learned colours that
     # flip their region's class (sky through leaves, in not-sky regions).
-    seen = ref["table"][0] > 0.5
-    assert seen.any() and (ref["table"][1] > 0.5).any()
+    assert (ref["table"][0] > 0.5).any() and (ref["table"][1] <= 0.5).any()
 
 
 def test_refinement_table_hand_values() -> None:
@@ -436,3 +435,51 @@ def test_paper_configuration_is_the_papers_and_classifies() -> None:
         # The paper's predict is the region classes, nothing more.
         rp = clf.predict_regions(imgs[3])
         np.testing.assert_array_equal(clf.predict(imgs[3]), rp.sky[rp.labels])
+
+
+# ------------------------------------------------------ real fisheye frames
+
+#: Accuracy and MCC measured on 2026-12-18 (main at dcbf2f1) with
+#: ``SkyClassifier(invariant=name)`` learned from fisheye_gnss frames
+#: 0, 6, ..., 24 and scored on frames 36 and 44 inside the lens; the floors
+#: below are these minus 0.02. c1c2c3 is left out: on this small split it
+#: scores 0.703 / 0.020 (0.885 / 0.714 with the 10 training frames of
+#: test_realdata), too unstable for a floor; ccci, m1m2m3, m4m5m6 and o1o2
+#: learn no sky region at all with the 10 frames (fit raises DatabaseError;
+#: for o1o2, one region of frame 0 holds 659 k lens pixels, 68 % of them sky:
+#: the ET's global extremes squeeze most values near 0).
+REAL_INVARIANTS = {
+    "affine": (0.8844, 0.7490),
+    "rgb_rank": (0.8786, 0.7433),
+    "chromaticity": (0.8878, 0.7462),
+    "l1l2l3": (0.8616, 0.7120),
+    "crcgcb": (0.8813, 0.7485),
+    "a1a2a3": (0.8675, 0.7292),
+    "hsl": (0.8698, 0.7288),
+    "crcb": (0.8804, 0.7496),
+}
+
+
+@pytest.mark.realdata
+def test_invariant_simplifications_on_fisheye_frames(shared_data: Any) -> None:
+    """Floors of the simplification couples beyond affine (the paper's Table 3
+    ranks them), within 0.02 of :data:`REAL_INVARIANTS`."""
+    import csv
+
+    from chromaseg import metrics
+    from chromaseg.io import imread
+
+    root = shared_data / "sky" / "fisheye_gnss"
+    with open(root / "manifest.csv") as f:
+        rows = list(csv.DictReader(f))
+    roi = imread(root / "roi_mask.png", mode="gray") > 127
+
+    def load(idx: list[int]) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        return ([imread(root / rows[i]["image"]) for i in idx],
+                [imread(root / rows[i]["mask"], mode="gray") > 127 for i in idx])
+
+    train, test = load(list(range(0, 30, 6))), load([36, 44])
+    for name, (acc, mcc) in REAL_INVARIANTS.items():
+        clf = sky.SkyClassifier(invariant=name).fit(*train, roi)
+        s = metrics.segmentation_scores([clf.predict(i, roi) for i in test[0]], test[1], roi)
+        assert s.accuracy >= acc - 0.02 and s.mcc >= mcc - 0.02, (name, s.accuracy, s.mcc)
