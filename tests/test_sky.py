@@ -465,7 +465,7 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
     for img, m in zip(imgs[4:], masks[4:]):
         pred = clf.predict(img)
         assert pred.dtype == bool and pred.shape == m.shape
-        assert (pred == m).mean() > 0.97
+        assert (pred == m).mean() >= 0.99  # measured 1.0
         rp = clf.predict_regions(img)
         np.testing.assert_array_equal(rp.mask, rp.sky[rp.labels])
         # predict = the refinement table read at each pixel's colour (64 levels
@@ -489,12 +489,12 @@ def test_classifier_with_a_lens_roi_and_refinement(tmp_path: Path) -> None:
     for img, m, r in zip(imgs[4:], masks[4:], rois[4:]):
         pred = clf.predict(img, r)
         assert not pred[~r].any()
-        assert (pred == m)[r].mean() > 0.97
+        assert (pred == m)[r].mean() >= 0.99  # measured 1.0
         auto_roi = sky.lens_roi(img)  # the detected circle, 2 px inside the lens
         assert (auto_roi & ~r).sum() < 0.01 * r.sum() and auto_roi.sum() > 0.7 * r.sum()  # a 2-pixel margin on a 47-pixel radius
         auto = clf.predict(img, "auto")
         assert not auto[~auto_roi].any()
-        assert (auto == pred)[auto_roi].mean() > 0.97
+        assert (auto == pred)[auto_roi].mean() >= 0.99  # measured 1.0
     clf.save(tmp_path / "model.npz")
     back = sky.SkyClassifier.load(tmp_path / "model.npz")
     assert back.settings() == clf.settings()
@@ -563,7 +563,8 @@ def test_cross_validation_chooses_k() -> None:
     res = clf.cross_validate(imgs, masks, k_values=[1, 3, 5], folds=3)
     assert set(res) == {1, 3, 5}
     for s in res.values():
-        assert s.per_image.shape == (6, 5) and 0.9 < s.accuracy <= 1.0
+        assert s.per_image.shape == (6, 5) and 0.985 <= s.accuracy <= 1.0  # measured 0.9928
+        assert s.per_image[:, 3].min() >= 0.98  # accuracy column; measured 0.9835
     best = clf.choose_k(imgs, masks, k_values=[1, 3, 5], folds=3)
     assert best == max(res, key=lambda k: (res[k].mcc, -k)) and clf.k == best
     assert len(clf.database) == 0  # cross-validation leaves the model untouched
@@ -589,12 +590,12 @@ def test_cli_train_classify_evaluate(tmp_path: Path, capsys: pytest.CaptureFixtu
     from chromaseg.io import imread
 
     got = imread(out / "i2_sky.png", mode="gray") > 127
-    assert (got == masks[2]).mean() > 0.97
+    assert (got == masks[2]).mean() >= 0.98  # measured 0.9835 (the Python API on the same frames)
     capsys.readouterr()
     assert cli_main(["sky", "evaluate", "--images", names[2], "--masks", mnames[2], "--model", model,
                      "--output", str(tmp_path / "s.json")]) == 0
     res = json.loads((tmp_path / "s.json").read_text())
-    assert res["mean"]["accuracy"] > 0.97
+    assert res["mean"]["accuracy"] >= 0.98  # measured 0.9835
     assert cli_main(["sky", "evaluate", "--images", names[2], "--masks", mnames[2], "--model", names[0]]) == 1
     assert "not a chromaseg database" in capsys.readouterr().err
     assert cli_main(["sky", "train", "--images", *names, "--masks", mnames[0], "--model", model]) == 1
@@ -635,7 +636,7 @@ def test_every_descriptor_classifies_a_synthetic_scene() -> None:
     for name in sky.DESCRIPTORS:
         clf = sky.SkyClassifier(name, k=1).fit(imgs[:2], masks[:2])
         acc = (clf.predict(imgs[2]) == masks[2]).mean()
-        assert acc > 0.75, name
+        assert acc >= 0.98, name  # measured 0.9835 for all 63 (0.9792 without the refinement)
 
 
 def test_segment_at_half_scale() -> None:
