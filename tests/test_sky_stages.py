@@ -72,9 +72,10 @@ def litter(seed: int, h: int = 64, w: int = 64) -> tuple[np.ndarray, np.ndarray]
 
 def facade(seed: int, h: int = 64, w: int = 64) -> tuple[np.ndarray, np.ndarray]:
     """Bright sky (190, 205, 235) above a bright facade 30 levels away in R
-    and B, above dark ground. The ET stretches bright differences: with it
-    SRM keeps sky and facade apart at half resolution; without it the
-    pyramid's blended boundary row bridges them into one region."""
+    and B, above dark ground. The ET stretches bright differences (and
+    squeezes dark ones): with it SRM keeps sky and facade apart at the
+    default half resolution; without it SRM merges them there (at full
+    resolution it keeps them apart either way)."""
     rng = np.random.default_rng(seed)
     yy, _ = np.mgrid[:h, :w]
     cut = h // 2 + int(rng.integers(-4, 5))
