@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import json
+import sys
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from chromaseg import DatabaseError, InvalidInputError, color, regions, sky
+from chromaseg import DatabaseError, InvalidInputError, color, sky
 from chromaseg.cli import main as cli_main
 from chromaseg.io import imwrite
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 # --------------------------------------------------------------- synthetic scenes
 
@@ -100,18 +103,46 @@ def test_lens_roi_of_an_ordinary_image_is_everything() -> None:
 # ------------------------------------------------------- simplification and SRM
 
 
+def _numpy_invariant(img: np.ndarray, name: str, roi: np.ndarray) -> np.ndarray:
+    """The invariants' definitions (color.invariant's table), in float64 on the 8-bit scale."""
+    x = img.astype(np.float64)
+    r, g, b = x[..., 0], x[..., 1], x[..., 2]
+    if name == "affine":
+        return (x - x[roi].mean(axis=0)) / x[roi].std(axis=0)
+    if name == "greyworld":
+        return x / x[roi].mean(axis=0)
+    if name == "o1o2":
+        return np.stack([(r - g) / np.sqrt(2), (r + g - 2 * b) / np.sqrt(6)], axis=-1)
+    assert name == "c1c2c3"
+    return np.stack([np.arctan2(r, np.maximum(g, b)), np.arctan2(g, np.maximum(r, b)),
+                     np.arctan2(b, np.maximum(r, g))], axis=-1)
+
+
+def _numpy_et(v: np.ndarray, roi: np.ndarray) -> np.ndarray:
+    """Eq. 1: exp((I - I_min) / xi) - 1 with xi = (I_max - I_min) / ln 256,
+    extremes over the ROI, values outside clipped to them."""
+    lo, hi = v[roi].min(axis=0), v[roi].max(axis=0)
+    xi = (hi - lo) / np.log(256.0)
+    out: np.ndarray = np.exp((np.clip(v, lo, hi) - lo) / xi) - 1.0
+    return out
+
+
 @pytest.mark.parametrize("name", ["affine", "greyworld", "o1o2", "c1c2c3"])
 def test_simplify_is_the_invariant_then_the_et_inside_the_roi(name: str) -> None:
     img, _, roi = scene(2, lens=True)
-    ref = color.exponential_transform(color.invariant(img, name, roi), mask=roi)
-    np.testing.assert_allclose(sky.simplify(img, name, roi=roi), ref, rtol=1e-6, atol=1e-4)
+    assert roi is not None
+    ref = _numpy_et(_numpy_invariant(img, name, roi), roi)
+    got = sky.simplify(img, name, roi=roi)
+    # float32 invariants (relative 1.2e-7) through the ET's largest slope,
+    # 256 ln 256 / range, and the float32 exponential: measured <= 4.2e-4.
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-3)
+    assert got[roi].min() == 0.0 and got[roi].max() == pytest.approx(255.0, abs=1e-3)
     # Changing pixels outside the ROI changes nothing inside it.
     other = img.copy()
-    assert roi is not None
     other[~roi] = 255
-    np.testing.assert_allclose(sky.simplify(other, name, roi=roi)[roi], sky.simplify(img, name, roi=roi)[roi], atol=1e-4)
+    np.testing.assert_array_equal(sky.simplify(other, name, roi=roi)[roi], got[roi])
     raw = sky.simplify(img, name, roi=roi, transform=None)
-    np.testing.assert_allclose(raw, color.invariant(img, name, roi), rtol=1e-6)
+    np.testing.assert_allclose(raw, _numpy_invariant(img, name, roi), rtol=2.5e-7, atol=1e-6)
 
 
 def test_simplify_rgb_and_bad_arguments() -> None:
@@ -126,28 +157,46 @@ def test_simplify_rgb_and_bad_arguments() -> None:
         sky.simplify(img, roi="lens")
 
 
+def _quantised(s: np.ndarray) -> np.ndarray:
+    """SRM's input: round(v / 255 * 255) over the ET's range (0, 255)."""
+    return np.clip(np.floor(s.astype(np.float64) + 0.5), 0, 255).astype(np.int64)
+
+
 def test_segment_is_srm_of_the_simplified_image() -> None:
+    import reference_regions as ref
+
     img, _, roi = scene(4, lens=True)
-    s = sky.simplify(img, roi=roi)
-    ref = regions.srm(s, 32.0, data_range=(0, 255))
+    s = sky.simplify(img, roi=roi)  # checked against numpy above
     got = sky.segment(img, roi=roi)
-    np.testing.assert_array_equal(got.labels, ref.labels)
-    merged = sky.segment(img, roi=roi, min_size=30)
+    # The slow transcription of SRM (spec A.1-A.3) with the paper's ln(6 n^2).
+    np.testing.assert_array_equal(got.labels, ref.srm_slow(_quantised(s), 32.0))
+    fine = sky.segment(img, roi=roi, q=512)
+    merged = sky.segment(img, roi=roi, q=512, min_size=30)
+    np.testing.assert_array_equal(merged.labels, ref.srm_slow(_quantised(s), 512.0, min_size=30, small_pass="sorted"))
     sizes = np.bincount(merged.labels.ravel())
-    assert sizes[sizes > 0].min() >= 30 and merged.n_regions <= got.n_regions
+    assert sizes[sizes > 0].min() >= 30 and merged.n_regions < fine.n_regions
 
 
 # ----------------------------------------------------------- region descriptors
 
 
 def _numpy_color_hist(values: np.ndarray, ranges, labels, roi, levels: int) -> np.ndarray:
-    """Joint histogram of each region from the definition (eqs. 2-4)."""
+    """Joint histogram of each region from the definition (eqs. 2-4).
+
+    uint8 RGB: bin ``v * levels // 256``. Invariants: the float32 values
+    scaled to [0, 1] over their range in float32 (as the descriptor stage
+    does, so that no value moves across a bin edge), then
+    ``min(floor(x * levels), levels - 1)``."""
     c = values.shape[2]
     q = np.zeros(values.shape[:2], np.int64)
     for k in range(c):
-        lo, hi = ranges[k]
-        b = np.floor((values[:, :, k].astype(np.float64) - lo) / (hi - lo) * levels)
-        q = q * levels + np.clip(b, 0, levels - 1).astype(np.int64)
+        if values.dtype == np.uint8:
+            b = values[:, :, k].astype(np.int64) * levels // 256
+        else:
+            lo, hi = np.float32(ranges[k][0]), np.float32(ranges[k][1])
+            x = np.clip((values[:, :, k].astype(np.float32) - lo) / np.float32(hi - lo), 0, 1)
+            b = np.minimum(np.floor(x.astype(np.float64) * levels), levels - 1).astype(np.int64)
+        q = q * levels + b
     n = labels.max() + 1
     out = np.zeros((n, levels**c))
     for r in range(n):
@@ -163,13 +212,13 @@ def test_color_descriptors_match_a_numpy_transcription(name: str) -> None:
     img, _, roi = scene(7, lens=True)
     labels = sky.segment(img, roi=roi).labels
     d = sky.region_descriptors(img, labels, name, roi=roi, levels=8)
+    # The invariant's values are this stage's input (their own references are
+    # in test_invariants.py); the quantisation and counting are transcribed.
     vals = img if name == "rgb" else color.invariant(img, name, roi)
     ref = _numpy_color_hist(vals, sky.INVARIANT_RANGES[name], labels, roi, 8)
-    # float32 invariants can sit on a bin edge: allow a few pixels to move.
-    assert np.abs(d.hist - ref).max() < 0.2
-    np.testing.assert_allclose((d.hist @ d.hist.T).diagonal()[d.counts > 0], 1.0, rtol=1e-5)
-    if name == "rgb":
-        np.testing.assert_allclose(d.hist, ref, atol=1e-6)
+    # float32 square roots of exact ratios: one float32 ulp near 1.
+    np.testing.assert_allclose(d.hist, ref, rtol=0, atol=1.2e-7)
+    assert (ref > 0).sum() > 2 * labels.max()  # not trivially one bin per region
     cnt = np.bincount(labels[roi], minlength=labels.max() + 1)
     np.testing.assert_array_equal(d.counts, cnt)
 
@@ -177,11 +226,12 @@ def test_color_descriptors_match_a_numpy_transcription(name: str) -> None:
 def test_hybrid_is_the_mean_of_its_parts_coefficients() -> None:
     img, _, _ = scene(3)
     labels = sky.segment(img).labels
-    a = sky.region_descriptors(img, labels, "rgb")
-    b = sky.region_descriptors(img, labels, "greyworld")
+    a = _numpy_color_hist(img, sky.INVARIANT_RANGES["rgb"], labels, None, 16)
+    b = _numpy_color_hist(color.invariant(img, "greyworld"), sky.INVARIANT_RANGES["greyworld"], labels, None, 16)
     hy = sky.region_descriptors(img, labels, "rgb+greyworld")
-    assert hy.hist.shape[1] == a.hist.shape[1] + b.hist.shape[1]
-    np.testing.assert_allclose(hy.hist @ hy.hist.T, 0.5 * (a.hist @ a.hist.T + b.hist @ b.hist.T), atol=1e-5)
+    # Eq. 5 with equal weights: the two blocks side by side, each scaled by 1/sqrt(2).
+    np.testing.assert_allclose(hy.hist, np.concatenate([a, b], axis=1) / np.sqrt(2), rtol=0, atol=1.2e-7)
+    np.testing.assert_allclose(hy.hist @ hy.hist.T, 0.5 * (a @ a.T + b @ b.T), atol=1e-6)
 
 
 def test_region_descriptors_accept_every_dtype() -> None:
@@ -290,6 +340,19 @@ def test_region_targets_matches_numpy() -> None:
         assert skyl[r] == (n > 0 and f >= 0.5)
         assert keep[r] == (n >= 5 and max(f, 1 - f) >= 0.8)
     assert keep[3] and skyl[3]
+    # At the thresholds: purity 9/10 is kept at 0.9, 7/8 is not; 5 pixels
+    # are kept at min_pixels = 5, 4 are not; a 5/10 tie is sky.
+    lab = np.repeat(np.arange(5), [10, 8, 5, 4, 10])[None, :]
+    m = np.zeros(lab.shape, bool)
+    m[0, :9] = True  # region 0: 9 of 10 sky
+    m[0, 10:11] = True  # region 1: 1 of 8 sky (7 of 8 other)
+    m[0, 18:23] = True  # region 2: 5 of 5 sky
+    m[0, 23:27] = True  # region 3: 4 of 4 sky
+    m[0, 27:32] = True  # region 4: 5 of 10 sky
+    skyl, keep, frac = sky.region_targets(lab, m, purity=0.9, min_pixels=5)
+    np.testing.assert_array_equal(skyl, [True, False, True, True, True])
+    np.testing.assert_array_equal(keep, [True, False, True, False, False])
+    np.testing.assert_allclose(frac, [0.9, 0.125, 1.0, 1.0, 0.5])
 
 
 # ------------------------------------------------------------------ databases
@@ -388,18 +451,31 @@ def test_classifier_learns_synthetic_sky(classifier: str) -> None:
     imgs, masks, _ = dataset(6)
     clf = sky.SkyClassifier(classifier=classifier, k=3).fit(imgs[:4], masks[:4])
     assert clf.database.n_sky > 0 and clf.database.n_other > 0
+    counts = np.zeros((2, 2, 64**3))
+    for im, m in zip(imgs[:4], masks[:4]):
+        lab = sky.segment(im, q=clf.q, min_size=clf.min_size, scale=clf.scale).labels
+        region_sky = (2 * np.bincount(lab.ravel(), weights=m.ravel()) >= np.bincount(lab.ravel()))[lab]
+        qq = im.astype(np.int64) >> 2
+        b = ((qq[..., 0] * 64 + qq[..., 1]) * 64 + qq[..., 2])
+        for c in (0, 1):
+            sel = region_sky == bool(c)
+            counts[c, 0] += np.bincount(b[sel], minlength=64**3)
+            counts[c, 1] += np.bincount(b[sel], weights=m[sel].astype(float), minlength=64**3)
+    table = (counts[:, 1] + np.array([[0.0], [2.0]])) / (counts[:, 0] + 2.0)
     for img, m in zip(imgs[4:], masks[4:]):
         pred = clf.predict(img)
         assert pred.dtype == bool and pred.shape == m.shape
-        assert (pred == m).mean() > 0.97
+        assert (pred == m).mean() >= 0.99  # measured 1.0
         rp = clf.predict_regions(img)
         np.testing.assert_array_equal(rp.mask, rp.sky[rp.labels])
         # predict = the refinement table read at each pixel's colour (64 levels
-        # per channel) and its region's class.
+        # per channel) and its region's class; the table recounted here from
+        # the training pixels: (sky + 2c) / (pixels + 2) per region class c.
         q = img.astype(np.int64) >> 2
         bins = (q[..., 0] * 64 + q[..., 1]) * 64 + q[..., 2]
+        np.testing.assert_array_equal(pred, table[rp.mask.astype(int), bins] > 0.5)
         assert clf.refine_table is not None
-        np.testing.assert_array_equal(pred, clf.refine_table[rp.mask.astype(int), bins] > 0.5)
+        np.testing.assert_allclose(clf.refine_table, table, rtol=1.2e-7, atol=0)
         plain = sky.SkyClassifier(classifier=classifier, k=3, refine=False).fit(imgs[:4], masks[:4])
         np.testing.assert_array_equal(plain.predict_regions(img).mask, plain.predict(img))
         assert rp.sky.shape == rp.counts.shape == (rp.labels.max() + 1,)
@@ -413,12 +489,12 @@ def test_classifier_with_a_lens_roi_and_refinement(tmp_path: Path) -> None:
     for img, m, r in zip(imgs[4:], masks[4:], rois[4:]):
         pred = clf.predict(img, r)
         assert not pred[~r].any()
-        assert (pred == m)[r].mean() > 0.97
+        assert (pred == m)[r].mean() >= 0.99  # measured 1.0
         auto_roi = sky.lens_roi(img)  # the detected circle, 2 px inside the lens
         assert (auto_roi & ~r).sum() < 0.01 * r.sum() and auto_roi.sum() > 0.7 * r.sum()  # a 2-pixel margin on a 47-pixel radius
         auto = clf.predict(img, "auto")
         assert not auto[~auto_roi].any()
-        assert (auto == pred)[auto_roi].mean() > 0.97
+        assert (auto == pred)[auto_roi].mean() >= 0.99  # measured 1.0
     clf.save(tmp_path / "model.npz")
     back = sky.SkyClassifier.load(tmp_path / "model.npz")
     assert back.settings() == clf.settings()
@@ -487,7 +563,8 @@ def test_cross_validation_chooses_k() -> None:
     res = clf.cross_validate(imgs, masks, k_values=[1, 3, 5], folds=3)
     assert set(res) == {1, 3, 5}
     for s in res.values():
-        assert s.per_image.shape == (6, 5) and 0.9 < s.accuracy <= 1.0
+        assert s.per_image.shape == (6, 5) and 0.985 <= s.accuracy <= 1.0  # measured 0.9928
+        assert s.per_image[:, 3].min() >= 0.98  # accuracy column; measured 0.9835
     best = clf.choose_k(imgs, masks, k_values=[1, 3, 5], folds=3)
     assert best == max(res, key=lambda k: (res[k].mcc, -k)) and clf.k == best
     assert len(clf.database) == 0  # cross-validation leaves the model untouched
@@ -513,12 +590,12 @@ def test_cli_train_classify_evaluate(tmp_path: Path, capsys: pytest.CaptureFixtu
     from chromaseg.io import imread
 
     got = imread(out / "i2_sky.png", mode="gray") > 127
-    assert (got == masks[2]).mean() > 0.97
+    assert (got == masks[2]).mean() >= 0.98  # measured 0.9835 (the Python API on the same frames)
     capsys.readouterr()
     assert cli_main(["sky", "evaluate", "--images", names[2], "--masks", mnames[2], "--model", model,
                      "--output", str(tmp_path / "s.json")]) == 0
     res = json.loads((tmp_path / "s.json").read_text())
-    assert res["mean"]["accuracy"] > 0.97
+    assert res["mean"]["accuracy"] >= 0.98  # measured 0.9835
     assert cli_main(["sky", "evaluate", "--images", names[2], "--masks", mnames[2], "--model", names[0]]) == 1
     assert "not a chromaseg database" in capsys.readouterr().err
     assert cli_main(["sky", "train", "--images", *names, "--masks", mnames[0], "--model", model]) == 1
@@ -559,27 +636,59 @@ def test_every_descriptor_classifies_a_synthetic_scene() -> None:
     for name in sky.DESCRIPTORS:
         clf = sky.SkyClassifier(name, k=1).fit(imgs[:2], masks[:2])
         acc = (clf.predict(imgs[2]) == masks[2]).mean()
-        assert acc > 0.75, name
+        assert acc >= 0.98, name  # measured 0.9835 for all 63 (0.9792 without the refinement)
 
 
 def test_segment_at_half_scale() -> None:
+    import reference_regions as ref
+
+    cv2 = pytest.importorskip("cv2")
     img, _, roi = scene(6, h=64, w=80, lens=True)
     seg = sky.segment(img, roi=roi, scale=2, q=64)
     assert seg.labels.shape == img.shape[:2]
-    # The labels are those of the reduced simplified frame, repeated 2x2.
-    from chromaseg import pyramid
-
-    small = pyramid.pyr_down(sky.simplify(img, roi=roi), channel_axis=-1)
-    ref = regions.srm(small, 64.0, data_range=(0, 255)).labels
-    np.testing.assert_array_equal(seg.labels, np.repeat(np.repeat(ref, 2, 0), 2, 1))
+    # The labels are those of the reduced simplified frame (OpenCV's
+    # pyrDown), repeated 2 x 2.
+    small = cv2.pyrDown(np.ascontiguousarray(sky.simplify(img, roi=roi)))
+    want = ref.srm_slow(_quantised(small), 64.0)
+    np.testing.assert_array_equal(seg.labels, np.repeat(np.repeat(want, 2, 0), 2, 1))
+    assert seg.n_regions > 2
     with pytest.raises(InvalidInputError, match="scale"):
         sky.segment(img, scale=3)
 
 
+def _numpy_local_affine(img: np.ndarray, window: int) -> np.ndarray:
+    """(C - local mean) / local deviation over a window x window square
+    clipped at the border (box sums from cumulative sums); flat windows
+    (variance < 1e-9) give 0."""
+    x = img.astype(np.float64)
+    h, w = x.shape[:2]
+    r = window // 2
+
+    def box(v: np.ndarray) -> np.ndarray:
+        c = np.zeros((h + 1, w + 1) + v.shape[2:])
+        c[1:, 1:] = v.cumsum(0).cumsum(1)
+        y0, y1 = np.clip(np.arange(h) - r, 0, h), np.clip(np.arange(h) + r + 1, 0, h)
+        x0, x1 = np.clip(np.arange(w) - r, 0, w), np.clip(np.arange(w) + r + 1, 0, w)
+        out: np.ndarray = c[y1][:, x1] - c[y0][:, x1] - c[y1][:, x0] + c[y0][:, x0]
+        return out
+
+    n = box(np.ones((h, w)))[..., None]
+    mean = box(x) / n
+    var = np.maximum(box(x * x) / n - mean**2, 0.0)
+    return np.where(var < 1e-9, 0.0, (x - mean) / np.sqrt(np.where(var < 1e-9, 1.0, var)))
+
+
 def test_classifier_window_is_the_local_affine_simplification() -> None:
+    import reference_regions as ref
+
     imgs, masks, _ = dataset(3, h=96, w=96)
     clf = sky.SkyClassifier.paper(window=31, min_region=1, purity=0.5).fit(imgs[:2], masks[:2])
     labels = clf.predict_regions(imgs[2]).labels
-    np.testing.assert_array_equal(labels, sky.segment(imgs[2], window=31).labels)
+    full = np.ones(imgs[2].shape[:2], bool)
+    simplified = sky.simplify(imgs[2], window=31)
+    raw = sky.simplify(imgs[2], window=31, transform=None)
+    np.testing.assert_allclose(raw, _numpy_local_affine(imgs[2], 31), rtol=0, atol=1e-6)  # measured 1.2e-7
+    np.testing.assert_allclose(simplified, _numpy_et(_numpy_local_affine(imgs[2], 31), full), rtol=0, atol=1e-3)
+    np.testing.assert_array_equal(labels, ref.srm_slow(_quantised(simplified), 32.0))
     assert clf.settings()["window"] == 31
     assert not np.array_equal(labels, sky.segment(imgs[2]).labels)  # local, unlike window=None
