@@ -130,26 +130,55 @@ def _saturated(img: np.ndarray) -> float:
     return float(((y >= 0.98) | (y <= 0.02)).mean())
 
 
-@pytest.mark.parametrize("scene", [("pmef-dataset4-mefdb", "Office"), ("pmef-dataset4-mefdb", "House"),
-                                   ("mefb", "Lake1"), ("merianos-ist2016", "SeaRock")])
+#: Per scene, measured with the current main (2026-12-18) by this test's own
+#: computations: MEF-SSIM of the default fusion, its saturated share, the mean
+#: change of the primary's well-exposed pixels (levels), and the MEF-SSIM of the
+#: dark frame restored from the bright one. The floors below are these values
+#: within 0.01 (MEF-SSIM), +0.002 (share) and +1 level (change).
+_MEASURED = {
+    ("pmef-dataset4-mefdb", "Office"): dict(q=0.9718, sat=0.0000, change=8.13, q_dark=0.9197),
+    ("pmef-dataset4-mefdb", "House"): dict(q=0.9714, sat=0.0016, change=3.60, q_dark=0.9869),
+    ("mefb", "Lake1"): dict(q=0.9599, sat=0.0000, change=26.27, q_dark=0.9911),
+    ("merianos-ist2016", "SeaRock"): dict(q=0.9843, sat=0.0000, change=6.95, q_dark=0.9725),
+}
+
+
+@pytest.mark.parametrize("scene", list(_MEASURED), ids=lambda s: s[1])
 def test_fusion_on_real_brackets(shared_data: Path, scene: tuple[str, str]) -> None:
     """Regression guard on four darkest/brightest pairs; the full figures are
-    in docs/evaluation.md (benches/evaluate_exposure.py)."""
+    in docs/evaluation.md (benches/evaluate_exposure.py). A 50/50 average of
+    the two frames has no saturated pixels either, so the guard also checks
+    MEF-SSIM and the primary's photometric consistency against it."""
     from chromaseg import exposure, metrics
 
+    m = _MEASURED[scene]
     bright, dark = _bracket_ends(shared_data, *scene)
     r = exposure.fuse(bright, dark)
     paper = exposure.fuse(bright, dark, exposure.PAPER)
     assert r.restored and r.image.shape == bright.shape and r.image.dtype == np.uint8
     q = metrics.mef_ssim([dark, bright], r.image)
-    assert q >= 0.95, (scene, q)  # set mean 0.978 (docs/evaluation.md)
+    assert q >= m["q"] - 0.01, (scene, q)
     assert q > metrics.mef_ssim([dark, bright], bright)
     assert q >= metrics.mef_ssim([dark, bright], paper.image) - 0.005
+    assert _saturated(r.image) <= m["sat"] + 0.002, scene
     assert _saturated(r.image) < min(_saturated(bright), _saturated(dark)), scene
     # photometric consistency: the primary's well-exposed pixels barely move
     y = (0.299 * bright[..., 0] + 0.587 * bright[..., 1] + 0.114 * bright[..., 2]) / 255.0
     good = (y >= 0.1) & (y <= 0.9)
-    assert np.abs(r.image[good].astype(int) - bright[good]).mean() < 30  # set mean: ~11 levels
+    change = float(np.abs(r.image[good].astype(int) - bright[good]).mean())
+    assert change <= m["change"] + 1.0, (scene, change)
+    # the guard rejects the 50/50 average (measured: MEF-SSIM 0.917 / 0.909 /
+    # 0.954 / 0.922, change 86.5 / 76.9 / 103.5 / 42.4 levels)
+    avg = np.round((bright.astype(np.float64) + dark) / 2.0).astype(np.uint8)
+    assert q > metrics.mef_ssim([dark, bright], avg) + 0.003, scene
+    assert float(np.abs(avg[good].astype(int) - bright[good]).mean()) > m["change"] + 1.0, scene
+    # the other direction: the dark frame restored from the bright one
+    rd = exposure.fuse(dark, bright)
+    assert rd.restored and rd.image.shape == dark.shape
+    q_dark = metrics.mef_ssim([dark, bright], rd.image)
+    assert q_dark >= m["q_dark"] - 0.01, (scene, q_dark)
+    assert q_dark > metrics.mef_ssim([dark, bright], dark)
+    assert _saturated(rd.image) < _saturated(dark), scene
     # the spatial activity is the FFT one on a real frame
     g = bright[..., 1]
     a_fft = exposure.activity(g, 5.0, method="fft")
@@ -173,23 +202,45 @@ def test_lens_roi_matches_the_dataset_roi(shared_data: Path) -> None:
     roi = imread(root / "roi_mask.png", mode="gray") > 127
     for img in _sky_frames(root, range(0, 45, 15))[0]:
         got = sky.lens_roi(img, margin=0)
-        assert (got & roi).sum() / (got | roi).sum() > 0.98
+        assert (got & roi).sum() / (got | roi).sum() > 0.99  # measured 0.9958 on frames 0, 15, 30
 
 
 def test_sky_classifier_on_held_out_fisheye_frames(shared_data: Path) -> None:
+    """Floors within 0.02 of the values measured on 2026-12-18 (main at dcbf2f1;
+    train frames 0, 3, ..., 27, test frames 36, 40, 44, scored inside the lens)."""
     from chromaseg import metrics, sky
 
     root = shared_data / "sky" / "fisheye_gnss"
     roi = imread(root / "roi_mask.png", mode="gray") > 127
     train = _sky_frames(root, range(0, 30, 3))
     test = _sky_frames(root, range(36, 45, 4))  # a later block of the walk
-    clf = sky.SkyClassifier().fit(*train, roi)  # the default refines
-    assert len(clf.database) > 300  # about 50 learning regions per frame
-    preds = [clf.predict(img, roi) for img in test[0]]
-    s = metrics.segmentation_scores(preds, test[1], roi)
-    assert s.accuracy > 0.85 and s.mcc > 0.65  # the walk's last block is its hardest (CV mean 0.95)
-    assert all(not p[~roi].any() for p in preds)
+
+    def score(clf: sky.SkyClassifier) -> metrics.SegmentationScores:
+        clf.fit(*train, roi)
+        preds = [clf.predict(img, roi) for img in test[0]]
+        assert all(not p[~roi].any() for p in preds)
+        return metrics.segmentation_scores(preds, test[1], roi)
+
+    # Predicting "no sky" everywhere scores accuracy 0.732 here (1 - the sky
+    # fraction, computed from the masks alone), MCC 0.
+    none = np.mean([1 - t[roi].mean() for t in test[1]])
+    assert none == pytest.approx(0.7322, abs=5e-4)
+    clf = sky.SkyClassifier()  # the default refines
+    s = score(clf)
+    assert len(clf.database) > 300  # about 50 learning regions per frame (measured 490)
+    assert s.accuracy >= 0.87  # measured 0.8903; the walk's last block is its hardest (CV mean 0.95)
+    assert s.mcc >= 0.73  # measured 0.7529
     # The refinement recovers part of what the regions cannot separate.
-    plain = sky.SkyClassifier(refine=False).fit(*train, roi)
-    s0 = metrics.segmentation_scores([plain.predict(img, roi) for img in test[0]], test[1], roi)
-    assert s.accuracy > s0.accuracy
+    plain = score(sky.SkyClassifier(refine=False))
+    assert plain.accuracy >= 0.855 and plain.mcc >= 0.68  # measured 0.8759 / 0.7042
+    assert s.accuracy >= plain.accuracy + 0.01  # measured +0.0144
+    assert s.mcc >= plain.mcc + 0.03  # measured +0.0487
+    # Without the exponential transform SRM merges more of the bright detail.
+    no_et = score(sky.SkyClassifier(transform=None))
+    assert no_et.accuracy <= s.accuracy - 0.01  # measured 0.8716 / 0.7173: -0.0187 / -0.0356
+    assert no_et.mcc <= s.mcc - 0.02
+    # The paper's configuration (Q = 32 at full resolution, no merging, no
+    # refinement, learning regions of 20+ pixels).
+    paper = score(sky.SkyClassifier.paper())
+    assert paper.accuracy >= 0.845 and paper.mcc >= 0.66  # measured 0.8649 / 0.6805
+    assert s.accuracy >= paper.accuracy + 0.015  # measured +0.0254

@@ -103,17 +103,21 @@ def _tiff(w: int, h: int) -> bytes:
     return b"II*\0" + struct.pack("<I", 8 + 16) + bytes(16) + ifd
 
 
+def _refused_in_subprocess(path: Path) -> None:
+    _expect_in_subprocess(f"""
+        from chromaseg import io, DecodeError
+        try:
+            io.imread({str(path)!r})
+        except DecodeError as e:
+            print("refused", type(e).__name__)
+    """, "refused")
+
+
 @pytest.mark.parametrize("side", [10**5, 10**6])
 def test_huge_tiff_is_refused(tmp_path: Path, side: int) -> None:
     p = tmp_path / "big.tif"
     p.write_bytes(_tiff(side, side))
-    _expect_in_subprocess(f"""
-        from chromaseg import io, DecodeError
-        try:
-            io.imread({str(p)!r})
-        except DecodeError as e:
-            print("refused", type(e).__name__)
-    """, "refused")
+    _refused_in_subprocess(p)
 
 
 def test_huge_jpeg_is_refused(tmp_path: Path) -> None:
@@ -124,13 +128,7 @@ def test_huge_jpeg_is_refused(tmp_path: Path) -> None:
     b[i + 5:i + 9] = struct.pack(">HH", 65500, 65500)
     p = tmp_path / "big.jpg"
     p.write_bytes(bytes(b))
-    _expect_in_subprocess(f"""
-        from chromaseg import io, DecodeError
-        try:
-            io.imread({str(p)!r})
-        except DecodeError as e:
-            print("refused", type(e).__name__)
-    """, "refused")
+    _refused_in_subprocess(p)
 
 
 def test_valid_png_over_the_pixel_limit(tmp_path: Path) -> None:
@@ -400,6 +398,22 @@ def test_large_iteration_counts_are_clamped_exactly() -> None:
     np.testing.assert_array_equal(filters.binary_erosion(MASK, 10**30), np.zeros_like(MASK))
     np.testing.assert_array_equal(filters.binary_dilation(MASK, iterations=10**30), filters.binary_dilation(MASK, 57))
     np.testing.assert_array_equal(filters.boundary_band(MASK, 10**30, 1), filters.boundary_band(MASK, 56, 1))
+
+
+def test_hough_peak_windows_wider_than_the_accumulator() -> None:
+    """min_distance = 2**31 - 1 used to allocate a window of that size and
+    abort; wider than the accumulator it is clamped, as scikit-image's
+    result confirms."""
+    from skimage.transform import hough_line_peaks
+
+    m = np.zeros((40, 40), bool)
+    m[10, :] = True
+    m[:, 20] = True
+    h, a, d = edges.hough_line(m)
+    ours = edges.hough_line_peaks(h, a, d, min_distance=2**31 - 1)
+    ref = hough_line_peaks(h.astype(np.int64), a, d, min_distance=h.shape[0])
+    np.testing.assert_array_equal(ours[0], ref[0])
+    np.testing.assert_allclose(ours[1], ref[1])
 
 
 def test_huge_min_size_merges_everything() -> None:
