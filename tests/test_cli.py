@@ -230,3 +230,35 @@ def test_gnss_command_is_wired() -> None:
     r = _run("gnss", "--images", "none.png", "--model", "none.npz", "--nmea", "none.nmea")
     out = (r.stdout + r.stderr).strip().splitlines()
     assert r.returncode != 0 and "Traceback" not in r.stderr and len(out) == 1 and "none.npz" in out[0]
+
+
+def test_sky_classify_uses_the_models_roi_rule_by_default(tmp_path: Path) -> None:
+    # Sky (blue) above, ground below; the model is trained with a mask ROI that leaves out
+    # the right quarter, and remembers it: classify without --roi leaves that quarter False,
+    # --roi none classifies it (its top is sky).
+    h, w = 96, 96
+    rng = np.random.default_rng(4)
+    img = np.zeros((h, w, 3), np.uint8)
+    img[: h // 2] = (70, 120, 210)
+    img[h // 2:] = (110, 80, 50)
+    img = np.clip(img + rng.integers(-6, 7, img.shape), 0, 255).astype(np.uint8)
+    sky_truth = np.zeros((h, w), bool)
+    sky_truth[: h // 2] = True
+    roi = np.zeros((h, w), bool)
+    roi[:, :72] = True
+    for name, arr in (("f.png", img), ("m.png", sky_truth), ("roi.png", roi)):
+        chromaseg.io.imwrite(tmp_path / name, arr)
+    model = tmp_path / "m.npz"
+    assert main(["sky", "train", "--images", str(tmp_path / "f.png"), "--masks", str(tmp_path / "m.png"),
+                 "--model", str(model), "--roi", str(tmp_path / "roi.png"), "--set", "invariant=null",
+                 "--set", "transform=null", "--set", "min_region=50"]) == 0
+    assert chromaseg.sky.SkyClassifier.load(model).roi_policy == "mask"
+    got = {}
+    for label, extra in (("default", []), ("none", ["--roi", "none"])):
+        out = tmp_path / label
+        assert main(["sky", "classify", str(tmp_path / "f.png"), "--model", str(model), "--output", str(out),
+                     "--quiet", *extra]) == 0
+        got[label] = imread(out / "f_sky.png", mode="unchanged") == 255
+    assert not got["default"][:, 72:].any()
+    assert (got["default"] == sky_truth)[:, :72].mean() > 0.95
+    assert got["none"][: h // 2, 72:].mean() > 0.9  # without the model's mask the quarter is classified

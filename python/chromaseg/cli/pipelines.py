@@ -174,11 +174,15 @@ def fuse_cmd(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- sky
 
 
-def _roi_spec(spec: str | None) -> Any:
-    if spec is None or spec == "none":
+def _roi_spec(spec: str | None, default: Any = None) -> Any:
+    """``--roi``: None (not given: ``default``), "none", "auto", "model"
+    (the model's remembered rule) or a mask PNG."""
+    if spec is None:
+        return default
+    if spec == "none":
         return None
-    if spec == "auto":
-        return "auto"
+    if spec in ("auto", "model"):
+        return spec
     return c.read_image(spec, mode="gray") > 127
 
 
@@ -195,7 +199,7 @@ class SkyStep:
     Parameters
     ----------
     clf : SkyClassifier
-    roi : None, "auto" or (M, N) bool ndarray
+    roi : None, "auto", "model" or (M, N) bool ndarray
     spec : str or None
         The ``--roi`` text, for messages.
     """
@@ -223,7 +227,8 @@ def _pairs(args: argparse.Namespace) -> tuple[list[np.ndarray], list[np.ndarray]
     for p, im, m in zip(images, imgs, ms):
         if im.shape[:2] != m.shape:
             raise InvalidInputError(f"{p}: {im.shape[1]}x{im.shape[0]} but its mask is {m.shape[1]}x{m.shape[0]}")
-    roi = _roi_spec(args.roi)
+    # train: what is given is what the model remembers; evaluate: the model's rule by default
+    roi = _roi_spec(args.roi, "model" if args.action == "evaluate" else None)
     return imgs, ms, [_roi_for(roi, im.shape, args.roi) for im in imgs]
 
 
@@ -282,7 +287,7 @@ def sky_cmd(args: argparse.Namespace) -> int:
         raise InvalidInputError(batch._decode_error(args.model, e)) from e
     if args.action == "classify":
         paths = c.inputs(args.images, args.recursive, args.output)
-        step = SkyStep(clf, _roi_spec(args.roi), args.roi)
+        step = SkyStep(clf, _roi_spec(args.roi, "model"), args.roi)
         stream = c.frames(paths, args, decode_here=not args.scheduler)
         return c.run("chromaseg sky classify", args, stream, step, c.total(paths))
     imgs, masks, rois = _pairs(args)
@@ -343,8 +348,12 @@ def add_parsers(sub: Any) -> None:
     ev.add_argument("--masks", nargs="+", required=True)
     ev.add_argument("--model", required=True)
     ev.add_argument("--output", help="also write the scores to this JSON file")
-    for p_ in (tr, cl, ev):
+    tr.add_argument("--roi", default=None,
+                    help="valid pixels: 'auto' (detect the lens circle), a mask PNG, or none (default); "
+                         "the model remembers it")
+    for p_ in (cl, ev):
         p_.add_argument("--roi", default=None,
-                        help="valid pixels: 'auto' (detect the lens circle), a mask PNG, or none (default)")
+                        help="valid pixels: 'model' (default: the rule the model was trained with), "
+                             "'auto', a mask PNG, or none")
     sk.set_defaults(func=sky_cmd)
 
