@@ -355,7 +355,7 @@ def test_stage_lens_roi_off_at_prediction_calls_the_white_surround_sky() -> None
     clf = sky.SkyClassifier(min_region=50).fit(imgs[:3], masks[:3], rois[:3])
     on = np.mean([(clf.predict(i, r) == m).mean() for i, m, r in zip(imgs[3:], masks[3:], rois[3:])])
     auto = np.mean([(clf.predict(i, "auto") == m).mean() for i, m in zip(imgs[3:], masks[3:])])
-    off = np.mean([(clf.predict(i) == m).mean() for i, m in zip(imgs[3:], masks[3:])])
+    off = np.mean([(clf.predict(i, None) == m).mean() for i, m in zip(imgs[3:], masks[3:])])
     assert 1 - rois[0].mean() == pytest.approx(0.2617, abs=1e-4)  # the surround
     # lens_roi's 2-pixel margin drops the lens rim (488 of the 64 x 64 pixels).
     assert on >= 0.975 and auto >= 0.92  # measured 0.9828 / 0.9341
