@@ -395,6 +395,42 @@ def test_stage_high_intensity_rule() -> None:
     assert all(ang < 1.5 and dist < 2.5 for ang, dist in errs), errs
 
 
+def test_stage_contour_contrast() -> None:
+    """A neutral grey shadow (96, 95, 94) with a soft edge (Gaussian σ = 8
+    px) entering from the bottom border: grey, elongated and of low ρ like a
+    shaft, but its contour has no sharp edge, so the contrast rule drops it.
+    Measured: IoU 0.975 with the rule, 0.611 with ``min_contrast=0``."""
+    img, yy, xx, rng = _tissue()
+    truth = _bar(yy, xx, 100, 140, 200)
+    img[truth] = STEEL
+    shadow = (((yy - 240) / 120.0) ** 2 + ((xx - 250) / 35.0) ** 2) < 1
+    a = ndi.gaussian_filter(shadow.astype(float), 8.0)[..., None]
+    img = img * (1 - a) + a * np.array([96.0, 95.0, 94.0])
+    img8 = _finish(img, rng)
+    on, off = _stage_off(img8, truth, min_contrast=0.0)
+    assert on >= 0.95
+    assert on - off >= 0.25
+    # the shadow is a candidate by every other rule
+    loose = segment(img8, min_contrast=0.0)
+    assert len(loose.candidates) == 2 and all(c.border_ratio < 0.35 for c in loose.candidates)
+
+
+def test_stage_view_margin() -> None:
+    """A 3 px dim grey rim around the frame (a letterbox's transition rows)
+    joins every grey region along the border; the 3 px view margin cuts it
+    off. Measured: IoU 0.975 with the margin, 0.688 with ``view_margin=0``."""
+    img, yy, xx, rng = _tissue()
+    truth = _bar(yy, xx, 100, 140, 200)
+    img[truth] = STEEL
+    rim = np.zeros((H, W), bool)
+    rim[:3] = rim[-3:] = True
+    rim[:, :3] = rim[:, -3:] = True
+    img[rim] = (110, 108, 108)
+    on, off = _stage_off(_finish(img, rng), truth, view_margin=0)
+    assert on >= 0.95
+    assert on - off >= 0.2
+
+
 def _optic_scene(steel: tuple[float, float, float] = STEEL) -> tuple[np.ndarray, np.ndarray]:
     """A circular optic (radius 150 px) with a black surround, the shaft
     entering through its rim."""
@@ -532,19 +568,22 @@ def test_parameters_that_change_the_result_do() -> None:
     img, _ = _shaft_scene()
     # the shaft is 40 px wide: a width rule above that rejects its pair
     assert segment(img, min_pair_width=45.0).lines is None
-    # its elongation is 200 / 40 * ... > 4 by the coordinate covariance of a
-    # 200 x 40 bar (sqrt(200² / 40²) = 5): a floor of 6 rejects it
+    assert segment(img, min_pair_width=30.0).lines is not None
+    # the elongation of a 200 x 40 bar by its coordinate covariance is
+    # sqrt((200² / 12) / (40² / 12)) = 5: a floor of 6 rejects it, 4 does not
     assert not segment(img, min_elongation=6.0, fallback_lowest=False).found
-    # and its ρ (one 40 px side on the border of a 480 px contour, ~0.08)
-    # fails a limit of 0.05
+    assert segment(img, min_elongation=4.0, fallback_lowest=False).found
+    # and its ρ (one ~40 px side on the border of a ~500 px contour, ~0.08)
+    # fails a limit of 0.05, passes 0.1
     assert not segment(img, max_border_ratio=0.05, fallback_lowest=False).found
+    assert segment(img, max_border_ratio=0.1, fallback_lowest=False).found
     # the highest cell of the Hough space is the only peak kept at 1.0: a
     # single line, no pair
     assert segment(img, peak_threshold=1.0, edge_source="mask", refine_distance=0.0).lines is None
 
 
 #: Fields turned off by the stage tests above.
-_STAGE_FIELDS = {"min_peaks", "half_window", "grow", "fill_holes", "max_border_ratio", "select", "max_candidates",
+_STAGE_FIELDS = {"min_contrast", "view_margin", "min_elongation", "min_pair_width", "min_peaks", "half_window", "grow", "fill_holes", "max_border_ratio", "select", "max_candidates",
                  "high_intensity", "dark_level", "use_field_of_view", "refine_distance", "edge_source",
                  "max_line_candidates", "max_gap"}
 

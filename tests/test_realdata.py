@@ -85,11 +85,86 @@ def test_srm_rgb_real_crop_matches_slow_transcription(shared_data: Path) -> None
         np.testing.assert_array_equal(got.labels, ref.srm_slow(crop, 32, **ref_kw))
 
 
-def _instrument_iou(shared_data: Path, name: str, step: int, **params: object) -> float:
+def _shaft_found(pair: object, shaft: np.ndarray, min_px: int = 500, near: float = 8.0,
+                 max_angle: float = 5.0, max_distance: float = 5.0) -> tuple[bool, float] | None:
+    """The evaluation's line rule (benches/evaluate_instrument.py), in numpy /
+    scipy / scikit-image: None when ``masks_shaft`` has no shaft component of
+    ``min_px`` pixels; else whether both lines lie within ``max_angle``
+    degrees and ``max_distance`` px of the nearest component's boundary
+    (image border excluded), and the worse line's mean distance.
+
+    For each line, only the part of its segment beside the component counts;
+    the angle is against the principal axis of the boundary pixels within
+    ``near`` px of that part (fewer than 10 of them: 90 degrees); the
+    distance is the mean distance from the pixels sampled every pixel along
+    it to the nearest boundary pixel (a k-d tree query: the evaluation's
+    distance transform at those pixels). The component of smallest mean
+    distance is the match."""
+    import math
+
+    from scipy.ndimage import binary_erosion
+    from scipy.spatial import cKDTree
+    from skimage.measure import label
+
+    lab = label(shaft, connectivity=2)
+    areas = np.bincount(lab.ravel())
+    comps = [lab == i for i in np.flatnonzero(areas[1:] >= min_px) + 1]
+    if not comps:
+        return None
+    if pair is None:
+        return False, math.inf
+    best: tuple[float, list[float], list[float]] | None = None
+    for comp in comps:
+        rows, cols = np.flatnonzero(comp.any(axis=1)), np.flatnonzero(comp.any(axis=0))
+        box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        bnd = np.zeros_like(comp)
+        bnd[box] = comp[box] & ~binary_erosion(np.pad(comp[box], 1), border_value=0)[1:-1, 1:-1]
+        bnd[0] = bnd[-1] = False
+        bnd[:, 0] = bnd[:, -1] = False
+        if not bnd.any():
+            continue
+        by = np.argwhere(bnd).astype(np.float64)
+        tree = cKDTree(by)
+        cpts = np.argwhere(comp).astype(np.float64)
+        errs, dists = [], []
+        for ln in pair.lines:  # type: ignore[attr-defined]
+            p0 = np.array(ln.p0)
+            d = np.array(ln.direction)
+            tc = (cpts - p0) @ d
+            lo, hi = max(0.0, float(tc.min())), min(ln.length, float(tc.max()))
+            if hi - lo < 2:
+                errs.append(90.0)
+                dists.append(math.inf)
+                continue
+            ts = np.linspace(lo, hi, max(int(hi - lo), 2))
+            r = np.clip(np.round(p0[0] + ts * d[0]).astype(int), 0, comp.shape[0] - 1)
+            c = np.clip(np.round(p0[1] + ts * d[1]).astype(int), 0, comp.shape[1] - 1)
+            dists.append(float(tree.query(np.stack([r, c], axis=1))[0].mean()))
+            t = (by - p0) @ d
+            perp = np.abs((by - p0) @ np.array([-d[1], d[0]]))
+            q = by[(t >= lo) & (t <= hi) & (perp <= near)]
+            if q.shape[0] < 10:
+                errs.append(90.0)
+                continue
+            _, v = np.linalg.eigh(np.cov((q - q.mean(0)).T))
+            errs.append(math.degrees(math.acos(min(1.0, abs(float(v[:, -1] @ d))))))
+        key = float(np.mean(dists))
+        if best is None or key < best[0]:
+            best = (key, errs, dists)
+    if best is None:
+        return False, math.inf
+    return max(best[1]) <= max_angle and max(best[2]) <= max_distance, max(best[2])
+
+
+def _instrument_scores(shared_data: Path, name: str, step: int, **params: object
+                       ) -> tuple[np.ndarray, list[bool], list[float]]:
+    """Per-frame IoU of every ``step``-th frame, and on the frames with a
+    visible shaft whether the shaft lines were found and the worse line's
+    distance (frames with a pair only)."""
     from chromaseg import instrument
 
     folder = shared_data / "instrument" / name
-    ious = []
+    ious, found, dists = [], [], []
     for path in _first(folder / "images", 200)[::step]:
         img = imread(path)
         gt = imread(folder / "masks" / path.name, mode="gray") > 127
@@ -98,19 +173,45 @@ def _instrument_iou(shared_data: Path, name: str, step: int, **params: object) -
         assert all(np.isfinite(v) and v >= 0 for v in r.timings.values())
         union = (r.mask | gt).sum()
         ious.append((r.mask & gt).sum() / union if union else 1.0)
-    return float(np.mean(ious))
+        score = _shaft_found(r.lines, imread(folder / "masks_shaft" / path.name, mode="gray") > 127)
+        if score is not None:
+            found.append(score[0])
+            if r.lines is not None:
+                dists.append(score[1])
+    return np.asarray(ious), found, dists
+
+
+#: Measured at dcbf2f1 (before the native rewrite of issue 16) on every frame:
+#: (set, mean IoU floor, shaft-found floor, median line distance ceiling).
+#: Measured values: rigid (120 frames) mean IoU 0.5675, shaft found 51 of
+#: 114 = 0.447, median distance 3.10 px; robotic (30 frames) 0.8241, 13 of 30
+#: = 0.433, 5.41 px. The floors sit 0.03 below (0.025 for the robotic IoU,
+#: which is also the margin that catches a pipeline without growing, 0.796
+#: there), the ceilings 0.5 px above. Ablations measured on the same frames
+#: (IoU rigid / robotic, found rigid / robotic): no growing 0.500 / 0.796,
+#: 0.32 / 0.17; no sigma filter 0.519 / 0.832, 0.46 / 0.43; no dark rule
+#: 0.515 / 0.705, 0.38 / 0.33; no field of view 0.523 / 0.689; no view margin
+#: 0.553 / 0.786; single lowest candidate 0.554 / 0.685: each fails a floor.
+_INSTRUMENT_FLOORS = (("endovis15_rigid", 0.54, 0.42, 3.6), ("endovis15_robotic", 0.80, 0.40, 5.9))
+#: The paper's configuration on every 4th frame, measured 0.316 (rigid, 30
+#: frames) and 0.175 (robotic, 8 frames): it must keep reproducing the paper.
+_PAPER_FLOORS = {"endovis15_rigid": 0.29, "endovis15_robotic": 0.15}
 
 
 def test_instrument_default_beats_the_paper_configuration(shared_data: Path) -> None:
-    """Regression guard on a subset (every 4th frame); the full figures are in
-    docs/evaluation.md (benches/evaluate_instrument.py)."""
+    """Regression guard: mask IoU and shaft lines (the 5 degrees / 5 px rule
+    of docs/evaluation.md, benches/evaluate_instrument.py) on every frame,
+    the paper's configuration on every 4th frame."""
     from chromaseg import instrument
 
-    for name, floor in (("endovis15_rigid", 0.45), ("endovis15_robotic", 0.70)):
-        default = _instrument_iou(shared_data, name, 4)
-        paper = _instrument_iou(shared_data, name, 4, params=instrument.PAPER)
-        assert default >= floor, (name, default)
-        assert default > paper, (name, default, paper)
+    for name, floor, found_floor, dist_ceiling in _INSTRUMENT_FLOORS:
+        ious, found, dists = _instrument_scores(shared_data, name, 1)
+        assert ious.mean() >= floor, (name, ious.mean())
+        assert found and np.mean(found) >= found_floor, (name, np.mean(found), len(found))
+        assert np.median(dists) <= dist_ceiling, (name, np.median(dists))
+        paper, _, _ = _instrument_scores(shared_data, name, 4, params=instrument.PAPER)
+        assert paper.mean() >= _PAPER_FLOORS[name], (name, paper.mean())
+        assert ious[::4].mean() > paper.mean(), (name, ious[::4].mean(), paper.mean())
 
 
 def _bracket_ends(shared_data: Path, source: str, scene: str) -> tuple[np.ndarray, np.ndarray]:
