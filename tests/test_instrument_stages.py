@@ -482,6 +482,38 @@ def test_shaft_lines_against_the_true_edges(kw: dict[str, object]) -> None:
     assert all(ln.length > 150 for ln in r.lines.lines)
 
 
+_REFINE_REASON = (
+    "colour-edge refinement makes the shaft lines worse, not better: its Canny high threshold is the "
+    "edge_quantile (0.8) of the Di Zenzo magnitude over a band 2 (refine_distance + 1) px wide, so on a "
+    "clean edge most points within refine_distance of a line are noise (405 of 606 on seed 0, slope 0.15), "
+    "and the Huber fit of their longest gap-free run (the noise fills the gaps) tilts and shifts the line: "
+    "mean worst-line distance 0.54 px refined against 0.29 px for the mask contour alone over these 9 "
+    "scenes; on the real frames refine_distance=0 finds more shafts (rigid 55/114 against 51/114, "
+    "robotic 14/30 against 13/30)"
+)
+
+
+@pytest.mark.xfail(strict=True, reason=_REFINE_REASON)
+def test_stage_colour_edge_refinement() -> None:
+    """Moving the mask-contour lines onto the colour edges must bring them
+    closer to the shaft's true edges than the contour alone (by at least
+    0.05 px on average over three slopes and three noise draws). Measured:
+    0.54 px refined, 0.29 px with ``refine_distance=0`` (see the xfail
+    reason)."""
+    on, off = [], []
+    for slope in (0.15, 0.4, -0.3):
+        for seed in range(3):
+            img, yy, xx, rng = _tissue(seed)
+            img[_bar(yy, xx, 100, 140, 200, slope)] = STEEL
+            img8 = _finish(img, rng)
+            edges = [(100.0, slope), (140.0, slope)]
+            for kw, out in (({}, on), ({"refine_distance": 0.0}, off)):
+                r = segment(img8, **kw)  # type: ignore[arg-type]
+                assert r.lines is not None
+                out.append(max(dist for _, dist in _edge_errors(r.lines, edges)))
+    assert np.mean(off) - np.mean(on) >= 0.05, (np.mean(on), np.mean(off))
+
+
 def test_stage_line_search_off() -> None:
     """``max_line_candidates=0`` turns the line stage off: no pair, and the
     reason says so; the mask is untouched."""
