@@ -20,7 +20,7 @@ import pytest
 from scipy import ndimage as ndi
 
 from chromaseg import threshold
-from chromaseg.instrument import DEFAULT, PAPER, LinePair, fit_line_pair, grey_maps, segment
+from chromaseg.instrument import DEFAULT, PAPER, InstrumentResult, LinePair, fit_line_pair, grey_maps, segment
 
 # ------------------------------------------------------------------ helpers
 
@@ -104,24 +104,30 @@ def _otsu_ref(h: np.ndarray) -> tuple[int, float]:
     return best_k, (best_sb / var_t if var_t > 0 else 0.0)
 
 
-def _recursive_otsu_ref(h: np.ndarray, max_iterations: int, min_peaks: int) -> tuple[int, ...]:
+def _recursive_otsu_ref(h: np.ndarray, max_iterations: int, min_peaks: int, eta_min: float = 0.0,
+                        min_pixels: float = 0.0) -> tuple[tuple[int, ...], tuple[float, ...]]:
     """Otsu again and again on the dark class, stopping before a class with
     fewer than ``min_peaks`` local maxima (the paper's "until no new peak is
-    found") or fewer than two occupied levels."""
+    found"), with less mass than ``min_pixels`` (a fraction of the total when
+    < 1), with fewer than two occupied levels, or whose split has η below
+    ``eta_min``. Thresholds and their η."""
     lo, hi = 0, h.size - 1
+    floor = min_pixels * h.sum() if min_pixels < 1 else min_pixels
     out: list[int] = []
+    etas: list[float] = []
     while len(out) < max_iterations:
         sub = h[lo: hi + 1]
-        if sub.sum() <= 0 or np.count_nonzero(sub) < 2:
+        if sub.sum() <= 0 or np.count_nonzero(sub) < 2 or sub.sum() < floor:
             break
         if min_peaks and _count_peaks_ref(sub) < min_peaks:
             break
         k, eta = _otsu_ref(sub)
-        if k < 0 or eta <= 0:
+        if k < 0 or eta <= 0 or eta < eta_min:
             break
         out.append(lo + k)
+        etas.append(eta)
         hi = lo + k
-    return tuple(out)
+    return tuple(out), tuple(etas)
 
 
 def _lee_ref(feat: np.ndarray, w: int, sigma: float, min_fraction: float) -> np.ndarray:
@@ -196,11 +202,11 @@ def test_until_no_new_peak_stops_the_recursion(rng: np.random.Generator) -> None
     h = _two_mode_hist(rng)
     rec = threshold.recursive_otsu(h, 3, min_peaks=2)
     assert rec.stop == "peaks"
-    assert rec.thresholds == _recursive_otsu_ref(h, 3, 2)
+    assert rec.thresholds == _recursive_otsu_ref(h, 3, 2)[0]
     assert len(rec.thresholds) == 1 and 60 < rec.thresholds[0] < 150
     # without the rule the recursion goes on splitting the grey mode itself
     free = threshold.recursive_otsu(h, 3, min_peaks=0)
-    assert free.thresholds == _recursive_otsu_ref(h, 3, 0)
+    assert free.thresholds == _recursive_otsu_ref(h, 3, 0)[0]
     assert len(free.thresholds) == 3 and free.thresholds[-1] < 45
     # the brute-force Otsu agrees with scikit-image's on the first split
     from skimage.filters import threshold_otsu
@@ -218,7 +224,7 @@ def test_recursive_otsu_with_peaks_matches_the_reference_on_random_histograms(rn
         h = ndi.gaussian_filter1d(h, 2.0, mode="constant", truncate=4.0)
         for peaks in (0, 2):
             got = threshold.recursive_otsu(h, 3, min_peaks=peaks).thresholds
-            want = _recursive_otsu_ref(h, 3, peaks)
+            want = _recursive_otsu_ref(h, 3, peaks)[0]
             # ties of the between-class variance can move a threshold by one level
             assert len(got) == len(want)
             assert all(abs(a - b) <= 1 for a, b in zip(got, want)), (got, want)
@@ -235,30 +241,55 @@ def _counted(img: np.ndarray, margin: int = 3) -> np.ndarray:
     return ok
 
 
-def test_pipeline_thresholds_match_the_reference_recursion() -> None:
+@pytest.mark.parametrize("rules", [
+    {"min_peaks": 2}, {"min_peaks": 0}, {"min_peaks": 0, "max_iterations": 2},
+    {"min_peaks": 0, "eta_min": 0.65}, {"min_peaks": 0, "min_pixels": 0.2}, {"min_peaks": 0, "min_pixels": 2e4},
+], ids=["peaks", "no_peaks", "two_levels", "eta_min", "min_pixels_fraction", "min_pixels_count"])
+def test_pipeline_thresholds_match_the_reference_recursion(rules: dict[str, float]) -> None:
     """The histogram of the filtered feature over the meaningful pixels,
     smoothed by scipy (σ = 2 bins, zero padding), split by the reference
-    recursion, gives the pipeline's thresholds."""
-    img, _ = _shaft_scene(noise=3.0, steel=(125.0, 110.0, 108.0))
-    for peaks in (2, 0):
-        r = segment(img, min_peaks=peaks)
-        h = np.bincount(r.feature[_counted(img)], minlength=256).astype(float)
-        h = ndi.gaussian_filter1d(h, 2.0, mode="constant", truncate=4.0)
-        want = _recursive_otsu_ref(h, 3, peaks)
-        assert len(r.thresholds) == len(want)
-        assert all(abs(a - b) <= 1 for a, b in zip(r.thresholds, want)), (r.thresholds, want)
+    recursion with the same stopping rules, gives the pipeline's thresholds
+    and η. On this tinted shaft the rules stop at different depths
+    (measured: (48,), (48, 32, 30), (48, 32), (48,), (48,), (48,))."""
+    img, _ = _shaft_scene(steel=(125.0, 110.0, 108.0))
+    r = segment(img, **rules)  # type: ignore[arg-type]
+    h = np.bincount(r.feature[_counted(img)], minlength=256).astype(float)
+    h = ndi.gaussian_filter1d(h, 2.0, mode="constant", truncate=4.0)
+    want, etas = _recursive_otsu_ref(h, int(rules.get("max_iterations", 3)), int(rules["min_peaks"]),
+                                     rules.get("eta_min", 0.0), rules.get("min_pixels", 0.0))
+    assert r.thresholds == want
+    np.testing.assert_allclose(r.etas, etas, rtol=1e-9)
+    assert len(want) == (3 if rules == {"min_peaks": 0} else 2 if "max_iterations" in rules else 1)
 
 
-def test_stage_until_no_new_peak() -> None:
-    """A tinted shaft (chroma feature ~32) on red tissue: the dark class of
-    the first split holds one mode, so the paper's rule stops there; without
-    it (``min_peaks=0``) Otsu splits the shaft's own mode twice more and the
-    deepest level misses the shaft. Measured: IoU 0.975 with the rule, 0.000
-    without (thresholds (48,) against (48, 32, 30))."""
+def test_core_level_selects_the_threshold() -> None:
+    """With the recursion run to three levels on the tinted shaft, the core
+    level decides: the first (48) holds the shaft, the last (30) misses it.
+    Measured: IoU 0.976 against 0.000."""
     img, truth = _shaft_scene(steel=(125.0, 110.0, 108.0))
-    on, off = _stage_off(img, truth, min_peaks=0)
+    first = segment(img, min_peaks=0, core_level=0)
+    last = segment(img, min_peaks=0, core_level=-1)
+    assert first.thresholds == last.thresholds and len(first.thresholds) == 3
+    assert _iou(first.mask, truth) >= 0.95
+    assert _iou(last.mask, truth) <= 0.1
+
+
+@pytest.mark.parametrize("off", [{"min_peaks": 0}, {"histogram_sigma": 0.0}], ids=["peak_rule", "smoothing"])
+def test_stage_until_no_new_peak(off: dict[str, object]) -> None:
+    """A tinted shaft (chroma feature ~32) on red tissue: in the smoothed
+    histogram the dark class of the first split holds one mode, so the
+    paper's rule stops there. Without the rule (``min_peaks=0``), or without
+    the smoothing that makes the rule meaningful (``histogram_sigma=0``: the
+    raw histogram's noise peaks keep the recursion going), Otsu splits the
+    shaft's own mode twice more and the deepest level misses the shaft.
+    Measured: IoU 0.975 with both, thresholds (48,); 0.000 without the rule,
+    (48, 32, 30), and 0.000 without the smoothing, (40, 32, 31)."""
+    img, truth = _shaft_scene(steel=(125.0, 110.0, 108.0))
+    on, worse = _stage_off(img, truth, **off)
     assert on >= 0.93
-    assert on - off >= 0.5
+    assert on - worse >= 0.5
+    assert len(segment(img).thresholds) == 1
+    assert len(segment(img, **off).thresholds) == 3  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------- the filter
@@ -285,7 +316,8 @@ def test_stage_sigma_filter() -> None:
     half of the shaft's pixels scatter above and the core breaks up. Mean IoU
     over four noise draws, measured: 0.88 with the filter, 0.28 without
     (per draw 0.96/0.00, 0.96/0.62, 0.64/0.48, 0.96/0.00)."""
-    on, off = [], []
+    on: list[float] = []
+    off: list[float] = []
     for seed in range(4):
         img, truth = _shaft_scene(seed=seed, noise=12.0, steel=(120.0, 108.0, 106.0))
         a, b = _stage_off(img, truth, half_window=0)
@@ -500,7 +532,8 @@ def test_stage_colour_edge_refinement() -> None:
     0.05 px on average over three slopes and three noise draws). Measured:
     0.54 px refined, 0.29 px with ``refine_distance=0`` (see the xfail
     reason)."""
-    on, off = [], []
+    on: list[float] = []
+    off: list[float] = []
     for slope in (0.15, 0.4, -0.3):
         for seed in range(3):
             img, yy, xx, rng = _tissue(seed)
@@ -543,54 +576,65 @@ def test_line_gap_splitting() -> None:
 
 # --------------------------------------------- every parameter is exercised
 
-#: A value other than the default for each parameter not turned off above,
-#: with the smallest IoU the simple shaft scene keeps (measured values in
-#: the comments). A parameter that no longer reaches the pipeline, or that
-#: breaks it, fails here.
-_VARIANTS: list[tuple[dict[str, object], float]] = [
-    ({"deinterlace": "even"}, 0.9),
-    ({"feature": "purity"}, 0.9),
-    ({"view_margin": 0}, 0.9),
-    ({"sigma": 6.0, "min_fraction": 0.2}, 0.9),
-    ({"histogram_sigma": 0.0}, 0.9),
-    ({"max_iterations": 1}, 0.9),
-    ({"eta_min": 0.5}, 0.9),
-    ({"min_pixels": 0.01}, 0.9),
-    ({"core_level": "auto"}, 0.9),
-    ({"core_level": 0}, 0.9),
-    ({"background_level": None}, 0.9),
-    ({"min_region": 0.0}, 0.9),
-    ({"connectivity": 4}, 0.9),
-    ({"min_area": 0.0}, 0.9),
-    ({"fallback_lowest": False}, 0.9),
-    ({"min_elongation": 2.0}, 0.9),
-    ({"min_contrast": 0.0}, 0.9),
-    ({"relative_ratio": 1.0}, 0.9),
-    ({"grow_space": "rgb"}, 0.9),
-    ({"grow_space": "feature"}, 0.9),
-    ({"grow_scale": 1}, 0.9),
-    ({"grow_queue": "heap"}, 0.9),
-    ({"band_inner": 3, "band_outer": 3}, 0.9),
-    ({"edge_quantile": 0.6}, 0.9),
-    ({"n_theta": 360}, 0.9),
-    ({"num_peaks": 4}, 0.9),
-    ({"epsilon": 2.5}, 0.9),
-    ({"max_pair_angle": 5.0}, 0.9),
-    ({"min_pair_width": 20.0}, 0.9),
-    ({"peak_threshold": 0.5}, 0.9),
-    ({"min_inliers": 50}, 0.9),
-    ({"min_fill": 0.9}, 0.9),
-    ({"max_line_candidates": 1}, 0.9),
+#: A value other than the default for each parameter, and whether the
+#: simple shaft scene shows it (its mask, thresholds, filtered feature or
+#: lines differ from the defaults'; measured). Every variant must keep the
+#: shaft (IoU >= 0.9, measured 0.962-0.989) and its lines: a value that
+#: breaks the pipeline fails here, and a parameter that stops reaching the
+#: pipeline fails where it is visible. The others are checked where they
+#: matter: the recursion rules and core level by the threshold tests, the
+#: region rules by the stage tests and test_parameters_that_change_the_result_do.
+_VARIANTS: list[tuple[dict[str, object], bool]] = [
+    ({"deinterlace": "even"}, True),
+    ({"feature": "purity"}, True),
+    ({"view_margin": 0}, True),
+    ({"sigma": 6.0, "min_fraction": 0.2}, True),
+    ({"max_iterations": 1}, False),
+    ({"eta_min": 0.5}, False),
+    ({"min_pixels": 0.01}, False),
+    ({"core_level": "auto"}, False),
+    ({"core_level": 0}, False),
+    ({"background_level": None}, False),
+    ({"min_region": 0.0}, False),
+    ({"connectivity": 4}, False),
+    ({"min_area": 0.0}, False),
+    ({"fallback_lowest": False}, False),
+    ({"min_elongation": 2.0}, False),
+    ({"min_contrast": 0.0}, False),
+    ({"relative_ratio": 1.0}, False),
+    ({"grow_space": "rgb"}, True),
+    ({"grow_space": "feature"}, True),
+    ({"grow_scale": 1}, True),
+    ({"grow_queue": "heap"}, False),
+    ({"band_inner": 3, "band_outer": 3}, True),
+    ({"edge_quantile": 0.6}, True),
+    ({"n_theta": 360}, True),
+    ({"num_peaks": 4}, False),
+    ({"epsilon": 2.5}, True),
+    ({"max_pair_angle": 5.0}, False),
+    ({"min_pair_width": 20.0}, False),
+    ({"peak_threshold": 0.5}, False),
+    ({"min_inliers": 50}, False),
+    ({"min_fill": 0.9}, False),
+    ({"max_line_candidates": 1}, False),
 ]
 
 
-@pytest.mark.parametrize("change, floor", _VARIANTS, ids=lambda v: ",".join(v) if isinstance(v, dict) else "")
-def test_every_parameter_reaches_the_pipeline(change: dict[str, object], floor: float) -> None:
+def _signature(r: InstrumentResult) -> tuple[object, ...]:
+    lines = r.lines
+    return (r.mask.tobytes(), r.thresholds, r.feature.tobytes(),
+            None if lines is None else tuple((ln.rho, ln.theta, ln.n_inliers) for ln in lines.lines))
+
+
+@pytest.mark.parametrize("change, visible", _VARIANTS, ids=lambda v: ",".join(v) if isinstance(v, dict) else "")
+def test_every_parameter_reaches_the_pipeline(change: dict[str, object], visible: bool) -> None:
     img, truth = _shaft_scene()
     r = segment(img, **change)  # type: ignore[arg-type]
     assert r.params == DEFAULT.replace(**change)
-    assert _iou(r.mask, truth) >= floor, change
+    assert _iou(r.mask, truth) >= 0.9, change
     assert r.lines is not None, change
+    if visible:
+        assert _signature(r) != _signature(segment(img)), change
 
 
 def test_parameters_that_change_the_result_do() -> None:
@@ -615,7 +659,7 @@ def test_parameters_that_change_the_result_do() -> None:
 
 
 #: Fields turned off by the stage tests above.
-_STAGE_FIELDS = {"min_contrast", "view_margin", "min_elongation", "min_pair_width", "min_peaks", "half_window", "grow", "fill_holes", "max_border_ratio", "select", "max_candidates",
+_STAGE_FIELDS = {"histogram_sigma", "min_contrast", "view_margin", "min_elongation", "min_pair_width", "min_peaks", "half_window", "grow", "fill_holes", "max_border_ratio", "select", "max_candidates",
                  "high_intensity", "dark_level", "use_field_of_view", "refine_distance", "edge_source",
                  "max_line_candidates", "max_gap"}
 
