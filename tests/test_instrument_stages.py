@@ -15,6 +15,7 @@ main at dcbf2f1 (the code before the native rewrite of issue 16).
 from __future__ import annotations
 
 import math
+
 import numpy as np
 import pytest
 from scipy import ndimage as ndi

@@ -181,21 +181,28 @@ def _instrument_scores(shared_data: Path, name: str, step: int, **params: object
     return np.asarray(ious), found, dists
 
 
-#: Measured at dcbf2f1 (before the native rewrite of issue 16) on every frame:
-#: (set, mean IoU floor, shaft-found floor, median line distance ceiling).
-#: Measured values: rigid (120 frames) mean IoU 0.5675, shaft found 51 of
-#: 114 = 0.447, median distance 3.10 px; robotic (30 frames) 0.8241, 13 of 30
-#: = 0.433, 5.41 px. The floors sit 0.03 below (0.025 for the robotic IoU,
-#: which is also the margin that catches a pipeline without growing, 0.796
-#: there), the ceilings 0.5 px above. Ablations measured on the same frames
-#: (IoU rigid / robotic, found rigid / robotic): no growing 0.500 / 0.796,
-#: 0.32 / 0.17; no sigma filter 0.519 / 0.832, 0.46 / 0.43; no dark rule
-#: 0.515 / 0.705, 0.38 / 0.33; no field of view 0.523 / 0.689; no view margin
-#: 0.553 / 0.786; single lowest candidate 0.554 / 0.685: each fails a floor.
-_INSTRUMENT_FLOORS = (("endovis15_rigid", 0.54, 0.42, 3.6), ("endovis15_robotic", 0.80, 0.40, 5.9))
-#: The paper's configuration on every 4th frame, measured 0.316 (rigid, 30
-#: frames) and 0.175 (robotic, 8 frames): it must keep reproducing the paper.
-_PAPER_FLOORS = {"endovis15_rigid": 0.29, "endovis15_robotic": 0.15}
+#: Floors of the instrument guard, measured at dcbf2f1 (before the native
+#: rewrite of issue 16) on every frame of each set: floors about 0.03 below
+#: the measured values (IoU 0.028 / 0.024, the robotic one also catching a
+#: pipeline without growing there; shaft found 0.027 / 0.033, one frame of
+#: slack on the robotic set), line-distance ceilings 0.5 px above.
+#: (set, mean IoU floor, shaft-found floor, median worse-line distance ceiling)
+_INSTRUMENT_FLOORS = (
+    # rigid, 120 frames: IoU 0.5675; shaft found 51 of 114 = 0.447; median 3.10 px
+    ("endovis15_rigid", 0.54, 0.42, 3.6),
+    # robotic, 30 frames: IoU 0.8241; shaft found 13 of 30 = 0.433; median 5.41 px
+    ("endovis15_robotic", 0.80, 0.40, 5.9),
+)
+# Ablations on the same frames (IoU rigid / robotic; shaft found rigid /
+# robotic), each failing at least one floor: no growing 0.500 / 0.796,
+#: 0.32 / 0.17; no sigma filter 0.519 / 0.832; no dark rule 0.515 / 0.705,
+#: 0.38 / 0.33; no field of view 0.523 / 0.689; no view margin 0.553 /
+#: 0.786; the single lowest candidate 0.554 / 0.685. (Without the colour-edge
+#: refinement the shaft is found more often: 0.482 / 0.467.)
+_PAPER_FLOORS = {
+    "endovis15_rigid": 0.29,  # the paper's configuration, every 4th frame (30): measured 0.316
+    "endovis15_robotic": 0.15,  # every 4th frame (8): measured 0.175
+}
 
 
 def test_instrument_default_beats_the_paper_configuration(shared_data: Path) -> None:
