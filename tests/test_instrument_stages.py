@@ -517,8 +517,9 @@ def test_shaft_lines_against_the_true_edges(kw: dict[str, object]) -> None:
 
 _REFINE_REASON = (
     "colour-edge refinement makes the shaft lines worse, not better: its Canny high threshold is the "
-    "edge_quantile (0.8) of the Di Zenzo magnitude over a band 2 (refine_distance + 1) px wide, so on a "
-    "clean edge most points within refine_distance of a line are noise (405 of 606 on seed 0, slope 0.15), "
+    "edge_quantile (0.8) of the Di Zenzo magnitude over a band 2 (refine_distance + 1) px wide, in which the "
+    "true edge is one pixel, so on a clean edge about two thirds of the edge points within refine_distance of "
+    "a line are noise more than 1.5 px off the edge (405 of 606 on seed 0, slope 0.15), "
     "and the Huber fit of their longest gap-free run (the noise fills the gaps) tilts and shifts the line: "
     "mean worst-line distance 0.54 px refined against 0.29 px for the mask contour alone over these 9 "
     "scenes; on the real frames refine_distance=0 finds more shafts (rigid 55/114 against 51/114, "
