@@ -515,38 +515,64 @@ def test_shaft_lines_against_the_true_edges(kw: dict[str, object]) -> None:
     assert all(ln.length > 150 for ln in r.lines.lines)
 
 
-_REFINE_REASON = (
-    "colour-edge refinement makes the shaft lines worse, not better: its Canny high threshold is the "
-    "edge_quantile (0.8) of the Di Zenzo magnitude over a band 2 (refine_distance + 1) px wide, in which the "
-    "true edge is one pixel, so on a clean edge about two thirds of the edge points within refine_distance of "
-    "a line are noise more than 1.5 px off the edge (405 of 606 on seed 0, slope 0.15), "
-    "and the Huber fit of their longest gap-free run (the noise fills the gaps) tilts and shifts the line: "
-    "mean worst-line distance 0.54 px refined against 0.29 px for the mask contour alone over these 9 "
-    "scenes; on the real frames refine_distance=0 finds more shafts (rigid 55/114 against 51/114, "
-    "robotic 14/30 against 13/30)"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=_REFINE_REASON)
-def test_stage_colour_edge_refinement() -> None:
-    """Moving the mask-contour lines onto the colour edges must bring them
-    closer to the shaft's true edges than the contour alone (by at least
-    0.05 px on average over three slopes and three noise draws). Measured:
-    0.54 px refined, 0.29 px with ``refine_distance=0`` (see the xfail
-    reason)."""
+def _refinement_errors(blur: float) -> tuple[list[float], list[float]]:
+    """Worse-line distance to the true edges with and without the
+    colour-edge refinement, over three slopes and three noise draws; the
+    shaft's edges are blurred by a Gaussian of σ = ``blur`` px (0: sharp).
+    The true edges are the shaft's half-mixture rows, 20.5 px either side of
+    its centre line (rows 99.5 and 140.5 at column 0) when blurred, the
+    outermost shaft rows (100 and 140) when sharp."""
     on: list[float] = []
     off: list[float] = []
     for slope in (0.15, 0.4, -0.3):
         for seed in range(3):
             img, yy, xx, rng = _tissue(seed)
-            img[_bar(yy, xx, 100, 140, 200, slope)] = STEEL
+            bar = _bar(yy, xx, 100, 140, 200, slope)
+            if blur > 0:
+                a = ndi.gaussian_filter(bar.astype(float), blur)[..., None]
+                img = img * (1 - a) + a * np.array(STEEL)
+                edges = [(99.5, slope), (140.5, slope)]
+            else:
+                img[bar] = STEEL
+                edges = [(100.0, slope), (140.0, slope)]
             img8 = _finish(img, rng)
-            edges = [(100.0, slope), (140.0, slope)]
             for kw, out in (({}, on), ({"refine_distance": 0.0}, off)):
                 r = segment(img8, **kw)  # type: ignore[arg-type]
                 assert r.lines is not None
                 out.append(max(dist for _, dist in _edge_errors(r.lines, edges)))
-    assert np.mean(off) - np.mean(on) >= 0.05, (np.mean(on), np.mean(off))
+    return on, off
+
+
+def test_stage_colour_edge_refinement() -> None:
+    """Edges blurred by σ = 1.5 px: the grown mask's contour (block-quantised
+    by the half-resolution growing) lies off the edge, and moving each line
+    onto the Di Zenzo colour edges next to it brings it back. Mean worse-line
+    distance over 9 scenes, measured: 0.56 px refined, 1.62 px with
+    ``refine_distance=0``."""
+    on, off = _refinement_errors(1.5)
+    assert np.mean(on) <= 0.9
+    assert np.mean(off) - np.mean(on) >= 0.5, (np.mean(on), np.mean(off))
+
+
+_REFINE_REASON = (
+    "colour-edge refinement moves lines off a sharp edge: its Canny high threshold is the "
+    "edge_quantile (0.8) of the Di Zenzo magnitude over a band 2 (refine_distance + 1) px wide, in which the "
+    "true edge is one pixel, so about two thirds of the edge points within refine_distance of a line are "
+    "noise more than 1.5 px off the edge (405 of 606 on seed 0, slope 0.15), and the Huber fit of their "
+    "longest gap-free run (the noise fills the gaps) tilts and shifts the line: mean worse-line distance "
+    "0.54 px refined against 0.29 px for the mask contour alone over these 9 scenes; on the real frames "
+    "refine_distance=0 finds the shaft more often (rigid 55/114 against 51/114, robotic 14/30 against 13/30)"
+)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=_REFINE_REASON)
+def test_colour_edge_refinement_keeps_a_sharp_edge() -> None:
+    """On sharp edges, where the mask contour is already on the edge, the
+    refinement must not move the lines away from it (at most 0.1 px worse on
+    average). Measured: 0.54 px refined, 0.29 px with
+    ``refine_distance=0`` (see the xfail reason)."""
+    on, off = _refinement_errors(0.0)
+    assert np.mean(on) <= np.mean(off) + 0.1, (np.mean(on), np.mean(off))
 
 
 def test_stage_line_search_off() -> None:
