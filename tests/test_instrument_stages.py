@@ -312,11 +312,13 @@ def test_sigma_filter_stage_matches_lee_transcription() -> None:
 
 
 def test_stage_sigma_filter() -> None:
-    """Noise (σ = 12 per channel) on a slightly tinted shaft: the filter
-    concentrates the shaft's feature below the deepest threshold; without it
-    half of the shaft's pixels scatter above and the core breaks up. Mean IoU
-    over four noise draws, measured: 0.88 with the filter, 0.28 without
-    (per draw 0.96/0.00, 0.96/0.62, 0.64/0.48, 0.96/0.00)."""
+    """Noise (σ = 12 per channel) on a slightly tinted shaft whose feature
+    straddles the deepest threshold: filtered, the shaft's pixels below it
+    form one coherent core from the border (largest component 3633 px on
+    draw 0); unfiltered they are salt and pepper (largest 651 px, 171
+    pieces), too small for a candidate. Mean IoU over four noise draws,
+    measured: 0.88 with the filter, 0.27 without (per draw 0.96/0.00,
+    0.96/0.62, 0.64/0.48, 0.96/0.00)."""
     on: list[float] = []
     off: list[float] = []
     for seed in range(4):
