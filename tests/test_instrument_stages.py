@@ -338,7 +338,9 @@ def test_stage_region_growing() -> None:
     tissue by a Gaussian of σ = 4 px): the grey cores stop well inside it and
     growing in the opponent space carries the region out to the middle of
     the ramp without leaking into the tissue. Measured: IoU 0.855 grown,
-    0.735 with ``grow=False``."""
+    0.735 with ``grow=False``; 0.773 when it grows against the complement of
+    the cores instead of background seeds above the second threshold
+    (``background_level=None``: no room left to grow into)."""
     img, yy, xx, rng = _tissue()
     truth = _bar(yy, xx, 100, 140, 200)
     a = ndi.gaussian_filter(truth.astype(float), 4.0)[..., None]
@@ -347,6 +349,8 @@ def test_stage_region_growing() -> None:
     on, off = _stage_off(img8, truth, grow=False)
     assert on >= 0.82
     assert on - off >= 0.08
+    _, complement = _stage_off(img8, truth, background_level=None)
+    assert on - complement >= 0.05
     # the grown region does not leak: it stays inside the blurred shaft's
     # half-mixture contour grown by 3 px
     grown = segment(img8).mask
