@@ -411,9 +411,6 @@ def test_derivative_invariant_simplification_leaves_no_pure_learning_region(name
         clf.fit(imgs[:3], masks[:3])
 
 
-@pytest.mark.xfail(strict=True, reason="fit() that leaves every learning region out (purity / min_region) raises "
-                   "DatabaseError('database: empty; fit the classifier (or load a model) first'), which tells a user "
-                   "who just called fit to call fit; it should say that no region passed purity / min_region")
 def test_fit_that_learns_nothing_says_why() -> None:
     imgs, masks = dataset(facade, 3)
     with pytest.raises(sky.DatabaseError, match="purity|min_region"):

@@ -1485,6 +1485,12 @@ class SkyClassifier:
             # the region's class, a single contrary pixel does not flip it.
             prior = np.array([[0.0], [2.0]])
             self.refine_table = ((counts[:, 1] + prior) / (counts[:, 0] + 2.0)).astype(np.float32)
+        if len(db) == 0:
+            raise DatabaseError(
+                f"fit: no learning region passed the filters (purity >= {self.purity} of one class inside the ROI, "
+                f"at least min_region = {self.min_region} pixels); lower them, or check the masks and the "
+                "segmentation (a coarse one leaves only mixed regions)"
+            )
         self._check_database()
 
     def _check_database(self) -> None:
