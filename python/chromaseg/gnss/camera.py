@@ -50,7 +50,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import DecodeError, InvalidInputError
-from ._common import angles, flag, integer, read_text, real
+from ._common import angles, flag, integer, path_arg, read_text, real
 
 __all__ = [
     "Pixels",
@@ -211,7 +211,12 @@ class FisheyeCamera:
         >>> p.x.round(6).tolist(), p.y.round(6).tolist(), p.inside.tolist()
         ([100.0, 10.0], [100.0, 100.0], [True, True])
         """
-        az, el = np.broadcast_arrays(angles("azimuth", azimuth), angles("elevation", elevation))
+        az_, el_ = angles("azimuth", azimuth), angles("elevation", elevation)
+        try:
+            az, el = np.broadcast_arrays(az_, el_)
+        except ValueError:
+            raise InvalidInputError(f"azimuth, elevation: shapes {az_.shape} and {el_.shape} do not broadcast "
+                                    "together") from None
         a, e = np.radians(az), np.radians(el)
         ce = np.cos(e)
         enu = np.stack([ce * np.sin(a), ce * np.cos(a), np.sin(e)])
@@ -749,6 +754,8 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
     ------
     DecodeError
         A matrix or the image size is missing or malformed.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
 
     Examples
     --------
@@ -785,7 +792,7 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
     if k is None or d is None:
         raise DecodeError(f"path: {str(path)!r}: expected matrices K (or camera_matrix) and D "
                           f"(or distortion_coefficients), found {sorted(mats)}")
-    if w is None or h is None or w != int(w) or h != int(h):
+    if w is None or h is None or not (math.isfinite(w) and math.isfinite(h)) or w != int(w) or h != int(h):
         raise DecodeError(f"path: {str(path)!r}: expected integer image_width and image_height")
     return KannalaBrandtCamera(width=int(w), height=int(h), K=k, D=d.ravel()[:4] if d.size >= 4 else d,
                                **_orient_kw(orientation))
@@ -803,6 +810,8 @@ def read_ocamcalib(path: str | os.PathLike[str], **orientation: Any) -> OCamCame
     ------
     DecodeError
         Fewer lines or values than that, or non-numbers.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
 
     Examples
     --------
@@ -848,6 +857,8 @@ def read_fishcam_xml(path: str | os.PathLike[str], **orientation: Any) -> Polyno
 
     Raises
     ------
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
     DecodeError
         Not XML, a tag missing or not numeric, fewer samples than
         ``degree + 1``.
@@ -915,8 +926,10 @@ def read_camera(path: str | os.PathLike[str], **orientation: Any) -> FisheyeCame
     ------
     DecodeError
         The file does not parse as its format.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike.
     """
-    p = str(path).lower()
+    p = path_arg(path).lower()
     if p.endswith((".yaml", ".yml")):
         return read_opencv_yaml(path, **orientation)
     if p.endswith(".xml"):

@@ -15,7 +15,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import DecodeError, InvalidInputError
-from ._common import angles, read_text, real
+from .._validate import instance_param
+from ._common import angles, flag, read_text, real
+from ._common import times as times_arg
 from .satellites import Satellites
 
 __all__ = [
@@ -120,6 +122,8 @@ def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = N
 
     Raises
     ------
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
     DecodeError
         Not a RINEX navigation file, a version other than 3.xx (RINEX 2 and
         4 are named in the message), or a malformed record.
@@ -376,8 +380,8 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
     healthy_only : bool
         Skip ephemerides whose health field is not 0.
     max_age : dict, optional
-        Per system, the largest ``|t - toe|`` in seconds (default
-        :data:`MAX_AGE`).
+        Per system, the largest ``|t - toe|`` in seconds, in [0, 604800]
+        (a week; default :data:`MAX_AGE`).
 
     Returns
     -------
@@ -386,7 +390,8 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
     Raises
     ------
     InvalidInputError
-        Bad time or unknown system letter.
+        ``nav`` not an :class:`Ephemerides`, bad time, unknown system
+        letter, bad ``max_age``.
 
     Notes
     -----
@@ -399,14 +404,27 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
     of the PZ-90 equations of motion with J2 and the broadcast luni-solar
     accelerations.
     """
-    try:
-        t64 = np.datetime64(time, "ns")
-    except (ValueError, TypeError):
-        raise InvalidInputError(f"time: expected a datetime64 or ISO 8601 string, got {time!r}") from None
-    if np.isnat(t64):
-        raise InvalidInputError("time: NaT")
+    instance_param("nav", nav, Ephemerides, allow_none=False)
+    ta = times_arg("time", time)
+    if ta.size != 1:
+        raise InvalidInputError(f"time: expected one epoch, got shape {ta.shape}")
+    t64 = ta.ravel()[0]
     t = float(_gps_seconds(np.asarray(t64)))
-    ages = dict(MAX_AGE, **(max_age or {}))
+    if not isinstance(systems, str):
+        raise InvalidInputError(f"systems: expected a str of system letters such as 'GRECJ', got "
+                                f"{type(systems).__name__}")
+    if len(systems) > 64:
+        raise InvalidInputError(f"systems: expected at most 64 letters, got {len(systems)}")
+    healthy_only = flag("healthy_only", healthy_only)
+    ages = dict(MAX_AGE)
+    if max_age is not None:
+        if not isinstance(max_age, dict):
+            raise InvalidInputError(f"max_age: expected a dict of seconds per system letter, got "
+                                    f"{type(max_age).__name__}")
+        for k, v in max_age.items():
+            if k not in ages:
+                raise InvalidInputError(f"max_age: unknown system {k!r}; expected letters among {''.join(ages)}")
+            ages[k] = real(f"max_age[{k!r}]", v, 0.0, 7 * 86400.0)
     out_s, out_p, out_x = [], [], []
     for s in systems:
         if s in nav.kepler:
@@ -437,16 +455,38 @@ def geodetic_to_ecef(latitude: Any, longitude: Any, height: Any) -> np.ndarray:
     ``N = a / sqrt(1 - e2 sin^2 lat)``, ``X = (N + h) cos lat cos lon``,
     ``Y = (N + h) cos lat sin lon``, ``Z = (N (1 - e2) + h) sin lat``.
 
+    Parameters
+    ----------
+    latitude, longitude, height : array_like
+        Degrees (latitude in [-90, 90]) and metres (|height| <= 1e8); real,
+        finite, broadcastable together.
+
+    Returns
+    -------
+    (..., 3) float64 ndarray
+
+    Raises
+    ------
+    InvalidDtypeError, InvalidInputError
+        Non-real or non-finite values, out-of-range latitude or height,
+        shapes that do not broadcast.
+
     Examples
     --------
     >>> from chromaseg.gnss.orbits import geodetic_to_ecef
     >>> geodetic_to_ecef(0.0, 0.0, 0.0).tolist()
     [6378137.0, 0.0, 0.0]
     """
-    lat, lon, h = np.broadcast_arrays(angles("latitude", latitude), angles("longitude", longitude),
-                                      angles("height", height))
+    la_, lo_, h_ = angles("latitude", latitude), angles("longitude", longitude), angles("height", height)
+    try:
+        lat, lon, h = np.broadcast_arrays(la_, lo_, h_)
+    except ValueError:
+        raise InvalidInputError(f"latitude, longitude, height: shapes {la_.shape}, {lo_.shape}, {h_.shape} do not "
+                                "broadcast together") from None
     if (np.abs(lat) > 90).any():
         raise InvalidInputError("latitude: expected degrees in [-90, 90]")
+    if (np.abs(h) > 1e8).any():
+        raise InvalidInputError("height: expected metres in [-1e8, 1e8]")
     la, lo = np.radians(lat), np.radians(lon)
     e2 = WGS84_F * (2 - WGS84_F)
     n = WGS84_A / np.sqrt(1 - e2 * np.sin(la) ** 2)
@@ -489,11 +529,17 @@ def ecef_to_azel(satellite: Any, receiver: Any) -> AzEl:
     satellite : (N, 3) or (3,) array_like
         Metres.
     receiver : (3,) array_like
-        Metres (not the Earth's centre).
+        Metres, 100 km <= |receiver| <= 1e8 m (not the Earth's centre).
 
     Returns
     -------
     AzEl
+
+    Raises
+    ------
+    InvalidDtypeError, InvalidInputError
+        Non-real or non-finite values, other shapes, a receiver off the
+        Earth, a satellite at the receiver.
 
     Examples
     --------
@@ -503,11 +549,20 @@ def ecef_to_azel(satellite: Any, receiver: Any) -> AzEl:
     >>> r.azimuth.round(6).tolist(), r.elevation.round(6).tolist()
     ([0.0, 90.0], [90.0, 0.0])
     """
-    s = angles("satellite", satellite).reshape(-1, 3)
-    r = angles("receiver", receiver).reshape(3)
-    if np.linalg.norm(r) < 1e5:
-        raise InvalidInputError("receiver: expected an ECEF position on the Earth (|r| >= 100 km), got "
+    s = angles("satellite", satellite)
+    if s.shape == (3,):
+        s = s.reshape(1, 3)
+    if s.ndim != 2 or s.shape[1] != 3:
+        raise InvalidInputError(f"satellite: expected ECEF positions of shape (N, 3) or (3,), got shape {s.shape}")
+    r = angles("receiver", receiver)
+    if r.shape != (3,):
+        raise InvalidInputError(f"receiver: expected one ECEF position of shape (3,), got shape {r.shape}")
+    if not 1e5 <= np.linalg.norm(r) <= 1e8:
+        raise InvalidInputError("receiver: expected an ECEF position on the Earth (100 km <= |r| <= 1e8 m), got "
                                 f"{r.tolist()}")
+    if s.size and np.abs(s).max() > 1e12:
+        raise InvalidInputError("satellite: expected ECEF metres within +-1e12 (beyond the solar system's "
+                                "inner planets)")
     lat, lon = _ecef_to_geodetic(r)
     sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
     d = s - r
@@ -561,16 +616,15 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
     --------
     See :func:`read_rinex_nav`.
     """
+    instance_param("nav", nav, Ephemerides, allow_none=False)
     p = angles("position", position).ravel()
     if p.size != 3:
         raise InvalidInputError(f"position: expected (latitude, longitude, height), got {p.size} values")
     rx = geodetic_to_ecef(p[0], p[1], p[2])
     mel = real("min_elevation", min_elevation, -90.0, 90.0)
-    try:
-        ts = np.atleast_1d(np.asarray(times)).astype("datetime64[ns]").ravel()
-    except (ValueError, TypeError):
-        raise InvalidInputError("times: expected datetime64 values or ISO 8601 strings") from None
-    if ts.size > 100_000 or np.isnat(ts).any():
+    healthy_only = flag("healthy_only", healthy_only)
+    ts = np.atleast_1d(times_arg("times", times)).ravel()
+    if ts.size > 100_000:
         raise InvalidInputError(f"times: expected at most 100000 valid epochs, got {ts.size}")
     parts = []
     for t in ts:

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+
 import numpy as np
 
-from ..errors import DecodeError, InvalidInputError
-from ._common import read_text, real
+from .._validate import as_array, instance_param, real_array
+from ..errors import DecodeError, InvalidDtypeError, InvalidInputError
+from ._common import MAX_OFFSET, nearest_time, read_text, real, times
 from .satellites import Satellites
 
 __all__ = ["Observations", "read_rinex_obs", "with_cn0"]
@@ -37,6 +39,30 @@ class Observations:
     signal: np.ndarray
     version: float
 
+    def __post_init__(self) -> None:
+        prn = as_array(self.prn, "prn")
+        if prn.ndim != 1 or prn.dtype == np.bool_ or prn.dtype.kind not in "iu":
+            raise InvalidInputError(f"prn: expected a 1-D integer array, got shape {prn.shape} and dtype {prn.dtype}")
+        n = prn.size
+        cols: dict[str, np.ndarray] = {"prn": prn.astype(np.int64)}
+        for name in ("time", "system", "cn0", "signal"):
+            a = as_array(getattr(self, name), name)
+            if a.ndim != 1 or a.size != n:
+                raise InvalidInputError(f"{name}: expected {n} values (one per row) in a 1-D array, got shape "
+                                        f"{a.shape}")
+            if name == "time":
+                a = times("time", a)
+            elif name == "cn0":
+                a = real_array(a, "cn0")
+            elif a.size == 0:  # np.array([]) is float64
+                a = a.astype("U3" if name == "signal" else "U1")
+            elif a.dtype.kind != "U":
+                raise InvalidDtypeError(f"{name}: expected strings, got dtype {a.dtype}")
+            cols[name] = a
+        for name, a in cols.items():
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "version", real("version", self.version, 0.0, 100.0))
+
     def __len__(self) -> int:
         return len(self.prn)
 
@@ -61,6 +87,8 @@ def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observat
 
     Raises
     ------
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
     DecodeError
         Not a RINEX 3 observation file (RINEX 2 and 4 are named), no ``S``
         observable, or a malformed epoch.
@@ -195,11 +223,20 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     satellites : Satellites
     observations : Observations
     max_offset : float
-        Seconds (>= 0).
+        Seconds, in [0, 86400] (:data:`chromaseg.gnss.visibility.MAX_OFFSET`),
+        compared in whole nanoseconds.
 
     Returns
     -------
     Satellites
+        ``cn0`` is NaN where no observation matches (the table's documented
+        "not measured" value).
+
+    Raises
+    ------
+    InvalidInputError
+        ``satellites`` not a :class:`Satellites`, ``observations`` not an
+        :class:`Observations`, ``max_offset`` out of range.
 
     Examples
     --------
@@ -213,7 +250,10 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     >>> with_cn0(s, obs).cn0.tolist()
     [36.0, nan]
     """
-    mo = real("max_offset", max_offset, 0.0)
+    instance_param("satellites", satellites, Satellites, allow_none=False)
+    instance_param("observations", observations, Observations, allow_none=False)
+    mo = real("max_offset", max_offset, 0.0, MAX_OFFSET)
+    mo_ns = np.uint64(round(mo * 1e9))
     cn0 = np.full(len(satellites), np.nan)
     sig = np.array(satellites.signal, copy=True)
     keys = np.char.add(observations.system, observations.prn.astype("U3"))
@@ -225,14 +265,10 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
         if not obs.size:
             continue
         ot = tns[obs]
-        order = np.argsort(ot)
+        order = np.argsort(ot, kind="stable")
         ot, obs = ot[order], obs[order]
-        st = satellites.time[rows].astype(np.int64)
-        j = np.clip(np.searchsorted(ot, st), 1, max(ot.size - 1, 1))
-        cand = np.stack([np.clip(j - 1, 0, ot.size - 1), np.clip(j, 0, ot.size - 1)])
-        dist = np.abs(ot[cand] - st)
-        best = cand[np.argmin(dist, axis=0), np.arange(st.size)]
-        ok = np.abs(ot[best] - st) <= mo * 1e9
+        best, dist, _ = nearest_time(ot, satellites.time[rows].view(np.int64))
+        ok = dist <= mo_ns
         cn0[rows[ok]] = observations.cn0[obs[best[ok]]]
         sig[rows[ok]] = observations.signal[obs[best[ok]]]
     return Satellites(satellites.time, satellites.system, satellites.prn, satellites.azimuth, satellites.elevation,

@@ -7,6 +7,7 @@ numbers are the RINEX ones (``G05``, ``R12``, ``S23`` for PRN 123).
 
 from __future__ import annotations
 
+import datetime
 import os
 from dataclasses import dataclass, field
 from typing import Any, Iterable
@@ -14,7 +15,8 @@ from typing import Any, Iterable
 import numpy as np
 
 from ..errors import InvalidDtypeError, InvalidInputError
-from ._common import read_bytes, read_text
+from .._validate import as_array, choice_param, int_param, real_array
+from ._common import read_bytes, read_text, times
 
 __all__ = ["Satellites", "NmeaLog", "read_nmea", "parse_nmea", "SYSTEMS", "nmea_satellite"]
 
@@ -23,16 +25,10 @@ SYSTEMS = ("G", "R", "E", "C", "J", "S", "I")
 
 
 def _times(value: Any, n: int) -> np.ndarray:
-    t = np.asarray(value)
-    if t.dtype.kind != "M":
-        try:
-            t = t.astype("datetime64[ns]")
-        except (ValueError, TypeError):
-            raise InvalidInputError(f"time: expected datetime64 values, got dtype {t.dtype}") from None
-    t = np.broadcast_to(t.astype("datetime64[ns]"), (n,)).copy()
-    if np.isnat(t).any():
-        raise InvalidInputError("time: NaT values")
-    return t
+    t = times("time", value)
+    if t.size != n and t.size != 1:
+        raise InvalidInputError(f"time: expected one time or {n} (one per row), got shape {t.shape}")
+    return np.broadcast_to(t.ravel(), (n,)).copy()
 
 
 @dataclass(frozen=True)
@@ -77,12 +73,43 @@ class Satellites:
     signal: np.ndarray = field(default_factory=lambda: np.zeros(0, "U3"))
 
     def __post_init__(self) -> None:
-        n = len(self.prn)
-        for name in ("time", "system", "azimuth", "elevation", "cn0"):
-            if len(getattr(self, name)) != n:
-                raise InvalidInputError(f"{name}: expected {n} values (one per row), got {len(getattr(self, name))}")
-        if len(self.signal) != n:
-            object.__setattr__(self, "signal", np.full(n, "", "U3"))
+        # Every column a 1-D array of one length and its documented dtype, so
+        # that the methods and the functions taking a table never meet a
+        # wrong object; the value ranges are :meth:`from_arrays`'s business.
+        prn = as_array(self.prn, "prn")
+        if prn.ndim != 1:
+            raise InvalidInputError(f"prn: expected a 1-D array of satellite numbers, got shape {prn.shape}")
+        if prn.dtype == np.bool_ or prn.dtype.kind not in "iu":
+            raise InvalidDtypeError(f"prn: expected integers, got dtype {prn.dtype}")
+        n = prn.size
+        cols: dict[str, np.ndarray] = {"prn": prn.astype(np.int64)}
+        for name in ("time", "system", "azimuth", "elevation", "cn0", "signal"):
+            v = getattr(self, name)
+            if name == "signal" and (v is None or (isinstance(v, np.ndarray) and v.size == 0 and n)):
+                cols[name] = np.full(n, "", "U3")
+                continue
+            a = as_array(v, name)
+            if a.ndim != 1 or a.size != n:
+                raise InvalidInputError(f"{name}: expected {n} values (one per row) in a 1-D array, got shape "
+                                        f"{a.shape}")
+            if name == "time":
+                a = times("time", a)
+            elif name in ("system", "signal"):
+                if a.size == 0:  # np.array([]) is float64
+                    a = a.astype("U3" if name == "signal" else "U1")
+                elif a.dtype.kind != "U":
+                    raise InvalidDtypeError(f"{name}: expected strings, got dtype {a.dtype}")
+            elif name == "cn0":
+                if a.dtype == np.bool_ or a.dtype.kind not in "iuf":
+                    raise InvalidDtypeError(f"cn0: expected real numbers, got dtype {a.dtype}")
+                a = a.astype(np.float64)
+                if np.isinf(a).any():
+                    raise InvalidInputError("cn0: expected finite values or NaN (not measured), got inf")
+            else:
+                a = real_array(a, name)
+            cols[name] = a
+        for name, a in cols.items():
+            object.__setattr__(self, name, a)
 
     @classmethod
     def from_arrays(cls, *, time: Any, system: Any, prn: Any, azimuth: Any, elevation: Any, cn0: Any = None,
@@ -189,9 +216,16 @@ def nmea_satellite(talker: str, number: int) -> tuple[str, int] | None:
     >>> from chromaseg.gnss import nmea_satellite
     >>> nmea_satellite("GP", 5), nmea_satellite("GL", 70), nmea_satellite("GN", 301), nmea_satellite("XX", 1)
     (('G', 5), ('R', 6), ('E', 1), None)
+
+    Raises
+    ------
+    InvalidInputError
+        ``talker`` is not a str or ``number`` not an int.
     """
+    if not isinstance(talker, str):
+        raise InvalidInputError(f"talker: expected a two-letter str such as 'GP', got {type(talker).__name__}")
+    n = int_param("number", number, -(1 << 62), 1 << 62)
     sys_ = _TALKERS.get(talker)
-    n = number
     if sys_ is None or n < 1:
         return None
     if 33 <= n <= 64 and sys_ in "GN":
@@ -249,22 +283,23 @@ def parse_nmea(text: str, *, date: Any = None, engine: str = "builtin") -> NmeaL
     """Satellites of NMEA 0183 text (see :func:`read_nmea`)."""
     if not isinstance(text, str):
         raise InvalidInputError(f"text: expected str, got {type(text).__name__}")
-    if engine == "pynmeagps":
+    if choice_param("engine", engine, ("builtin", "pynmeagps")) == "pynmeagps":
         return _parse_pynmeagps(text, date)
-    if engine != "builtin":
-        raise InvalidInputError(f"engine: expected 'builtin' or 'pynmeagps', got {engine!r}")
     return _parse_builtin(text.encode("latin-1", errors="replace"), date)
 
 
 def _day(date: Any) -> np.datetime64 | None:
     if date is None:
         return None
+    if not isinstance(date, (str, np.datetime64, datetime.date)):
+        raise InvalidInputError(f"date: expected a date str (e.g. '2021-10-15'), datetime64 or datetime.date, "
+                                f"got {type(date).__name__}")
     try:
-        d = np.datetime64(date, "D")
-    except (ValueError, TypeError):
+        d = np.datetime64(date, "D")  # type: ignore[call-overload]
+    except (ValueError, TypeError, OverflowError):
         raise InvalidInputError(f"date: expected a date (e.g. '2021-10-15'), got {date!r}") from None
-    if np.isnat(d):
-        raise InvalidInputError("date: NaT")
+    if np.isnat(d) or not np.datetime64("1678-01-02", "D") <= d <= np.datetime64("2262-04-10", "D"):
+        raise InvalidInputError(f"date: expected a date within years 1678-2262 (datetime64[ns]), got {date!r}")
     return d
 
 
@@ -374,6 +409,8 @@ def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "
     ------
     InvalidInputError
         The file cannot be read, or it has no date and ``date`` is None.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
 
     Notes
     -----
@@ -402,6 +439,6 @@ def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "
     >>> str(out.satellites.time[0])
     '2021-10-15T04:44:00.000000000'
     """
-    if engine == "builtin":
+    if choice_param("engine", engine, ("builtin", "pynmeagps")) == "builtin":
         return _parse_builtin(read_bytes(path, "path"), date)
     return parse_nmea(read_text(path, "path"), date=date, engine=engine)

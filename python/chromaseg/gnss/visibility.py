@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidDtypeError, InvalidInputError
-from ._common import angles, integer, real
+from .._validate import choice_param, instance_param, mask_array, real_array
+from ..errors import InvalidInputError
+from ._common import MAX_OFFSET, angles, integer, nearest_time, real, times
 from .camera import FisheyeCamera
 from .satellites import Satellites
 
@@ -39,16 +40,9 @@ LOS, NLOS, OUTSIDE = "LOS", "NLOS", "outside"
 
 
 def _mask(sky_mask: Any, camera: FisheyeCamera) -> np.ndarray:
-    if not isinstance(camera, FisheyeCamera):
-        raise InvalidInputError(f"camera: expected a FisheyeCamera, got {type(camera).__name__}")
-    m = np.asarray(sky_mask)
-    if m.dtype != np.bool_:
-        if m.dtype.kind not in "iu":
-            raise InvalidDtypeError(f"sky_mask: expected a bool or integer mask, got dtype {m.dtype}")
-        m = m != 0
-    if m.shape != camera.shape:
-        raise InvalidInputError(f"sky_mask: expected shape {camera.shape} (the camera's height, width), "
-                                f"got {m.shape}")
+    instance_param("camera", camera, FisheyeCamera, allow_none=False)
+    m = mask_array(sky_mask, camera.shape, "sky_mask")
+    assert m is not None
     return m
 
 
@@ -101,13 +95,22 @@ def _grid(camera: FisheyeCamera, bins: int, step: float) -> _Grid:
 
 #: Largest polar grid (rays x elevation samples over 180 degrees) accepted.
 MAX_GRID = 4_000_000
+#: Grid samples always accepted, whatever the image size: the default grid
+#: (360 rays x 360 samples of 0.5 degree) and twice finer in elevation.
+MIN_GRID = 360 * 720
 
 
-def _params(bins: Any, step: Any) -> tuple[int, float]:
+def _params(bins: Any, step: Any, camera: FisheyeCamera) -> tuple[int, float]:
+    """Grid parameters, bounded so that the grid's size follows the image's:
+    at most ``max(MIN_GRID, min(MAX_GRID, 4 H W))`` samples (a grid finer
+    than the pixels reads the same pixels again)."""
     b, st = integer("bins", bins, 4, 7200), real("step", step, 0.01, 5.0)
-    if b * math.ceil(180.0 / st) > MAX_GRID:
-        raise InvalidInputError(f"bins, step: {b} rays of {math.ceil(180.0 / st)} samples exceed the "
-                                f"{MAX_GRID} grid samples accepted; use fewer bins or a larger step")
+    limit = max(MIN_GRID, min(MAX_GRID, 4 * camera.width * camera.height))
+    n = b * math.ceil(180.0 / st)
+    if n > limit:
+        raise InvalidInputError(f"bins, step: {b} rays of {math.ceil(180.0 / st)} samples ({n}) exceed the "
+                                f"{limit} grid samples accepted for a {camera.width}x{camera.height} image "
+                                f"(max({MIN_GRID}, min({MAX_GRID}, 4 x pixels))); use fewer bins or a larger step")
     return b, st
 
 
@@ -121,10 +124,13 @@ class Visibility:
         ``"LOS"`` (the satellite's pixel is sky), ``"NLOS"`` (not sky) or
         ``"outside"`` (beyond the field of view or the image).
     margin : (N,) float64
-        Angle in degrees from the satellite to the nearest sky boundary
-        (between sky and not sky, or the edge of the field of view) on the
-        polar grid; NaN for ``"outside"``. The grid's resolution (``step``,
-        ``360 / bins``) bounds its accuracy.
+        Angle in degrees, in [0, 180], from the satellite to the nearest
+        boundary of the observed sky on the polar grid (between sky and not
+        sky, or the edge of what the camera sees: the field of view or the
+        image); for ``"outside"`` satellites, how far they are from entering
+        the view. 180 when the grid has no boundary (nothing observed).
+        Always finite. The grid's resolution (``step``, ``360 / bins``)
+        bounds its accuracy.
     x, y : (N,) float64
         The satellites' pixels.
     """
@@ -164,8 +170,13 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     satellites : Satellites or (N, 2) array_like
         The table (its azimuth, elevation) or (azimuth, elevation) pairs in
         degrees.
-    bins, step : int, float
-        Polar grid: azimuth rays and elevation step in degrees.
+    bins : int
+        Polar grid: azimuth rays, in [4, 7200].
+    step : float
+        Polar grid: elevation step in degrees, in [0.01, 5]. The grid
+        (``bins * ceil(180 / step)`` samples) may hold at most
+        ``max(259200, min(4e6, 4 H W))`` samples: its memory follows the
+        image's size, never the parameters alone.
 
     Returns
     -------
@@ -174,7 +185,18 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     Raises
     ------
     InvalidInputError
-        The mask's shape is not the camera's, bad grid parameters.
+        The mask's shape is not the camera's, ``camera`` is not a
+        :class:`FisheyeCamera`, bad grid parameters, satellites not a
+        table nor (N, 2) pairs.
+    InvalidDtypeError
+        A mask neither bool nor integer; non-real angles.
+
+    Notes
+    -----
+    With ``s`` the satellite's unit vector and ``B`` the grid's boundary
+    midpoints, ``margin = degrees(arccos(max_b s . b))`` for every
+    satellite, "outside" ones included (their distance to the edge of the
+    view).
 
     Examples
     --------
@@ -184,11 +206,11 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     >>> yy, xx = np.mgrid[0:101, 0:101]
     >>> sky = (xx - 50) ** 2 + (yy - 50) ** 2 <= 30 ** 2   # sky above el ~ 29-31 deg (1 px = 2 deg)
     >>> v = classify_satellites(sky, cam, [[0.0, 60.0], [90.0, 10.0], [0.0, -10.0]])
-    >>> v.verdict.tolist(), np.round(v.margin[:2]).tolist()
-    (['LOS', 'NLOS', 'outside'], [29.0, 10.0])
+    >>> v.verdict.tolist(), np.round(v.margin).tolist()   # the view's edge is 0.5 deg below the horizon
+    (['LOS', 'NLOS', 'outside'], [29.0, 10.0, 10.0])
     """
     m = _mask(sky_mask, camera)
-    b, st = _params(bins, step)
+    b, st = _params(bins, step, camera)
     if isinstance(satellites, Satellites):
         az, el = satellites.azimuth, satellites.elevation
     else:
@@ -213,15 +235,15 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     np.not_equal(cls[-1], cls[0], out=diff_az[-1])
     bnd = np.concatenate([g.edge_el.take(np.flatnonzero(diff_el), axis=0),
                           g.edge_az.take(np.flatnonzero(diff_az), axis=0)])
-    margin = np.full(az.shape, np.nan)
-    inside = p.inside
-    if inside.any():
-        s = _unit(az[inside], el[inside])
-        if bnd.shape[0]:
-            dots = np.clip((s @ bnd.T).max(axis=1), -1.0, 1.0)
-            margin[inside] = np.degrees(np.arccos(dots))
-        else:
-            margin[inside] = 180.0
+    margin = np.full(az.shape, 180.0)
+    if bnd.shape[0] and az.size:
+        s = _unit(az, el)
+        best = np.full(az.shape, -1.0)
+        # blocks of satellites x boundaries bounded to ~4M dot products
+        chunk = max(1, 4_000_000 // bnd.shape[0])
+        for i in range(0, az.size, chunk):
+            best[i:i + chunk] = (s[i:i + chunk] @ bnd.T).max(axis=1)
+        margin = np.degrees(np.arccos(np.clip(best, -1.0, 1.0)))
     return Visibility(verdict, margin, p.x, p.y)
 
 
@@ -243,6 +265,14 @@ class Skyline:
     azimuth: np.ndarray
     elevation: np.ndarray
 
+    def __post_init__(self) -> None:
+        az, el = real_array(self.azimuth, "azimuth"), real_array(self.elevation, "elevation")
+        if az.ndim != 1 or az.shape != el.shape:
+            raise InvalidInputError(f"azimuth, elevation: expected two 1-D arrays of one length, got shapes "
+                                    f"{az.shape} and {el.shape}")
+        object.__setattr__(self, "azimuth", az)
+        object.__setattr__(self, "elevation", el)
+
 
 def skyline(sky_mask: Any, camera: FisheyeCamera, *, bins: int = 360, step: float = 0.5) -> Skyline:
     """The elevation mask of a sky mask: the obstacle height per azimuth.
@@ -252,14 +282,20 @@ def skyline(sky_mask: Any, camera: FisheyeCamera, *, bins: int = 360, step: floa
     sky_mask : (H, W) array_like of bool
     camera : FisheyeCamera
     bins : int
-        Number of azimuths (360: one per degree, the layout of
-        :func:`format_skyline`).
+        Number of azimuths, in [4, 7200] (360: one per degree, the layout
+        of :func:`format_skyline`).
     step : float
-        Elevation sampling step in degrees.
+        Elevation sampling step in degrees, in [0.01, 5]; the grid size is
+        bounded as in :func:`classify_satellites`.
 
     Returns
     -------
     Skyline
+
+    Raises
+    ------
+    InvalidInputError, InvalidDtypeError
+        As :func:`classify_satellites`.
 
     Examples
     --------
@@ -272,7 +308,7 @@ def skyline(sky_mask: Any, camera: FisheyeCamera, *, bins: int = 360, step: floa
     ([0.0, 90.0, 180.0, 270.0], [29.0, 29.0, 29.0, 29.0])
     """
     m = _mask(sky_mask, camera)
-    b, st = _params(bins, step)
+    b, st = _params(bins, step, camera)
     g = _grid(camera, b, st)
     samp = m.ravel().take(g.index)
     blocked = g.valid & ~samp
@@ -298,10 +334,23 @@ def sky_view_factor(sky_mask: Any, camera: FisheyeCamera, *, weighting: str = "c
     normalised by the same sum over the whole hemisphere on the grid;
     directions outside the field of view count as not sky.
 
+    Parameters
+    ----------
+    sky_mask : (H, W) array_like of bool
+    camera : FisheyeCamera
+    weighting : {"cosine", "solid_angle"}
+    step, bins : float, int
+        The polar grid, as in :func:`classify_satellites`.
+
     Returns
     -------
     float
-        In [0, 1].
+        In [0, 1]; 0 when the camera sees nothing of the upper hemisphere.
+
+    Raises
+    ------
+    InvalidInputError, InvalidDtypeError
+        As :func:`classify_satellites`, or an unknown ``weighting``.
 
     References
     ----------
@@ -317,12 +366,13 @@ def sky_view_factor(sky_mask: Any, camera: FisheyeCamera, *, weighting: str = "c
     1.0
     """
     m = _mask(sky_mask, camera)
-    b, st = _params(bins, step)
-    if weighting not in ("cosine", "solid_angle"):
-        raise InvalidInputError(f"weighting: expected 'cosine' or 'solid_angle', got {weighting!r}")
+    b, st = _params(bins, step, camera)
+    choice_param("weighting", weighting, ("cosine", "solid_angle"))
     g = _grid(camera, b, st)
     samp = m.ravel().take(g.index) & g.valid
     w, n = (g.weight_cos, g.norm_cos) if weighting == "cosine" else (g.weight_solid, g.norm_solid)
+    if not n > 0.0:  # pragma: no cover - the grid always reaches the zenith
+        return 0.0
     return float(min(1.0, (w * samp).sum() / n))
 
 
@@ -340,7 +390,13 @@ def format_skyline(sky: Skyline) -> str:
     # azimuth_deg elevation_deg
     0 12.50
     180 3.00
+
+    Raises
+    ------
+    InvalidInputError
+        ``sky`` is not a :class:`Skyline`.
     """
+    instance_param("sky", sky, Skyline, allow_none=False)
     out = ["# azimuth_deg elevation_deg"]
     out += [f"{a:g} {e:.2f}" for a, e in zip(sky.azimuth.tolist(), sky.elevation.tolist())]
     return "\n".join(out)
@@ -355,11 +411,17 @@ class TimeMatch:
     index : (F,) int64
         Index of the nearest epoch, -1 when none is within ``max_offset``.
     offset : (F,) float64
-        Frame time minus epoch time, seconds; NaN where ``index`` is -1.
+        Frame time minus epoch time, seconds; 0 where ``index`` is -1 (test
+        ``matched``, never the offset, for a match).
     """
 
     index: np.ndarray
     offset: np.ndarray
+
+    @property
+    def matched(self) -> np.ndarray:
+        """(F,) bool: frames with an epoch within ``max_offset``."""
+        return self.index >= 0
 
 
 def match_times(frame_times: Any, epoch_times: Any, *, max_offset: float = 0.5) -> TimeMatch:
@@ -367,15 +429,36 @@ def match_times(frame_times: Any, epoch_times: Any, *, max_offset: float = 0.5) 
 
     Parameters
     ----------
-    frame_times, epoch_times : datetime64 array_like
-        Both in the same time scale (NMEA is UTC, RINEX GPST: GPST = UTC +
-        leap seconds).
+    frame_times, epoch_times : array_like
+        datetime64 values (any unit within datetime64[ns]'s range, years
+        1678-2262), ISO 8601 strings, or real numbers taken as nanoseconds
+        since 1970 (the integer value of datetime64[ns]); any shape, read
+        flattened. Both in the same time scale (NMEA is UTC, RINEX GPST:
+        GPST = UTC + leap seconds).
     max_offset : float
-        Seconds (>= 0).
+        Seconds, in [0, 86400] (:data:`MAX_OFFSET`); compared with the
+        offsets in whole nanoseconds (``max_offset`` rounded to the
+        nearest ns), so ``0`` matches equal times only.
 
     Returns
     -------
     TimeMatch
+
+    Raises
+    ------
+    InvalidInputError
+        ``max_offset`` not a finite number in range; NaT, NaN or
+        out-of-range times.
+    InvalidDtypeError
+        Times of another dtype.
+
+    Notes
+    -----
+    With the epochs sorted, the nearest one to a frame time ``t`` is
+    ``e[j - 1]`` or ``e[j]`` with ``j`` the insertion index of ``t``
+    (``searchsorted``); ties go to the earlier epoch. Differences are
+    exact integer nanoseconds (uint64 arithmetic, no overflow over the
+    whole datetime64[ns] range).
 
     Examples
     --------
@@ -384,29 +467,19 @@ def match_times(frame_times: Any, epoch_times: Any, *, max_offset: float = 0.5) 
     >>> ep = np.array(["2021-10-15T04:44:00", "2021-10-15T04:44:01"], "datetime64[ms]")
     >>> fr = np.array(["2021-10-15T04:44:00.300", "2021-10-15T04:44:05"], "datetime64[ms]")
     >>> m = match_times(fr, ep, max_offset=0.5)
-    >>> m.index.tolist(), m.offset.round(3).tolist()
-    ([0, -1], [0.3, nan])
+    >>> m.index.tolist(), m.offset.round(3).tolist(), m.matched.tolist()
+    ([0, -1], [0.3, 0.0], [True, False])
     """
-    mo = real("max_offset", max_offset, 0.0)
-    try:
-        f = np.atleast_1d(np.asarray(frame_times).astype("datetime64[ns]")).ravel()
-        e = np.atleast_1d(np.asarray(epoch_times).astype("datetime64[ns]")).ravel()
-    except (ValueError, TypeError):
-        raise InvalidInputError("frame_times, epoch_times: expected datetime64 values") from None
-    if np.isnat(f).any() or np.isnat(e).any():
-        raise InvalidInputError("frame_times, epoch_times: NaT values")
+    mo = real("max_offset", max_offset, 0.0, MAX_OFFSET)
+    f = times("frame_times", frame_times).ravel()
+    e = times("epoch_times", epoch_times).ravel()
     idx = np.full(f.size, -1, np.int64)
-    off = np.full(f.size, np.nan)
+    off = np.zeros(f.size)
     if e.size == 0 or f.size == 0:
         return TimeMatch(idx, off)
     order = np.argsort(e, kind="stable")
-    es = e[order].astype(np.int64)
-    fi = f.astype(np.int64)
-    j = np.searchsorted(es, fi)
-    lo, hi = np.clip(j - 1, 0, es.size - 1), np.clip(j, 0, es.size - 1)
-    pick = np.where(np.abs(fi - es[lo]) <= np.abs(es[hi] - fi), lo, hi)
-    d = (fi - es[pick]) / 1e9
-    ok = np.abs(d) <= mo + 1e-9
+    pick, mag, sign = nearest_time(e[order].view(np.int64), f.view(np.int64))
+    ok = mag <= np.uint64(round(mo * 1e9))
     idx[ok] = order[pick[ok]]
-    off[ok] = d[ok]
+    off[ok] = sign[ok] * (mag[ok].astype(np.float64) / 1e9)
     return TimeMatch(idx, off)
