@@ -509,7 +509,7 @@ def test_classify_and_margin_on_a_wall() -> None:
     assert v.margin[0] == pytest.approx(20.0, abs=0.5)     # to the wall's top at 40 deg
     assert v.margin[1] == pytest.approx(20.0, abs=0.5)
     assert v.margin[2] == pytest.approx(50.0, abs=0.5)     # to the horizon (the FOV edge)
-    assert math.isnan(v.margin[3])
+    assert v.margin[3] == pytest.approx(5.0, abs=0.5)      # 5 deg below the FOV edge (the horizon)
     sk = gnss.skyline(sky, cam)
     assert sk.elevation.size == 360
     np.testing.assert_allclose(sk.elevation[60:121], 40.0, atol=0.6)
@@ -756,3 +756,257 @@ def test_bad_satellite_input() -> None:
         gnss.classify_satellites(np.ones((101, 101), bool), cam, [["a", "b"]])
     with pytest.raises(InvalidInputError, match="satellites"):
         gnss.classify_satellites(np.ones((101, 101), bool), cam, [1.0, 2.0, 3.0])
+
+
+# ------------------------------------------------------------------------------------ hardening (fuzz)
+
+READERS = [gnss.read_camera, gnss.read_fishcam_xml, gnss.read_nmea, gnss.read_ocamcalib, gnss.read_opencv_yaml,
+           gnss.read_rinex_nav, gnss.read_rinex_obs]
+
+
+@pytest.mark.parametrize("reader", READERS, ids=lambda f: f.__name__)
+@pytest.mark.parametrize("path", [None, 1, 0.5, True, np.zeros((2, 2)), [1, 2], {}, object()],
+                         ids=["None", "int", "float", "bool", "array", "list", "dict", "object"])
+def test_readers_refuse_a_non_path(reader, path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InvalidDtypeError, match="path: expected a str or os.PathLike"):
+        reader(path)
+
+
+@pytest.mark.parametrize("reader", READERS, ids=lambda f: f.__name__)
+def test_readers_path_rules(reader, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InvalidInputError, match="path: expected a non-empty file name"):
+        reader("")
+    with pytest.raises(InvalidInputError, match="path: expected a non-empty file name"):
+        reader(b"\x00")
+    missing = str(tmp_path / "missing.txt")
+    with pytest.raises(InvalidInputError, match="cannot read"):
+        reader(missing.encode())                       # bytes paths are decoded, then read
+
+
+def test_opencv_yaml_non_finite_size_is_a_decode_error(tmp_path: Path) -> None:
+    p = tmp_path / "cam.yaml"
+    p.write_text("%YAML:1.0\nimage_width: 1e309\nimage_height: 10\nK: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
+                 "   data: [ 1., 0., 1., 0., 1., 1., 0., 0., 1. ]\nD: !!opencv-matrix\n   rows: 4\n   cols: 1\n"
+                 "   data: [ 0., 0., 0., 0. ]\n")
+    with pytest.raises(DecodeError, match="integer image_width"):
+        gnss.read_opencv_yaml(p)
+
+
+def _obs() -> gnss.Observations:
+    t = np.datetime64("2021-10-15T04:43:55", "ns")
+    return gnss.Observations(np.array([t, t]), np.array(["G", "C"]), np.array([28, 3]), np.array([36.0, 43.0]),
+                             np.array(["S1C", "S1I"]), 3.02)
+
+
+def _sats(n: int = 2) -> gnss.Satellites:
+    return gnss.Satellites.from_arrays(time=np.datetime64("2021-10-15T04:43:55"), system=["G"] * n,
+                                       prn=list(range(1, n + 1)), azimuth=[10.0] * n, elevation=[30.0] * n)
+
+
+@pytest.mark.parametrize("bad", [None, 3, 0.5, "x", np.zeros((2, 3)), [1, 2]], ids=repr)
+def test_wrong_objects_are_named(bad) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InvalidInputError, match="observations: expected a Observations"):
+        gnss.with_cn0(_sats(), bad)
+    with pytest.raises(InvalidInputError, match="satellites: expected a Satellites"):
+        gnss.with_cn0(bad, _obs())
+    with pytest.raises(InvalidInputError, match="nav: expected a Ephemerides"):
+        gnss.satellite_positions(bad, "2021-01-01")
+    with pytest.raises(InvalidInputError, match="nav: expected a Ephemerides"):
+        gnss.satellites_from_nav(bad, (35.0, 139.0, 0.0), "2021-01-01")
+    with pytest.raises(InvalidInputError, match="sky: expected a Skyline"):
+        gnss.format_skyline(bad)
+    with pytest.raises(InvalidInputError, match="camera: expected a FisheyeCamera"):
+        gnss.skyline(np.ones((3, 3), bool), bad)
+    if not isinstance(bad, str):
+        with pytest.raises(InvalidInputError, match="talker"):
+            gnss.nmea_satellite(bad, 1)
+
+
+def test_nmea_satellite_number_type() -> None:
+    for bad in (1.5, None, True, np.zeros(2), "5"):
+        with pytest.raises(InvalidInputError, match="number"):
+            gnss.nmea_satellite("GP", bad)  # type: ignore[arg-type]
+    assert gnss.nmea_satellite("GP", np.int64(5)) == ("G", 5)
+    assert gnss.nmea_satellite("GP", 10**30) is None    # any int: numbers beyond the tables are unknown
+
+
+def test_satellites_constructor_validates_its_columns() -> None:
+    t = np.zeros(2, "datetime64[ns]")
+    good = dict(time=t, system=np.array(["G", "E"]), prn=np.array([1, 2]), azimuth=np.array([1.0, 2.0]),
+                elevation=np.array([3.0, 4.0]), cn0=np.array([np.nan, 40.0]))
+    s = gnss.Satellites(**good)
+    assert s.signal.tolist() == ["", ""] and s.prn.dtype == np.int64
+    for name, bad, err in [("time", None, InvalidInputError), ("prn", None, InvalidInputError),
+                           ("prn", np.array([1.5, 2.0]), InvalidDtypeError), ("system", np.array([1.0, 2.0]),
+                                                                              InvalidDtypeError),
+                           ("azimuth", np.array([1.0]), InvalidInputError),
+                           ("elevation", np.array([np.inf, 0.0]), InvalidInputError),
+                           ("cn0", np.array([np.inf, 0.0]), InvalidInputError),
+                           ("time", np.array(["x", "y"]), InvalidInputError),
+                           ("azimuth", [[1.0, 2.0], [3.0]], InvalidInputError)]:
+        with pytest.raises(err, match=name):
+            gnss.Satellites(**dict(good, **{name: bad}))
+    with pytest.raises(InvalidInputError, match="prn"):
+        gnss.Satellites(**dict(good, prn=0.5))
+    empty = gnss.Satellites(np.zeros(0), np.array([]), np.arange(0), np.zeros(0), np.zeros(0), np.zeros(0))
+    assert len(empty) == 0 and empty.system.dtype.kind == "U"
+
+
+def test_times_out_of_the_ns_range_are_refused() -> None:
+    # datetime64("3000-01-01") as datetime64[ns] silently wraps round to 1830: refuse it
+    with pytest.raises(InvalidInputError, match="time: times outside"):
+        gnss.Satellites.from_arrays(time=np.datetime64("3000-01-01"), system=["G"], prn=[1], azimuth=[0.0],
+                                    elevation=[10.0])
+    with pytest.raises(InvalidInputError, match="frame_times: times outside"):
+        gnss.match_times(np.array(["1500-01-01"], "datetime64[D]"), np.zeros(1, "datetime64[s]"))
+    with pytest.raises(InvalidInputError, match="date"):
+        gnss.parse_nmea("", date="3000-01-01")
+    with pytest.raises(InvalidInputError, match="date"):
+        gnss.parse_nmea("", date=1e300)
+    with pytest.raises(InvalidInputError, match="epoch_times: NaT"):
+        gnss.match_times(np.zeros(1, "datetime64[s]"), np.array(["NaT"], "datetime64[s]"))
+    with pytest.raises(InvalidInputError, match="frame_times"):
+        gnss.match_times(np.array([np.nan]), np.zeros(1))
+    with pytest.raises(InvalidDtypeError, match="frame_times"):
+        gnss.match_times(np.array([1 + 1j]), np.zeros(1))
+
+
+def test_engine_choice() -> None:
+    for bad in ("", "BUILTIN", None, 1):
+        with pytest.raises(InvalidInputError, match="engine"):
+            gnss.parse_nmea("", engine=bad)  # type: ignore[arg-type]
+
+
+def test_shape_mismatches_are_named() -> None:
+    rx = orbits.geodetic_to_ecef(0.0, 0.0, 0.0)
+    for sat in (0.0, np.zeros((2, 2)), np.zeros((1, 1, 4)), np.zeros(4)):
+        with pytest.raises(InvalidInputError, match="satellite: expected ECEF positions"):
+            gnss.ecef_to_azel(sat, rx)
+    for rec in (-1, np.zeros((1, 3)), [], np.zeros(4)):
+        with pytest.raises(InvalidInputError, match="receiver"):
+            gnss.ecef_to_azel(np.ones((2, 3)) * 7e6, rec)
+    with pytest.raises(InvalidInputError, match="receiver: cannot be converted"):
+        gnss.ecef_to_azel(np.ones((2, 3)) * 7e6, [[1, 2], [3]])
+    with pytest.raises(InvalidInputError, match="receiver: expected an ECEF position on the Earth"):
+        gnss.ecef_to_azel(np.ones((2, 3)) * 7e6, [1e9, 0.0, 0.0])
+    # (3,) is one satellite; (0, 3) none
+    assert gnss.ecef_to_azel([7e6, 0.0, 0.0], rx).elevation.tolist() == [90.0]
+    assert gnss.ecef_to_azel(np.zeros((0, 3)), rx).azimuth.shape == (0,)
+    with pytest.raises(InvalidInputError, match="do not broadcast"):
+        gnss.geodetic_to_ecef(np.zeros(3), np.zeros((2, 2)), np.zeros(3))
+    with pytest.raises(InvalidInputError, match="longitude: cannot be converted"):
+        gnss.geodetic_to_ecef(np.zeros(3), [[1, 2], [3]], np.zeros(3))
+    with pytest.raises(InvalidInputError, match="height"):
+        gnss.geodetic_to_ecef(0.0, 0.0, 1e300)
+    cam = _circle_camera(11)
+    with pytest.raises(InvalidInputError, match="sky_mask: cannot be converted"):
+        gnss.skyline([[1, 2], [3]], cam)
+    with pytest.raises(InvalidInputError, match="sky_mask"):
+        gnss.classify_satellites([[True] * 11] * 10 + [[True] * 3], cam, [[0.0, 10.0]])
+    with pytest.raises(InvalidInputError, match="azimuth, elevation"):
+        cam.project(np.zeros(3), np.zeros(2))
+
+
+def test_margins_are_finite_and_outside_ones_measure_the_edge() -> None:
+    # all sky within the view: the only boundary is the FOV edge at the horizon (fov 180), so the margin of a
+    # satellite at elevation e is |e| whether it is inside (LOS) or below the horizon ("outside")
+    cam = _circle_camera(401)
+    sky = cam.fov_mask()
+    el = np.array([60.0, 20.0, -5.0, -30.0, -89.0])
+    az = np.array([10.0, 100.0, 200.0, 300.0, 45.0])
+    for bins, step, tol in [(360, 0.5, 0.6), (90, 3.0, 4.0), (4, 5.0, 46.0)]:
+        v = gnss.classify_satellites(sky, cam, np.stack([az, el], axis=1), bins=bins, step=step)
+        assert v.verdict.tolist() == ["LOS", "LOS", "outside", "outside", "outside"]
+        assert np.isfinite(v.margin).all() and np.isfinite(v.x).all() and np.isfinite(v.y).all()
+        np.testing.assert_allclose(v.margin, np.abs(el), atol=tol)
+    # nothing observed: no boundary on the grid, margin 180 (the largest angle), never NaN
+    tiny = gnss.RadialCamera(1, 1, cx=5.0, cy=5.0, focal=1.0)
+    v = gnss.classify_satellites(np.ones((1, 1), bool), tiny, [[0.0, 90.0]])
+    assert v.verdict.tolist() == ["outside"] and v.margin.tolist() == [180.0]
+
+
+def test_grid_size_follows_the_image() -> None:
+    small, big = _circle_camera(11), _circle_camera(301)
+    ok = np.ones((11, 11), bool)
+    # max(360 * 720, min(4e6, 4 * 121)) = 259200 samples for an 11 x 11 image
+    assert gnss.skyline(ok, small, bins=720, step=0.5).elevation.shape == (720,)     # 720 * 360 = 259200
+    with pytest.raises(InvalidInputError, match="259200 grid samples accepted for a 11x11 image"):
+        gnss.skyline(ok, small, bins=721, step=0.5)
+    with pytest.raises(InvalidInputError, match="grid samples"):
+        gnss.sky_view_factor(ok, small, bins=360, step=0.1)                          # 360 * 1800
+    # 301 x 301: 4 * 90601 = 362404 samples
+    assert gnss.skyline(np.ones((301, 301), bool), big, bins=1000, step=0.5).elevation.shape == (1000,)  # 360000
+    with pytest.raises(InvalidInputError, match="362404 grid samples"):
+        gnss.skyline(np.ones((301, 301), bool), big, bins=1007, step=0.5)                               # 362520
+    for bad in (0.0, -1.0, float("nan"), float("inf"), 5.5, True, "1", None):
+        with pytest.raises(InvalidInputError, match="step"):
+            gnss.skyline(ok, small, step=bad)
+    for bad in (3, 7201, 4.0, True, None):
+        with pytest.raises(InvalidInputError, match="bins"):
+            gnss.skyline(ok, small, bins=bad)
+
+
+def test_match_times_exact_nanoseconds_and_no_nan() -> None:
+    t0 = np.datetime64("2021-01-01T00:00:00", "ns")
+    ep = np.array([t0, t0 + np.timedelta64(2, "s")])
+    fr = np.array([t0, t0 + np.timedelta64(1, "ns"), t0 + np.timedelta64(1, "s")])
+    m = gnss.match_times(fr, ep, max_offset=1e-300)      # rounds to 0 ns: equal times only
+    assert m.index.tolist() == [0, -1, -1] and m.offset.tolist() == [0.0, 0.0, 0.0]
+    assert m.matched.tolist() == [True, False, False]
+    m = gnss.match_times(fr, ep, max_offset=1e-9)       # one nanosecond
+    assert m.index.tolist() == [0, 0, -1] and m.offset.tolist() == [0.0, 1e-9, 0.0]
+    m = gnss.match_times(fr, ep, max_offset=1.0)        # the 1 s frame is a tie: the earlier epoch
+    assert m.index.tolist() == [0, 0, 0] and m.offset.tolist() == [0.0, 1e-9, 1.0]
+    # the extremes of datetime64[ns] (a span of 584 years, beyond int64 differences): no overflow
+    far = np.array(["1678-01-01T00:00:00", "2262-01-01T00:00:00"], "datetime64[s]")
+    m = gnss.match_times(np.array(["2261-12-31T23:59:59.75"], "datetime64[ms]"), far, max_offset=0.5)
+    assert m.index.tolist() == [1] and m.offset.tolist() == [-0.25]
+    m = gnss.match_times(np.array(["1678-01-01T00:00:00.5"], "datetime64[ms]"), far[::-1], max_offset=86400)
+    assert m.index.tolist() == [1] and m.offset.tolist() == [0.5]
+    # numbers are nanoseconds since 1970
+    m = gnss.match_times([1.5e9, 7e9], [0, 2_000_000_000], max_offset=0.5)
+    assert m.index.tolist() == [1, -1] and m.offset.tolist() == [-0.5, 0.0]
+    for bad in (-1e-9, 86401.0, float("nan"), float("inf"), 1e300, True, None, "0.5"):
+        with pytest.raises(InvalidInputError, match="max_offset"):
+            gnss.match_times(fr, ep, max_offset=bad)
+        with pytest.raises(InvalidInputError, match="max_offset"):
+            gnss.with_cn0(_sats(), _obs(), max_offset=bad)
+
+
+def test_with_cn0_nearest_in_integer_nanoseconds() -> None:
+    obs = _obs()
+    s = gnss.Satellites.from_arrays(time=np.datetime64("2021-10-15T04:43:55.000000001", "ns"), system=["G", "C"],
+                                    prn=[28, 3], azimuth=[1.0, 2.0], elevation=[3.0, 4.0])
+    assert np.isnan(gnss.with_cn0(s, obs, max_offset=0.0).cn0).all()          # 1 ns off: no match at 0
+    assert gnss.with_cn0(s, obs, max_offset=1e-9).cn0.tolist() == [36.0, 43.0]
+
+
+ONE_GPS_NAV = (  # a synthetic GPS ephemeris (the fuzz suite's)
+    "     3.04           N: GNSS NAV DATA    M: MIXED            RINEX VERSION / TYPE\n"
+    "                                                            END OF HEADER\n"
+    "G01 2022 01 01 00 00 00 1.234567890123E-04-1.136868377216E-12 0.000000000000E+00\n"
+    "     1.000000000000E+01 2.000000000000E+01 4.000000000000E-09 1.000000000000E+00\n"
+    "     1.000000000000E-06 5.000000000000E-03 8.000000000000E-06 5.153700000000E+03\n"
+    "     5.184000000000E+05 1.000000000000E-08 2.000000000000E+00-1.000000000000E-08\n"
+    "     9.600000000000E-01 2.000000000000E+02 1.000000000000E+00-8.000000000000E-09\n"
+    "     1.000000000000E-10 1.000000000000E+00 2.190000000000E+03 0.000000000000E+00\n"
+    "     2.000000000000E+00 0.000000000000E+00 1.000000000000E-09 1.000000000000E+01\n"
+    "     5.184000000000E+05 4.000000000000E+00\n"
+)
+
+
+def test_satellite_positions_parameters(tmp_path: Path) -> None:
+    f = tmp_path / "one.nav"
+    f.write_text(ONE_GPS_NAV)
+    nav = gnss.read_rinex_nav(f)
+    t = "2022-01-01T00:00:00"
+    assert len(gnss.satellite_positions(nav, t)) == 1
+    for kw, name in [({"systems": 5}, "systems"), ({"systems": "G" * 65}, "systems"),
+                     ({"healthy_only": 1}, "healthy_only"), ({"max_age": {"G": -1.0}}, "max_age"),
+                     ({"max_age": {"X": 1.0}}, "max_age"), ({"max_age": [1]}, "max_age"),
+                     ({"max_age": {"G": float("nan")}}, "max_age")]:
+        with pytest.raises(InvalidInputError, match=name):
+            gnss.satellite_positions(nav, t, **kw)
+    for bad in (None, np.zeros(2, "datetime64[s]"), "x", 1e300):
+        with pytest.raises((InvalidInputError, InvalidDtypeError), match="time"):
+            gnss.satellite_positions(nav, bad)

@@ -39,37 +39,43 @@ def flag(name: str, value: Any) -> bool:
 
 
 def angles(name: str, value: Any) -> np.ndarray:
-    """A finite real float64 array (any shape) of angles in degrees."""
-    return real_array(value, name)
-
-
-#: datetime64[ns] limits: numbers taken as nanoseconds must lie within them.
-_NS_MAX = np.iinfo(np.int64).max
+    """A finite real float64 array of angles in degrees, of the input's
+    shape (0-d kept: :func:`chromaseg._validate.real_array` makes it 1-D)."""
+    a = as_array(value, name)
+    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"{name}: expected real numbers, got dtype {a.dtype}")
+    out = np.asarray(a, dtype=np.float64)
+    if out.size and not np.isfinite(out).all():
+        raise InvalidInputError(f"{name}: expected finite values, got NaN or inf (or values too large for float64)")
+    return out
 
 
 def times(name: str, value: Any) -> np.ndarray:
     """Times as a datetime64[ns] array of the input's shape.
 
-    Accepted: datetime64 values of any unit within datetime64[ns]'s range
-    (years 1678-2262), ISO 8601 strings, or real numbers taken as
-    nanoseconds since 1970-01-01 (the integer value of datetime64[ns]).
-    NaT, NaN, out-of-range values and other dtypes raise.
+    Accepted: datetime64 values of any unit from 1678-01-01 to 2262-01-01
+    (within datetime64[ns]'s range), ISO 8601 strings (the same range), or
+    real numbers taken as nanoseconds since 1970-01-01 (the integer value
+    of datetime64[ns]). NaT, NaN, out-of-range values and other dtypes
+    raise.
     """
     a = as_array(value, name)
     if a.dtype.kind in "US":
         try:
-            a = a.astype("datetime64[ns]")
+            a = a.astype("datetime64")  # the strings' own unit, range-checked below
         except (ValueError, TypeError, OverflowError):
             raise InvalidInputError(f"{name}: expected ISO 8601 times, got {a.ravel()[:1].tolist()!r}...") from None
     if a.dtype.kind == "M":
         unit, _ = np.datetime_data(a.dtype)
+        if a.size and np.isnat(a).any():
+            raise InvalidInputError(f"{name}: NaT values")
         if unit not in ("ns", "ps", "fs", "as") and a.size:
-            if np.isnat(a).any():
-                raise InvalidInputError(f"{name}: NaT values")
-            lo = np.datetime64(-_NS_MAX + 1, "ns").astype(a.dtype)
-            hi = np.datetime64(_NS_MAX, "ns").astype(a.dtype)
+            # bounds inside datetime64[ns]'s range (1677-09-21 .. 2262-04-11) in every unit
+            lo = np.datetime64("1678-01-01", "D").astype(a.dtype)
+            hi = np.datetime64("2262-01-01", "D").astype(a.dtype)
             if (a < lo).any() or (a > hi).any():
-                raise InvalidInputError(f"{name}: times outside datetime64[ns]'s range (years 1678-2262)")
+                raise InvalidInputError(f"{name}: times outside 1678-01-01 .. 2262-01-01 (datetime64[ns]'s "
+                                        "range)")
         out = a.astype("datetime64[ns]")
     elif a.dtype != np.bool_ and a.dtype.kind in "uif":
         f = real_array(a, name)

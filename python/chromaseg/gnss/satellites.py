@@ -15,7 +15,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from ..errors import InvalidDtypeError, InvalidInputError
-from .._validate import as_array, choice_param, int_param, real_array
+from .._validate import as_array, choice_param, is_int, real_array
 from ._common import read_bytes, read_text, times
 
 __all__ = ["Satellites", "NmeaLog", "read_nmea", "parse_nmea", "SYSTEMS", "nmea_satellite"]
@@ -224,7 +224,9 @@ def nmea_satellite(talker: str, number: int) -> tuple[str, int] | None:
     """
     if not isinstance(talker, str):
         raise InvalidInputError(f"talker: expected a two-letter str such as 'GP', got {type(talker).__name__}")
-    n = int_param("number", number, -(1 << 62), 1 << 62)
+    if not is_int(number):
+        raise InvalidInputError(f"number: expected an int satellite ID, got {number!r}")
+    n = int(number)
     sys_ = _TALKERS.get(talker)
     if sys_ is None or n < 1:
         return None
@@ -298,8 +300,9 @@ def _day(date: Any) -> np.datetime64 | None:
         d = np.datetime64(date, "D")  # type: ignore[call-overload]
     except (ValueError, TypeError, OverflowError):
         raise InvalidInputError(f"date: expected a date (e.g. '2021-10-15'), got {date!r}") from None
-    if np.isnat(d) or not np.datetime64("1678-01-02", "D") <= d <= np.datetime64("2262-04-10", "D"):
-        raise InvalidInputError(f"date: expected a date within years 1678-2262 (datetime64[ns]), got {date!r}")
+    if np.isnat(d) or not np.datetime64("1678-01-01", "D") <= d <= np.datetime64("2262-01-01", "D"):
+        raise InvalidInputError(f"date: expected a date from 1678-01-01 to 2262-01-01 (datetime64[ns]), got "
+                                f"{date!r}")
     return d
 
 

@@ -430,8 +430,8 @@ def match_times(frame_times: Any, epoch_times: Any, *, max_offset: float = 0.5) 
     Parameters
     ----------
     frame_times, epoch_times : array_like
-        datetime64 values (any unit within datetime64[ns]'s range, years
-        1678-2262), ISO 8601 strings, or real numbers taken as nanoseconds
+        datetime64 values (any unit, from 1678-01-01 to 2262-01-01, within
+        datetime64[ns]'s range), ISO 8601 strings, or real numbers taken as nanoseconds
         since 1970 (the integer value of datetime64[ns]); any shape, read
         flattened. Both in the same time scale (NMEA is UTC, RINEX GPST:
         GPST = UTC + leap seconds).
