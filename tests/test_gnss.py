@@ -279,8 +279,7 @@ def test_nmea_log(engine: str, tmp_path: Path) -> None:
     got = list(zip(s.ids.tolist(), s.elevation.tolist(), s.azimuth.tolist(), s.cn0.tolist(), s.signal.tolist(),
                    s.time.astype("datetime64[s]").astype(str).tolist()))
     t0, t1 = "2021-10-15T23:59:59", "2021-10-16T00:00:00"
-    nan = got[1][3]
-    assert math.isnan(nan)
+    nan = 0.0                                         # empty C/N0 field: not measured
     expect = [("G05", 45.0, 10.0, 42.0, "1", t0), ("G12", -3.0, 200.0, nan, "1", t0),
               ("G15", 80.0, 359.0, 50.0, "1", t0), ("S20", 20.0, 150.0, 35.0, "1", t0),
               ("R06", 30.0, 90.0, 38.0, "", t0), ("E11", 30.0, 90.0, nan, "", t0),
@@ -289,8 +288,8 @@ def test_nmea_log(engine: str, tmp_path: Path) -> None:
               ("G05", 46.0, 11.0, 41.0, "1", t1)]
     assert len(got) == len(expect)
     for g, e in zip(got, expect):
-        assert g[:3] == e[:3] and g[4:] == e[4:]
-        assert (math.isnan(g[3]) and math.isnan(e[3])) or g[3] == e[3]
+        assert g == e
+    assert s.measured.tolist() == [e[3] > 0 for e in expect]
     assert out.n_lines == len(LOG)
     assert out.skipped["no_position"] == 1            # G13 without azimuth / elevation
     assert out.skipped["talker"] == 1                 # XX
@@ -325,7 +324,7 @@ def test_nmea_builtin_agrees_with_pynmeagps_on_a_long_log(tmp_path: Path, rng: n
     for f in ("prn", "azimuth", "elevation", "time"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
     np.testing.assert_array_equal(a.system, b.system)
-    np.testing.assert_array_equal(np.isnan(a.cn0), np.isnan(b.cn0))
+    np.testing.assert_array_equal(a.cn0, b.cn0)
 
 
 def test_nmea_without_date() -> None:
@@ -351,8 +350,13 @@ def test_satellites_table() -> None:
     s = gnss.Satellites.from_arrays(time=np.array(["2021-01-01T00:00:00"] * 3, "datetime64[s]"),
                                     system=["G", "G", "E"], prn=[5, 5, 3], azimuth=[10.0, 10.0, 370 - 360.0],
                                     elevation=[20.0, 20.0, 30.0], cn0=[30.0, 40.0, np.nan], signal=["1", "7", ""])
+    assert s.cn0.tolist() == [30.0, 40.0, 0.0] and s.measured.tolist() == [True, True, False]   # NaN: not measured
     u = s.unique()
     assert u.ids.tolist() == ["E03", "G05"] and u.cn0[1] == 40.0
+    for bad in ([30.0, 40.0, np.inf], [30.0, -1.0, 2.0], [1.0, 2.0]):
+        with pytest.raises(InvalidInputError, match="cn0"):
+            gnss.Satellites.from_arrays(time=np.datetime64("2021"), system=["G"] * 3, prn=[1, 2, 3],
+                                        azimuth=[0.0] * 3, elevation=[1.0] * 3, cn0=bad)
     with pytest.raises(InvalidInputError, match="system"):
         gnss.Satellites.from_arrays(time=np.datetime64("2021"), system=["X"], prn=[1], azimuth=[0.0],
                                     elevation=[0.0])
@@ -465,7 +469,7 @@ def test_static_constellation(shared_data: Path) -> None:
     ids = set(s.ids.tolist())
     assert len(seen & ids) >= 0.9 * len(seen)
     assert (s.elevation[np.isin(s.ids, list(seen))] > -1).all()   # the tracked satellites are above the horizon
-    assert np.isfinite(s.cn0).sum() >= 0.9 * len(seen & ids)
+    assert s.measured.sum() >= 0.9 * len(seen & ids)
 
 
 @pytest.mark.realdata
@@ -835,7 +839,7 @@ def test_satellites_constructor_validates_its_columns() -> None:
     good = dict(time=t, system=np.array(["G", "E"]), prn=np.array([1, 2]), azimuth=np.array([1.0, 2.0]),
                 elevation=np.array([3.0, 4.0]), cn0=np.array([np.nan, 40.0]))
     s = gnss.Satellites(**good)
-    assert s.signal.tolist() == ["", ""] and s.prn.dtype == np.int64
+    assert s.signal.tolist() == ["", ""] and s.prn.dtype == np.int64 and s.cn0.tolist() == [0.0, 40.0]
     for name, bad, err in [("time", None, InvalidInputError), ("prn", None, InvalidInputError),
                            ("prn", np.array([1.5, 2.0]), InvalidDtypeError), ("system", np.array([1.0, 2.0]),
                                                                               InvalidDtypeError),
@@ -901,6 +905,8 @@ def test_shape_mismatches_are_named() -> None:
     cam = _circle_camera(11)
     with pytest.raises(InvalidInputError, match="sky_mask: cannot be converted"):
         gnss.skyline([[1, 2], [3]], cam)
+    with pytest.raises(InvalidInputError, match="sky_mask: expected a bool mask"):
+        gnss.sky_view_factor(None, cam)
     with pytest.raises(InvalidInputError, match="sky_mask"):
         gnss.classify_satellites([[True] * 11] * 10 + [[True] * 3], cam, [[0.0, 10.0]])
     with pytest.raises(InvalidInputError, match="azimuth, elevation"):
@@ -977,7 +983,7 @@ def test_with_cn0_nearest_in_integer_nanoseconds() -> None:
     obs = _obs()
     s = gnss.Satellites.from_arrays(time=np.datetime64("2021-10-15T04:43:55.000000001", "ns"), system=["G", "C"],
                                     prn=[28, 3], azimuth=[1.0, 2.0], elevation=[3.0, 4.0])
-    assert np.isnan(gnss.with_cn0(s, obs, max_offset=0.0).cn0).all()          # 1 ns off: no match at 0
+    assert gnss.with_cn0(s, obs, max_offset=0.0).cn0.tolist() == [0.0, 0.0]   # 1 ns off: no match at 0
     assert gnss.with_cn0(s, obs, max_offset=1e-9).cn0.tolist() == [36.0, 43.0]
 
 

@@ -388,5 +388,5 @@ def _parse_chunk(raw: bytes, carry: dict[str, Any],
     sig_tab = np.array([""] + [chr(c) for c in range(1, 256)], "U1")
     out.update(time=epoch[ti[k]], system=system[k], prn=prn[k], azimuth=np.where(az == 360, 0.0, az)[k],
                elevation=el[k],
-               cn0=np.where(cne.astype(bool), np.nan, cn)[k], signal=sig_tab[sig_byte[ln[k]]])
+               cn0=np.where(cne.astype(bool), 0.0, cn)[k], signal=sig_tab[sig_byte[ln[k]]])
     return out

@@ -189,9 +189,9 @@ def run(args: argparse.Namespace) -> int:
                 rows.append({"image": Path(name).name, "time": str(sats.time[k]), "satellite": str(sats.ids[k]),
                              "azimuth": round(float(sats.azimuth[k]), 3),
                              "elevation": round(float(sats.elevation[k]), 3),
-                             "cn0": "" if np.isnan(sats.cn0[k]) else float(sats.cn0[k]),
+                             "cn0": float(sats.cn0[k]) if sats.cn0[k] > 0 else "",
                              "verdict": str(v.verdict[k]),
-                             "margin": "" if np.isnan(v.margin[k]) else round(float(v.margin[k]), 2),
+                             "margin": round(float(v.margin[k]), 2),
                              "x": round(float(v.x[k]), 2), "y": round(float(v.y[k]), 2)})
             (out / f"{stem}_skyline.txt").write_text(format_skyline(res["skyline"]) + "\n")
             if not args.no_overlays:

@@ -45,6 +45,11 @@ C_LIGHT = 299792458.0
 #: BeiDou GEO satellites (PRN).
 BDS_GEO = frozenset([1, 2, 3, 4, 5, 59, 60, 61, 62, 63])
 #: Largest |t - toe| (seconds) an ephemeris is used for, per system.
+#: Largest ECEF coordinate (m) of a satellite position: positions beyond it
+#: (or non-finite), from corrupt ephemerides, are skipped. GEO orbits are at
+#: 4.2e7 m.
+MAX_ORBIT_RADIUS = 1e8
+
 MAX_AGE = {"G": 7200.0 + 600, "J": 7200.0, "E": 10800.0, "C": 7200.0, "R": 1800.0 + 600}
 
 _KEPLER = ("toc", "af0", "af1", "af2", "iode", "crs", "dn", "m0", "cuc", "e", "cus", "sqrta", "toe", "cic",
@@ -223,6 +228,8 @@ def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = N
             prn = int(ln[1:3])
             y, mo, d, h, mi = (int(ln[k:k + w]) for k, w in ((4, 4), (9, 2), (12, 2), (15, 2), (18, 2)))
             sec = float(ln[21:23])
+            if not 1678 < y < 2262:  # datetime64[ns]'s range (numpy wraps round silently beyond it)
+                raise ValueError(f"year {y}")
             vals = [_f(ln[23 + 19 * k:42 + 19 * k]) for k in range(3)]
             for r in rec[1:]:
                 vals.extend(_f(r[4 + 19 * k:23 + 19 * k]) for k in range(4))
@@ -380,12 +387,16 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
     healthy_only : bool
         Skip ephemerides whose health field is not 0.
     max_age : dict, optional
-        Per system, the largest ``|t - toe|`` in seconds, in [0, 604800]
-        (a week; default :data:`MAX_AGE`).
+        Per system, the largest ``|t - toe|`` in seconds, in [0, 86400]
+        (a day; default :data:`MAX_AGE`); it bounds GLONASS's integration
+        to 1440 steps of 60 s.
 
     Returns
     -------
     SatellitePositions
+        Satellites whose orbit evaluates to a non-finite position or to
+        a coordinate beyond :data:`MAX_ORBIT_RADIUS` (a corrupt record) are
+        left out: every position is finite.
 
     Raises
     ------
@@ -424,29 +435,35 @@ def satellite_positions(nav: Ephemerides, time: Any, *, systems: str = "GRECJ", 
         for k, v in max_age.items():
             if k not in ages:
                 raise InvalidInputError(f"max_age: unknown system {k!r}; expected letters among {''.join(ages)}")
-            ages[k] = real(f"max_age[{k!r}]", v, 0.0, 7 * 86400.0)
+            ages[k] = real(f"max_age[{k!r}]", v, 0.0, 86400.0)
     out_s, out_p, out_x = [], [], []
     for s in systems:
-        if s in nav.kepler:
-            d = nav.kepler[s]
-            sel = _select(_toe_gps(d, s), d["prn"], d["health"], t, ages[s], healthy_only)
-            if sel.size:
-                xyz = _kepler_xyz({k: v[sel] for k, v in d.items()}, s, np.full(sel.size, t))
-                out_s += [s] * sel.size
-                out_p.append(d["prn"][sel])
-                out_x.append(xyz)
-        elif s == "R":
-            g = nav.glonass
-            sel = _select(g["toe_gps"], g["prn"], g["health"], t, ages["R"], healthy_only)
-            if sel.size:
-                out_s += ["R"] * sel.size
-                out_p.append(g["prn"][sel])
-                out_x.append(_glonass_xyz({k: v[sel] for k, v in g.items()}, np.full(sel.size, t)))
-        elif s not in "SI":
+        if s not in nav.kepler and s not in "RSI":
             raise InvalidInputError(f"systems: unknown system {s!r}; expected letters among GRECJ")
+    for s in dict.fromkeys(systems):  # each system once
+        with np.errstate(all="ignore"):  # corrupt ephemerides overflow; dropped below
+            if s in nav.kepler:
+                d = nav.kepler[s]
+                sel = _select(_toe_gps(d, s), d["prn"], d["health"], t, ages[s], healthy_only)
+                if sel.size:
+                    xyz = _kepler_xyz({k: v[sel] for k, v in d.items()}, s, np.full(sel.size, t))
+                    out_s += [s] * sel.size
+                    out_p.append(d["prn"][sel])
+                    out_x.append(xyz)
+            elif s == "R":
+                g = nav.glonass
+                sel = _select(g["toe_gps"], g["prn"], g["health"], t, ages["R"], healthy_only)
+                if sel.size:
+                    out_s += ["R"] * sel.size
+                    out_p.append(g["prn"][sel])
+                    out_x.append(_glonass_xyz({k: v[sel] for k, v in g.items()}, np.full(sel.size, t)))
     if not out_p:
         return SatellitePositions(np.zeros(0, "U1"), np.zeros(0, np.int64), np.zeros((0, 3)))
-    return SatellitePositions(np.array(out_s, "U1"), np.concatenate(out_p), np.concatenate(out_x))
+    xyz_all = np.concatenate(out_x)
+    with np.errstate(all="ignore"):
+        # an orbit evaluating to a non-finite or implausible position (a corrupt record) is skipped
+        good = np.isfinite(xyz_all).all(axis=1) & (np.abs(xyz_all).max(axis=1, initial=0.0) < MAX_ORBIT_RADIUS)
+    return SatellitePositions(np.array(out_s, "U1")[good], np.concatenate(out_p)[good], xyz_all[good])
 
 
 def geodetic_to_ecef(latitude: Any, longitude: Any, height: Any) -> np.ndarray:
@@ -605,7 +622,8 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
     Returns
     -------
     Satellites
-        ``cn0`` NaN (join observations with :func:`chromaseg.gnss.with_cn0`).
+        ``cn0`` 0, not measured (join observations with
+        :func:`chromaseg.gnss.with_cn0`).
 
     Raises
     ------
@@ -644,6 +662,6 @@ def satellites_from_nav(nav: Ephemerides, position: Any, times: Any, *, systems:
         ae = ecef_to_azel(np.stack([x, y, xyz[:, 2]], axis=1), rx)
         keep = ae.elevation >= mel
         parts.append(Satellites(np.full(int(keep.sum()), t), s[keep], prn[keep], ae.azimuth[keep],
-                                ae.elevation[keep], np.full(int(keep.sum()), np.nan),
+                                ae.elevation[keep], np.zeros(int(keep.sum())),
                                 np.full(int(keep.sum()), "", "U3")))
     return Satellites.concat(parts)

@@ -175,6 +175,9 @@ def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observat
             nsat = int(ln[32:35])
         except ValueError:
             raise DecodeError(f"path: {str(path)!r} line {i + 1}: malformed epoch record") from None
+        if not (1678 < y < 2262 and 0.0 <= sec < 61.0):  # datetime64[ns]'s range; a (leap) minute's seconds
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: epoch year {y} or seconds {sec} out of range "
+                              "(years 1679-2261, seconds in [0, 61))")
         if nsat < 0 or i + 1 + nsat > n:
             raise DecodeError(f"path: {str(path)!r} line {i + 1}: epoch announces {nsat} records past the end")
         if flag_ > 1:
@@ -216,7 +219,8 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     """The satellites with the C/N0 of the observation nearest in time.
 
     A row takes the C/N0 of the same satellite's observation whose epoch is
-    within ``max_offset`` seconds (the nearest one); NaN if none.
+    within ``max_offset`` seconds (the nearest one); 0 (not measured) if
+    none.
 
     Parameters
     ----------
@@ -229,8 +233,8 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     Returns
     -------
     Satellites
-        ``cn0`` is NaN where no observation matches (the table's documented
-        "not measured" value).
+        ``cn0`` is 0 (the table's "not measured") where no observation
+        matches.
 
     Raises
     ------
@@ -248,13 +252,13 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     >>> s = Satellites.from_arrays(time=t + np.timedelta64(200, "ms"), system=["G", "G"], prn=[28, 5],
     ...                            azimuth=[10.0, 20.0], elevation=[30.0, 40.0])
     >>> with_cn0(s, obs).cn0.tolist()
-    [36.0, nan]
+    [36.0, 0.0]
     """
     instance_param("satellites", satellites, Satellites, allow_none=False)
     instance_param("observations", observations, Observations, allow_none=False)
     mo = real("max_offset", max_offset, 0.0, MAX_OFFSET)
     mo_ns = np.uint64(round(mo * 1e9))
-    cn0 = np.full(len(satellites), np.nan)
+    cn0 = np.zeros(len(satellites))
     sig = np.array(satellites.signal, copy=True)
     keys = np.char.add(observations.system, observations.prn.astype("U3"))
     skeys = np.char.add(satellites.system, satellites.prn.astype("U3"))

@@ -24,6 +24,17 @@ __all__ = ["Satellites", "NmeaLog", "read_nmea", "parse_nmea", "SYSTEMS", "nmea_
 SYSTEMS = ("G", "R", "E", "C", "J", "S", "I")
 
 
+def _cn0(a: np.ndarray, n: int) -> np.ndarray:
+    """C/N0 values: real, NaN -> 0 (not measured), finite and >= 0."""
+    if a.dtype == np.bool_ or a.dtype.kind not in "iuf":
+        raise InvalidDtypeError(f"cn0: expected real numbers, got dtype {a.dtype}")
+    c = np.nan_to_num(a.astype(np.float64), nan=0.0, posinf=np.inf, neginf=-np.inf)
+    if c.shape != (n,) or not np.isfinite(c).all() or (c.size and c.min() < 0):
+        raise InvalidInputError(f"cn0: expected {n} finite dB-Hz values >= 0 (0 or NaN: not measured), "
+                                f"got shape {a.shape}")
+    return c
+
+
 def _times(value: Any, n: int) -> np.ndarray:
     t = times("time", value)
     if t.size != n and t.size != 1:
@@ -48,8 +59,10 @@ class Satellites:
         Degrees (azimuth clockwise from north in [0, 360), elevation in
         [-90, 90]); always finite.
     cn0 : (N,) float64
-        Carrier-to-noise density, dB-Hz; NaN where the source has none (a
-        satellite in view but not tracked, or no observation file).
+        Carrier-to-noise density, dB-Hz, >= 0 and finite; 0 where the source
+        has none (a satellite in view but not tracked: NMEA's empty SNR
+        field, or no observation), see :attr:`measured`. NaN given to the
+        constructors means "not measured" too and is stored as 0.
     signal : (N,) str
         Signal of the C/N0: the NMEA 4.10 signal ID ("1" = GPS L1 C/A ...),
         or the RINEX observation code ("S1C"); "" when unknown.
@@ -61,7 +74,7 @@ class Satellites:
     >>> s = Satellites.from_arrays(time=np.datetime64("2021-10-15T04:44:00"), system=["G", "E"],
     ...                            prn=[5, 11], azimuth=[10.0, 200.0], elevation=[45.0, 12.5])
     >>> len(s), s.ids.tolist(), s.cn0.tolist()
-    (2, ['G05', 'E11'], [nan, nan])
+    (2, ['G05', 'E11'], [0.0, 0.0])
     """
 
     time: np.ndarray
@@ -100,11 +113,7 @@ class Satellites:
                 elif a.dtype.kind != "U":
                     raise InvalidDtypeError(f"{name}: expected strings, got dtype {a.dtype}")
             elif name == "cn0":
-                if a.dtype == np.bool_ or a.dtype.kind not in "iuf":
-                    raise InvalidDtypeError(f"cn0: expected real numbers, got dtype {a.dtype}")
-                a = a.astype(np.float64)
-                if np.isinf(a).any():
-                    raise InvalidInputError("cn0: expected finite values or NaN (not measured), got inf")
+                a = _cn0(a, n)
             else:
                 a = real_array(a, name)
             cols[name] = a
@@ -145,14 +154,17 @@ class Satellites:
                 raise InvalidInputError(f"{name}: expected {n} finite degrees in [{lo}, {hi}]")
             out.append(a)
         az = out[0] % 360.0
-        c = np.full(n, np.nan) if cn0 is None else np.asarray(cn0, dtype=np.float64).ravel()
-        if c.size != n or np.isinf(c).any():
-            raise InvalidInputError(f"cn0: expected {n} finite values or NaN")
+        c = np.zeros(n) if cn0 is None else _cn0(as_array(cn0, "cn0").ravel(), n)
         sig = np.full(n, "", "U3") if signal is None else np.asarray(signal, dtype="U3").ravel()
         return cls(_times(time, n), sysa, p, az, out[1], c, sig)
 
     def __len__(self) -> int:
         return len(self.prn)
+
+    @property
+    def measured(self) -> np.ndarray:
+        """(N,) bool: rows with a C/N0 (``cn0 > 0``)."""
+        return self.cn0 > 0
 
     @property
     def ids(self) -> np.ndarray:
@@ -179,8 +191,7 @@ class Satellites:
         (NMEA 4.10 lists a satellite once per signal)."""
         if not len(self):
             return self
-        c = np.where(np.isnan(self.cn0), -np.inf, self.cn0)
-        order = np.lexsort((-c, self.prn, self.system, self.time))
+        order = np.lexsort((-self.cn0, self.prn, self.system, self.time))
         t, s, p = self.time[order], self.system[order], self.prn[order]
         first = np.ones(len(order), bool)
         first[1:] = (t[1:] != t[:-1]) | (s[1:] != s[:-1]) | (p[1:] != p[:-1])
@@ -373,7 +384,7 @@ def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
                 if t_cur is None:
                     skipped["no_time"] += 1
                     continue
-                rows.append((t_cur, m[0], m[1], float(az) % 360.0, float(el), np.nan if cn == "" else float(cn),
+                rows.append((t_cur, m[0], m[1], float(az) % 360.0, float(el), 0.0 if cn == "" else float(cn),
                              sig))
     if not rows:
         return NmeaLog(Satellites.concat([]), n_lines, n_gsv, skipped)
@@ -387,7 +398,7 @@ def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "
     """Read the satellites of an NMEA 0183 log (GSV sentences).
 
     Every talker (GP, GL, GA, GB / BD, GQ, GI, GN), multi-sentence groups,
-    the NMEA 4.10 signal-ID field, empty C/N0 fields (NaN) and negative
+    the NMEA 4.10 signal-ID field, empty C/N0 fields (0, not measured) and negative
     elevations are handled. Lines with a bad or missing checksum, truncated
     or non-numeric fields, unknown talkers or satellite numbers are skipped
     and counted in :attr:`NmeaLog.skipped`, never fatal.

@@ -41,8 +41,9 @@ LOS, NLOS, OUTSIDE = "LOS", "NLOS", "outside"
 
 def _mask(sky_mask: Any, camera: FisheyeCamera) -> np.ndarray:
     instance_param("camera", camera, FisheyeCamera, allow_none=False)
-    m = mask_array(sky_mask, camera.shape, "sky_mask")
-    assert m is not None
+    m = mask_array(sky_mask, camera.shape, "sky_mask") if sky_mask is not None else None
+    if m is None:
+        raise InvalidInputError(f"sky_mask: expected a bool mask of shape {camera.shape}, got None")
     return m
 
 
