@@ -1016,3 +1016,23 @@ def test_satellite_positions_parameters(tmp_path: Path) -> None:
     for bad in (None, np.zeros(2, "datetime64[s]"), "x", 1e300):
         with pytest.raises((InvalidInputError, InvalidDtypeError), match="time"):
             gnss.satellite_positions(nav, bad)
+
+
+def test_camera_methods_name_bad_arguments() -> None:
+    cam = _circle_camera(11)
+    with pytest.raises(InvalidInputError, match="x, y: shapes"):
+        cam.unproject(np.zeros(0), np.zeros(3))
+    with pytest.raises(InvalidInputError, match="model"):
+        gnss.RadialCamera.from_lens_circle(5.0, 5.0, 5.0, width=11, height=11, model=np.array(["a", "b"]))
+    with pytest.raises(InvalidInputError, match="model"):
+        gnss.RadialCamera(11, 11, model=None)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="roi: cannot be converted"):
+        gnss.RadialCamera.from_roi([[1, 2], [3]])
+    with pytest.raises(InvalidDtypeError, match="roi"):
+        gnss.RadialCamera.from_roi(np.full((3, 3), np.nan))
+    # an integer ROI (a 0 / 255 PNG) is a mask: columns 1..3, rows 0..2 -> centre (2, 1), radius (2 + 1) / 2 = 1.5,
+    # f = 1.5 / (pi / 2) (equidistant, fov 180)
+    roi = np.zeros((4, 5), np.uint8)
+    roi[0:3, 1:4] = 255
+    c = gnss.RadialCamera.from_roi(roi)
+    assert (c.cx, c.cy, c.width, c.height) == (2.0, 1.0, 5, 4) and c.focal == pytest.approx(1.5 / (math.pi / 2))

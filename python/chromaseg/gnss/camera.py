@@ -49,7 +49,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..errors import DecodeError, InvalidInputError
+from .._validate import as_array, choice_param
+from ..errors import DecodeError, InvalidDtypeError, InvalidInputError
 from ._common import angles, flag, integer, path_arg, read_text, real
 
 __all__ = [
@@ -247,6 +248,11 @@ class FisheyeCamera:
         -------
         Directions
 
+        Raises
+        ------
+        InvalidDtypeError, InvalidInputError
+            Non-numeric or non-finite pixels, shapes that do not broadcast.
+
         Examples
         --------
         >>> from chromaseg.gnss import RadialCamera
@@ -255,7 +261,11 @@ class FisheyeCamera:
         >>> d.azimuth.round(6).tolist(), d.elevation.round(6).tolist()
         ([0.0, 0.0], [90.0, 45.0])
         """
-        xs, ys = np.broadcast_arrays(angles("x", x), angles("y", y))
+        x_, y_ = angles("x", x), angles("y", y)
+        try:
+            xs, ys = np.broadcast_arrays(x_, y_)
+        except ValueError:
+            raise InvalidInputError(f"x, y: shapes {x_.shape} and {y_.shape} do not broadcast together") from None
         theta, ux, uy, valid = self._from_pixel(xs, ys)
         valid = valid & (theta <= self.theta_max + 1e-9)
         st = np.sin(theta)
@@ -380,8 +390,7 @@ class RadialCamera(FisheyeCamera):
     kind: ClassVar[str] = "radial"
 
     def _check(self) -> None:
-        if self.model not in RADIAL_MODELS:
-            raise InvalidInputError(f"model: expected one of {', '.join(RADIAL_MODELS)}, got {self.model!r}")
+        choice_param("model", self.model, tuple(RADIAL_MODELS))
         object.__setattr__(self, "cx", real("cx", self.cx))
         object.__setattr__(self, "cy", real("cy", self.cy))
         object.__setattr__(self, "focal", real("focal", self.focal, 0.0, low_open=True))
@@ -404,8 +413,7 @@ class RadialCamera(FisheyeCamera):
         >>> round(cam.focal, 4)     # 462 / (pi / 2)
         294.1183
         """
-        if model not in RADIAL_MODELS:
-            raise InvalidInputError(f"model: expected one of {', '.join(RADIAL_MODELS)}, got {model!r}")
+        choice_param("model", model, tuple(RADIAL_MODELS))
         rad = real("radius", radius, 0.0, low_open=True)
         fv = real("fov", fov, 0.0, 359.0, low_open=True)
         g = float(_radial_r(model, np.array(math.radians(fv) / 2.0)))
@@ -425,6 +433,8 @@ class RadialCamera(FisheyeCamera):
         ------
         InvalidInputError
             ``roi`` is not a 2-D mask or is empty.
+        InvalidDtypeError
+            ``roi`` is neither boolean nor integer.
 
         Examples
         --------
@@ -435,10 +445,12 @@ class RadialCamera(FisheyeCamera):
         >>> cam.cx, cam.cy, round(cam.focal * np.pi / 2, 6)
         (4.0, 4.0, 4.5)
         """
-        m = np.asarray(roi)
+        m = as_array(roi, "roi")
         if m.ndim != 2:
             raise InvalidInputError(f"roi: expected a 2-D mask, got shape {m.shape}")
-        m = m.astype(bool)
+        if m.dtype != np.bool_ and m.dtype.kind not in "iu":
+            raise InvalidDtypeError(f"roi: expected a boolean or integer mask, got dtype {m.dtype}")
+        m = m != 0
         rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
         if rows.size == 0:
             raise InvalidInputError("roi: the mask is empty")
