@@ -1036,3 +1036,29 @@ def test_camera_methods_name_bad_arguments() -> None:
     roi[0:3, 1:4] = 255
     c = gnss.RadialCamera.from_roi(roi)
     assert (c.cx, c.cy, c.width, c.height) == (2.0, 1.0, 5, 4) and c.focal == pytest.approx(1.5 / (math.pi / 2))
+
+
+def test_result_tables_and_plots_validate_their_inputs() -> None:
+    from chromaseg.gnss.plot import overlay, sky_plot
+
+    with pytest.raises(InvalidInputError, match="verdict"):
+        gnss.Visibility(np.array(["LOS", "maybe"]), np.zeros(2), np.zeros(2), np.zeros(2))
+    with pytest.raises(InvalidInputError, match="margin"):
+        gnss.Visibility(np.array(["LOS"]), np.array([np.nan]), np.zeros(1), np.zeros(1))
+    with pytest.raises(InvalidInputError, match="x: expected 1 values"):
+        gnss.Visibility(np.array(["LOS"]), np.zeros(1), np.zeros(2), np.zeros(1))
+    with pytest.raises(InvalidInputError, match="azimuth, elevation"):
+        gnss.Skyline(np.zeros(0), np.zeros(0))
+    v = gnss.Visibility(np.array(["LOS"]), np.zeros(1), np.array([5.0]), np.array([5.0]))
+    img = np.zeros((11, 11, 3), np.uint8)
+    with pytest.raises(InvalidInputError, match="visibility: expected a Visibility"):
+        overlay(img, None)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="sky_mask"):
+        overlay(img, v, sky_mask=np.ones((3, 3), bool))
+    with pytest.raises(InvalidDtypeError, match="image"):
+        overlay(np.zeros((11, 11, 3), object), v)
+    assert overlay(np.full((11, 11), 300, np.int64), v)[0, 0].tolist() == [255, 255, 255]   # clipped, not wrapped
+    with pytest.raises(InvalidInputError, match="satellites: expected a Satellites"):
+        sky_plot(None)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="skyline: expected a Skyline"):
+        sky_plot(_sats(), skyline=3)  # type: ignore[arg-type]

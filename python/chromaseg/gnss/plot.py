@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInputError
+from .._validate import as_array, instance_param, mask_array
+from ..errors import InvalidDtypeError, InvalidInputError
 from ._common import integer, real
 from .satellites import Satellites
 from .visibility import LOS, NLOS, Skyline, Visibility
@@ -33,7 +34,9 @@ def _disc(img: np.ndarray, x: float, y: float, r: int, color: tuple[int, int, in
 
 
 def _rgb(image: Any) -> np.ndarray:
-    a = np.asarray(image)
+    a = as_array(image, "image")
+    if a.dtype != np.bool_ and a.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"image: expected a bool, integer or float image, got dtype {a.dtype}")
     if a.ndim == 2:
         a = np.repeat(a[..., None], 3, axis=2)
     if a.ndim != 3 or a.shape[2] not in (3, 4):
@@ -45,7 +48,7 @@ def _rgb(image: Any) -> np.ndarray:
         return (np.clip(np.nan_to_num(a), 0, 1) * 255 + 0.5).astype(np.uint8)
     if a.dtype == np.uint16:
         return (a >> 8).astype(np.uint8)
-    return a.astype(np.uint8, copy=True)
+    return np.clip(a, 0, 255).astype(np.uint8)
 
 
 def overlay(image: Any, visibility: Visibility, *, sky_mask: Any = None, radius: int = 8,
@@ -61,11 +64,18 @@ def overlay(image: Any, visibility: Visibility, *, sky_mask: Any = None, radius:
     sky_mask : (H, W) array_like of bool, optional
         Tinted blue where sky, by ``alpha``.
     radius : int
-        Marker radius in pixels.
+        Marker radius in pixels, in [1, 200].
+    alpha : float
+        Tint opacity, in [0, 1].
 
     Returns
     -------
     (H, W, 3) ndarray of uint8
+
+    Raises
+    ------
+    InvalidInputError, InvalidDtypeError
+        A bad image, mask, visibility or parameter.
 
     Examples
     --------
@@ -78,12 +88,11 @@ def overlay(image: Any, visibility: Visibility, *, sky_mask: Any = None, radius:
     [0, 200, 0]
     """
     img = _rgb(image)
+    instance_param("visibility", visibility, Visibility, allow_none=False)
     r = integer("radius", radius, 1, 200)
     alpha = real("alpha", alpha, 0.0, 1.0)
-    if sky_mask is not None:
-        m = np.asarray(sky_mask, bool)
-        if m.shape != img.shape[:2]:
-            raise InvalidInputError(f"sky_mask: expected shape {img.shape[:2]}, got {m.shape}")
+    m = mask_array(sky_mask, img.shape[:2], "sky_mask")
+    if m is not None:
         tint = np.array([60, 120, 255], np.float64)
         img = img.astype(np.float64)
         img[m] = img[m] * (1 - alpha) + tint * alpha
@@ -106,9 +115,23 @@ def sky_plot(satellites: Satellites, visibility: Visibility | None = None, *, sk
     Radius ``(90 - el) / 90 * R`` (equidistant), ``x = c + r sin az``,
     ``y = c - r cos az``.
 
+    Parameters
+    ----------
+    satellites : Satellites
+    visibility : Visibility, optional
+        Verdicts of the satellites (same length); grey "outside" if None.
+    skyline : Skyline, optional
+    size : int
+        Image side in pixels, in [64, 4096].
+
     Returns
     -------
     (size, size, 3) ndarray of uint8
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong objects, a visibility of another length, a bad size.
 
     Examples
     --------
@@ -121,6 +144,9 @@ def sky_plot(satellites: Satellites, visibility: Visibility | None = None, *, sk
     >>> img.shape, img[50, 95].tolist()    # the satellite at the east horizon
     ((101, 101, 3), [128, 128, 128])
     """
+    instance_param("satellites", satellites, Satellites, allow_none=False)
+    instance_param("visibility", visibility, Visibility)
+    instance_param("skyline", skyline, Skyline)
     n = integer("size", size, 64, 4096)
     img = np.full((n, n, 3), 255, np.uint8)
     c = (n - 1) / 2.0

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import choice_param, instance_param, mask_array, real_array
+from .._validate import as_array, choice_param, instance_param, mask_array, real_array
 from ..errors import InvalidInputError
 from ._common import MAX_OFFSET, angles, integer, nearest_time, real, times
 from .camera import FisheyeCamera
@@ -140,6 +140,17 @@ class Visibility:
     margin: np.ndarray
     x: np.ndarray
     y: np.ndarray
+
+    def __post_init__(self) -> None:
+        v = as_array(self.verdict, "verdict")
+        if v.ndim != 1 or (v.size and not np.isin(v, [LOS, NLOS, OUTSIDE]).all()):
+            raise InvalidInputError(f"verdict: expected a 1-D array of {LOS!r}, {NLOS!r} or {OUTSIDE!r}")
+        object.__setattr__(self, "verdict", v.astype("U7"))
+        for name in ("margin", "x", "y"):
+            a = real_array(getattr(self, name), name, ndim=1)
+            if a.size != v.size:
+                raise InvalidInputError(f"{name}: expected {v.size} values (one per verdict), got {a.size}")
+            object.__setattr__(self, name, a)
 
     def __len__(self) -> int:
         return len(self.verdict)
@@ -268,9 +279,9 @@ class Skyline:
 
     def __post_init__(self) -> None:
         az, el = real_array(self.azimuth, "azimuth"), real_array(self.elevation, "elevation")
-        if az.ndim != 1 or az.shape != el.shape:
-            raise InvalidInputError(f"azimuth, elevation: expected two 1-D arrays of one length, got shapes "
-                                    f"{az.shape} and {el.shape}")
+        if az.ndim != 1 or az.shape != el.shape or az.size == 0:
+            raise InvalidInputError(f"azimuth, elevation: expected two non-empty 1-D arrays of one length, got "
+                                    f"shapes {az.shape} and {el.shape}")
         object.__setattr__(self, "azimuth", az)
         object.__setattr__(self, "elevation", el)
 
