@@ -1062,3 +1062,17 @@ def test_result_tables_and_plots_validate_their_inputs() -> None:
         sky_plot(None)  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="skyline: expected a Skyline"):
         sky_plot(_sats(), skyline=3)  # type: ignore[arg-type]
+
+
+def test_satellites_select_and_at() -> None:
+    s = _sats(3)
+    assert s.select([True, False, True]).prn.tolist() == [1, 3]
+    assert s.select([-1, 0]).prn.tolist() == [3, 1] and len(s.select([])) == 0
+    assert s.at("2021-10-15T04:43:55").prn.tolist() == [1, 2, 3] and len(s.at("2021-10-15T04:43:56")) == 0
+    for bad, err in [([True], InvalidInputError), ([3], InvalidInputError), ([-4], InvalidInputError),
+                     ([0.5], InvalidDtypeError), ([[0]], InvalidInputError), ([[0], [1, 2]], InvalidInputError)]:
+        with pytest.raises(err, match="keep"):
+            s.select(bad)
+    for bad in (None, "x", 1e300, ["2021-01-01", "2021-01-02"]):
+        with pytest.raises((InvalidInputError, InvalidDtypeError), match="time"):
+            s.at(bad)

@@ -177,14 +177,37 @@ class Satellites:
         return np.unique(self.time)
 
     def select(self, keep: Any) -> Satellites:
-        """The rows where ``keep`` (bool mask or index array) selects."""
-        k = np.asarray(keep)
+        """The rows where ``keep`` selects: an (N,) bool mask or a 1-D array
+        of row indices in [-N, N).
+
+        Raises
+        ------
+        InvalidInputError, InvalidDtypeError
+            Another shape, dtype or an index out of range.
+        """
+        k = as_array(keep, "keep")
+        n = len(self)
+        if k.ndim != 1:
+            raise InvalidInputError(f"keep: expected a 1-D bool mask or index array, got shape {k.shape}")
+        if k.dtype == np.bool_:
+            if k.size != n:
+                raise InvalidInputError(f"keep: expected a mask of {n} values, got {k.size}")
+        elif k.size == 0:
+            k = k.astype(np.intp)
+        elif k.dtype.kind in "iu":
+            if k.min() < -n or k.max() >= n:
+                raise InvalidInputError(f"keep: row indices must lie in [{-n}, {n}), got [{k.min()}, {k.max()}]")
+        else:
+            raise InvalidDtypeError(f"keep: expected a bool mask or integer indices, got dtype {k.dtype}")
         return Satellites(self.time[k], self.system[k], self.prn[k], self.azimuth[k], self.elevation[k],
                           self.cn0[k], self.signal[k])
 
     def at(self, time: Any) -> Satellites:
-        """The rows of one epoch (exact match)."""
-        return self.select(self.time == np.datetime64(time, "ns"))
+        """The rows of one epoch (exact match); ``time`` as in :func:`match_times`."""
+        t = times("time", time)
+        if t.size != 1:
+            raise InvalidInputError(f"time: expected one epoch, got shape {t.shape}")
+        return self.select(self.time == t.ravel()[0])
 
     def unique(self) -> Satellites:
         """One row per (time, system, prn): the one with the highest C/N0
