@@ -218,7 +218,7 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
     >>> yy, xx = np.mgrid[0:101, 0:101]
     >>> sky = (xx - 50) ** 2 + (yy - 50) ** 2 <= 30 ** 2   # sky above el ~ 29-31 deg (1 px = 2 deg)
     >>> v = classify_satellites(sky, cam, [[0.0, 60.0], [90.0, 10.0], [0.0, -10.0]])
-    >>> v.verdict.tolist(), np.round(v.margin).tolist()   # the view's edge is 0.5 deg below the horizon
+    >>> v.verdict.tolist(), np.round(v.margin).tolist()   # the third: 10 deg below the view's edge (horizon)
     (['LOS', 'NLOS', 'outside'], [29.0, 10.0, 10.0])
     """
     m = _mask(sky_mask, camera)
