@@ -1076,3 +1076,28 @@ def test_satellites_select_and_at() -> None:
     for bad in (None, "x", 1e300, ["2021-01-01", "2021-01-02"]):
         with pytest.raises((InvalidInputError, InvalidDtypeError), match="time"):
             s.at(bad)
+
+
+def test_camera_parameters_bounded_so_projections_stay_finite() -> None:
+    for kw in ({"cx": 1e300}, {"cy": -1e8}, {"focal": 1.8e308}, {"focal": 0.0}, {"cx": "1"}):
+        with pytest.raises(InvalidInputError, match=next(iter(kw))):
+            gnss.RadialCamera(10, 10, **kw)  # type: ignore[arg-type]
+    K = np.array([[300.0, 0.0, 5.0], [0.0, 300.0, 5.0], [0.0, 0.0, 1.0]])
+    with pytest.raises(InvalidDtypeError, match="D"):
+        gnss.KannalaBrandtCamera(width=10, height=10, K=K, D="not an array")
+    with pytest.raises(InvalidInputError, match="K"):
+        gnss.KannalaBrandtCamera(width=10, height=10, K=K * 1e300, D=np.zeros(4))
+    with pytest.raises(InvalidInputError, match="K"):
+        gnss.KannalaBrandtCamera(width=10, height=10, K=K.ravel(), D=np.zeros(4))       # 9 values, not 3x3
+    with pytest.raises(InvalidInputError, match="D"):
+        gnss.KannalaBrandtCamera(width=10, height=10, K=K, D=[[0.0, 0.0], [0.0]])
+    with pytest.raises(InvalidInputError, match="pol"):
+        gnss.OCamCamera(width=10, height=10, pol=[-1e13, 0.0], invpol=[1.0, 2.0])
+    with pytest.raises(InvalidInputError, match="coefficients"):
+        gnss.PolynomialCamera(width=10, height=10, coefficients=[np.inf, 1.0])
+    # at the bound: equidistant f = 1e7 px, the east horizon (theta = pi / 2) mirrored to the left: x = -f pi / 2
+    cam = gnss.RadialCamera(10, 10, focal=1e7, cx=0.0, cy=0.0)
+    p = cam.project([90.0, 0.0], [0.0, -89.0])
+    assert p.x[0] == pytest.approx(-1e7 * math.pi / 2) and np.isfinite(p.x).all() and np.isfinite(p.y).all()
+    v = gnss.classify_satellites(np.ones((10, 10), bool), cam, [[90.0, 0.0], [0.0, 90.0]])
+    assert v.verdict.tolist() == ["outside", "LOS"] and np.isfinite(v.margin).all()

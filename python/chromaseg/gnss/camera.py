@@ -71,6 +71,13 @@ __all__ = [
 #: The ideal fisheye mappings r(theta) / f.
 RADIAL_MODELS = ("equidistant", "equisolid", "orthographic", "stereographic")
 
+#: Largest magnitude of a pixel-scale parameter (principal point, focal
+#: length, OCamCalib centre): 1e7 px, 150 times the largest image side, so
+#: that projections stay finite.
+PIXEL_BOUND = 1e7
+#: Largest magnitude of a model coefficient (distortion, polynomial, affine).
+COEFF_BOUND = 1e12
+
 
 @dataclass(frozen=True)
 class Pixels:
@@ -323,6 +330,26 @@ class FisheyeCamera:
         return dataclasses.replace(self, **kw)
 
 
+def _pixel(name: str, value: Any, positive: bool = False) -> float:
+    """A pixel-scale parameter: finite, |value| <= PIXEL_BOUND (> 0 if positive)."""
+    return real(name, value, 0.0 if positive else -PIXEL_BOUND, PIXEL_BOUND, low_open=positive)
+
+
+def _coeffs(name: str, value: Any, sizes: tuple[int, int], bound: float = COEFF_BOUND) -> np.ndarray:
+    """A read-only float64 vector of ``sizes[0]..sizes[1]`` finite coefficients of magnitude <= bound."""
+    if value is None:
+        raise InvalidInputError(f"{name}: expected {sizes[0]} to {sizes[1]} coefficients, got None")
+    a = as_array(value, name)
+    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"{name}: expected real coefficients, got dtype {a.dtype}")
+    v = a.astype(np.float64).ravel()
+    if not sizes[0] <= v.size <= sizes[1] or not np.isfinite(v).all() or (v.size and np.abs(v).max() > bound):
+        raise InvalidInputError(f"{name}: expected {sizes[0]} to {sizes[1]} finite coefficients of magnitude <= "
+                                f"{bound:g}, got {v.size} values{'' if np.isfinite(v).all() else ' (NaN or inf)'}")
+    v.setflags(write=False)
+    return v
+
+
 def _radial_r(kind: str, theta: np.ndarray) -> np.ndarray:
     if kind == "equidistant":
         return theta
@@ -366,9 +393,9 @@ class RadialCamera(FisheyeCamera):
     Parameters
     ----------
     cx, cy : float
-        Principal point (column, row).
+        Principal point (column, row), |.| <= :data:`PIXEL_BOUND`.
     focal : float
-        ``f`` in pixels (> 0).
+        ``f`` in pixels, in (0, :data:`PIXEL_BOUND`].
     model : str
         One of :data:`RADIAL_MODELS`.
     width, height, heading, pitch, roll, mirror, fov
@@ -391,9 +418,9 @@ class RadialCamera(FisheyeCamera):
 
     def _check(self) -> None:
         choice_param("model", self.model, tuple(RADIAL_MODELS))
-        object.__setattr__(self, "cx", real("cx", self.cx))
-        object.__setattr__(self, "cy", real("cy", self.cy))
-        object.__setattr__(self, "focal", real("focal", self.focal, 0.0, low_open=True))
+        object.__setattr__(self, "cx", _pixel("cx", self.cx))
+        object.__setattr__(self, "cy", _pixel("cy", self.cy))
+        object.__setattr__(self, "focal", _pixel("focal", self.focal, positive=True))
         limit = {"orthographic": 180.0, "stereographic": 358.0, "equisolid": 358.0}.get(self.model, 359.0)
         if self.fov > limit:
             raise InvalidInputError(f"fov: the {self.model} model covers at most {limit} degrees, got {self.fov}")
@@ -504,9 +531,10 @@ class KannalaBrandtCamera(FisheyeCamera):
     Parameters
     ----------
     K : (3, 3) array_like
-        Camera matrix ``[[fx, alpha fx, cx], [0, fy, cy], [0, 0, 1]]``.
+        Camera matrix ``[[fx, alpha fx, cx], [0, fy, cy], [0, 0, 1]]``
+        (fx, fy > 0, entries |.| <= :data:`PIXEL_BOUND`).
     D : (4,) array_like
-        ``k1, k2, k3, k4``.
+        ``k1, k2, k3, k4`` (|.| <= 1e6).
     width, height, heading, pitch, roll, mirror, fov
         As in :class:`FisheyeCamera` (OpenCV's frame is right-handed: an
         upward camera is ``mirror=True``).
@@ -522,14 +550,11 @@ class KannalaBrandtCamera(FisheyeCamera):
     kind: ClassVar[str] = "kannala_brandt"
 
     def _check(self) -> None:
-        k = np.asarray(self.K, dtype=np.float64) if self.K is not None else np.zeros(0)
-        d = np.asarray(self.D, dtype=np.float64).ravel() if self.D is not None else np.zeros(0)
-        if k.shape != (3, 3) or not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
-            raise InvalidInputError(f"K: expected a finite 3x3 camera matrix with fx, fy > 0, got {self.K!r}")
-        if d.shape != (4,) or not np.isfinite(d).all():
-            raise InvalidInputError(f"D: expected 4 finite coefficients k1..k4, got {self.D!r}")
-        k.setflags(write=False)
-        d.setflags(write=False)
+        k = _coeffs("K", self.K, (9, 9), PIXEL_BOUND)
+        if as_array(self.K, "K").shape != (3, 3) or k[0] <= 0 or k[4] <= 0:
+            raise InvalidInputError(f"K: expected a 3x3 camera matrix with fx, fy > 0, got {self.K!r}")
+        k = k.reshape(3, 3)
+        d = _coeffs("D", self.D, (4, 4), 1e6)
         object.__setattr__(self, "K", k)
         object.__setattr__(self, "D", d)
         tm = _monotone_limit(self._td, self._dtd, math.radians(self.fov) / 2.0)
@@ -582,13 +607,16 @@ class OCamCamera(FisheyeCamera):
     Parameters
     ----------
     pol : array_like
-        Coefficients of the direct polynomial, lowest degree first.
+        Coefficients of the direct polynomial, lowest degree first (1 to
+        64, |.| <= :data:`COEFF_BOUND`).
     invpol : array_like
-        Coefficients of the inverse polynomial, lowest degree first.
+        Coefficients of the inverse polynomial, lowest degree first (the
+        same bounds).
     xc, yc : float
-        Centre as OCamCalib writes it: **row** then **column** (0-based).
+        Centre as OCamCalib writes it: **row** then **column** (0-based),
+        |.| <= :data:`PIXEL_BOUND`.
     c, d, e : float
-        Affine parameters.
+        Affine parameters, |.| <= 1e6, ``c - d e`` not 0.
     width, height, heading, pitch, roll, mirror, fov
         As in :class:`FisheyeCamera`.
 
@@ -610,14 +638,11 @@ class OCamCamera(FisheyeCamera):
 
     def _check(self) -> None:
         for name in ("pol", "invpol"):
-            v = np.asarray(getattr(self, name), dtype=np.float64).ravel() if getattr(self, name) is not None \
-                else np.zeros(0)
-            if v.size < 1 or v.size > 64 or not np.isfinite(v).all():
-                raise InvalidInputError(f"{name}: expected 1 to 64 finite coefficients, got {getattr(self, name)!r}")
-            v.setflags(write=False)
-            object.__setattr__(self, name, v)
-        for name in ("xc", "yc", "c", "d", "e"):
-            object.__setattr__(self, name, real(name, getattr(self, name)))
+            object.__setattr__(self, name, _coeffs(name, getattr(self, name), (1, 64)))
+        for name in ("xc", "yc"):
+            object.__setattr__(self, name, _pixel(name, getattr(self, name)))
+        for name in ("c", "d", "e"):
+            object.__setattr__(self, name, real(name, getattr(self, name), -1e6, 1e6))
         if abs(self.c - self.d * self.e) < 1e-12:
             raise InvalidInputError(f"c, d, e: the affine matrix is singular (c - d e = {self.c - self.d * self.e})")
         if self.pol[0] >= 0:
@@ -659,9 +684,10 @@ class PolynomialCamera(FisheyeCamera):
     Parameters
     ----------
     coefficients : array_like
-        Polynomial in degrees of elevation, highest degree first.
+        Polynomial in degrees of elevation, highest degree first (2 to 16
+        coefficients, |.| <= :data:`COEFF_BOUND`).
     cx, cy : float
-        Image centre (column, row).
+        Image centre (column, row), |.| <= :data:`PIXEL_BOUND`.
     width, height, heading, pitch, roll, mirror, fov
         As in :class:`FisheyeCamera`.
     """
@@ -673,13 +699,9 @@ class PolynomialCamera(FisheyeCamera):
     kind: ClassVar[str] = "polynomial"
 
     def _check(self) -> None:
-        v = np.asarray(self.coefficients, dtype=np.float64).ravel() if self.coefficients is not None else np.zeros(0)
-        if v.size < 2 or v.size > 16 or not np.isfinite(v).all():
-            raise InvalidInputError(f"coefficients: expected 2 to 16 finite values, got {self.coefficients!r}")
-        v.setflags(write=False)
-        object.__setattr__(self, "coefficients", v)
-        object.__setattr__(self, "cx", real("cx", self.cx))
-        object.__setattr__(self, "cy", real("cy", self.cy))
+        object.__setattr__(self, "coefficients", _coeffs("coefficients", self.coefficients, (2, 16)))
+        object.__setattr__(self, "cx", _pixel("cx", self.cx))
+        object.__setattr__(self, "cy", _pixel("cy", self.cy))
         tm = _monotone_limit(self._r, self._dr, math.radians(self.fov) / 2.0)
         if tm <= 0:
             raise InvalidInputError("coefficients: the radius does not grow away from the zenith")

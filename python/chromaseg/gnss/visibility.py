@@ -79,7 +79,9 @@ def _grid(camera: FisheyeCamera, bins: int, step: float) -> _Grid:
     az = np.arange(bins) * (360.0 / bins)
     aa, ee = np.meshgrid(az, el, indexing="ij")
     p = camera.project(aa, ee)
-    xi, yi = np.floor(p.x + 0.5).astype(np.int64), np.floor(p.y + 0.5).astype(np.int64)
+    # clipped before the cast: a far-off pixel (outside, not valid) never overflows int64
+    xi = np.floor(np.clip(p.x, -1.0, camera.width) + 0.5).astype(np.int64)
+    yi = np.floor(np.clip(p.y, -1.0, camera.height) + 0.5).astype(np.int64)
     valid = p.inside
     index = np.where(valid, yi * camera.width + np.clip(xi, 0, camera.width - 1), 0).astype(np.intp)
     edge_el = np.ascontiguousarray(_unit(aa, ee - step / 2.0).reshape(-1, 3))
@@ -232,8 +234,8 @@ def classify_satellites(sky_mask: Any, camera: FisheyeCamera, satellites: Satell
                                     f"got shape {a.shape}")
         az, el = a[:, 0], a[:, 1]
     p = camera.project(az, el)
-    xi = np.clip(np.floor(p.x + 0.5).astype(np.int64), 0, camera.width - 1)
-    yi = np.clip(np.floor(p.y + 0.5).astype(np.int64), 0, camera.height - 1)
+    xi = np.floor(np.clip(p.x, 0.0, camera.width - 1) + 0.5).astype(np.int64)
+    yi = np.floor(np.clip(p.y, 0.0, camera.height - 1) + 0.5).astype(np.int64)
     sky = m[yi, xi]
     verdict = np.where(~p.inside, OUTSIDE, np.where(sky, LOS, NLOS))
     g = _grid(camera, b, st)
