@@ -49,8 +49,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..errors import DecodeError, InvalidInputError
-from ._common import angles, flag, integer, read_text, real
+from .._validate import as_array, choice_param
+from ..errors import DecodeError, InvalidDtypeError, InvalidInputError
+from ._common import angles, flag, integer, path_arg, read_text, real
 
 __all__ = [
     "Pixels",
@@ -69,6 +70,13 @@ __all__ = [
 
 #: The ideal fisheye mappings r(theta) / f.
 RADIAL_MODELS = ("equidistant", "equisolid", "orthographic", "stereographic")
+
+#: Largest magnitude of a pixel-scale parameter (principal point, focal
+#: length, OCamCalib centre): 1e7 px, 150 times the largest image side, so
+#: that projections stay finite.
+PIXEL_BOUND = 1e7
+#: Largest magnitude of a model coefficient (distortion, polynomial, affine).
+COEFF_BOUND = 1e12
 
 
 @dataclass(frozen=True)
@@ -211,7 +219,12 @@ class FisheyeCamera:
         >>> p.x.round(6).tolist(), p.y.round(6).tolist(), p.inside.tolist()
         ([100.0, 10.0], [100.0, 100.0], [True, True])
         """
-        az, el = np.broadcast_arrays(angles("azimuth", azimuth), angles("elevation", elevation))
+        az_, el_ = angles("azimuth", azimuth), angles("elevation", elevation)
+        try:
+            az, el = np.broadcast_arrays(az_, el_)
+        except ValueError:
+            raise InvalidInputError(f"azimuth, elevation: shapes {az_.shape} and {el_.shape} do not broadcast "
+                                    "together") from None
         a, e = np.radians(az), np.radians(el)
         ce = np.cos(e)
         enu = np.stack([ce * np.sin(a), ce * np.cos(a), np.sin(e)])
@@ -242,6 +255,11 @@ class FisheyeCamera:
         -------
         Directions
 
+        Raises
+        ------
+        InvalidDtypeError, InvalidInputError
+            Non-numeric or non-finite pixels, shapes that do not broadcast.
+
         Examples
         --------
         >>> from chromaseg.gnss import RadialCamera
@@ -250,7 +268,11 @@ class FisheyeCamera:
         >>> d.azimuth.round(6).tolist(), d.elevation.round(6).tolist()
         ([0.0, 0.0], [90.0, 45.0])
         """
-        xs, ys = np.broadcast_arrays(angles("x", x), angles("y", y))
+        x_, y_ = angles("x", x), angles("y", y)
+        try:
+            xs, ys = np.broadcast_arrays(x_, y_)
+        except ValueError:
+            raise InvalidInputError(f"x, y: shapes {x_.shape} and {y_.shape} do not broadcast together") from None
         theta, ux, uy, valid = self._from_pixel(xs, ys)
         valid = valid & (theta <= self.theta_max + 1e-9)
         st = np.sin(theta)
@@ -308,6 +330,26 @@ class FisheyeCamera:
         return dataclasses.replace(self, **kw)
 
 
+def _pixel(name: str, value: Any, positive: bool = False) -> float:
+    """A pixel-scale parameter: finite, |value| <= PIXEL_BOUND (> 0 if positive)."""
+    return real(name, value, 0.0 if positive else -PIXEL_BOUND, PIXEL_BOUND, low_open=positive)
+
+
+def _coeffs(name: str, value: Any, sizes: tuple[int, int], bound: float = COEFF_BOUND) -> np.ndarray:
+    """A read-only float64 vector of ``sizes[0]..sizes[1]`` finite coefficients of magnitude <= bound."""
+    if value is None:
+        raise InvalidInputError(f"{name}: expected {sizes[0]} to {sizes[1]} coefficients, got None")
+    a = as_array(value, name)
+    if a.dtype == np.bool_ or a.dtype.kind not in "uif":
+        raise InvalidDtypeError(f"{name}: expected real coefficients, got dtype {a.dtype}")
+    v = a.astype(np.float64).ravel()
+    if not sizes[0] <= v.size <= sizes[1] or not np.isfinite(v).all() or (v.size and np.abs(v).max() > bound):
+        raise InvalidInputError(f"{name}: expected {sizes[0]} to {sizes[1]} finite coefficients of magnitude <= "
+                                f"{bound:g}, got {v.size} values{'' if np.isfinite(v).all() else ' (NaN or inf)'}")
+    v.setflags(write=False)
+    return v
+
+
 def _radial_r(kind: str, theta: np.ndarray) -> np.ndarray:
     if kind == "equidistant":
         return theta
@@ -351,9 +393,9 @@ class RadialCamera(FisheyeCamera):
     Parameters
     ----------
     cx, cy : float
-        Principal point (column, row).
+        Principal point (column, row), |.| <= :data:`PIXEL_BOUND`.
     focal : float
-        ``f`` in pixels (> 0).
+        ``f`` in pixels, in (0, :data:`PIXEL_BOUND`].
     model : str
         One of :data:`RADIAL_MODELS`.
     width, height, heading, pitch, roll, mirror, fov
@@ -375,11 +417,10 @@ class RadialCamera(FisheyeCamera):
     kind: ClassVar[str] = "radial"
 
     def _check(self) -> None:
-        if self.model not in RADIAL_MODELS:
-            raise InvalidInputError(f"model: expected one of {', '.join(RADIAL_MODELS)}, got {self.model!r}")
-        object.__setattr__(self, "cx", real("cx", self.cx))
-        object.__setattr__(self, "cy", real("cy", self.cy))
-        object.__setattr__(self, "focal", real("focal", self.focal, 0.0, low_open=True))
+        choice_param("model", self.model, tuple(RADIAL_MODELS))
+        object.__setattr__(self, "cx", _pixel("cx", self.cx))
+        object.__setattr__(self, "cy", _pixel("cy", self.cy))
+        object.__setattr__(self, "focal", _pixel("focal", self.focal, positive=True))
         limit = {"orthographic": 180.0, "stereographic": 358.0, "equisolid": 358.0}.get(self.model, 359.0)
         if self.fov > limit:
             raise InvalidInputError(f"fov: the {self.model} model covers at most {limit} degrees, got {self.fov}")
@@ -399,8 +440,7 @@ class RadialCamera(FisheyeCamera):
         >>> round(cam.focal, 4)     # 462 / (pi / 2)
         294.1183
         """
-        if model not in RADIAL_MODELS:
-            raise InvalidInputError(f"model: expected one of {', '.join(RADIAL_MODELS)}, got {model!r}")
+        choice_param("model", model, tuple(RADIAL_MODELS))
         rad = real("radius", radius, 0.0, low_open=True)
         fv = real("fov", fov, 0.0, 359.0, low_open=True)
         g = float(_radial_r(model, np.array(math.radians(fv) / 2.0)))
@@ -420,6 +460,8 @@ class RadialCamera(FisheyeCamera):
         ------
         InvalidInputError
             ``roi`` is not a 2-D mask or is empty.
+        InvalidDtypeError
+            ``roi`` is neither boolean nor integer.
 
         Examples
         --------
@@ -430,10 +472,12 @@ class RadialCamera(FisheyeCamera):
         >>> cam.cx, cam.cy, round(cam.focal * np.pi / 2, 6)
         (4.0, 4.0, 4.5)
         """
-        m = np.asarray(roi)
+        m = as_array(roi, "roi")
         if m.ndim != 2:
             raise InvalidInputError(f"roi: expected a 2-D mask, got shape {m.shape}")
-        m = m.astype(bool)
+        if m.dtype != np.bool_ and m.dtype.kind not in "iu":
+            raise InvalidDtypeError(f"roi: expected a boolean or integer mask, got dtype {m.dtype}")
+        m = m != 0
         rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
         if rows.size == 0:
             raise InvalidInputError("roi: the mask is empty")
@@ -487,9 +531,10 @@ class KannalaBrandtCamera(FisheyeCamera):
     Parameters
     ----------
     K : (3, 3) array_like
-        Camera matrix ``[[fx, alpha fx, cx], [0, fy, cy], [0, 0, 1]]``.
+        Camera matrix ``[[fx, alpha fx, cx], [0, fy, cy], [0, 0, 1]]``
+        (fx, fy > 0, entries |.| <= :data:`PIXEL_BOUND`).
     D : (4,) array_like
-        ``k1, k2, k3, k4``.
+        ``k1, k2, k3, k4`` (|.| <= 1e6).
     width, height, heading, pitch, roll, mirror, fov
         As in :class:`FisheyeCamera` (OpenCV's frame is right-handed: an
         upward camera is ``mirror=True``).
@@ -505,14 +550,11 @@ class KannalaBrandtCamera(FisheyeCamera):
     kind: ClassVar[str] = "kannala_brandt"
 
     def _check(self) -> None:
-        k = np.asarray(self.K, dtype=np.float64) if self.K is not None else np.zeros(0)
-        d = np.asarray(self.D, dtype=np.float64).ravel() if self.D is not None else np.zeros(0)
-        if k.shape != (3, 3) or not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
-            raise InvalidInputError(f"K: expected a finite 3x3 camera matrix with fx, fy > 0, got {self.K!r}")
-        if d.shape != (4,) or not np.isfinite(d).all():
-            raise InvalidInputError(f"D: expected 4 finite coefficients k1..k4, got {self.D!r}")
-        k.setflags(write=False)
-        d.setflags(write=False)
+        k = _coeffs("K", self.K, (9, 9), PIXEL_BOUND)
+        if as_array(self.K, "K").shape != (3, 3) or k[0] <= 0 or k[4] <= 0:
+            raise InvalidInputError(f"K: expected a 3x3 camera matrix with fx, fy > 0, got {self.K!r}")
+        k = k.reshape(3, 3)
+        d = _coeffs("D", self.D, (4, 4), 1e6)
         object.__setattr__(self, "K", k)
         object.__setattr__(self, "D", d)
         tm = _monotone_limit(self._td, self._dtd, math.radians(self.fov) / 2.0)
@@ -565,13 +607,16 @@ class OCamCamera(FisheyeCamera):
     Parameters
     ----------
     pol : array_like
-        Coefficients of the direct polynomial, lowest degree first.
+        Coefficients of the direct polynomial, lowest degree first (1 to
+        64, |.| <= :data:`COEFF_BOUND`).
     invpol : array_like
-        Coefficients of the inverse polynomial, lowest degree first.
+        Coefficients of the inverse polynomial, lowest degree first (the
+        same bounds).
     xc, yc : float
-        Centre as OCamCalib writes it: **row** then **column** (0-based).
+        Centre as OCamCalib writes it: **row** then **column** (0-based),
+        |.| <= :data:`PIXEL_BOUND`.
     c, d, e : float
-        Affine parameters.
+        Affine parameters, |.| <= 1e6, ``c - d e`` not 0.
     width, height, heading, pitch, roll, mirror, fov
         As in :class:`FisheyeCamera`.
 
@@ -593,14 +638,11 @@ class OCamCamera(FisheyeCamera):
 
     def _check(self) -> None:
         for name in ("pol", "invpol"):
-            v = np.asarray(getattr(self, name), dtype=np.float64).ravel() if getattr(self, name) is not None \
-                else np.zeros(0)
-            if v.size < 1 or v.size > 64 or not np.isfinite(v).all():
-                raise InvalidInputError(f"{name}: expected 1 to 64 finite coefficients, got {getattr(self, name)!r}")
-            v.setflags(write=False)
-            object.__setattr__(self, name, v)
-        for name in ("xc", "yc", "c", "d", "e"):
-            object.__setattr__(self, name, real(name, getattr(self, name)))
+            object.__setattr__(self, name, _coeffs(name, getattr(self, name), (1, 64)))
+        for name in ("xc", "yc"):
+            object.__setattr__(self, name, _pixel(name, getattr(self, name)))
+        for name in ("c", "d", "e"):
+            object.__setattr__(self, name, real(name, getattr(self, name), -1e6, 1e6))
         if abs(self.c - self.d * self.e) < 1e-12:
             raise InvalidInputError(f"c, d, e: the affine matrix is singular (c - d e = {self.c - self.d * self.e})")
         if self.pol[0] >= 0:
@@ -642,9 +684,10 @@ class PolynomialCamera(FisheyeCamera):
     Parameters
     ----------
     coefficients : array_like
-        Polynomial in degrees of elevation, highest degree first.
+        Polynomial in degrees of elevation, highest degree first (2 to 16
+        coefficients, |.| <= :data:`COEFF_BOUND`).
     cx, cy : float
-        Image centre (column, row).
+        Image centre (column, row), |.| <= :data:`PIXEL_BOUND`.
     width, height, heading, pitch, roll, mirror, fov
         As in :class:`FisheyeCamera`.
     """
@@ -656,13 +699,9 @@ class PolynomialCamera(FisheyeCamera):
     kind: ClassVar[str] = "polynomial"
 
     def _check(self) -> None:
-        v = np.asarray(self.coefficients, dtype=np.float64).ravel() if self.coefficients is not None else np.zeros(0)
-        if v.size < 2 or v.size > 16 or not np.isfinite(v).all():
-            raise InvalidInputError(f"coefficients: expected 2 to 16 finite values, got {self.coefficients!r}")
-        v.setflags(write=False)
-        object.__setattr__(self, "coefficients", v)
-        object.__setattr__(self, "cx", real("cx", self.cx))
-        object.__setattr__(self, "cy", real("cy", self.cy))
+        object.__setattr__(self, "coefficients", _coeffs("coefficients", self.coefficients, (2, 16)))
+        object.__setattr__(self, "cx", _pixel("cx", self.cx))
+        object.__setattr__(self, "cy", _pixel("cy", self.cy))
         tm = _monotone_limit(self._r, self._dr, math.radians(self.fov) / 2.0)
         if tm <= 0:
             raise InvalidInputError("coefficients: the radius does not grow away from the zenith")
@@ -749,6 +788,8 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
     ------
     DecodeError
         A matrix or the image size is missing or malformed.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
 
     Examples
     --------
@@ -785,7 +826,7 @@ def read_opencv_yaml(path: str | os.PathLike[str], **orientation: Any) -> Kannal
     if k is None or d is None:
         raise DecodeError(f"path: {str(path)!r}: expected matrices K (or camera_matrix) and D "
                           f"(or distortion_coefficients), found {sorted(mats)}")
-    if w is None or h is None or w != int(w) or h != int(h):
+    if w is None or h is None or not (math.isfinite(w) and math.isfinite(h)) or w != int(w) or h != int(h):
         raise DecodeError(f"path: {str(path)!r}: expected integer image_width and image_height")
     return KannalaBrandtCamera(width=int(w), height=int(h), K=k, D=d.ravel()[:4] if d.size >= 4 else d,
                                **_orient_kw(orientation))
@@ -803,6 +844,8 @@ def read_ocamcalib(path: str | os.PathLike[str], **orientation: Any) -> OCamCame
     ------
     DecodeError
         Fewer lines or values than that, or non-numbers.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
 
     Examples
     --------
@@ -848,6 +891,8 @@ def read_fishcam_xml(path: str | os.PathLike[str], **orientation: Any) -> Polyno
 
     Raises
     ------
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
     DecodeError
         Not XML, a tag missing or not numeric, fewer samples than
         ``degree + 1``.
@@ -915,8 +960,10 @@ def read_camera(path: str | os.PathLike[str], **orientation: Any) -> FisheyeCame
     ------
     DecodeError
         The file does not parse as its format.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike.
     """
-    p = str(path).lower()
+    p = path_arg(path).lower()
     if p.endswith((".yaml", ".yml")):
         return read_opencv_yaml(path, **orientation)
     if p.endswith(".xml"):

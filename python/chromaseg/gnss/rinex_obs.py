@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+
 import numpy as np
 
-from ..errors import DecodeError, InvalidInputError
-from ._common import read_text, real
+from .._validate import as_array, instance_param, real_array
+from ..errors import DecodeError, InvalidDtypeError, InvalidInputError
+from ._common import MAX_OFFSET, nearest_time, read_text, real, times
 from .satellites import Satellites
 
 __all__ = ["Observations", "read_rinex_obs", "with_cn0"]
@@ -37,6 +39,30 @@ class Observations:
     signal: np.ndarray
     version: float
 
+    def __post_init__(self) -> None:
+        prn = as_array(self.prn, "prn")
+        if prn.ndim != 1 or prn.dtype == np.bool_ or prn.dtype.kind not in "iu":
+            raise InvalidInputError(f"prn: expected a 1-D integer array, got shape {prn.shape} and dtype {prn.dtype}")
+        n = prn.size
+        cols: dict[str, np.ndarray] = {"prn": prn.astype(np.int64)}
+        for name in ("time", "system", "cn0", "signal"):
+            a = as_array(getattr(self, name), name)
+            if a.ndim != 1 or a.size != n:
+                raise InvalidInputError(f"{name}: expected {n} values (one per row) in a 1-D array, got shape "
+                                        f"{a.shape}")
+            if name == "time":
+                a = times("time", a)
+            elif name == "cn0":
+                a = real_array(a, "cn0")
+            elif a.size == 0:  # np.array([]) is float64
+                a = a.astype("U3" if name == "signal" else "U1")
+            elif a.dtype.kind != "U":
+                raise InvalidDtypeError(f"{name}: expected strings, got dtype {a.dtype}")
+            cols[name] = a
+        for name, a in cols.items():
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "version", real("version", self.version, 0.0, 100.0))
+
     def __len__(self) -> int:
         return len(self.prn)
 
@@ -61,6 +87,8 @@ def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observat
 
     Raises
     ------
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
     DecodeError
         Not a RINEX 3 observation file (RINEX 2 and 4 are named), no ``S``
         observable, or a malformed epoch.
@@ -147,6 +175,9 @@ def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observat
             nsat = int(ln[32:35])
         except ValueError:
             raise DecodeError(f"path: {str(path)!r} line {i + 1}: malformed epoch record") from None
+        if not (1678 < y < 2262 and 0.0 <= sec < 61.0):  # datetime64[ns]'s range; a (leap) minute's seconds
+            raise DecodeError(f"path: {str(path)!r} line {i + 1}: epoch year {y} or seconds {sec} out of range "
+                              "(years 1679-2261, seconds in [0, 61))")
         if nsat < 0 or i + 1 + nsat > n:
             raise DecodeError(f"path: {str(path)!r} line {i + 1}: epoch announces {nsat} records past the end")
         if flag_ > 1:
@@ -188,18 +219,28 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     """The satellites with the C/N0 of the observation nearest in time.
 
     A row takes the C/N0 of the same satellite's observation whose epoch is
-    within ``max_offset`` seconds (the nearest one); NaN if none.
+    within ``max_offset`` seconds (the nearest one); 0 (not measured) if
+    none.
 
     Parameters
     ----------
     satellites : Satellites
     observations : Observations
     max_offset : float
-        Seconds (>= 0).
+        Seconds, in [0, 86400] (:data:`chromaseg.gnss.visibility.MAX_OFFSET`),
+        compared in whole nanoseconds.
 
     Returns
     -------
     Satellites
+        ``cn0`` is 0 (the table's "not measured") where no observation
+        matches.
+
+    Raises
+    ------
+    InvalidInputError
+        ``satellites`` not a :class:`Satellites`, ``observations`` not an
+        :class:`Observations`, ``max_offset`` out of range.
 
     Examples
     --------
@@ -211,10 +252,13 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
     >>> s = Satellites.from_arrays(time=t + np.timedelta64(200, "ms"), system=["G", "G"], prn=[28, 5],
     ...                            azimuth=[10.0, 20.0], elevation=[30.0, 40.0])
     >>> with_cn0(s, obs).cn0.tolist()
-    [36.0, nan]
+    [36.0, 0.0]
     """
-    mo = real("max_offset", max_offset, 0.0)
-    cn0 = np.full(len(satellites), np.nan)
+    instance_param("satellites", satellites, Satellites, allow_none=False)
+    instance_param("observations", observations, Observations, allow_none=False)
+    mo = real("max_offset", max_offset, 0.0, MAX_OFFSET)
+    mo_ns = np.uint64(round(mo * 1e9))
+    cn0 = np.zeros(len(satellites))
     sig = np.array(satellites.signal, copy=True)
     keys = np.char.add(observations.system, observations.prn.astype("U3"))
     skeys = np.char.add(satellites.system, satellites.prn.astype("U3"))
@@ -225,14 +269,10 @@ def with_cn0(satellites: Satellites, observations: Observations, *, max_offset: 
         if not obs.size:
             continue
         ot = tns[obs]
-        order = np.argsort(ot)
+        order = np.argsort(ot, kind="stable")
         ot, obs = ot[order], obs[order]
-        st = satellites.time[rows].astype(np.int64)
-        j = np.clip(np.searchsorted(ot, st), 1, max(ot.size - 1, 1))
-        cand = np.stack([np.clip(j - 1, 0, ot.size - 1), np.clip(j, 0, ot.size - 1)])
-        dist = np.abs(ot[cand] - st)
-        best = cand[np.argmin(dist, axis=0), np.arange(st.size)]
-        ok = np.abs(ot[best] - st) <= mo * 1e9
+        best, dist, _ = nearest_time(ot, satellites.time[rows].view(np.int64))
+        ok = dist <= mo_ns
         cn0[rows[ok]] = observations.cn0[obs[best[ok]]]
         sig[rows[ok]] = observations.signal[obs[best[ok]]]
     return Satellites(satellites.time, satellites.system, satellites.prn, satellites.azimuth, satellites.elevation,

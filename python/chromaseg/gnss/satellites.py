@@ -7,6 +7,7 @@ numbers are the RINEX ones (``G05``, ``R12``, ``S23`` for PRN 123).
 
 from __future__ import annotations
 
+import datetime
 import os
 from dataclasses import dataclass, field
 from typing import Any, Iterable
@@ -14,7 +15,8 @@ from typing import Any, Iterable
 import numpy as np
 
 from ..errors import InvalidDtypeError, InvalidInputError
-from ._common import read_bytes, read_text
+from .._validate import as_array, choice_param, is_int, real_array
+from ._common import read_bytes, read_text, times
 
 __all__ = ["Satellites", "NmeaLog", "read_nmea", "parse_nmea", "SYSTEMS", "nmea_satellite"]
 
@@ -22,17 +24,22 @@ __all__ = ["Satellites", "NmeaLog", "read_nmea", "parse_nmea", "SYSTEMS", "nmea_
 SYSTEMS = ("G", "R", "E", "C", "J", "S", "I")
 
 
+def _cn0(a: np.ndarray, n: int) -> np.ndarray:
+    """C/N0 values: real, NaN -> 0 (not measured), finite and >= 0."""
+    if a.dtype == np.bool_ or a.dtype.kind not in "iuf":
+        raise InvalidDtypeError(f"cn0: expected real numbers, got dtype {a.dtype}")
+    c = np.nan_to_num(a.astype(np.float64), nan=0.0, posinf=np.inf, neginf=-np.inf)
+    if c.shape != (n,) or not np.isfinite(c).all() or (c.size and c.min() < 0):
+        raise InvalidInputError(f"cn0: expected {n} finite dB-Hz values >= 0 (0 or NaN: not measured), "
+                                f"got shape {a.shape}")
+    return c
+
+
 def _times(value: Any, n: int) -> np.ndarray:
-    t = np.asarray(value)
-    if t.dtype.kind != "M":
-        try:
-            t = t.astype("datetime64[ns]")
-        except (ValueError, TypeError):
-            raise InvalidInputError(f"time: expected datetime64 values, got dtype {t.dtype}") from None
-    t = np.broadcast_to(t.astype("datetime64[ns]"), (n,)).copy()
-    if np.isnat(t).any():
-        raise InvalidInputError("time: NaT values")
-    return t
+    t = times("time", value)
+    if t.size != n and t.size != 1:
+        raise InvalidInputError(f"time: expected one time or {n} (one per row), got shape {t.shape}")
+    return np.broadcast_to(t.ravel(), (n,)).copy()
 
 
 @dataclass(frozen=True)
@@ -52,8 +59,10 @@ class Satellites:
         Degrees (azimuth clockwise from north in [0, 360), elevation in
         [-90, 90]); always finite.
     cn0 : (N,) float64
-        Carrier-to-noise density, dB-Hz; NaN where the source has none (a
-        satellite in view but not tracked, or no observation file).
+        Carrier-to-noise density, dB-Hz, >= 0 and finite; 0 where the source
+        has none (a satellite in view but not tracked: NMEA's empty SNR
+        field, or no observation), see :attr:`measured`. NaN given to the
+        constructors means "not measured" too and is stored as 0.
     signal : (N,) str
         Signal of the C/N0: the NMEA 4.10 signal ID ("1" = GPS L1 C/A ...),
         or the RINEX observation code ("S1C"); "" when unknown.
@@ -65,7 +74,7 @@ class Satellites:
     >>> s = Satellites.from_arrays(time=np.datetime64("2021-10-15T04:44:00"), system=["G", "E"],
     ...                            prn=[5, 11], azimuth=[10.0, 200.0], elevation=[45.0, 12.5])
     >>> len(s), s.ids.tolist(), s.cn0.tolist()
-    (2, ['G05', 'E11'], [nan, nan])
+    (2, ['G05', 'E11'], [0.0, 0.0])
     """
 
     time: np.ndarray
@@ -77,12 +86,39 @@ class Satellites:
     signal: np.ndarray = field(default_factory=lambda: np.zeros(0, "U3"))
 
     def __post_init__(self) -> None:
-        n = len(self.prn)
-        for name in ("time", "system", "azimuth", "elevation", "cn0"):
-            if len(getattr(self, name)) != n:
-                raise InvalidInputError(f"{name}: expected {n} values (one per row), got {len(getattr(self, name))}")
-        if len(self.signal) != n:
-            object.__setattr__(self, "signal", np.full(n, "", "U3"))
+        # Every column a 1-D array of one length and its documented dtype, so
+        # that the methods and the functions taking a table never meet a
+        # wrong object; the value ranges are :meth:`from_arrays`'s business.
+        prn = as_array(self.prn, "prn")
+        if prn.ndim != 1:
+            raise InvalidInputError(f"prn: expected a 1-D array of satellite numbers, got shape {prn.shape}")
+        if prn.dtype == np.bool_ or prn.dtype.kind not in "iu":
+            raise InvalidDtypeError(f"prn: expected integers, got dtype {prn.dtype}")
+        n = prn.size
+        cols: dict[str, np.ndarray] = {"prn": prn.astype(np.int64)}
+        for name in ("time", "system", "azimuth", "elevation", "cn0", "signal"):
+            v = getattr(self, name)
+            if name == "signal" and (v is None or (isinstance(v, np.ndarray) and v.size == 0 and n)):
+                cols[name] = np.full(n, "", "U3")
+                continue
+            a = as_array(v, name)
+            if a.ndim != 1 or a.size != n:
+                raise InvalidInputError(f"{name}: expected {n} values (one per row) in a 1-D array, got shape "
+                                        f"{a.shape}")
+            if name == "time":
+                a = times("time", a)
+            elif name in ("system", "signal"):
+                if a.size == 0:  # np.array([]) is float64
+                    a = a.astype("U3" if name == "signal" else "U1")
+                elif a.dtype.kind != "U":
+                    raise InvalidDtypeError(f"{name}: expected strings, got dtype {a.dtype}")
+            elif name == "cn0":
+                a = _cn0(a, n)
+            else:
+                a = real_array(a, name)
+            cols[name] = a
+        for name, a in cols.items():
+            object.__setattr__(self, name, a)
 
     @classmethod
     def from_arrays(cls, *, time: Any, system: Any, prn: Any, azimuth: Any, elevation: Any, cn0: Any = None,
@@ -118,14 +154,17 @@ class Satellites:
                 raise InvalidInputError(f"{name}: expected {n} finite degrees in [{lo}, {hi}]")
             out.append(a)
         az = out[0] % 360.0
-        c = np.full(n, np.nan) if cn0 is None else np.asarray(cn0, dtype=np.float64).ravel()
-        if c.size != n or np.isinf(c).any():
-            raise InvalidInputError(f"cn0: expected {n} finite values or NaN")
+        c = np.zeros(n) if cn0 is None else _cn0(as_array(cn0, "cn0").ravel(), n)
         sig = np.full(n, "", "U3") if signal is None else np.asarray(signal, dtype="U3").ravel()
         return cls(_times(time, n), sysa, p, az, out[1], c, sig)
 
     def __len__(self) -> int:
         return len(self.prn)
+
+    @property
+    def measured(self) -> np.ndarray:
+        """(N,) bool: rows with a C/N0 (``cn0 > 0``)."""
+        return self.cn0 > 0
 
     @property
     def ids(self) -> np.ndarray:
@@ -138,22 +177,44 @@ class Satellites:
         return np.unique(self.time)
 
     def select(self, keep: Any) -> Satellites:
-        """The rows where ``keep`` (bool mask or index array) selects."""
-        k = np.asarray(keep)
+        """The rows where ``keep`` selects: an (N,) bool mask or a 1-D array
+        of row indices in [-N, N).
+
+        Raises
+        ------
+        InvalidInputError, InvalidDtypeError
+            Another shape, dtype or an index out of range.
+        """
+        k = as_array(keep, "keep")
+        n = len(self)
+        if k.ndim != 1:
+            raise InvalidInputError(f"keep: expected a 1-D bool mask or index array, got shape {k.shape}")
+        if k.dtype == np.bool_:
+            if k.size != n:
+                raise InvalidInputError(f"keep: expected a mask of {n} values, got {k.size}")
+        elif k.size == 0:
+            k = k.astype(np.intp)
+        elif k.dtype.kind in "iu":
+            if k.min() < -n or k.max() >= n:
+                raise InvalidInputError(f"keep: row indices must lie in [{-n}, {n}), got [{k.min()}, {k.max()}]")
+        else:
+            raise InvalidDtypeError(f"keep: expected a bool mask or integer indices, got dtype {k.dtype}")
         return Satellites(self.time[k], self.system[k], self.prn[k], self.azimuth[k], self.elevation[k],
                           self.cn0[k], self.signal[k])
 
     def at(self, time: Any) -> Satellites:
-        """The rows of one epoch (exact match)."""
-        return self.select(self.time == np.datetime64(time, "ns"))
+        """The rows of one epoch (exact match); ``time`` as in :func:`match_times`."""
+        t = times("time", time)
+        if t.size != 1:
+            raise InvalidInputError(f"time: expected one epoch, got shape {t.shape}")
+        return self.select(self.time == t.ravel()[0])
 
     def unique(self) -> Satellites:
         """One row per (time, system, prn): the one with the highest C/N0
         (NMEA 4.10 lists a satellite once per signal)."""
         if not len(self):
             return self
-        c = np.where(np.isnan(self.cn0), -np.inf, self.cn0)
-        order = np.lexsort((-c, self.prn, self.system, self.time))
+        order = np.lexsort((-self.cn0, self.prn, self.system, self.time))
         t, s, p = self.time[order], self.system[order], self.prn[order]
         first = np.ones(len(order), bool)
         first[1:] = (t[1:] != t[:-1]) | (s[1:] != s[:-1]) | (p[1:] != p[:-1])
@@ -189,9 +250,18 @@ def nmea_satellite(talker: str, number: int) -> tuple[str, int] | None:
     >>> from chromaseg.gnss import nmea_satellite
     >>> nmea_satellite("GP", 5), nmea_satellite("GL", 70), nmea_satellite("GN", 301), nmea_satellite("XX", 1)
     (('G', 5), ('R', 6), ('E', 1), None)
+
+    Raises
+    ------
+    InvalidInputError
+        ``talker`` is not a str or ``number`` not an int.
     """
+    if not isinstance(talker, str):
+        raise InvalidInputError(f"talker: expected a two-letter str such as 'GP', got {type(talker).__name__}")
+    if not is_int(number):
+        raise InvalidInputError(f"number: expected an int satellite ID, got {number!r}")
+    n = int(number)
     sys_ = _TALKERS.get(talker)
-    n = number
     if sys_ is None or n < 1:
         return None
     if 33 <= n <= 64 and sys_ in "GN":
@@ -249,22 +319,24 @@ def parse_nmea(text: str, *, date: Any = None, engine: str = "builtin") -> NmeaL
     """Satellites of NMEA 0183 text (see :func:`read_nmea`)."""
     if not isinstance(text, str):
         raise InvalidInputError(f"text: expected str, got {type(text).__name__}")
-    if engine == "pynmeagps":
+    if choice_param("engine", engine, ("builtin", "pynmeagps")) == "pynmeagps":
         return _parse_pynmeagps(text, date)
-    if engine != "builtin":
-        raise InvalidInputError(f"engine: expected 'builtin' or 'pynmeagps', got {engine!r}")
     return _parse_builtin(text.encode("latin-1", errors="replace"), date)
 
 
 def _day(date: Any) -> np.datetime64 | None:
     if date is None:
         return None
+    if not isinstance(date, (str, np.datetime64, datetime.date)):
+        raise InvalidInputError(f"date: expected a date str (e.g. '2021-10-15'), datetime64 or datetime.date, "
+                                f"got {type(date).__name__}")
     try:
-        d = np.datetime64(date, "D")
-    except (ValueError, TypeError):
+        d = np.datetime64(date, "D")  # type: ignore[call-overload]
+    except (ValueError, TypeError, OverflowError):
         raise InvalidInputError(f"date: expected a date (e.g. '2021-10-15'), got {date!r}") from None
-    if np.isnat(d):
-        raise InvalidInputError("date: NaT")
+    if np.isnat(d) or not np.datetime64("1678-01-01", "D") <= d <= np.datetime64("2262-01-01", "D"):
+        raise InvalidInputError(f"date: expected a date from 1678-01-01 to 2262-01-01 (datetime64[ns]), got "
+                                f"{date!r}")
     return d
 
 
@@ -335,7 +407,7 @@ def _parse_pynmeagps(text: str, date: Any) -> NmeaLog:
                 if t_cur is None:
                     skipped["no_time"] += 1
                     continue
-                rows.append((t_cur, m[0], m[1], float(az) % 360.0, float(el), np.nan if cn == "" else float(cn),
+                rows.append((t_cur, m[0], m[1], float(az) % 360.0, float(el), 0.0 if cn == "" else float(cn),
                              sig))
     if not rows:
         return NmeaLog(Satellites.concat([]), n_lines, n_gsv, skipped)
@@ -349,7 +421,7 @@ def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "
     """Read the satellites of an NMEA 0183 log (GSV sentences).
 
     Every talker (GP, GL, GA, GB / BD, GQ, GI, GN), multi-sentence groups,
-    the NMEA 4.10 signal-ID field, empty C/N0 fields (NaN) and negative
+    the NMEA 4.10 signal-ID field, empty C/N0 fields (0, not measured) and negative
     elevations are handled. Lines with a bad or missing checksum, truncated
     or non-numeric fields, unknown talkers or satellite numbers are skipped
     and counted in :attr:`NmeaLog.skipped`, never fatal.
@@ -374,6 +446,8 @@ def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "
     ------
     InvalidInputError
         The file cannot be read, or it has no date and ``date`` is None.
+    InvalidDtypeError
+        ``path`` is not a str, bytes or os.PathLike (the rules of :func:`chromaseg.io.imread`).
 
     Notes
     -----
@@ -402,6 +476,6 @@ def read_nmea(path: str | os.PathLike[str], *, date: Any = None, engine: str = "
     >>> str(out.satellites.time[0])
     '2021-10-15T04:44:00.000000000'
     """
-    if engine == "builtin":
+    if choice_param("engine", engine, ("builtin", "pynmeagps")) == "builtin":
         return _parse_builtin(read_bytes(path, "path"), date)
     return parse_nmea(read_text(path, "path"), date=date, engine=engine)
