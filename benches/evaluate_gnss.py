@@ -170,7 +170,7 @@ def main() -> None:
         "| C/N0 threshold (dB-Hz) | satellites with C/N0 | called NLOS | agreement | NLOS recall | NLOS precision |",
         "|---:|---:|---:|---:|---:|---:|",
     ]
-    has = ~np.isnan(cn0)
+    has = cn0 > 0
     for thr in (30.0, 35.0, 40.0):
         cn_nlos = cn0[has] < thr
         a, r, p = scores(tn[has], cn_nlos)

@@ -108,7 +108,7 @@ def garbage_array(rng: np.random.Generator, base: np.ndarray | None = None) -> A
     try:
         return _garbage_array(rng, b)
     except (IndexError, ValueError, TypeError, OverflowError):
-        return b.astype(np.float64) * np.nan
+        return np.full(b.shape, np.nan)
 
 
 def _garbage_array(rng: np.random.Generator, b: np.ndarray) -> Any:
@@ -263,9 +263,9 @@ NMEA_GSV = [
     "$GPGSV,3,1,11,03,03,111,00,04,15,270,00,06,01,010,00,13,06,292,00*74",
     "$GPGSV,3,2,11,14,25,170,00,16,57,208,39,18,67,296,40,19,40,246,00*74",
     "$GPGSV,3,3,11,22,42,067,42,24,14,311,43,27,05,244,00,,,,*4D",
-    "$GLGSV,1,1,04,65,45,120,35,66,-5,200,,72,80,010,41,81,20,300,30,1*7A",
+    "$GLGSV,1,1,04,65,45,120,35,66,-5,200,,72,80,010,41,81,20,300,30,1*63",
     "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W*6A",
-    "$GAGSV,1,1,02,07,33,045,38,12,71,133,44,7*6E",
+    "$GAGSV,1,1,02,07,33,045,38,12,71,133,44,7*78",
 ]
 
 
