@@ -609,7 +609,18 @@ def test_command_end_to_end(tmp_path: Path) -> None:
     assert io.imread(tmp_path / "out" / "f1_gnss.png").shape == (n, n, 3)
     args = ap.parse_args(["gnss", "--images", str(tmp_path / "f1.png"), "--model", str(tmp_path / "sky.npz"),
                           "--nmea", str(log), "--output", str(tmp_path / "out2")])
-    assert args.func(args) == 2     # no way to date the frame: a clear error, not a traceback
+    with pytest.raises(InvalidInputError, match="--time"):  # no way to date the frame: a clear error
+        args.func(args)
+    from chromaseg.cli import main
+
+    assert main(["gnss", "--images", str(tmp_path / "f1.png"), "--model", str(tmp_path / "sky.npz"),
+                 "--nmea", str(log), "--output", str(tmp_path / "out2")]) == 1   # one line, no traceback
+    # The batch layer: a second run with --resume skips the frame and rewrites the same tables.
+    before = (tmp_path / "out" / "satellites.csv").read_text()
+    args = ap.parse_args(["gnss", "--images", str(tmp_path), "--model", str(tmp_path / "sky.npz"), "--nmea", str(log),
+                          "--time", "2024-01-01T12:00:00.2", "--output", str(tmp_path / "out"), "--resume"])
+    assert args.func(args) == 0
+    assert (tmp_path / "out" / "satellites.csv").read_text() == before
 
 
 def test_import_chromaseg_stays_numpy_only() -> None:
@@ -751,7 +762,8 @@ def test_command_with_rinex(tmp_path: Path, shared_data: Path) -> None:
     bad = ap.parse_args(["gnss", "--images", str(tmp_path / "f.png"), "--model", str(tmp_path / "sky.npz"),
                          "--rinex-nav", str(base / "rover.nav"), "--time", "2021-10-15T04:43:55",
                          "--output", str(tmp_path / "out3")])
-    assert bad.func(bad) == 2                          # --position missing
+    with pytest.raises(InvalidInputError, match="--position"):   # --position missing
+        bad.func(bad)
 
 
 def test_bad_satellite_input() -> None:
