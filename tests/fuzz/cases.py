@@ -20,6 +20,7 @@ import numpy as np
 
 import chromaseg
 from chromaseg import (
+    batch,
     color,
     edges,
     exposure,
@@ -37,7 +38,7 @@ from chromaseg import (
 )
 
 MODULES = [color, filters, threshold, regions, edges, pyramid, geometry, texture, metrics, instrument, exposure, sky, io,
-           gnss]
+           gnss, batch]
 
 #: Containers of results: building them with garbage says nothing.
 SKIP = {
@@ -45,7 +46,7 @@ SKIP = {
     "InstrumentResult", "GreyMaps", "SaturationMask", "FusionResult", "DescriptorInfo", "RegionDescriptors",
     "RegionPrediction", "SegmentationScores", "Confusion", "RecursiveOtsu", "CylinderAxis", "InsertionPoint",
     "Undistorter", "AzEl", "Directions", "Ephemerides", "NmeaLog", "Observations", "Pixels", "SatellitePositions",
-    "Skyline", "TimeMatch", "Visibility",
+    "Skyline", "TimeMatch", "Visibility", "FrameRef", "Frame", "FrameOutput", "BatchSummary", "BatchError", "Mapper",
 }
 
 
@@ -252,6 +253,8 @@ def _special(name: str, rng: np.random.Generator, shape: tuple[int, int]) -> dic
         return {"name": _pick(rng, list(color.INVARIANTS))}
     if name.startswith("gnss."):
         return _gnss_special(name, rng, shape)
+    if name.startswith("batch."):
+        return _batch_special(name, rng, shape)
     if name == "io.imread":
         return {"path": os.devnull}
     if name == "io.imwrite":
@@ -321,6 +324,38 @@ def _gnss_special(name: str, rng: np.random.Generator, shape: tuple[int, int]) -
             "satellite": rng.normal(0, 2e7, (k, 3)), "receiver": np.array([-3.9e6, 3.4e6, 3.7e6]),
             "latitude": rng.uniform(-90, 90, 3), "longitude": rng.uniform(-180, 180, 3), "height": rng.uniform(0, 100, 3),
             "width": m, "height_": m}
+
+
+def _batch_special(name: str, rng: np.random.Generator, shape: tuple[int, int]) -> dict[str, Any]:
+    tmp = tempfile.mkdtemp(prefix="chromaseg-fuzz-batch-")
+    files = []
+    for k in range(int(rng.integers(0, 4))):
+        p = os.path.join(tmp, f"f{k}.png")
+        raw = png_header(8, 8) if rng.random() < 0.3 else None
+        if raw is None:
+            io.imwrite(p, rng.integers(0, 256, (*shape, 3)).astype(np.uint8))
+            if rng.random() < 0.3:
+                b = open(p, "rb").read()
+                open(p, "wb").write(_mutate(rng, b))
+        else:
+            open(p, "wb").write(raw)
+        files.append(p)
+    if rng.random() < 0.2:
+        fake = os.path.join(tmp, "v.mp4")
+        open(fake, "wb").write(bytes(rng.integers(0, 256, 300).astype(np.uint8)))
+        files.append(fake)
+    items = _pick(rng, [files, [tmp], [os.path.join(tmp, "*.png")], [os.path.join(tmp, "missing.png")], files + [tmp]])
+    out = os.path.join(tmp, "out")
+
+    def process(frame: Any) -> Any:
+        return batch.FrameOutput(images={"m": frame.image[..., 0] > 128}, row={"mean": float(frame.image.mean())})
+
+    refs = batch.frame_refs(files) if files and rng.random() < 0.5 else None
+    return {"items": items, "paths": items, "path": _pick(rng, [os.path.join(tmp, "w.txt"), out, tmp]),
+            "folder": tmp, "output": out, "process": process,
+            "frames": batch.iter_frames(files) if files else iter(()),
+            "ref": refs[0] if refs else _pick(rng, files or [tmp]), "text": "x", "image": rng.random(shape) < 0.5,
+            "streams": [], "total": None}
 
 
 def _base_value(pname: str, rng: np.random.Generator, shape: tuple[int, int], img: np.ndarray) -> Any:

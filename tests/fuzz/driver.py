@@ -133,7 +133,7 @@ def _run_case(category: str, seed: int, tmp: str) -> tuple[str, str, str]:
     except MemoryError as e:
         return "BAD", desc, f"MemoryError: {e}"
     except OSError as e:
-        if category == "files" or desc.startswith("io."):
+        if category == "files" or desc.startswith(("io.", "batch.")):
             return "documented", desc, f"{type(e).__name__}: {str(e)[:160]}"
         return "BAD", desc, f"{type(e).__name__}: {e}"
     except Exception as e:  # noqa: BLE001 - the point of the exercise
@@ -154,8 +154,13 @@ def worker_main(start: int, stop: int, base_seed: int, memory_mb: int) -> None:
     import chromaseg  # noqa: F401
     import cases  # noqa: F401
 
+    import atexit
+    import shutil
+
     tmp = tempfile.mkdtemp(prefix="chromaseg-fuzz-")
     os.chdir(tmp)
+    tempfile.tempdir = tmp  # the cases' own temporary folders go here too
+    atexit.register(shutil.rmtree, tmp, True)
     with open("/proc/self/status") as fh:
         vm = next(int(ln.split()[1]) for ln in fh if ln.startswith("VmSize"))
     cap = (vm + memory_mb * 1024) * 1024
@@ -173,7 +178,30 @@ def worker_main(start: int, stop: int, base_seed: int, memory_mb: int) -> None:
         seed = base_seed + i // len(CATEGORIES)
         print(json.dumps({"start": i}), file=out, flush=True)
         outcome, desc, detail = _run_case(cat, seed, tmp)
+        _clean(tmp)
         print(json.dumps({"end": i, "outcome": outcome, "desc": desc[:300], "detail": detail}), file=out, flush=True)
+
+
+#: Fixtures the cases build once per worker and reuse.
+_KEEP = {"good.npz", "in.png", "tiny.png", "bad.png", "big.png", "v.png"}
+
+
+def _clean(tmp: str) -> None:
+    """Delete what a case wrote (files, model copies, output folders), so a
+    long run's disk use stays flat."""
+    import shutil
+
+    for name in os.listdir(tmp):
+        if name in _KEEP:
+            continue
+        p = os.path.join(tmp, name)
+        if os.path.isdir(p) and not os.path.islink(p):
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            try:
+                os.remove(p)
+            except OSError:
+                pass
 
 
 class Pool:

@@ -19,7 +19,9 @@ from typing import IO, Any
 import numpy as np
 
 from .. import io
-from ._sources import BatchError, _one_line
+from .._validate import bool_param, int_param
+from ..errors import InvalidDtypeError
+from ._sources import BatchError, _one_line, _path_arg
 
 # --------------------------------------------------------------------------- writing
 
@@ -56,6 +58,7 @@ def atomic_write(path: str | os.PathLike[str]) -> Iterator[Path]:
     ...     f.read(), os.listdir(os.path.dirname(p))
     ('done', ['a.txt'])
     """
+    path = _path_arg(path, "path")
     final = Path(path)
     tmp = final.with_name(f".{final.name}.{os.getpid()}.{threading.get_ident() % 100000}.tmp{final.suffix}")
     try:
@@ -75,6 +78,7 @@ def remove_stale_temporaries(folder: str | os.PathLike[str]) -> int:
     when a process was killed (SIGKILL, power loss) before renaming them;
     the number deleted. Names that do not match its pattern are kept.
     """
+    folder = _path_arg(folder, "folder")
     n = 0
     for q in Path(folder).iterdir():
         if _TEMPORARY.match(q.name) and q.is_file():
@@ -94,6 +98,7 @@ def write_png(path: str | os.PathLike[str], image: Any) -> None:
         The file cannot be written (its ``filename`` is ``path``, not the
         temporary name); nothing is left under either name.
     """
+    path = _path_arg(path, "path")
     try:
         with atomic_write(path) as tmp:
             io.imwrite(tmp, image)
@@ -103,6 +108,9 @@ def write_png(path: str | os.PathLike[str], image: Any) -> None:
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write UTF-8 text atomically (see :func:`atomic_write`)."""
+    path = _path_arg(path, "path")
+    if not isinstance(text, str):
+        raise InvalidDtypeError(f"text: expected a str, got {type(text).__name__}")
     with atomic_write(path) as tmp:
         with open(tmp, "w", encoding="utf-8") as f:
             f.write(text)
@@ -136,6 +144,8 @@ class ResultLog:
     """
 
     def __init__(self, path: str | os.PathLike[str], *, resume: bool = False) -> None:
+        path = _path_arg(path, "path")
+        resume = bool_param("resume", resume)
         self.path = Path(path)
         self.done: set[str] = set()
         valid: list[str] = []
@@ -212,6 +222,12 @@ class Progress:
 
     def __init__(self, total: int | None, *, stream: IO[str] | None = None, enabled: bool | None = None,
                  label: str = "") -> None:
+        if total is not None:
+            total = int_param("total", total, 0)
+        if enabled is not None:
+            enabled = bool_param("enabled", enabled)
+        if not isinstance(label, str):
+            raise InvalidDtypeError(f"label: expected a str, got {type(label).__name__}")
         self.stream = stream if stream is not None else sys.stderr
         isatty = getattr(self.stream, "isatty", None)
         self.enabled = bool(isatty and isatty()) if enabled is None else bool(enabled)

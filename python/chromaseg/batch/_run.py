@@ -13,9 +13,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import ChromasegError
+import numpy as np
+
+from .._validate import bool_param, int_param
+from ..errors import ChromasegError, InvalidDtypeError, InvalidInputError
 from ._output import Progress, ResultLog, remove_stale_temporaries, write_png
-from ._sources import BatchError, Frame, FrameRef, _decode_error, _one_line, is_video
+from ._sources import BatchError, Frame, FrameRef, _decode_error, _one_line, _path_arg, is_video
 
 @dataclass(frozen=True)
 class FrameOutput:
@@ -217,6 +220,22 @@ def run_batch(
     complete or absent, the log is flushed, and the summary has
     ``interrupted=True``.
     """
+    output = _path_arg(output, "output")
+    resume, keep_going, quiet = (bool_param(n, v) for n, v in (("resume", resume), ("keep_going", keep_going),
+                                                                 ("quiet", quiet)))
+    if not callable(process):
+        raise InvalidDtypeError(f"process: expected a callable, got {type(process).__name__}")
+    if mapper is not None and not callable(mapper):
+        raise InvalidDtypeError(f"mapper: expected a callable or None, got {type(mapper).__name__}")
+    if total is not None:
+        total = int_param("total", total, 0)
+    if progress is not None and not isinstance(progress, (bool, Progress)):
+        raise InvalidDtypeError(f"progress: expected a Progress, a bool or None, got {type(progress).__name__}")
+    _log_name(log_name)
+    if not isinstance(label, str):
+        raise InvalidDtypeError(f"label: expected a str, got {type(label).__name__}")
+    if not isinstance(frames, Iterable) or isinstance(frames, (str, bytes, np.ndarray)):
+        raise InvalidDtypeError(f"frames: expected an iterable of Frame, got {type(frames).__name__}")
     out = Path(output)
     if out.exists() and not out.is_dir():
         raise BatchError(f"{out}: the output exists and is not a folder")
@@ -239,6 +258,8 @@ def run_batch(
     def todo() -> Iterator[Frame]:
         nonlocal skipped
         for f in frames:
+            if not isinstance(f, Frame):
+                raise InvalidDtypeError(f"frames: expected Frame items (chromaseg.batch.iter_frames), got {type(f).__name__}")
             if f.error == "skipped" or f.key in done:
                 skipped += 1
                 bar.update()
@@ -290,6 +311,12 @@ def run_batch(
     return BatchSummary(processed, skipped, failed, interrupted, time.perf_counter() - t0, out, tuple(errors))
 
 
+def _log_name(name: Any) -> None:
+    """The log's file name: a plain, non-empty name inside the output folder."""
+    if not isinstance(name, str) or not name or os.sep in name or name in (".", ".."):
+        raise InvalidInputError(f"log_name: expected a file name inside the output folder, got {name!r}")
+
+
 def resume_filter(output: str | os.PathLike[str], *, log_name: str = "results.jsonl") -> Callable[[FrameRef], bool]:
     """``skip(ref)`` for :func:`iter_frames`: true for frames whose row
     (without error) is in ``output/log_name``.
@@ -305,6 +332,8 @@ def resume_filter(output: str | os.PathLike[str], *, log_name: str = "results.js
     >>> f(FrameRef("a.png", 0, "a")), f(FrameRef("b.png", 0, "b"))
     (True, False)
     """
+    output = _path_arg(output, "output")
+    _log_name(log_name)
     path = Path(output) / log_name
     done: set[str] = set()
     if path.exists():

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from .. import io
-from ..errors import ChromasegError, DecodeError, InvalidInputError
+from .._validate import bool_param
+from ..errors import ChromasegError, DecodeError, InvalidDtypeError, InvalidInputError
 
 
 #: File name suffixes read as still images (case-insensitive).
@@ -99,6 +100,21 @@ class Frame:
         return self.ref.key
 
 
+def _path_arg(path: Any, name: str) -> str:
+    """One file or folder name, as :func:`chromaseg.io.imread` accepts it."""
+    try:
+        return io._path(path)
+    except (InvalidInputError, InvalidDtypeError) as e:
+        raise type(e)(str(e).replace("path:", f"{name}:", 1)) from None
+
+
+def _path_list(items: Any, name: str) -> list[str]:
+    """A sequence of file names (not a single string)."""
+    if isinstance(items, (str, bytes, os.PathLike)) or not isinstance(items, Iterable) or isinstance(items, np.ndarray):
+        raise InvalidDtypeError(f"{name}: expected a sequence of file names, got {type(items).__name__}")
+    return [_path_arg(p, f"{name}[{i}]") for i, p in enumerate(items)]
+
+
 def is_video(path: str | os.PathLike[str]) -> bool:
     """Whether ``path`` is read as a video (by its suffix, see :data:`VIDEO_SUFFIXES`).
 
@@ -108,6 +124,7 @@ def is_video(path: str | os.PathLike[str]) -> bool:
     >>> is_video("drive.MP4"), is_video("frame.png")
     (True, False)
     """
+    path = _path_arg(path, "path")
     return Path(path).suffix.lower() in VIDEO_SUFFIXES
 
 
@@ -155,6 +172,9 @@ def expand_inputs(items: Sequence[str | os.PathLike[str]], *, recursive: bool = 
     >>> [p.name for p in expand_inputs([os.path.join(d, "*.txt")])]
     ['notes.txt']
     """
+    if not isinstance(items, (str, os.PathLike)):
+        items = _path_list(items, "items")
+    recursive = bool_param("recursive", recursive)
     if isinstance(items, (str, os.PathLike)):
         items = [items]
     if len(items) == 0:
@@ -274,6 +294,7 @@ def count_frames(paths: Sequence[str | os.PathLike[str]]) -> int | None:
     >>> count_frames(["a.png", "b.jpg"])
     2
     """
+    paths = _path_list(paths, "paths")
     n = 0
     for p in paths:
         if not is_video(p):
@@ -308,6 +329,7 @@ def frame_refs(paths: Sequence[str | os.PathLike[str]]) -> list[FrameRef] | None
     >>> [r.key for r in frame_refs(["a/x.png", "b/y.jpg"])]
     ['x', 'y']
     """
+    paths = _path_list(paths, "paths")
     if any(is_video(p) for p in paths):
         return None
     refs = [FrameRef(os.fspath(p), 0, Path(p).stem) for p in paths]
@@ -333,6 +355,8 @@ def read_frame(ref: FrameRef | str | os.PathLike[str]) -> np.ndarray:
     DecodeError, OSError, InvalidInputError
         As :func:`chromaseg.io.imread`.
     """
+    if not isinstance(ref, FrameRef):
+        ref = _path_arg(ref, "ref")
     source = ref.source if isinstance(ref, FrameRef) else os.fspath(ref)
     return io.imread(source)
 
@@ -385,20 +409,26 @@ def _prefetch(it: Iterator[Frame], depth: int) -> Iterator[Frame]:
     q: queue.Queue[Any] = queue.Queue(maxsize=depth)
     stop = threading.Event()
 
+    def put(item: Any) -> bool:
+        """Hand ``item`` over unless the consumer has gone (stop set): a
+        blocking put would leave this thread waiting forever on a stream
+        that nobody reads any more."""
+        while not stop.is_set():
+            try:
+                q.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
     def work() -> None:
         try:
             for item in it:
-                while not stop.is_set():
-                    try:
-                        q.put(item, timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
+                if not put(item):
                     return
-            q.put(_END)
+            put(_END)
         except BaseException as e:  # handed to the consumer, raised there
-            q.put(e)
+            put(e)
 
     t = threading.Thread(target=work, name="chromaseg-prefetch", daemon=True)
     t.start()
@@ -464,6 +494,10 @@ def iter_frames(paths: Sequence[str | os.PathLike[str]], *, prefetch: int = 2,
     >>> ["No such file" in f.error for f in iter_frames([os.path.join(d, "gone.png")])]
     [True]
     """
+    paths = _path_list(paths, "paths")
+    decode_images = bool_param("decode_images", decode_images)
+    if skip is not None and not callable(skip):
+        raise InvalidInputError(f"skip: expected a callable or None, got {type(skip).__name__}")
     if isinstance(prefetch, bool) or not isinstance(prefetch, (int, np.integer)) or not 0 <= prefetch <= 64:
         raise InvalidInputError(f"prefetch: expected an int in 0..64, got {prefetch!r}")
     it = _iter_sync(list(paths), skip, bool(decode_images))
