@@ -528,3 +528,27 @@ def test_native_and_python_region_limits_agree() -> None:
     assert regions.region_graph(lab).n_regions == _validate.MIN_REGION_LIMIT
     with pytest.raises(InvalidInputError):
         regions.region_graph(np.zeros((2, 2), np.uint32), n_regions=_validate.MIN_REGION_LIMIT + 1)
+
+
+def test_abandoned_frame_stream_releases_its_thread(tmp_path: Path) -> None:
+    """A consumer that stops reading (here after one of two frames, with the
+    queue full and the end marker still to hand over) must not leave the
+    decoding thread blocked forever (a fuzz run leaked thousands)."""
+    import threading
+    import time
+
+    from chromaseg import batch
+
+    for k in range(2):
+        io.imwrite(tmp_path / f"f{k}.png", np.zeros((4, 4, 3), np.uint8))
+    before = sum(t.name == "chromaseg-prefetch" for t in threading.enumerate())
+    stream = batch.iter_frames([str(tmp_path / "f0.png"), str(tmp_path / "f1.png")], prefetch=1)
+    next(stream)
+    time.sleep(0.3)  # the thread has queued the second frame and waits to queue the end
+    stream.close()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        if sum(t.name == "chromaseg-prefetch" for t in threading.enumerate()) == before:
+            break
+        time.sleep(0.05)
+    assert sum(t.name == "chromaseg-prefetch" for t in threading.enumerate()) == before
