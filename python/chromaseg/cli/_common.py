@@ -166,20 +166,24 @@ def run(prog: str, args: argparse.Namespace, stream: Iterator[Frame], process: C
     return 0
 
 
-def _legacy_json(out: Path) -> None:
-    """``results.json``: the log's rows (without error rows) as one JSON
-    array, as the commands wrote before the log existed (kept for
-    scripts that read it; deprecated, read ``results.jsonl``)."""
-    rows = []
-    with open(out / "results.jsonl", encoding="utf-8") as f:
+def log_rows(out: str | os.PathLike[str]) -> Iterator[dict[str, Any]]:
+    """The rows of ``OUT/results.jsonl`` without error rows (a line cut by
+    a crash is skipped)."""
+    with open(Path(out) / "results.jsonl", encoding="utf-8") as f:
         for line in f:
             try:
                 row = json.loads(line)
             except json.JSONDecodeError:
                 continue
             if isinstance(row, dict) and "error" not in row:
-                rows.append(row)
-    write_json(out / "results.json", rows)
+                yield row
+
+
+def _legacy_json(out: Path) -> None:
+    """``results.json``: the log's rows (without error rows) as one JSON
+    array, as the commands wrote before the log existed (kept for
+    scripts that read it; deprecated, read ``results.jsonl``)."""
+    write_json(out / "results.json", list(log_rows(out)))
 
 
 def summary_line(s: BatchSummary) -> str:

@@ -267,27 +267,20 @@ def write_tables(output: str | os.PathLike[str]) -> int:
     """``satellites.csv`` (one row per frame and satellite), ``frames.csv``
     and ``KEY_skyline.txt`` files from the batch log, every frame of every
     (resumed) run included; written atomically. Returns the satellite rows."""
-    import json
-
     from ..batch import atomic_write, write_text
+    from ..cli._common import log_rows
 
     out = Path(output)
     sat_rows: list[dict[str, Any]] = []
     frame_rows: list[dict[str, Any]] = []
-    with open(out / "results.jsonl", encoding="utf-8") as f:
-        for line in f:
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if not isinstance(r, dict) or "error" in r or "satellites" not in r:
-                continue
-            name = str(r.get("key", ""))
-            frame_rows.append({"image": name, "los": r["los"], "nlos": r["nlos"],
-                               "sky_view_factor": r["sky_view_factor"]})
-            for s in r["satellites"]:
-                sat_rows.append({"image": name, **{k: ("" if s.get(k) is None else s[k]) for k in CSV_FIELDS[1:]}})
-            write_text(out / f"{name}_skyline.txt", r["skyline"] + "\n")
+    for r in log_rows(out):
+        if "satellites" not in r:
+            continue
+        name = str(r.get("key", ""))
+        frame_rows.append({"image": name, "los": r["los"], "nlos": r["nlos"], "sky_view_factor": r["sky_view_factor"]})
+        for s in r["satellites"]:
+            sat_rows.append({"image": name, **{k: ("" if s.get(k) is None else s[k]) for k in CSV_FIELDS[1:]}})
+        write_text(out / f"{name}_skyline.txt", r["skyline"] + "\n")
     for fname, fields, rows in (("satellites.csv", CSV_FIELDS, sat_rows),
                                 ("frames.csv", ["image", "los", "nlos", "sky_view_factor"], frame_rows)):
         with atomic_write(out / fname) as tmp, open(tmp, "w", newline="") as fh:
