@@ -103,6 +103,24 @@ def read_text(path: str | os.PathLike[str], name: str) -> str:
     return read_bytes(path, name).decode("latin-1")
 
 
+def read_rinex3(path: str | os.PathLike[str], kind: str) -> tuple[list[str], float]:
+    """The lines of a RINEX 3.xx file and its version, or DecodeError
+    naming what the first line lacks (``kind`` names the file in messages:
+    "navigation", "observation")."""
+    from ..errors import DecodeError
+
+    lines = read_text(path, "path").splitlines()
+    if not lines or "RINEX VERSION / TYPE" not in lines[0]:
+        raise DecodeError(f"path: {str(path)!r} is not a RINEX file (no RINEX VERSION / TYPE line)")
+    try:
+        version = float(lines[0][:9])
+    except ValueError:
+        raise DecodeError(f"path: {str(path)!r}: unreadable RINEX version {lines[0][:9]!r}") from None
+    if not 3.0 <= version < 4.0:
+        raise DecodeError(f"path: {str(path)!r} is RINEX {version:.2f}; only RINEX 3.xx {kind} files are read")
+    return lines, version
+
+
 def read_bytes(path: str | os.PathLike[str], name: str) -> bytes:
     """Read a file's bytes with a size limit (the path checked by :func:`path_arg`)."""
     p = Path(path_arg(path))

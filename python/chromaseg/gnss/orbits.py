@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import DecodeError, InvalidInputError
 from .._validate import instance_param
-from ._common import angles, flag, read_text, real
+from ._common import angles, flag, read_rinex3, real
 from ._common import times as times_arg
 from .satellites import Satellites
 
@@ -175,17 +175,8 @@ def read_rinex_nav(path: str | os.PathLike[str], *, leap_seconds: int | None = N
     >>> s.ids.tolist(), s.elevation.round(1).tolist(), s.azimuth.round(1).tolist()   # below the horizon
     (['G01'], [-35.5], [258.7])
     """
-    text = read_text(path, "path")
-    lines = text.splitlines()
-    if not lines or "RINEX VERSION / TYPE" not in lines[0]:
-        raise DecodeError(f"path: {str(path)!r} is not a RINEX file (no RINEX VERSION / TYPE line)")
-    try:
-        version = float(lines[0][:9])
-    except ValueError:
-        raise DecodeError(f"path: {str(path)!r}: unreadable RINEX version {lines[0][:9]!r}") from None
+    lines, version = read_rinex3(path, "navigation")
     ftype = lines[0][20:21]
-    if not 3.0 <= version < 4.0:
-        raise DecodeError(f"path: {str(path)!r} is RINEX {version:.2f}; only RINEX 3.xx navigation files are read")
     if ftype != "N":
         raise DecodeError(f"path: {str(path)!r} is a RINEX {ftype!r} file, not a navigation (N) file")
     leap = 18

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._validate import as_array, instance_param, real_array
 from ..errors import DecodeError, InvalidDtypeError, InvalidInputError
-from ._common import MAX_OFFSET, nearest_time, read_text, real, times
+from ._common import MAX_OFFSET, nearest_time, read_rinex3, real, times
 from .satellites import Satellites
 
 __all__ = ["Observations", "read_rinex_obs", "with_cn0"]
@@ -122,16 +122,7 @@ def read_rinex_obs(path: str | os.PathLike[str], *, band: str = "1") -> Observat
     """
     if not isinstance(band, str) or len(band) != 1 or not band.isdigit():
         raise InvalidInputError(f"band: expected one digit such as '1', got {band!r}")
-    text = read_text(path, "path")
-    lines = text.splitlines()
-    if not lines or "RINEX VERSION / TYPE" not in lines[0]:
-        raise DecodeError(f"path: {str(path)!r} is not a RINEX file (no RINEX VERSION / TYPE line)")
-    try:
-        version = float(lines[0][:9])
-    except ValueError:
-        raise DecodeError(f"path: {str(path)!r}: unreadable RINEX version {lines[0][:9]!r}") from None
-    if not 3.0 <= version < 4.0:
-        raise DecodeError(f"path: {str(path)!r} is RINEX {version:.2f}; only RINEX 3.xx observation files are read")
+    lines, version = read_rinex3(path, "observation")
     if lines[0][20:21] != "O":
         raise DecodeError(f"path: {str(path)!r} is a RINEX {lines[0][20:21]!r} file, not an observation (O) file")
     types: dict[str, list[str]] = {}
