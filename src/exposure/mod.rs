@@ -6,6 +6,8 @@
 //! The pixel activity itself, the median filter and the pyramids are in
 //! [`crate::fusion`]; these kernels take their outputs.
 
+pub mod engine;
+
 use crate::error::{Error, Result};
 use crate::parallel::{for_each_dst_chunk, reduce_rows};
 use ndarray::{Array2, ArrayView2, ArrayView3};
@@ -133,14 +135,34 @@ pub fn saturation_classes(
     let as_ = a.as_standard_layout();
     let fs = fs.as_slice().expect("standard layout");
     let av = as_.as_slice().expect("standard layout");
+    let mut out = vec![0u8; h * w];
+    let (over, under, amax) = classes_into(fs, av, h, w, p, &mut out);
+    let classes = Array2::from_shape_vec((h, w), out).expect("length matches");
+    Ok(SaturationClasses {
+        classes,
+        over,
+        under,
+        max_activity: amax,
+    })
+}
+
+/// The kernel of [`saturation_classes`] on unchecked `h × w` planes, into
+/// `out`; returns (over count, under count, max |a|).
+pub(crate) fn classes_into(
+    fs: &[f32],
+    av: &[f32],
+    h: usize,
+    w: usize,
+    p: &SaturationParams,
+    out: &mut [u8],
+) -> (u64, u64, f32) {
     let amax = max_abs(av, h, w);
     let lim = if p.normalised {
         p.threshold * amax
     } else {
         p.threshold
     };
-    let mut out = vec![0u8; h * w];
-    for_each_dst_chunk(&mut out, w, w, |rows, d| {
+    for_each_dst_chunk(out, w, w, |rows, d| {
         let off = rows.start * w;
         let (fr, ar) = (&fs[off..off + d.len()], &av[off..off + d.len()]);
         // branch-free so that the loop vectorises
@@ -165,13 +187,7 @@ pub fn saturation_classes(
         },
         |x, y| (x.0 + y.0, x.1 + y.1),
     );
-    let classes = Array2::from_shape_vec((h, w), out).expect("length matches");
-    Ok(SaturationClasses {
-        classes,
-        over,
-        under,
-        max_activity: amax,
-    })
+    (over, under, amax)
 }
 
 /// Parameters of [`fusion_weights`].
@@ -274,11 +290,27 @@ pub fn fusion_weights(
         ap.as_slice().expect("std"),
         as_.as_slice().expect("std"),
     );
+    let mut out = vec![0f32; h * w];
+    weights_into(fp, fs, ap, as_, h, w, p, &mut out);
+    Ok(Array2::from_shape_vec((h, w), out).expect("length matches"))
+}
+
+/// The kernel of [`fusion_weights`] on unchecked `h × w` planes, into `out`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn weights_into(
+    fp: &[f32],
+    fs: &[f32],
+    ap: &[f32],
+    as_: &[f32],
+    h: usize,
+    w: usize,
+    p: &WeightParams,
+    out: &mut [f32],
+) {
     let amax = max_abs(ap, h, w).max(max_abs(as_, h, w));
     let inv = if amax > ZERO_ACTIVITY { 1.0 / amax } else { 0.0 };
     let k = -0.5 / (p.sigma * p.sigma).max(1e-12);
-    let mut out = vec![0f32; h * w];
-    for_each_dst_chunk(&mut out, w, w, |rows, d| {
+    for_each_dst_chunk(out, w, w, |rows, d| {
         let off = rows.start * w;
         let n = d.len();
         let (fpr, fsr) = (&fp[off..off + n], &fs[off..off + n]);
@@ -299,22 +331,11 @@ pub fn fusion_weights(
             }
         });
     });
-    Ok(Array2::from_shape_vec((h, w), out).expect("length matches"))
 }
 
-/// Histograms of each channel of an `(M, N, C)` u8 image: a `C × 256`
-/// table of counts, row c for channel c.
-///
-/// # Example
-/// ```
-/// let img = ndarray::Array3::<u8>::from_shape_vec((1, 2, 2), vec![0, 255, 0, 7]).unwrap();
-/// let h = chromaseg::exposure::channel_histograms(img.view());
-/// assert_eq!((h[[0, 0]], h[[1, 255]], h[[1, 7]]), (2, 1, 1));
-/// ```
-pub fn channel_histograms(image: ArrayView3<'_, u8>) -> Array2<u64> {
-    let (h, w, c) = image.dim();
-    let img = image.as_standard_layout();
-    let s = img.as_slice().expect("standard layout");
+/// The kernel of [`channel_histograms`] on an unchecked `h × w × c` slice:
+/// `c · 256` counts, channel-major.
+pub(crate) fn histograms_of(s: &[u8], h: usize, w: usize, c: usize) -> Vec<u64> {
     let row = w * c;
     let v = reduce_rows(
         h,
@@ -336,6 +357,23 @@ pub fn channel_histograms(image: ArrayView3<'_, u8>) -> Array2<u64> {
             a
         },
     );
+    v
+}
+
+/// Histograms of each channel of an `(M, N, C)` u8 image: a `C × 256`
+/// table of counts, row c for channel c.
+///
+/// # Example
+/// ```
+/// let img = ndarray::Array3::<u8>::from_shape_vec((1, 2, 2), vec![0, 255, 0, 7]).unwrap();
+/// let h = chromaseg::exposure::channel_histograms(img.view());
+/// assert_eq!((h[[0, 0]], h[[1, 255]], h[[1, 7]]), (2, 1, 1));
+/// ```
+pub fn channel_histograms(image: ArrayView3<'_, u8>) -> Array2<u64> {
+    let (h, w, c) = image.dim();
+    let img = image.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    let v = histograms_of(s, h, w, c);
     Array2::from_shape_vec((c, 256), v).expect("length matches")
 }
 
@@ -474,8 +512,22 @@ pub fn finish_u8(
     let xs = x.as_standard_layout();
     let xs = xs.as_slice().expect("standard layout");
     let wsl = ws.as_ref().map(|m| m.as_slice().expect("standard layout"));
+    let mut out = vec![0u8; h * wd * c];
+    finish_into(xs, wd, c, wsl, protect, &mut out);
+    Ok(ndarray::Array3::from_shape_vec((h, wd, c), out).expect("length matches"))
+}
+
+/// The kernel of [`finish_u8`] on unchecked slices (`x`: `h · wd · c`
+/// samples, `w`: `h · wd` weights, a checked `protect`), into `out`.
+pub(crate) fn finish_into(
+    xs: &[f32],
+    wd: usize,
+    c: usize,
+    wsl: Option<&[f32]>,
+    protect: Option<Protect>,
+    out: &mut [u8],
+) {
     let row = wd * c;
-    let mut out = vec![0u8; h * row];
     let q = |v: f32| -> u8 {
         if v.is_nan() {
             0
@@ -483,7 +535,7 @@ pub fn finish_u8(
             (v + 0.5).clamp(0.0, 255.0) as u8
         }
     };
-    for_each_dst_chunk(&mut out, row, wd, |rows, d| {
+    for_each_dst_chunk(out, row, wd, |rows, d| {
         let off = rows.start * row;
         crate::fusion::wide(|| match (&protect, wsl) {
             (Some(p), Some(wv)) => {
@@ -512,7 +564,6 @@ pub fn finish_u8(
             }
         })
     });
-    Ok(ndarray::Array3::from_shape_vec((h, wd, c), out).expect("length matches"))
 }
 
 #[cfg(test)]

@@ -86,9 +86,25 @@ pub fn activity_spatial<T: FusionSample>(
 /// rows into a padded row, its reflected borders filled, the horizontal
 /// pass, then `(· − f) · factor`.
 fn fused_rows<T: FusionSample>(src: &[T], h: usize, w: usize, k: &[f32], factor: f32) -> Vec<f32> {
-    let r = k.len() / 2;
     let mut dst = uninit_vec(h * w);
-    for_each_dst_chunk(&mut dst, w, w, |rows, out| {
+    activity_into(src, h, w, k, factor, &mut dst);
+    // SAFETY: `activity_into` writes every sample.
+    unsafe { assume_init_vec(dst) }
+}
+
+/// The kernel of [`activity_spatial`] on unchecked inputs: `src` an
+/// `h × w` plane, `k` the Gaussian taps (odd length ≥ 3), `factor` =
+/// scale / 2π; every sample of `dst` (`h · w`) is written.
+pub(crate) fn activity_into<T: FusionSample>(
+    src: &[T],
+    h: usize,
+    w: usize,
+    k: &[f32],
+    factor: f32,
+    dst: &mut [std::mem::MaybeUninit<f32>],
+) {
+    let r = k.len() / 2;
+    for_each_dst_chunk(dst, w, w, |rows, out| {
         wide(
             #[inline(always)]
             || {
@@ -131,6 +147,4 @@ fn fused_rows<T: FusionSample>(src: &[T], h: usize, w: usize, k: &[f32], factor:
             },
         )
     });
-    // SAFETY: the chunks cover every row and `sym_rows_into` writes whole rows.
-    unsafe { assume_init_vec(dst) }
 }

@@ -1,6 +1,8 @@
 //! Laplacian pyramid blending (Burt & Adelson 1983) and `f32 → u8`.
 
-use super::pyramid::{down_len, pyr_down_gen, pyr_down_raw, pyr_up2_raw, reshape_like};
+use super::pyramid::{
+    down_geom, down_len, fill_vec, pyr_down_gen_into, pyr_down_into, pyr_up2_into, reshape_like,
+};
 use super::{geom, samples, wide, FusionSample, Geom};
 use crate::error::fmt_shape;
 use crate::parallel::{for_each_dst_chunk, map_indices};
@@ -112,7 +114,8 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
         });
     }
     let (sa, sb) = (samples(&a), samples(&b));
-    let (row, c, w) = (g.row(), g.c, g.w);
+    let row = g.row();
+    let c = g.c;
     // D = A − B (A through the table), one row range at a time.
     let diff = row_fn::<T, _>(
         #[inline(always)]
@@ -147,103 +150,172 @@ pub fn laplacian_blend<T: FusionSample, D: Dimension>(
             }
         },
     );
-    let d = if levels == 1 {
-        let mut d = vec![0.0f32; g.len()];
-        for_each_dst_chunk(&mut d, row, w, |rows, out| {
-            let (s, e) = (rows.start * row, rows.end * row);
-            wide(|| diff(&sa[s..e], &sb[s..e], out))
+    let mut scratch = BlendScratch::default();
+    let mut out = Vec::new();
+    blend_into(
+        g,
+        levels,
+        &m,
+        #[inline(always)]
+        |y: usize, buf: &mut [f32]| diff(&sa[y * row..(y + 1) * row], &sb[y * row..(y + 1) * row], buf),
+        #[inline(always)]
+        |y: usize, buf: &mut [f32]| {
+            for (o, &v) in buf.iter_mut().zip(&sb[y * row..(y + 1) * row]) {
+                *o = v.to_f32();
+            }
+        },
+        &mut scratch,
+        &mut out,
+    );
+    reshape_like(a.raw_dim(), g, out)
+}
+
+/// Reusable pyramid buffers of [`blend_into`] (the Gaussian pyramids of D
+/// and of the mask, and two collapse levels); kept by the fusion
+/// workspace so that a stream of frames of one shape allocates them once.
+#[derive(Debug, Default)]
+pub(crate) struct BlendScratch {
+    gd: Vec<Vec<f32>>,
+    gm: Vec<Vec<f32>>,
+    s: Vec<f32>,
+    t: Vec<f32>,
+}
+
+/// The blend of [`laplacian_blend`] on unchecked inputs, into `out`:
+/// `B + collapse(G^M_l · L^D_l)` with the rows of `D = A − B` made on
+/// demand by `d_row(y, buf)` and those of `B` by `b_row(y, buf)` (both
+/// `g.row()` samples), `m` the `(H, W)` mask in `[0, 1]`, `levels ≥ 1`.
+/// The arithmetic is that of [`laplacian_blend`], operation for
+/// operation, so both give the same bits.
+pub(crate) fn blend_into<DR, BR>(
+    g: Geom,
+    levels: usize,
+    m: &[f32],
+    d_row: DR,
+    b_row: BR,
+    sc: &mut BlendScratch,
+    out: &mut Vec<f32>,
+) where
+    DR: Fn(usize, &mut [f32]) + Sync,
+    BR: Fn(usize, &mut [f32]) + Sync,
+{
+    let (row, c, w) = (g.row(), g.c, g.w);
+    let levels = levels.clamp(1, max_levels(g.h, g.w));
+    if levels == 1 {
+        fill_vec(out, g.len(), |dst| {
+            for_each_dst_chunk(dst, row, w, |rows, o| {
+                wide(
+                    #[inline(always)]
+                    || {
+                        let mut dr = DROW.with(|cell| cell.take());
+                        let mut br = BROW.with(|cell| cell.take());
+                        let mut mbuf = MEXP.with(|cell| cell.take());
+                        dr.resize(row, 0.0);
+                        br.resize(row, 0.0);
+                        for (j, y) in rows.enumerate() {
+                            d_row(y, &mut dr);
+                            b_row(y, &mut br);
+                            let me = expand_mask(&m[y * w..(y + 1) * w], c, &mut mbuf);
+                            let o = &mut o[j * row..(j + 1) * row];
+                            for (((o, &dv), &mv), &bv) in o.iter_mut().zip(dr.iter()).zip(me).zip(br.iter()) {
+                                o.write(mv * dv + bv);
+                            }
+                        }
+                        DROW.with(|cell| cell.replace(dr));
+                        BROW.with(|cell| cell.replace(br));
+                        MEXP.with(|cell| cell.replace(mbuf));
+                    },
+                )
+            })
         });
-        d
-    } else {
-        // Made row by row where needed (REDUCE of level 0, the last pass).
-        Vec::new()
-    };
-    // Gaussian pyramids of D and of the mask.
-    let mut gd: Vec<(Vec<f32>, Geom)> = vec![(d, g)];
-    let mg = Geom { h: g.h, w: g.w, c: 1 };
-    let mut gm: Vec<(Vec<f32>, Geom)> = Vec::with_capacity(levels);
-    for l in 1..levels {
-        let next = if l == 1 {
-            pyr_down_gen(
-                g,
-                #[inline(always)]
-                |sy, buf| diff(&sa[sy * row..(sy + 1) * row], &sb[sy * row..(sy + 1) * row], buf),
-            )
-        } else {
-            pyr_down_raw(&gd[l - 1].0, gd[l - 1].1)
-        };
-        gd.push(next);
-        let next = if l == 1 {
-            pyr_down_raw(&m, mg)
-        } else {
-            pyr_down_raw(&gm[l - 2].0, gm[l - 2].1)
-        };
-        gm.push(next);
+        return;
     }
-    let mask_at = |l: usize| -> &[f32] {
-        if l == 0 {
-            &m
-        } else {
-            &gm[l - 1].0
-        }
+    let mut geoms = Vec::with_capacity(levels);
+    geoms.push(g);
+    for l in 1..levels {
+        geoms.push(down_geom(geoms[l - 1]));
+    }
+    let mgeom = |l: usize| Geom {
+        h: geoms[l].h,
+        w: geoms[l].w,
+        c: 1,
     };
+    let BlendScratch { gd, gm, s, t } = sc;
+    gd.resize_with(levels, Vec::new);
+    gm.resize_with(levels, Vec::new);
+    // Gaussian pyramids of D (level 0 made row by row where needed) and of the mask.
+    fill_vec(&mut gd[1], geoms[1].len(), |dst| {
+        pyr_down_gen_into(g, &d_row, dst)
+    });
+    fill_vec(&mut gm[1], geoms[1].h * geoms[1].w, |dst| {
+        pyr_down_into(m, mgeom(0), dst)
+    });
+    for l in 2..levels {
+        let (lo, hi) = gd.split_at_mut(l);
+        fill_vec(&mut hi[0], geoms[l].len(), |dst| {
+            pyr_down_into(&lo[l - 1], geoms[l - 1], dst)
+        });
+        let (lo, hi) = gm.split_at_mut(l);
+        fill_vec(&mut hi[0], geoms[l].h * geoms[l].w, |dst| {
+            pyr_down_into(&lo[l - 1], mgeom(l - 1), dst)
+        });
+    }
     // S_top = M_top · G_top; then S_l = M_l · (G_l − EXPAND G_{l+1}) + EXPAND S_{l+1},
     // the base adding B.
     let top = levels - 1;
-    let (gt, gtg) = (&gd[top].0, gd[top].1);
-    let mut s = mixed(gt, gtg, mask_at(top));
-    if top == 0 {
-        for_each_dst_chunk(&mut s, row, w, |rows, out| {
-            let base = &sb[rows.start * row..rows.end * row];
-            for (o, &y) in out.iter_mut().zip(base) {
-                *o += y.to_f32();
-            }
-        });
-        return reshape_like(a.raw_dim(), g, s);
-    }
+    mixed_into(&gd[top], geoms[top], &gm[top], s);
     for l in (0..top).rev() {
-        let (gl, gg) = (&gd[l].0, gd[l].1);
-        let (gn, gng) = (&gd[l + 1].0, gd[l + 1].1);
-        let ml = mask_at(l);
+        let (gg, gng) = (geoms[l], geoms[l + 1]);
+        let ml: &[f32] = if l == 0 { m } else { &gm[l] };
+        let gl: &[f32] = if l == 0 { &[] } else { &gd[l] };
+        let gn: &[f32] = &gd[l + 1];
         let (lrow, lw) = (gg.row(), gg.w);
+        let src: &[f32] = s;
+        let dst_vec: &mut Vec<f32> = if l == 0 { &mut *out } else { &mut *t };
         // One pass per level: EXPAND of G_{l+1} (u) and of S_{l+1} (o).
-        s = pyr_up2_raw(
-            gn,
-            &s,
-            gng,
-            gg.h,
-            gg.w,
-            #[inline(always)]
-            |y, u, o| {
-                let mr = &ml[y * lw..(y + 1) * lw];
-                let gr = if l == 0 {
-                    &[][..]
-                } else {
-                    &gl[y * lrow..(y + 1) * lrow]
-                };
-                // Scratch rows taken out of the thread-locals so that the loops
-                // below are compiled inline here (AVX2), not inside `with`.
-                let mut mbuf = MEXP.with(|cell| cell.take());
-                let me = expand_mask(mr, c, &mut mbuf);
-                if l == 0 {
-                    let (ar, br) = (&sa[y * lrow..(y + 1) * lrow], &sb[y * lrow..(y + 1) * lrow]);
-                    let mut dr = DROW.with(|cell| cell.take());
-                    dr.resize(lrow, 0.0);
-                    diff(ar, br, &mut dr);
-                    for ((((o, &u), &dv), &mv), &bv) in o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br) {
-                        *o += mv * (dv - u) + bv.to_f32();
+        fill_vec(dst_vec, gg.len(), |dst| {
+            pyr_up2_into(
+                gn,
+                src,
+                gng,
+                gg.h,
+                gg.w,
+                #[inline(always)]
+                |y, u, o| {
+                    let mr = &ml[y * lw..(y + 1) * lw];
+                    // Scratch rows taken out of the thread-locals so that the loops
+                    // below are compiled inline here (AVX2), not inside `with`.
+                    let mut mbuf = MEXP.with(|cell| cell.take());
+                    let me = expand_mask(mr, c, &mut mbuf);
+                    if l == 0 {
+                        let mut dr = DROW.with(|cell| cell.take());
+                        let mut br = BROW.with(|cell| cell.take());
+                        dr.resize(lrow, 0.0);
+                        br.resize(lrow, 0.0);
+                        d_row(y, &mut dr);
+                        b_row(y, &mut br);
+                        for ((((o, &u), &dv), &mv), &bv) in
+                            o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br.iter())
+                        {
+                            *o += mv * (dv - u) + bv;
+                        }
+                        DROW.with(|cell| cell.replace(dr));
+                        BROW.with(|cell| cell.replace(br));
+                    } else {
+                        let gr = &gl[y * lrow..(y + 1) * lrow];
+                        for (((o, &u), &gp), &mv) in o.iter_mut().zip(u).zip(gr).zip(me) {
+                            *o += mv * (gp - u);
+                        }
                     }
-                    DROW.with(|cell| cell.replace(dr));
-                } else {
-                    for (((o, &u), &gp), &mv) in o.iter_mut().zip(u).zip(gr).zip(me) {
-                        *o += mv * (gp - u);
-                    }
-                }
-                MEXP.with(|cell| cell.replace(mbuf));
-            },
-        );
+                    MEXP.with(|cell| cell.replace(mbuf));
+                },
+                dst,
+            )
+        });
+        if l > 0 {
+            std::mem::swap(s, t);
+        }
     }
-    reshape_like(a.raw_dim(), g, s)
 }
 
 /// Identity, giving a row closure its signature (and room for
@@ -253,24 +325,23 @@ fn row_fn<T, F: Fn(&[T], &[T], &mut [f32])>(f: F) -> F {
     f
 }
 
-/// `M · G` with the mask broadcast over channels.
-fn mixed(gv: &[f32], g: Geom, m: &[f32]) -> Vec<f32> {
-    let mut out = vec![0.0f32; g.len()];
+/// `M · G` with the mask broadcast over channels, into `out`.
+fn mixed_into(gv: &[f32], g: Geom, m: &[f32], out: &mut Vec<f32>) {
     let (row, c, w) = (g.row(), g.c, g.w);
-    for_each_dst_chunk(&mut out, row, w, |rows, o| {
-        let gr = &gv[rows.start * row..rows.end * row];
-        let mr = &m[rows.start * w..rows.end * w];
-        MEXP.with(|cell| {
-            let mut me = cell.borrow_mut();
-            let me = expand_mask(mr, c, &mut me);
+    fill_vec(out, g.len(), |dst| {
+        for_each_dst_chunk(dst, row, w, |rows, o| {
+            let gr = &gv[rows.start * row..rows.end * row];
+            let mr = &m[rows.start * w..rows.end * w];
+            let mut me = MEXP.with(|cell| cell.take());
+            let mev = expand_mask(mr, c, &mut me);
             wide(|| {
-                for ((o, &gp), &mv) in o.iter_mut().zip(gr).zip(me) {
-                    *o = mv * gp;
+                for ((o, &gp), &mv) in o.iter_mut().zip(gr).zip(mev) {
+                    o.write(mv * gp);
                 }
-            })
-        });
+            });
+            MEXP.with(|cell| cell.replace(me));
+        })
     });
-    out
 }
 
 thread_local! {
@@ -278,6 +349,8 @@ thread_local! {
     static MEXP: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
     /// A row of D = A − B (scratch of the last blend pass).
     static DROW: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// A row of B as `f32` (scratch of the last blend pass).
+    static BROW: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The mask values `m` repeated `c` times each (into `buf`), so that the

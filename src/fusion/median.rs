@@ -59,9 +59,16 @@ pub fn median_filter(image: ArrayView2<'_, f32>, size: usize) -> Result<Array2<f
     if size == 1 {
         return Array2::from_shape_vec((h, w), src.to_vec()).map_err(|e| Error::Unsupported(e.to_string()));
     }
-    let r = size / 2;
     let mut dst = vec![0.0f32; h * w];
-    for_each_dst_chunk(&mut dst, w, w, |rows, out| {
+    median_into(&src, h, w, size, &mut dst);
+    Array2::from_shape_vec((h, w), dst).map_err(|e| Error::Unsupported(e.to_string()))
+}
+
+/// The kernel of [`median_filter`] on unchecked inputs: `src` an `h × w`
+/// plane, `size` odd and ≥ 3, `dst` of `h · w` samples (all written).
+pub(crate) fn median_into(src: &[f32], h: usize, w: usize, size: usize, dst: &mut [f32]) {
+    let r = size / 2;
+    for_each_dst_chunk(dst, w, w, |rows, out| {
         wide(
             #[inline(always)]
             || {
@@ -98,7 +105,6 @@ pub fn median_filter(image: ArrayView2<'_, f32>, size: usize) -> Result<Array2<f
             },
         )
     });
-    Array2::from_shape_vec((h, w), dst).map_err(|e| Error::Unsupported(e.to_string()))
 }
 
 /// 3 × 3: sort each padded column, then med3(max3 lo, med3 mid, min3 hi).

@@ -20,6 +20,11 @@ pub use blur::{gaussian_blur, gaussian_kernel, BlurParams};
 pub use median::median_filter;
 pub use pyramid::{pyr_down, pyr_up};
 
+pub(crate) use activity::activity_into;
+pub(crate) use blend::{blend_into, BlendScratch};
+pub(crate) use median::median_into;
+pub(crate) use pyramid::{down_geom, fill_vec, pyr_down_gen_into, pyr_down_into, pyr_up_into};
+
 use crate::error::fmt_shape;
 use crate::{Error, Result};
 use ndarray::{ArrayView, Dimension};

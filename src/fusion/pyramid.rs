@@ -15,16 +15,30 @@ pub(crate) fn down_len(n: usize) -> usize {
 /// REDUCE on raw samples: 5-tap binomial `[1 4 6 4 1]/16` per axis,
 /// BORDER_REFLECT_101, every second sample kept.
 pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
+    let d = down_geom(g);
+    let mut dst = uninit_vec(d.len());
+    pyr_down_into(src, g, &mut dst);
+    // SAFETY: `pyr_down_into` writes every sample.
+    (unsafe { assume_init_vec(dst) }, d)
+}
+
+/// The geometry of REDUCE of `g`.
+#[inline]
+pub(crate) fn down_geom(g: Geom) -> Geom {
+    Geom {
+        h: down_len(g.h),
+        w: down_len(g.w),
+        c: g.c,
+    }
+}
+
+/// [`pyr_down_raw`] into `dst` (`down_geom(g).len()` samples, all written).
+pub(crate) fn pyr_down_into(src: &[f32], g: Geom, dst: &mut [MaybeUninit<f32>]) {
     let (h, w, c) = (g.h, g.w, g.c);
-    let d = Geom {
-        h: down_len(h),
-        w: down_len(w),
-        c,
-    };
+    let d = down_geom(g);
     let row = g.row();
     let drow = d.row();
-    let mut dst = uninit_vec(d.len());
-    for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
+    for_each_dst_chunk(dst, drow, d.w, |rows, out| {
         wide(
             #[inline(always)]
             || {
@@ -47,9 +61,6 @@ pub(crate) fn pyr_down_raw(src: &[f32], g: Geom) -> (Vec<f32>, Geom) {
             },
         )
     });
-    // SAFETY: the chunks cover every output row and `down_horizontal`
-    // writes whole rows.
-    (unsafe { assume_init_vec(dst) }, d)
 }
 
 const S: f32 = 1.0 / 256.0;
@@ -90,24 +101,20 @@ fn down_horizontal(pad: &mut [f32], full: &mut [f32], w: usize, c: usize, o: &mu
     }
 }
 
-/// REDUCE of an image whose rows are produced on demand:
-/// `make_row(sy, buf)` writes source row `sy` (geometry `g`). Each worker
-/// keeps the last five rows in a ring, so a row is made about once per
-/// chunk of output rows instead of being stored as a full image.
-pub(crate) fn pyr_down_gen<F>(g: Geom, make_row: F) -> (Vec<f32>, Geom)
+/// REDUCE of an image whose rows are produced on demand, into `dst`
+/// (`down_geom(g).len()` samples, all written): `make_row(sy, buf)` writes
+/// source row `sy` (geometry `g`). Each worker keeps the last five rows in
+/// a ring, so a row is made about once per chunk of output rows instead of
+/// being stored as a full image.
+pub(crate) fn pyr_down_gen_into<F>(g: Geom, make_row: F, dst: &mut [MaybeUninit<f32>])
 where
     F: Fn(usize, &mut [f32]) + Sync,
 {
     let (h, w, c) = (g.h, g.w, g.c);
-    let d = Geom {
-        h: down_len(h),
-        w: down_len(w),
-        c,
-    };
+    let d = down_geom(g);
     let row = g.row();
     let drow = d.row();
-    let mut dst = uninit_vec(d.len());
-    for_each_dst_chunk(&mut dst, drow, d.w, |rows, out| {
+    for_each_dst_chunk(dst, drow, d.w, |rows, out| {
         wide(
             #[inline(always)]
             || {
@@ -140,9 +147,6 @@ where
             },
         )
     });
-    // SAFETY: the chunks cover every output row and `down_horizontal`
-    // writes whole rows.
-    (unsafe { assume_init_vec(dst) }, d)
 }
 
 #[inline(always)]
@@ -302,9 +306,26 @@ pub(crate) fn pyr_up_raw<P>(src: &[f32], g: Geom, dh: usize, dw: usize, post: P)
 where
     P: Fn(usize, &mut [f32]) + Sync,
 {
+    let mut dst = uninit_vec(dh * dw * g.c);
+    pyr_up_into(src, g, dh, dw, post, &mut dst);
+    // SAFETY: `pyr_up_into` writes every sample.
+    unsafe { assume_init_vec(dst) }
+}
+
+/// [`pyr_up_raw`] into `dst` (`dh · dw · c` samples, all written).
+pub(crate) fn pyr_up_into<P>(
+    src: &[f32],
+    g: Geom,
+    dh: usize,
+    dw: usize,
+    post: P,
+    dst: &mut [MaybeUninit<f32>],
+) where
+    P: Fn(usize, &mut [f32]) + Sync,
+{
     let drow = dw * g.c;
-    let mut dst = uninit_vec(dh * drow);
-    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
+    debug_assert_eq!(dst.len(), dh * drow);
+    for_each_dst_chunk(dst, drow, dw, |rows, out| {
         wide(
             #[inline(always)]
             || {
@@ -316,20 +337,25 @@ where
             },
         )
     });
-    // SAFETY: the chunks cover every row and `up_row` writes whole rows.
-    unsafe { assume_init_vec(dst) }
 }
 
-/// EXPAND of two images of the same geometry in one pass:
-/// `post(y, row_of_expand_a, row_of_expand_b)` turns the second row into
-/// the output row.
-pub(crate) fn pyr_up2_raw<P>(a: &[f32], b: &[f32], g: Geom, dh: usize, dw: usize, post: P) -> Vec<f32>
-where
+/// EXPAND of two images of the same geometry in one pass, into `dst`
+/// (`dh · dw · c` samples, all written): `post(y, row_of_expand_a,
+/// row_of_expand_b)` turns the second row into the output row.
+pub(crate) fn pyr_up2_into<P>(
+    a: &[f32],
+    b: &[f32],
+    g: Geom,
+    dh: usize,
+    dw: usize,
+    post: P,
+    dst: &mut [MaybeUninit<f32>],
+) where
     P: Fn(usize, &[f32], &mut [f32]) + Sync,
 {
     let drow = dw * g.c;
-    let mut dst = uninit_vec(dh * drow);
-    for_each_dst_chunk(&mut dst, drow, dw, |rows, out| {
+    debug_assert_eq!(dst.len(), dh * drow);
+    for_each_dst_chunk(dst, drow, dw, |rows, out| {
         wide(
             #[inline(always)]
             || {
@@ -343,8 +369,6 @@ where
             },
         )
     });
-    // SAFETY: the chunks cover every row and `up_row` writes whole rows.
-    unsafe { assume_init_vec(dst) }
 }
 
 /// REDUCE, exactly `cv2.pyrDown` on `float32` (to float rounding): the
@@ -439,4 +463,16 @@ pub(crate) fn reshape_like<D: Dimension>(like: D, g: Geom, data: Vec<f32>) -> Re
         .map_err(|e| Error::Unsupported(e.to_string()))?
         .into_dimensionality::<D>()
         .map_err(|e| Error::Unsupported(e.to_string()))
+}
+
+/// Fill `v` with `len` samples written by `f` (every sample must be
+/// written), reusing its allocation: the workspace form of
+/// [`uninit_vec`] + [`assume_init_vec`].
+pub(crate) fn fill_vec(v: &mut Vec<f32>, len: usize, f: impl FnOnce(&mut [MaybeUninit<f32>])) {
+    v.clear();
+    v.reserve(len);
+    f(&mut v.spare_capacity_mut()[..len]);
+    // SAFETY: `f` wrote every one of the `len` samples (the callers'
+    // kernels write whole rows covering the buffer).
+    unsafe { v.set_len(len) };
 }
