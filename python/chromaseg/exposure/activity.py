@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -41,28 +42,52 @@ def _idct2_axis(X: np.ndarray, axis: int) -> np.ndarray:
     return np.moveaxis(x, -1, axis)
 
 
+@functools.lru_cache(maxsize=16)
+def _transfer(h: int, w: int, n: float, boundary: str) -> np.ndarray:
+    """The transfer function e^{−N(u²+v²)} − 1 of one frame shape, computed
+    once and cached (read-only): (M, N) for "mirror" (the DCT's
+    frequencies πk/N, πl/M), (M, N//2 + 1) for "periodic" (``rfft2``'s)."""
+    if boundary == "mirror":
+        v = np.pi * np.arange(h) / h
+        u = np.pi * np.arange(w) / w
+    else:
+        v = _TWO_PI * np.fft.fftfreq(h)
+        u = _TWO_PI * np.fft.rfftfreq(w)
+    symbol = np.expm1(-n * (v[:, None] ** 2 + u[None, :] ** 2))
+    symbol.flags.writeable = False
+    return symbol
+
+
 def _activity_fft(f: np.ndarray, n: float, boundary: str) -> np.ndarray:
-    """The paper's eq. 14 with numpy's FFT on one (M, N) float plane.
+    """The paper's eq. 14 with numpy's FFT on (M, N) float planes, or a
+    stack (K, M, N) of them transformed in one batched call.
 
     "periodic": ``rfft2`` of the frame as it is. "mirror": the FFT of the
     frame reflected to 2M × 2N, computed as a DCT-II per axis with FFTs of
     the original length (the symmetric extension's spectrum is real and
     even; frequencies πk/N, πl/M); equal to padding with
     ``np.pad(mode="symmetric")`` and ``fft2`` to ~1e-15, at a third of the
-    cost."""
-    h, w = f.shape
+    cost. The transfer function is cached per shape (:func:`_transfer`)."""
+    h, w = f.shape[-2:]
     x = f.astype(np.float64)
+    symbol = _transfer(int(h), int(w), float(n), boundary)
     if boundary == "mirror":
-        F = _dct2_axis(_dct2_axis(x, 0), 1)
-        v = np.pi * np.arange(h) / h
-        u = np.pi * np.arange(w) / w
-        F *= np.expm1(-n * (v[:, None] ** 2 + u[None, :] ** 2))
-        return (_idct2_axis(_idct2_axis(F, 1), 0) / _TWO_PI).astype(np.float32)
-    v = _TWO_PI * np.fft.fftfreq(h)
-    u = _TWO_PI * np.fft.rfftfreq(w)
-    symbol = np.expm1(-n * (v[:, None] ** 2 + u[None, :] ** 2))
-    a = np.fft.irfft2(np.fft.rfft2(x) * symbol, s=(h, w)) / _TWO_PI
+        F = _dct2_axis(_dct2_axis(x, -2), -1)
+        F *= symbol
+        return (_idct2_axis(_idct2_axis(F, -1), -2) / _TWO_PI).astype(np.float32)
+    a = np.fft.irfft2(np.fft.rfft2(x, axes=(-2, -1)) * symbol, s=(h, w), axes=(-2, -1)) / _TWO_PI
     return a.astype(np.float32)
+
+
+def fft_activities(primary: np.ndarray, secondary: np.ndarray | None, n: float, boundary: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """The FFT activities of the lumas of one or two validated frames, both
+    transformed in one batched real FFT call (the fusion engine's FFT
+    path; the median is applied by the engine)."""
+    if secondary is None:
+        return _activity_fft(_luma(primary).astype(np.float64), n, boundary), None
+    both = np.stack([_luma(primary), _luma(secondary)]).astype(np.float64)
+    a = _activity_fft(both, n, boundary)
+    return np.ascontiguousarray(a[0]), np.ascontiguousarray(a[1])
 
 
 def activity(

@@ -212,9 +212,13 @@ def _mapping(
     vmask: np.ndarray | None,
     exposure_values: tuple[float, float] | None,
     gamma: float,
+    histograms: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, float]:
     """:func:`intensity_mapping` on validated frames, before the roll-off:
-    the (C, 256) float64 table and the gain at the secondary's median."""
+    the (C, 256) float64 table and the gain at the secondary's median.
+    ``histograms``: the (secondary, primary) channel histograms when they
+    are already counted (the fusion engine counts them in its detection
+    pass); only used without ``vmask``."""
     s8, p8 = _as_u8(s), _as_u8(pr)
     if s8.ndim == 2:
         s8, p8 = s8[:, :, None], p8[:, :, None]
@@ -235,7 +239,10 @@ def _mapping(
                 both &= vmask
             rows = [_imf_joint(s8[:, :, k], p8[:, :, k], both) for k in range(c)]
         else:
-            if vmask is None:
+            if vmask is None and histograms is not None:
+                hs = np.asarray(histograms[0], dtype=np.float64)
+                hp = np.asarray(histograms[1], dtype=np.float64)
+            elif vmask is None:
                 hs = _core.channel_histograms(np.ascontiguousarray(s8)).astype(np.float64)
                 hp = _core.channel_histograms(np.ascontiguousarray(p8)).astype(np.float64)
             else:
@@ -261,7 +268,12 @@ def _mapping(
             fallback = np.mean(good, axis=0)
         g = np.stack([r if r is not None else fallback for r in rows])
     # the gain at the secondary's median level, before the roll-off
-    hs_all = hs if (method in ("histogram", "ratio") and vmask is None) else _core.channel_histograms(np.ascontiguousarray(s8))
+    if method in ("histogram", "ratio") and vmask is None:
+        hs_all = hs
+    elif histograms is not None and vmask is None:
+        hs_all = histograms[0]
+    else:
+        hs_all = _core.channel_histograms(np.ascontiguousarray(s8))
     hist = np.asarray(hs_all).sum(axis=0)
     lvl = int(min(max(int(np.searchsorted(np.cumsum(hist), hist.sum() / 2.0)), 1), 255))
     return g, float(np.mean(g[:, lvl]) / lvl)

@@ -15,6 +15,8 @@ from ..errors import InvalidDtypeError, InvalidInputError
 from ._frames import _IDENTITY_LUT, _frame, _full_scale, _luma
 from .alignment import _mapping, _rolloff, _soft_clip, _warp, phase_correlation
 from .params import DEFAULT, FusionParams
+from . import _engine
+from .activity import fft_activities
 from .saturation import SaturationMask, _activity_of, _detect
 
 
@@ -193,9 +195,107 @@ def fuse(
     """
     t0 = time.perf_counter()
     instance_param("params", params, FusionParams, allow_none=False)
+    # FusionParams validates itself when it is made (replace() included)
     p = params.replace(**overrides) if overrides else params
-    p.validate()
     prim, sec = _check_pair(primary, secondary)
+    mat = _homography(homography)
+    if prim.dtype == np.uint8:
+        return _fuse_engine(prim, sec, p, mat, t0, _engine.cached_engine(prim.shape, p))
+    return _fuse_composed(prim, sec, p, mat, t0)
+
+
+def _homography(homography: Any) -> np.ndarray | None:
+    if homography is None:
+        return None
+    mat = real_array(homography, "homography")
+    if mat.shape != (3, 3):
+        raise InvalidInputError(f"homography: expected a finite (3, 3) matrix, got shape {mat.shape}")
+    return mat
+
+
+def _geometric(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None, tuple[float, float] | None]:
+    """The secondary warped onto the primary (a given homography, or the
+    phase-correlation shift), the pixels it covers and the shift."""
+    shift = None
+    if mat is None and p.geometric == "phase":
+        dy, dx, _ = phase_correlation(prim, sec)
+        shift = (dy, dx)
+        mat = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy], [0.0, 0.0, 1.0]])
+    if mat is None:
+        return sec, None, shift
+    warped, cover = _warp(sec, mat)
+    return warped, cover, shift
+
+
+def _protect(p: FusionParams, lut: np.ndarray | None, exceeds: bool, darkens: bool) -> tuple[float, float, bool] | None:
+    """The roll-off of restored values (knee, top, highlights), or None."""
+    if p.protect is not None and lut is not None and (exceeds or darkens):
+        # roll restored values off instead of clipping them, in proportion
+        # to the secondary's weight (the primary's own pixels are untouched)
+        return (255.0 * p.protect, 255.0 * (p.protect + 0.6 * (1.0 - p.protect)), exceeds)
+    return None
+
+
+def _fuse_engine(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.ndarray | None, t0: float,
+                 eng: Any) -> FusionResult:
+    """:func:`fuse` of validated uint8 frames on the native engine: two
+    calls (detection; blend), the radiometric table estimated between them
+    from the histograms the detection counted."""
+    need_hist = (p.radiometric in ("histogram", "ratio") and p.alignment_strength > 0
+                 and mat is None and p.geometric == "none")
+    acts: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+    if p.method == "fft":
+        acts = fft_activities(prim, sec if p.weights == "activity" else None, p.n, p.boundary)
+    n_over, n_under, _ = eng.detect(prim, sec if need_hist else None, acts[0])
+    over, under, act_p = eng.masks()
+    size = over.size
+    frac = (n_over + n_under) / size
+    sat = SaturationMask(mask=over | under, over=over, under=under, activity=act_p, fraction=frac,
+                         over_fraction=n_over / size, under_fraction=n_under / size,
+                         needs_restoration=frac >= p.min_fraction and frac > 0)
+    t1 = time.perf_counter()
+    if not sat.needs_restoration:
+        return _kept(prim, sat, t1 - t0, p)
+    sec_w, cover, shift = _geometric(prim, sec, p, mat)
+    if cover is not None and p.method == "fft" and p.weights == "activity":
+        acts = (acts[0], fft_activities(sec_w, None, p.n, p.boundary)[0])
+    lut = None
+    ratio = 1.0
+    exceeds = darkens = False
+    if p.radiometric != "none" and p.alignment_strength > 0:
+        hists = None
+        if need_hist:
+            hp, hs = eng.histograms()
+            hists = (hs, hp)
+        raw, ratio = _mapping(sec_w, prim, p.radiometric, cover, p.exposure_values, p.gamma, hists)
+        rolled, exceeds, darkens = _rolloff(raw, 255.0 * p.knee, 255.0 * p.white)
+        lut = rolled.astype(np.float32)
+    lam = float(p.alignment_strength)
+    mode, table = "none", None
+    if lut is not None:
+        if p.alignment_band == "full":
+            mode, table = "full", np.ascontiguousarray((1 - lam) * _IDENTITY_LUT + lam * lut, dtype=np.float32)
+        else:
+            mode, table = "base", np.ascontiguousarray(lam * (lut - _IDENTITY_LUT), dtype=np.float32)
+    t2 = time.perf_counter()
+    image, w = eng.blend(prim, sec_w, mode, table, acts[1], cover, _protect(p, lut, exceeds, darkens))
+    t3 = time.perf_counter()
+    return FusionResult(
+        image=image,
+        restored=True,
+        weights=w,
+        saturation=sat,
+        lut=lut,
+        ratio=ratio,
+        shift=shift,
+        timings=MappingProxyType({"detect": t1 - t0, "align": t2 - t1, "blend": t3 - t2}),
+        params=p,
+    )
+
+
+def _fuse_composed(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.ndarray | None, t0: float) -> FusionResult:
+    """:func:`fuse` composed from the public kernels: the path of uint16 and
+    float frames, and the reference the engine is tested against."""
     luma_p = _luma(prim)
     sat = _detect(prim, luma_p, p)
     act_p, over, under = sat.activity, sat.over, sat.under
@@ -206,12 +306,7 @@ def fuse(
     # geometric alignment
     shift = None
     cover = None
-    mat = None
-    if homography is not None:
-        mat = real_array(homography, "homography")
-        if mat.shape != (3, 3):
-            raise InvalidInputError(f"homography: expected a finite (3, 3) matrix, got shape {mat.shape}")
-    elif p.geometric == "phase":
+    if mat is None and p.geometric == "phase":
         dy, dx, _ = phase_correlation(prim, sec)
         shift = (dy, dx)
         mat = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy], [0.0, 0.0, 1.0]])
@@ -284,11 +379,7 @@ def fuse(
         blended = _core.laplacian_blend(
             np.ascontiguousarray(a_img, dtype=np.float32), np.ascontiguousarray(b_img, dtype=np.float32), w, int(p.levels), None
         )
-    protect = None
-    if p.protect is not None and lut is not None and (exceeds or darkens):
-        # roll restored values off instead of clipping them, in proportion
-        # to the secondary's weight (the primary's own pixels are untouched)
-        protect = (255.0 * p.protect, 255.0 * (p.protect + 0.6 * (1.0 - p.protect)), exceeds)
+    protect = _protect(p, lut, exceeds, darkens)
     if prim.dtype == np.uint8:
         b3 = blended if blended.ndim == 3 else blended[:, :, None]
         image = _core.finish_u8(np.ascontiguousarray(b3), w, protect).reshape(prim.shape)
