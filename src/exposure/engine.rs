@@ -26,11 +26,11 @@
 //! rounding into the output).
 
 use super::{
-    classes_into, finish_into, histograms_of, weights_into, Protect, SaturationParams, WeightParams,
+    classes_into, finish_rows, histograms_of, weights_into, Protect, SaturationParams, WeightParams,
 };
 use crate::filter::{binary_dilation, binary_erosion, Footprint, MorphParams};
 use crate::fusion::{
-    activity_into, blend_into, fill_vec, gaussian_blur, gaussian_kernel, median_into, pyr_down_gen_into,
+    activity_into, blend_map, fill_vec, gaussian_blur, gaussian_kernel, median_into, pyr_down_gen_into,
     pyr_down_into, pyr_up_into, BlendScratch, BlurParams, Geom,
 };
 use crate::{Error, Result};
@@ -114,10 +114,33 @@ pub struct FusionWorkspace {
     under: Vec<bool>,
     low: Vec<f32>,
     low_pyr: Vec<Vec<f32>>,
-    blended: Vec<f32>,
     scratch: BlendScratch,
     hist_p: Vec<u64>,
     hist_s: Vec<u64>,
+    times: [f64; PASSES.len()],
+    amax_p: f32,
+}
+
+/// The names of the engine's passes, in the order of
+/// [`FusionWorkspace::pass_times`].
+pub const PASSES: [&str; 9] = [
+    "luma+activity",
+    "median",
+    "classes",
+    "morphology",
+    "histograms",
+    "secondary activity",
+    "weights",
+    "aligned low-pass",
+    "pyramid blend + finish",
+];
+
+/// Seconds since `t`, and `t` moved to now.
+fn lap(t: &mut std::time::Instant) -> f64 {
+    let now = std::time::Instant::now();
+    let d = now.duration_since(*t).as_secs_f64();
+    *t = now;
+    d
 }
 
 fn check_params(p: &EngineParams) -> Result<()> {
@@ -135,7 +158,10 @@ fn check_params(p: &EngineParams) -> Result<()> {
     }
     if let WeightMode::Mask { feather } = p.weights {
         if !(feather.is_finite() && feather >= 0.0) {
-            return Err(Error::param("feather", format!("must be finite and >= 0, got {feather}")));
+            return Err(Error::param(
+                "feather",
+                format!("must be finite and >= 0, got {feather}"),
+            ));
         }
     }
     Ok(())
@@ -173,10 +199,11 @@ impl FusionWorkspace {
             under: vec![false; h * w],
             low: Vec::new(),
             low_pyr: Vec::new(),
-            blended: Vec::new(),
             scratch: BlendScratch::default(),
             hist_p: Vec::new(),
             hist_s: Vec::new(),
+            times: [0.0; PASSES.len()],
+            amax_p: 0.0,
         })
     }
 
@@ -190,11 +217,24 @@ impl FusionWorkspace {
         &self.params
     }
 
+    /// Seconds spent in each pass ([`PASSES`]) by the last
+    /// [`detect`](Self::detect) and [`blend`](Self::blend) (a pass that did
+    /// not run reports 0).
+    pub fn pass_times(&self) -> &[f64; PASSES.len()] {
+        &self.times
+    }
+
     fn check_frame(&self, what: &'static str, f: &[u8]) -> Result<()> {
         if f.len() != self.g.len() {
             return Err(Error::Shape {
                 what,
-                expected: format!("{} samples ({}, {}, {})", self.g.len(), self.g.h, self.g.w, self.g.c),
+                expected: format!(
+                    "{} samples ({}, {}, {})",
+                    self.g.len(),
+                    self.g.h,
+                    self.g.w,
+                    self.g.c
+                ),
                 got: format!("{} samples", f.len()),
             });
         }
@@ -225,7 +265,8 @@ impl FusionWorkspace {
         luma: &mut [f32],
         act: &mut Vec<f32>,
         tmp: &mut Vec<f32>,
-    ) {
+    ) -> (f64, f64) {
+        let mut t = std::time::Instant::now();
         let (h, w) = (g.h, g.w);
         if g.c == 3 {
             let src = ArrayView3::from_shape((h, w, 3), f).expect("checked length");
@@ -257,11 +298,13 @@ impl FusionWorkspace {
                 });
             }
         }
+        let t_act = lap(&mut t);
         if p.median_size > 1 {
             tmp.resize(h * w, 0.0);
             median_into(act, h, w, p.median_size, tmp);
             std::mem::swap(act, tmp);
         }
+        (t_act, lap(&mut t))
     }
 
     /// The saturation detection of the primary (`prim`: the `h · w · c`
@@ -275,7 +318,12 @@ impl FusionWorkspace {
     ///
     /// # Errors
     /// [`Error::Shape`] when a frame or plane does not match the workspace.
-    pub fn detect(&mut self, prim: &[u8], secondary: Option<&[u8]>, activity: Option<&[f32]>) -> Result<Detection> {
+    pub fn detect(
+        &mut self,
+        prim: &[u8],
+        secondary: Option<&[u8]>,
+        activity: Option<&[f32]>,
+    ) -> Result<Detection> {
         self.check_frame("primary", prim)?;
         if let Some(s) = secondary {
             self.check_frame("secondary", s)?;
@@ -286,7 +334,8 @@ impl FusionWorkspace {
         let g = self.g;
         let (h, w) = (g.h, g.w);
         let p = self.params;
-        Self::luma_activity(
+        self.times = [0.0; PASSES.len()];
+        let (ta, tm) = Self::luma_activity(
             g,
             &p,
             &self.kernel,
@@ -296,26 +345,41 @@ impl FusionWorkspace {
             &mut self.act_p,
             &mut self.tmp,
         );
+        self.times[0] = ta;
+        self.times[1] = tm;
+        let mut t = std::time::Instant::now();
         let (_, _, amax) = classes_into(&self.luma_p, &self.act_p, h, w, &p.saturation, &mut self.cls);
+        self.amax_p = amax;
         for ((o, u), &c) in self.over.iter_mut().zip(self.under.iter_mut()).zip(&self.cls) {
             *o = c == super::class::OVER;
             *u = c == super::class::UNDER;
         }
-        let over = morph(&self.over, h, w, p.opening, p.dilation);
-        let under = morph(&self.under, h, w, p.opening, p.dilation);
-        self.over = over;
-        self.under = under;
+        self.times[2] = lap(&mut t);
+        let (over, under) = (&self.over, &self.under);
+        let mut both = crate::parallel::map_indices(2, |i| {
+            morph(if i == 0 { over } else { under }, h, w, p.opening, p.dilation)
+        });
+        let under = both.pop().expect("two masks");
+        let over = both.pop().expect("two masks");
+        if let Some(m) = over {
+            self.over = m;
+        }
+        if let Some(m) = under {
+            self.under = m;
+        }
         let (mut n_over, mut n_under) = (0u64, 0u64);
         for (o, u) in self.over.iter().zip(self.under.iter_mut()) {
             *u &= !*o;
             n_over += *o as u64;
             n_under += *u as u64;
         }
+        self.times[3] = lap(&mut t);
         self.hist_p = histograms_of(prim, h, w, g.c);
         self.hist_s = match secondary {
             Some(s) => histograms_of(s, h, w, g.c),
             None => Vec::new(),
         };
+        self.times[4] = lap(&mut t);
         Ok(Detection {
             over: n_over,
             under: n_under,
@@ -398,10 +462,14 @@ impl FusionWorkspace {
         let g = self.g;
         let (h, w, c) = (g.h, g.w, g.c);
         let p = self.params;
+        for v in &mut self.times[5..] {
+            *v = 0.0;
+        }
         // weights
+        let mut t = std::time::Instant::now();
         match p.weights {
             WeightMode::Activity(wp) => {
-                Self::luma_activity(
+                let (ta, tm) = Self::luma_activity(
                     g,
                     &p,
                     &self.kernel,
@@ -411,18 +479,41 @@ impl FusionWorkspace {
                     &mut self.act_s,
                     &mut self.tmp,
                 );
-                weights_into(&self.luma_p, &self.luma_s, &self.act_p, &self.act_s, h, w, &wp, weights);
+                self.times[5] = ta + tm;
+                t = std::time::Instant::now();
+                weights_into(
+                    &self.luma_p,
+                    &self.luma_s,
+                    &self.act_p,
+                    &self.act_s,
+                    h,
+                    w,
+                    &wp,
+                    Some(self.amax_p),
+                    weights,
+                );
             }
             WeightMode::Mask { feather } => {
                 luma_only(g, sec, &mut self.luma_s);
                 let s = &p.saturation;
                 let (hi, lo) = (s.clip_high.min(0.98), s.clip_low.max(0.02));
-                for (((o, &ov), &un), &y) in weights.iter_mut().zip(&self.over).zip(&self.under).zip(&self.luma_s) {
+                for (((o, &ov), &un), &y) in weights
+                    .iter_mut()
+                    .zip(&self.over)
+                    .zip(&self.under)
+                    .zip(&self.luma_s)
+                {
                     *o = ((ov & (y < hi)) | (un & (y > lo))) as u8 as f32;
                 }
                 if feather > 0.0 {
                     let view = ArrayView2::from_shape((h, w), &*weights).expect("checked length");
-                    let blurred = gaussian_blur(view, &BlurParams { sigma: feather, truncate: 4.0 })?;
+                    let blurred = gaussian_blur(
+                        view,
+                        &BlurParams {
+                            sigma: feather,
+                            truncate: 4.0,
+                        },
+                    )?;
                     for (o, &v) in weights.iter_mut().zip(blurred.iter()) {
                         *o = v.clamp(0.0, 1.0);
                     }
@@ -436,14 +527,20 @@ impl FusionWorkspace {
                 }
             }
         }
-        // the blend
+        self.times[6] = lap(&mut t);
+        // the blend, finished (roll-off, rounding) row by row into `out`
         let row = g.row();
         let levels = p.levels;
+        let wts: &[f32] = weights;
+        let pr = protect.as_ref();
+        let fin =
+            |y: usize, r: &mut [f32], o: &mut [u8]| finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o);
+        let b_row = |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf);
         match alignment {
-            Alignment::None => blend_into(
+            Alignment::None => blend_map(
                 g,
                 levels,
-                weights,
+                wts,
                 #[inline(always)]
                 |y: usize, buf: &mut [f32]| {
                     let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
@@ -451,32 +548,36 @@ impl FusionWorkspace {
                         *o = x as f32 - v as f32;
                     }
                 },
-                #[inline(always)]
-                |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
+                b_row,
                 &mut self.scratch,
-                &mut self.blended,
+                out,
+                row,
+                fin,
             ),
-            Alignment::Full(t) => blend_into(
+            Alignment::Full(t) => blend_map(
                 g,
                 levels,
-                weights,
+                wts,
                 #[inline(always)]
                 |y: usize, buf: &mut [f32]| {
                     let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
                     table_diff(t, c, ra, rb, buf);
                 },
-                #[inline(always)]
-                |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
+                b_row,
                 &mut self.scratch,
-                &mut self.blended,
+                out,
+                row,
+                fin,
             ),
             Alignment::Base(t) => {
+                let mut tl = std::time::Instant::now();
                 lowpass_table(g, sec, t, p.alignment_level, &mut self.low_pyr, &mut self.low);
+                self.times[7] = lap(&mut tl);
                 let low = &self.low;
-                blend_into(
+                blend_map(
                     g,
                     levels,
-                    weights,
+                    wts,
                     #[inline(always)]
                     |y: usize, buf: &mut [f32]| {
                         let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
@@ -485,14 +586,15 @@ impl FusionWorkspace {
                             *o = (x as f32 + l) - v as f32;
                         }
                     },
-                    #[inline(always)]
-                    |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
+                    b_row,
                     &mut self.scratch,
-                    &mut self.blended,
+                    out,
+                    row,
+                    fin,
                 )
             }
         }
-        finish_into(&self.blended, w, c, Some(weights), protect, out);
+        self.times[8] = lap(&mut t) - self.times[7];
         Ok(())
     }
 }
@@ -510,7 +612,11 @@ fn u8_row(src: &[u8], buf: &mut [f32]) {
 fn table_diff(t: &[f32], c: usize, ra: &[u8], rb: &[u8], buf: &mut [f32]) {
     if c == 3 {
         let (t0, t1, t2) = (&t[..256], &t[256..512], &t[512..768]);
-        for ((o, x), y) in buf.chunks_exact_mut(3).zip(ra.chunks_exact(3)).zip(rb.chunks_exact(3)) {
+        for ((o, x), y) in buf
+            .chunks_exact_mut(3)
+            .zip(ra.chunks_exact(3))
+            .zip(rb.chunks_exact(3))
+        {
             o[0] = t0[x[0] as usize] - y[0] as f32;
             o[1] = t1[x[1] as usize] - y[1] as f32;
             o[2] = t2[x[2] as usize] - y[2] as f32;
@@ -538,25 +644,32 @@ fn luma_only(g: Geom, f: &[u8], luma: &mut [f32]) {
 }
 
 /// Opening (radius `opening`) then dilation (radius `dilation`) with disks,
-/// each skipped when the mask is empty (as `chromaseg.exposure` does).
-fn morph(m: &[bool], h: usize, w: usize, opening: usize, dilation: usize) -> Vec<bool> {
+/// each skipped when the mask is empty (as `chromaseg.exposure` does); None
+/// when nothing changes the mask.
+fn morph(m: &[bool], h: usize, w: usize, opening: usize, dilation: usize) -> Option<Vec<bool>> {
     let disk = |radius: usize| MorphParams {
         radius,
         shape: Footprint::Disk,
         iterations: 1,
     };
-    let view = |v: &[bool]| ArrayView2::from_shape((h, w), v).expect("plane").to_owned();
-    let mut cur: Vec<bool> = m.to_vec();
-    if opening > 0 && cur.iter().any(|&v| v) {
-        let e = binary_erosion(view(&cur).view(), &disk(opening)).expect("checked");
-        let d = binary_dilation(e.view(), &disk(opening)).expect("checked");
-        cur = d.into_raw_vec_and_offset().0;
+    let mut cur: Option<ndarray::Array2<bool>> = None;
+    if opening > 0 && m.iter().any(|&v| v) {
+        let v = ArrayView2::from_shape((h, w), m).expect("plane");
+        let e = binary_erosion(v, &disk(opening)).expect("checked");
+        cur = Some(binary_dilation(e.view(), &disk(opening)).expect("checked"));
     }
-    if dilation > 0 && cur.iter().any(|&v| v) {
-        let d = binary_dilation(view(&cur).view(), &disk(dilation)).expect("checked");
-        cur = d.into_raw_vec_and_offset().0;
+    let any = match &cur {
+        Some(a) => a.iter().any(|&v| v),
+        None => m.iter().any(|&v| v),
+    };
+    if dilation > 0 && any {
+        let d = match &cur {
+            Some(a) => binary_dilation(a.view(), &disk(dilation)),
+            None => binary_dilation(ArrayView2::from_shape((h, w), m).expect("plane"), &disk(dilation)),
+        };
+        cur = Some(d.expect("checked"));
     }
-    cur
+    cur.map(|a| a.into_raw_vec_and_offset().0)
 }
 
 /// The aligned low-pass band `EXPANDⁿ(REDUCEⁿ(table[s]))` into `low`
@@ -597,7 +710,9 @@ fn lowpass_table(g: Geom, s: &[u8], t: &[f32], level: usize, pyr: &mut Vec<Vec<f
     });
     for l in 2..=steps {
         let (lo, hi) = pyr.split_at_mut(l);
-        fill_vec(&mut hi[0], geoms[l].len(), |dst| pyr_down_into(&lo[l - 1], geoms[l - 1], dst));
+        fill_vec(&mut hi[0], geoms[l].len(), |dst| {
+            pyr_down_into(&lo[l - 1], geoms[l - 1], dst)
+        });
     }
     // back up: level steps → steps − 1 → … → 1 in the pyramid's own
     // buffers (each expanded level replaces the reduced one), then 0 into `low`
@@ -608,7 +723,9 @@ fn lowpass_table(g: Geom, s: &[u8], t: &[f32], level: usize, pyr: &mut Vec<Vec<f
             pyr_up_into(&hi[0], geoms[l + 1], gl.h, gl.w, |_, _| {}, dst)
         });
     }
-    fill_vec(low, g.len(), |dst| pyr_up_into(&pyr[1], geoms[1], g.h, g.w, |_, _| {}, dst));
+    fill_vec(low, g.len(), |dst| {
+        pyr_up_into(&pyr[1], geoms[1], g.h, g.w, |_, _| {}, dst)
+    });
 }
 
 /// `table[s]` per channel for one row.

@@ -291,7 +291,7 @@ pub fn fusion_weights(
         as_.as_slice().expect("std"),
     );
     let mut out = vec![0f32; h * w];
-    weights_into(fp, fs, ap, as_, h, w, p, &mut out);
+    weights_into(fp, fs, ap, as_, h, w, p, None, &mut out);
     Ok(Array2::from_shape_vec((h, w), out).expect("length matches"))
 }
 
@@ -305,9 +305,13 @@ pub(crate) fn weights_into(
     h: usize,
     w: usize,
     p: &WeightParams,
+    amax_p: Option<f32>,
     out: &mut [f32],
 ) {
-    let amax = max_abs(ap, h, w).max(max_abs(as_, h, w));
+    // max |a_p| is known to the fusion engine from the saturation classes
+    let amax = amax_p
+        .unwrap_or_else(|| max_abs(ap, h, w))
+        .max(max_abs(as_, h, w));
     let inv = if amax > ZERO_ACTIVITY { 1.0 / amax } else { 0.0 };
     let k = -0.5 / (p.sigma * p.sigma).max(1e-12);
     for_each_dst_chunk(out, w, w, |rows, d| {
@@ -342,10 +346,36 @@ pub(crate) fn histograms_of(s: &[u8], h: usize, w: usize, c: usize) -> Vec<u64> 
         w,
         vec![0u64; 256 * c],
         |rows| {
+            let src = &s[rows.start * row..rows.end * row];
             let mut t = vec![0u32; 256 * c];
-            for px in s[rows.start * row..rows.end * row].chunks_exact(c.max(1)) {
-                for (ch, &x) in px.iter().enumerate() {
-                    t[ch * 256 + x as usize] += 1;
+            if c == 3 {
+                // two tables per channel, alternating by pixel, so that equal
+                // neighbours do not serialise on one counter
+                let mut u = vec![0u32; 2 * 768];
+                let (a, b) = u.split_at_mut(768);
+                let mut pairs = src.chunks_exact(6);
+                for px in &mut pairs {
+                    a[px[0] as usize] += 1;
+                    a[256 + px[1] as usize] += 1;
+                    a[512 + px[2] as usize] += 1;
+                    b[px[3] as usize] += 1;
+                    b[256 + px[4] as usize] += 1;
+                    b[512 + px[5] as usize] += 1;
+                }
+                let rest = pairs.remainder();
+                if rest.len() == 3 {
+                    a[rest[0] as usize] += 1;
+                    a[256 + rest[1] as usize] += 1;
+                    a[512 + rest[2] as usize] += 1;
+                }
+                for ((o, &x), &y) in t.iter_mut().zip(a.iter()).zip(b.iter()) {
+                    *o = x + y;
+                }
+            } else {
+                for px in src.chunks_exact(c.max(1)) {
+                    for (ch, &x) in px.iter().enumerate() {
+                        t[ch * 256 + x as usize] += 1;
+                    }
                 }
             }
             t.into_iter().map(u64::from).collect()
@@ -528,6 +558,26 @@ pub(crate) fn finish_into(
     out: &mut [u8],
 ) {
     let row = wd * c;
+    for_each_dst_chunk(out, row, wd, |rows, d| {
+        let off = rows.start * row;
+        let wrow = wsl.map(|wv| &wv[rows.start * wd..rows.end * wd]);
+        crate::fusion::wide(
+            #[inline(always)]
+            || finish_rows(&xs[off..off + d.len()], wrow, c, protect.as_ref(), d),
+        )
+    });
+}
+
+/// `f32 → u8` of whole rows with the optional roll-off (weighted by
+/// `min(1, 2w)` when weights are given): the arithmetic of [`finish_u8`].
+#[inline(always)]
+pub(crate) fn finish_rows(
+    src: &[f32],
+    wrow: Option<&[f32]>,
+    c: usize,
+    protect: Option<&Protect>,
+    d: &mut [u8],
+) {
     let q = |v: f32| -> u8 {
         if v.is_nan() {
             0
@@ -535,35 +585,30 @@ pub(crate) fn finish_into(
             (v + 0.5).clamp(0.0, 255.0) as u8
         }
     };
-    for_each_dst_chunk(out, row, wd, |rows, d| {
-        let off = rows.start * row;
-        crate::fusion::wide(|| match (&protect, wsl) {
-            (Some(p), Some(wv)) => {
-                let wrow = &wv[rows.start * wd..rows.end * wd];
-                let src = &xs[off..off + d.len()];
-                for ((op, sp), &k) in d.chunks_exact_mut(c).zip(src.chunks_exact(c)).zip(wrow) {
-                    let k = (2.0 * k).min(1.0);
-                    for (o, &v) in op.iter_mut().zip(sp) {
-                        *o = if k > 0.0 {
-                            q(v + k * (soft(v, p) - v))
-                        } else {
-                            q(v)
-                        };
-                    }
+    match (protect, wrow) {
+        (Some(p), Some(wrow)) => {
+            for ((op, sp), &k) in d.chunks_exact_mut(c).zip(src.chunks_exact(c)).zip(wrow) {
+                let k = (2.0 * k).min(1.0);
+                for (o, &v) in op.iter_mut().zip(sp) {
+                    *o = if k > 0.0 {
+                        q(v + k * (soft(v, p) - v))
+                    } else {
+                        q(v)
+                    };
                 }
             }
-            (Some(p), None) => {
-                for (o, &v) in d.iter_mut().zip(&xs[off..]) {
-                    *o = q(soft(v, p));
-                }
+        }
+        (Some(p), None) => {
+            for (o, &v) in d.iter_mut().zip(src) {
+                *o = q(soft(v, p));
             }
-            _ => {
-                for (o, &v) in d.iter_mut().zip(&xs[off..]) {
-                    *o = q(v);
-                }
+        }
+        _ => {
+            for (o, &v) in d.iter_mut().zip(src) {
+                *o = q(v);
             }
-        })
-    });
+        }
+    }
 }
 
 #[cfg(test)]

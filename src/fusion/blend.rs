@@ -1,7 +1,8 @@
 //! Laplacian pyramid blending (Burt & Adelson 1983) and `f32 → u8`.
 
 use super::pyramid::{
-    down_geom, down_len, fill_vec, pyr_down_gen_into, pyr_down_into, pyr_up2_into, reshape_like,
+    down_geom, down_len, fill_vec, pyr_down_gen_into, pyr_down_into, pyr_up2_into, reshape_like, uninit_vec,
+    up_row, UpScratch,
 };
 use super::{geom, samples, wide, FusionSample, Geom};
 use crate::error::fmt_shape;
@@ -230,6 +231,131 @@ pub(crate) fn blend_into<DR, BR>(
         });
         return;
     }
+    let geoms = collapse_to_one(g, levels, m, &d_row, sc);
+    let BlendScratch { gd, s, .. } = sc;
+    let (gn, gng) = (&gd[1], geoms[1]);
+    let src: &[f32] = s;
+    // The last pass: EXPAND of G_1 (u) and of S_1 (o), the full-resolution
+    // Laplacian level and B added.
+    fill_vec(out, g.len(), |dst| {
+        pyr_up2_into(
+            gn,
+            src,
+            gng,
+            g.h,
+            g.w,
+            #[inline(always)]
+            |y, u, o| {
+                let mut mbuf = MEXP.with(|cell| cell.take());
+                let me = expand_mask(&m[y * w..(y + 1) * w], c, &mut mbuf);
+                let mut dr = DROW.with(|cell| cell.take());
+                let mut br = BROW.with(|cell| cell.take());
+                dr.resize(row, 0.0);
+                br.resize(row, 0.0);
+                d_row(y, &mut dr);
+                b_row(y, &mut br);
+                for ((((o, &u), &dv), &mv), &bv) in o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br.iter())
+                {
+                    *o += mv * (dv - u) + bv;
+                }
+                DROW.with(|cell| cell.replace(dr));
+                BROW.with(|cell| cell.replace(br));
+                MEXP.with(|cell| cell.replace(mbuf));
+            },
+            dst,
+        )
+    });
+}
+
+/// [`blend_into`] with the last pass handing each finished row to
+/// `fin(y, row, out_row)`, which writes output row `y` (`out_row`
+/// samples of `out`, any type): the blend and its conversion (the
+/// roll-off and rounding of the fusion engine) in one pass, without a
+/// full-frame `f32` result. `levels ≥ 1`; the rows `fin` receives are the
+/// bits [`blend_into`] would store.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn blend_map<O, DR, BR, FIN>(
+    g: Geom,
+    levels: usize,
+    m: &[f32],
+    d_row: DR,
+    b_row: BR,
+    sc: &mut BlendScratch,
+    out: &mut [O],
+    out_row: usize,
+    fin: FIN,
+) where
+    O: Send,
+    DR: Fn(usize, &mut [f32]) + Sync,
+    BR: Fn(usize, &mut [f32]) + Sync,
+    FIN: Fn(usize, &mut [f32], &mut [O]) + Sync,
+{
+    let (row, c, w) = (g.row(), g.c, g.w);
+    let levels = levels.clamp(1, max_levels(g.h, g.w));
+    let geoms = if levels > 1 {
+        collapse_to_one(g, levels, m, &d_row, sc)
+    } else {
+        vec![g]
+    };
+    let BlendScratch { gd, s, .. } = sc;
+    let src: &[f32] = s;
+    let up = if levels > 1 {
+        Some((&gd[1][..], geoms[1]))
+    } else {
+        None
+    };
+    for_each_dst_chunk(out, out_row, w, |rows, o| {
+        wide(
+            #[inline(always)]
+            || {
+                let mut mbuf = MEXP.with(|cell| cell.take());
+                let mut dr = DROW.with(|cell| cell.take());
+                let mut br = BROW.with(|cell| cell.take());
+                dr.resize(row, 0.0);
+                br.resize(row, 0.0);
+                let mut scratch = up.map(|(_, gg)| UpScratch::new(gg));
+                let mut ua = uninit_vec(row);
+                let mut ub = uninit_vec(row);
+                for (j, y) in rows.enumerate() {
+                    let me = expand_mask(&m[y * w..(y + 1) * w], c, &mut mbuf);
+                    d_row(y, &mut dr);
+                    b_row(y, &mut br);
+                    let orow = &mut o[j * out_row..(j + 1) * out_row];
+                    match (up, scratch.as_mut()) {
+                        (Some((gn, gg)), Some(sc)) => {
+                            let u = up_row(gn, gg, y, sc, &mut ua);
+                            let ob = up_row(src, gg, y, sc, &mut ub);
+                            for ((((o, &u), &dv), &mv), &bv) in
+                                ob.iter_mut().zip(u.iter()).zip(dr.iter()).zip(me).zip(br.iter())
+                            {
+                                *o += mv * (dv - u) + bv;
+                            }
+                            fin(y, ob, orow);
+                        }
+                        _ => {
+                            for ((d, &mv), &bv) in dr.iter_mut().zip(me).zip(br.iter()) {
+                                *d = mv * *d + bv;
+                            }
+                            fin(y, &mut dr, orow);
+                        }
+                    }
+                }
+                DROW.with(|cell| cell.replace(dr));
+                BROW.with(|cell| cell.replace(br));
+                MEXP.with(|cell| cell.replace(mbuf));
+            },
+        )
+    });
+}
+
+/// The pyramids of [`blend_into`] and the collapse from the top level
+/// down to level 1: afterwards `sc.s` holds S_1 and `sc.gd[1]` G_1.
+/// Returns the geometry of every level. `levels ≥ 2`.
+fn collapse_to_one<DR>(g: Geom, levels: usize, m: &[f32], d_row: &DR, sc: &mut BlendScratch) -> Vec<Geom>
+where
+    DR: Fn(usize, &mut [f32]) + Sync,
+{
+    let c = g.c;
     let mut geoms = Vec::with_capacity(levels);
     geoms.push(g);
     for l in 1..levels {
@@ -244,9 +370,7 @@ pub(crate) fn blend_into<DR, BR>(
     gd.resize_with(levels, Vec::new);
     gm.resize_with(levels, Vec::new);
     // Gaussian pyramids of D (level 0 made row by row where needed) and of the mask.
-    fill_vec(&mut gd[1], geoms[1].len(), |dst| {
-        pyr_down_gen_into(g, &d_row, dst)
-    });
+    fill_vec(&mut gd[1], geoms[1].len(), |dst| pyr_down_gen_into(g, d_row, dst));
     fill_vec(&mut gm[1], geoms[1].h * geoms[1].w, |dst| {
         pyr_down_into(m, mgeom(0), dst)
     });
@@ -264,16 +388,15 @@ pub(crate) fn blend_into<DR, BR>(
     // the base adding B.
     let top = levels - 1;
     mixed_into(&gd[top], geoms[top], &gm[top], s);
-    for l in (0..top).rev() {
+    for l in (1..top).rev() {
         let (gg, gng) = (geoms[l], geoms[l + 1]);
-        let ml: &[f32] = if l == 0 { m } else { &gm[l] };
-        let gl: &[f32] = if l == 0 { &[] } else { &gd[l] };
+        let ml: &[f32] = &gm[l];
+        let gl: &[f32] = &gd[l];
         let gn: &[f32] = &gd[l + 1];
         let (lrow, lw) = (gg.row(), gg.w);
         let src: &[f32] = s;
-        let dst_vec: &mut Vec<f32> = if l == 0 { &mut *out } else { &mut *t };
         // One pass per level: EXPAND of G_{l+1} (u) and of S_{l+1} (o).
-        fill_vec(dst_vec, gg.len(), |dst| {
+        fill_vec(t, gg.len(), |dst| {
             pyr_up2_into(
                 gn,
                 src,
@@ -287,35 +410,18 @@ pub(crate) fn blend_into<DR, BR>(
                     // below are compiled inline here (AVX2), not inside `with`.
                     let mut mbuf = MEXP.with(|cell| cell.take());
                     let me = expand_mask(mr, c, &mut mbuf);
-                    if l == 0 {
-                        let mut dr = DROW.with(|cell| cell.take());
-                        let mut br = BROW.with(|cell| cell.take());
-                        dr.resize(lrow, 0.0);
-                        br.resize(lrow, 0.0);
-                        d_row(y, &mut dr);
-                        b_row(y, &mut br);
-                        for ((((o, &u), &dv), &mv), &bv) in
-                            o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br.iter())
-                        {
-                            *o += mv * (dv - u) + bv;
-                        }
-                        DROW.with(|cell| cell.replace(dr));
-                        BROW.with(|cell| cell.replace(br));
-                    } else {
-                        let gr = &gl[y * lrow..(y + 1) * lrow];
-                        for (((o, &u), &gp), &mv) in o.iter_mut().zip(u).zip(gr).zip(me) {
-                            *o += mv * (gp - u);
-                        }
+                    let gr = &gl[y * lrow..(y + 1) * lrow];
+                    for (((o, &u), &gp), &mv) in o.iter_mut().zip(u).zip(gr).zip(me) {
+                        *o += mv * (gp - u);
                     }
                     MEXP.with(|cell| cell.replace(mbuf));
                 },
                 dst,
             )
         });
-        if l > 0 {
-            std::mem::swap(s, t);
-        }
+        std::mem::swap(s, t);
     }
+    geoms
 }
 
 /// Identity, giving a row closure its signature (and room for

@@ -21,7 +21,7 @@ pub use median::median_filter;
 pub use pyramid::{pyr_down, pyr_up};
 
 pub(crate) use activity::activity_into;
-pub(crate) use blend::{blend_into, BlendScratch};
+pub(crate) use blend::{blend_map, BlendScratch};
 pub(crate) use median::median_into;
 pub(crate) use pyramid::{down_geom, fill_vec, pyr_down_gen_into, pyr_down_into, pyr_up_into};
 

@@ -185,6 +185,16 @@ impl FusionEngine {
         Ok(FusionEngine { ws })
     }
 
+    /// Seconds per pass of the last `detect` and `blend`: a dict keyed by
+    /// pass name.
+    fn pass_times(&self) -> Vec<(&'static str, f64)> {
+        crate::exposure::engine::PASSES
+            .iter()
+            .copied()
+            .zip(self.ws.pass_times().iter().copied())
+            .collect()
+    }
+
     /// `(h, w, c)`.
     #[getter]
     fn shape(&self) -> (usize, usize, usize) {
@@ -219,7 +229,10 @@ impl FusionEngine {
     }
 
     /// Fresh copies of the last detection: `(over, under, activity)`.
-    fn masks<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    fn masks<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let (h, w, _) = self.ws.shape();
         let plane = |v: &[bool]| Array2::from_shape_vec((h, w), v.to_vec());
         let err = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
@@ -243,7 +256,12 @@ impl FusionEngine {
         let b = if hs.is_empty() {
             None
         } else {
-            Some(Array2::from_shape_vec((c, 256), hs.to_vec()).map_err(err)?.into_pyarray(py).into_any())
+            Some(
+                Array2::from_shape_vec((c, 256), hs.to_vec())
+                    .map_err(err)?
+                    .into_pyarray(py)
+                    .into_any(),
+            )
         };
         Ok((a.into_pyarray(py).into_any(), b))
     }
