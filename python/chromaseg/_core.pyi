@@ -5,6 +5,7 @@
 # functions expect arrays already validated and made C-contiguous there.
 
 import os
+from typing import final
 
 import numpy as np
 import numpy.typing as npt
@@ -267,6 +268,58 @@ def finish_u8(
     weights: npt.NDArray[np.float32] | None = None,
     protect: tuple[float, float, bool] | None = None,
 ) -> npt.NDArray[np.uint8]: ...
+def clipped_count(image: npt.NDArray[np.uint8], high: float, low: float) -> int: ...
+
+# --- the fused exposure-fusion engine (src/exposure/engine.rs) ---------------
+__all__ += ["FusionEngine", "clipped_count"]
+
+@final
+class FusionEngine:
+    def __new__(
+        cls,
+        h: int,
+        w: int,
+        c: int,
+        *,
+        n: float,
+        truncate: float,
+        median_size: int,
+        threshold: float,
+        normalised: bool,
+        high: float,
+        low: float,
+        clip_high: float,
+        clip_low: float,
+        opening: int,
+        dilation: int,
+        weights: str,
+        sigma: float,
+        floor: float,
+        feather: float,
+        levels: int,
+        alignment_level: int,
+    ) -> FusionEngine: ...
+    @property
+    def shape(self) -> tuple[int, int, int]: ...
+    def pass_times(self) -> list[tuple[str, float]]: ...
+    def detect(
+        self,
+        primary: npt.NDArray[np.uint8],
+        secondary: npt.NDArray[np.uint8] | None = None,
+        activity: npt.NDArray[np.float32] | None = None,
+    ) -> tuple[int, int, float]: ...
+    def masks(self) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.float32]]: ...
+    def histograms(self) -> tuple[npt.NDArray[np.uint64], npt.NDArray[np.uint64] | None]: ...
+    def blend(
+        self,
+        primary: npt.NDArray[np.uint8],
+        secondary: npt.NDArray[np.uint8],
+        alignment: str,
+        table: npt.NDArray[np.float32] | None = None,
+        activity: npt.NDArray[np.float32] | None = None,
+        cover: npt.NDArray[np.bool_] | None = None,
+        protect: tuple[float, float, bool] | None = None,
+    ) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.float32]]: ...
 
 # --- fusion kernels (blur, activity, median, pyramids, Laplacian blending)
 __all__ += [

@@ -390,6 +390,49 @@ pub(crate) fn histograms_of(s: &[u8], h: usize, w: usize, c: usize) -> Vec<u64> 
     v
 }
 
+/// Pixels of an `(M, N)` or `(M, N, C)` `u8` frame whose luma (unit
+/// scale) is at least `high` or at most `low`: the clipped-pixel count of a
+/// stream's pre-check, in one pass without a luma plane. The luma is
+/// [`luminance`](crate::color::luminance)'s (`f32`, Rec. 601) for three
+/// channels, `v / 255` for one; other channel counts use the first.
+///
+/// ```
+/// let f = ndarray::Array3::<u8>::from_shape_vec((1, 3, 3), vec![255, 255, 255, 0, 0, 0, 90, 90, 90]).unwrap();
+/// assert_eq!(chromaseg::exposure::clipped_count(f.view(), 0.97, 0.03), 2);
+/// ```
+pub fn clipped_count(image: ArrayView3<'_, u8>, high: f32, low: f32) -> u64 {
+    let (h, w, c) = image.dim();
+    let img = image.as_standard_layout();
+    let s = img.as_slice().expect("standard layout");
+    let row = w * c;
+    let (wr, wg, wb) = ((0.299 / 255.0) as f32, (0.587 / 255.0) as f32, (0.114 / 255.0) as f32);
+    let unit: [f32; 256] = std::array::from_fn(|i| i as f32 / 255.0);
+    reduce_rows(
+        h,
+        w,
+        0u64,
+        |rows| {
+            let src = &s[rows.start * row..rows.end * row];
+            crate::fusion::wide(|| {
+                let mut n = 0u64;
+                if c == 3 {
+                    for px in src.chunks_exact(3) {
+                        let y = wr * px[0] as f32 + wg * px[1] as f32 + wb * px[2] as f32;
+                        n += ((y >= high) | (y <= low)) as u64;
+                    }
+                } else {
+                    for px in src.chunks_exact(c.max(1)) {
+                        let y = unit[px[0] as usize];
+                        n += ((y >= high) | (y <= low)) as u64;
+                    }
+                }
+                n
+            })
+        },
+        |a, b| a + b,
+    )
+}
+
 /// Histograms of each channel of an `(M, N, C)` u8 image: a `C × 256`
 /// table of counts, row c for channel c.
 ///

@@ -113,10 +113,29 @@ struct FusionEngine {
     ws: FusionWorkspace,
 }
 
-/// A C-contiguous `u8` frame's samples, checked against the workspace.
-fn frame_slice<'a>(a: &'a PyReadonlyArrayDyn<'_, u8>, what: &str) -> PyResult<&'a [u8]> {
+/// A C-contiguous `u8` frame's samples, its shape checked against the
+/// workspace's `(h, w)` / `(h, w, c)`.
+fn frame_slice<'a>(a: &'a PyReadonlyArrayDyn<'_, u8>, what: &str, shape: (usize, usize, usize)) -> PyResult<&'a [u8]> {
+    let (h, w, c) = shape;
+    let ok = match a.shape() {
+        [y, x] => (*y, *x, 1) == (h, w, c),
+        [y, x, k] => (*y, *x, *k) == (h, w, c),
+        _ => false,
+    };
+    if !ok {
+        return Err(PyValueError::new_err(format!(
+            "{what}: shape {:?} does not match the workspace's ({h}, {w}, {c})",
+            a.shape()
+        )));
+    }
     a.as_slice()
         .map_err(|_| PyValueError::new_err(format!("{what}: expected a C-contiguous uint8 array")))
+}
+
+#[pyfunction]
+fn clipped_count(py: Python<'_>, image: PyReadonlyArray3<'_, u8>, high: f32, low: f32) -> PyResult<u64> {
+    let v = image.as_array();
+    run(py, || Ok(core::clipped_count(v, high, low)))
 }
 
 #[pymethods]
@@ -211,9 +230,9 @@ impl FusionEngine {
         secondary: Option<PyReadonlyArrayDyn<'_, u8>>,
         activity: Option<PyReadonlyArray2<'_, f32>>,
     ) -> PyResult<(u64, u64, f32)> {
-        let p = frame_slice(&primary, "primary")?;
+        let p = frame_slice(&primary, "primary", self.ws.shape())?;
         let s = match &secondary {
-            Some(a) => Some(frame_slice(a, "secondary")?),
+            Some(a) => Some(frame_slice(a, "secondary", self.ws.shape())?),
             None => None,
         };
         let act = match &activity {
@@ -282,8 +301,8 @@ impl FusionEngine {
         cover: Option<PyReadonlyArray2<'py, bool>>,
         protect: Option<(f32, f32, bool)>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let p = frame_slice(&primary, "primary")?;
-        let s = frame_slice(&secondary, "secondary")?;
+        let p = frame_slice(&primary, "primary", self.ws.shape())?;
+        let s = frame_slice(&secondary, "secondary", self.ws.shape())?;
         let t = match &table {
             Some(a) => Some(
                 a.as_slice()
@@ -338,6 +357,7 @@ impl FusionEngine {
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<FusionEngine>()?;
+    m.add_function(wrap_pyfunction!(clipped_count, m)?)?;
     m.add_function(wrap_pyfunction!(saturation_classes, m)?)?;
     m.add_function(wrap_pyfunction!(fusion_weights, m)?)?;
     m.add_function(wrap_pyfunction!(channel_histograms, m)?)?;

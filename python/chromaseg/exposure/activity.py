@@ -47,6 +47,8 @@ def _transfer(h: int, w: int, n: float, boundary: str) -> np.ndarray:
     """The transfer function e^{−N(u²+v²)} − 1 of one frame shape, computed
     once and cached (read-only): (M, N) for "mirror" (the DCT's
     frequencies πk/N, πl/M), (M, N//2 + 1) for "periodic" (``rfft2``'s)."""
+    v: np.ndarray
+    u: np.ndarray
     if boundary == "mirror":
         v = np.pi * np.arange(h) / h
         u = np.pi * np.arange(w) / w

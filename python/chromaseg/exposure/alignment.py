@@ -268,6 +268,7 @@ def _mapping(
             fallback = np.mean(good, axis=0)
         g = np.stack([r if r is not None else fallback for r in rows])
     # the gain at the secondary's median level, before the roll-off
+    hs_all: np.ndarray
     if method in ("histogram", "ratio") and vmask is None:
         hs_all = hs
     elif histograms is not None and vmask is None:

@@ -7,9 +7,11 @@ from typing import Any
 
 import numpy as np
 
+from .. import _core
 from .._validate import float_param, instance_param
+from . import _engine
 from ._frames import _frame, _luma
-from .fusion import FusionResult, _check_pair, _kept, fuse
+from .fusion import FusionResult, _check_pair, _fuse_composed, _fuse_engine, _homography, _kept
 from .params import DEFAULT, FusionParams
 from .saturation import SaturationMask
 
@@ -25,7 +27,8 @@ class ExposureFuser:
     ``skip_below`` of the frame, the primary is returned as it is, without
     the activity. Otherwise :func:`fuse` runs (its own detection may still
     find nothing to restore). Each frame is fused on its own: no state but
-    the counters is carried between frames.
+    the counters and the engine's scratch workspace (reused for every frame
+    of one shape, rebuilt when the shape changes) is carried between frames.
 
     Parameters
     ----------
@@ -59,39 +62,60 @@ class ExposureFuser:
     def __init__(self, params: FusionParams = DEFAULT, *, skip_below: float = 0.001, **overrides: Any) -> None:
         instance_param("params", params, FusionParams, allow_none=False)
         self.params = params.replace(**overrides) if overrides else params
-        self.params.validate()
         self.skip_below = float_param("skip_below", skip_below, 0.0, 1.0)
         self.frames = 0
         self.restored = 0
         self.skipped = 0
         self.last: FusionResult | None = None
+        self._engine: Any = None
+        self._engine_shape: tuple[int, ...] | None = None
 
     def clipped_fraction(self, frame: Any) -> float:
         """Share of the frame's pixels whose luma is clipped."""
         return self._clipped(_frame(frame, "primary"))
 
     def _clipped(self, a: np.ndarray) -> float:
-        y = _luma(a)
         hi = float(min(self.params.clip_high, 1.0))
         lo = float(max(self.params.clip_low, 0.0))
-        n = np.count_nonzero(y >= hi) + np.count_nonzero(y <= lo)
-        return float(n) / y.size
+        if a.dtype == np.uint8:
+            # one native pass, no luma plane (the same f32 luma as _luma)
+            n = _core.clipped_count(a if a.ndim == 3 else a[:, :, None], hi, lo)
+            return float(n) / (a.shape[0] * a.shape[1])
+        y = _luma(a)
+        m = int(np.count_nonzero(y >= hi)) + int(np.count_nonzero(y <= lo))
+        return float(m) / y.size
+
+    def _workspace(self, shape: tuple[int, ...]) -> Any:
+        """This fuser's engine workspace, rebuilt when the frame shape changes
+        (a workspace is never used for another shape)."""
+        if self._engine is None or self._engine_shape != shape:
+            self._engine = _engine.new_engine(shape, self.params)
+            self._engine_shape = shape
+        return self._engine
 
     def process(self, primary: Any, secondary: Any, *, homography: Any = None) -> FusionResult:
         """Fuse one pair (see :func:`fuse`); skipped frames return the
-        primary with ``restored=False`` and empty masks."""
+        primary with ``restored=False`` and empty masks.
+
+        The pair is validated once; uint8 pairs run on this fuser's own
+        engine workspace (see :mod:`chromaseg.exposure`), which is reused
+        for every frame of the same shape, so a stream allocates no scratch
+        after its first frame. One fuser serves one thread at a time."""
         t0 = time.perf_counter()
         self.frames += 1
-        if self.skip_below > 0:
-            prim, _ = _check_pair(primary, secondary)
-            if self._clipped(prim) < self.skip_below:
-                self.skipped += 1
-                empty = np.zeros(prim.shape[:2], bool)
-                sat = SaturationMask(empty, empty, empty, np.zeros(prim.shape[:2], np.float32), 0.0, 0.0, 0.0, False)
-                res = _kept(prim, sat, time.perf_counter() - t0, self.params)
-                self.last = res
-                return res
-        res = fuse(primary, secondary, self.params, homography=homography)
+        prim, sec = _check_pair(primary, secondary)
+        mat = _homography(homography)
+        if self.skip_below > 0 and self._clipped(prim) < self.skip_below:
+            self.skipped += 1
+            empty = np.zeros(prim.shape[:2], bool)
+            sat = SaturationMask(empty, empty, empty, np.zeros(prim.shape[:2], np.float32), 0.0, 0.0, 0.0, False)
+            res = _kept(prim, sat, time.perf_counter() - t0, self.params)
+            self.last = res
+            return res
+        if prim.dtype == np.uint8:
+            res = _fuse_engine(prim, sec, self.params, mat, t0, self._workspace(prim.shape))
+        else:
+            res = _fuse_composed(prim, sec, self.params, mat, t0)
         if res.restored:
             self.restored += 1
         else:
