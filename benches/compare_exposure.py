@@ -1,13 +1,21 @@
 """Time saturation detection and two-exposure fusion against OpenCV.
 
 Like the paper's Table 1, mask creation and blending are timed separately,
-at 640×480 and 1280×720, in one process on the same frames:
+at 640×480, 1280×720 and 1920×1080, in one process on the same frames:
 
 * ``chromaseg mask`` — :func:`chromaseg.exposure.saturation_mask` (activity,
   median, near-zero threshold, morphology), spatial and FFT activity;
 * ``chromaseg fuse`` — :func:`chromaseg.exposure.fuse` end to end (DEFAULT
   with the spatial activity, DEFAULT with the FFT activity, PAPER), and its
   own per-stage timings (detect / align / blend);
+* ``composed`` — the same DEFAULT method composed from the public kernels
+  (the implementation before the native engine, kept as the path of uint16
+  and float frames), for the engine's gain;
+* the engine's own per-pass split (``FusionEngine.pass_times``), 1 against
+  2 threads, the FFT activities of both frames in one batched call against
+  two calls, and a 500-frame stream through
+  :class:`~chromaseg.exposure.ExposureFuser` (per-frame time, RSS growth
+  after warm-up);
 * ``no restoration`` — a pair whose primary is well exposed:
   :class:`~chromaseg.exposure.ExposureFuser` (clipped-pixel pre-check) and
   :func:`~chromaseg.exposure.fuse` (full detection, then nothing to do);
@@ -42,6 +50,9 @@ import numpy as np
 
 import chromaseg
 from chromaseg import exposure
+from chromaseg.exposure import _engine
+from chromaseg.exposure.activity import fft_activities
+from chromaseg.exposure.fusion import _fuse_composed
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE.parent.parent / "shared" / "data" / "exposure" / "pmef-dataset4-mefdb" / "Office"
@@ -157,6 +168,9 @@ def run(w: int, h: int, repeats: int) -> tuple[list[str], dict[str, float]]:
         "chromaseg mask (spatial activity)": lambda: exposure.saturation_mask(prim),
         "chromaseg mask (FFT activity)": lambda: exposure.saturation_mask(prim, method="fft"),
         "chromaseg fuse, DEFAULT (spatial), end to end": fuse_default,
+        "chromaseg fuse, DEFAULT, composed from the public kernels (before the engine)": lambda: _fuse_composed(
+            prim, sec, p, None, time.perf_counter()
+        ),
         "chromaseg fuse, DEFAULT with FFT activity": lambda: exposure.fuse(prim, sec, method="fft"),
         "chromaseg fuse, PAPER (FFT, mask, no alignment)": lambda: exposure.fuse(prim, sec, exposure.PAPER),
         "no restoration: ExposureFuser (pre-check)": lambda: fuser.process(ok, ok_s),
@@ -167,6 +181,15 @@ def run(w: int, h: int, repeats: int) -> tuple[list[str], dict[str, float]]:
         "OpenCV + numpy: whole method": cv_full,
     }
     assert not exposure.fuse(ok, ok_s).restored, "the no-restoration pair needs restoration"
+    eng = _engine.cached_engine(prim.shape, p)
+    passes: dict[str, list[float]] = {}
+
+    def fuse_passes() -> None:
+        fuse_default()
+        for k, v in eng.pass_times():
+            passes.setdefault(k, []).append(v)
+
+    cases["chromaseg fuse, DEFAULT (spatial), end to end"] = fuse_passes
     res = bench(cases, repeats)
     for k, v in parts.items():
         res[f"  of which {k} (fuse's own timings)"] = float(np.median(v)) * 1e3
@@ -175,7 +198,88 @@ def run(w: int, h: int, repeats: int) -> tuple[list[str], dict[str, float]]:
     lines = [f"### {w}x{h}: {name}", "", "| what | median (ms) | MergeMertens / this |", "|---|---|---|"]
     for k in order:
         lines.append(f"| {k} | {res[k]:.2f} | {mert / res[k]:.2f}× |")
+    # threads
+    n0 = chromaseg.get_num_threads()
+
+    def with_threads(n: int) -> Callable[[], object]:
+        def go() -> object:
+            chromaseg.set_num_threads(n)
+            try:
+                return exposure.fuse(prim, sec)
+            finally:
+                chromaseg.set_num_threads(n0)
+
+        return go
+
+    thr = bench({"1 thread": with_threads(1), f"{n0} threads": with_threads(n0)}, max(5, repeats // 2))
+    # FFT activities: one batched call against two
+    fft = bench(
+        {
+            "batched": lambda: fft_activities(prim, sec, p.n, p.boundary, batched=True),
+            "two calls": lambda: (fft_activities(prim, None, p.n, p.boundary), fft_activities(sec, None, p.n, p.boundary)),
+        },
+        max(5, repeats // 2),
+    )
+    lines += ["", "Per pass of the native engine (`FusionEngine.pass_times`, medians over the rounds above):", ""]
+    lines += ["| pass | median (ms) |", "|---|---|"]
+    for k, v in passes.items():
+        lines.append(f"| {k} | {1e3 * float(np.median(v)):.2f} |")
+    lines.append(f"| sum of the passes | {sum(1e3 * float(np.median(v)) for v in passes.values()):.2f} |")
+    lines += [
+        "",
+        f"`fuse` DEFAULT with 1 thread: {thr['1 thread']:.2f} ms, with {n0}: {thr[f'{n0} threads']:.2f} ms "
+        f"({thr['1 thread'] / thr[f'{n0} threads']:.2f}×). FFT activities of both frames (numpy, float64): "
+        f"{fft['batched']:.2f} ms in one batched call, {fft['two calls']:.2f} ms as two calls (the default).",
+    ]
+    if (w, h) == (640, 480):
+        g = np.ascontiguousarray(prim[:, :, 1])
+        act = bench(
+            {f"{m} N={nn}": (lambda m=m, nn=nn: exposure.activity(g, float(nn), method=m))
+             for nn in (5, 50, 500) for m in ("spatial", "fft")},
+            max(5, repeats // 2),
+        )
+        lines += ["", "Activity of one 640×480 frame, spatial (Rust, kernel radius 4σ, σ = √(2N)) against FFT "
+                  "(numpy, mirror border, cached transfer function):", "",
+                  "| N | spatial (ms) | FFT (ms) |", "|---|---|---|"]
+        for nn in (5, 50, 500):
+            lines.append(f"| {nn} | {act[f'spatial N={nn}']:.2f} | {act[f'fft N={nn}']:.2f} |")
+    res["threads 1"] = thr["1 thread"]
+    res["threads n"] = thr[f"{n0} threads"]
     return lines, res
+
+
+def rss_kib() -> int:
+    """The resident set size of this process (KiB, Linux /proc)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    return 0
+
+
+def stream(w: int, h: int, frames_n: int = 500) -> list[str]:
+    """A stream of restorations through one ExposureFuser: per-frame time
+    and RSS growth after a 20-frame warm-up (the results are dropped, as a
+    SLAM front end that consumes each frame would)."""
+    prim, sec, _ = frames(w, h)
+    fuser = exposure.ExposureFuser(skip_below=0.0)
+    for _ in range(20):
+        fuser.process(prim, sec)
+    r0 = rss_kib()
+    ts = []
+    peak = r0
+    for k in range(frames_n):
+        t0 = time.perf_counter()
+        fuser.process(prim, sec)
+        ts.append(time.perf_counter() - t0)
+        if k % 50 == 0:
+            peak = max(peak, rss_kib())
+    r1 = rss_kib()
+    return [
+        f"Stream at {w}x{h}: {frames_n} restored frames through one `ExposureFuser` (its own workspace): "
+        f"{1e3 * float(np.median(ts)):.2f} ms median per frame; RSS after warm-up {r0 / 1024:.1f} MiB, after the "
+        f"stream {r1 / 1024:.1f} MiB (growth {(r1 - r0) / 1024:+.2f} MiB, peak {(peak - r0) / 1024:+.2f} MiB).",
+    ]
 
 
 def main() -> None:
@@ -194,10 +298,23 @@ def main() -> None:
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Rows are described in the script's docstring.",
         "",
     ]
-    for w, h in ((640, 480), (1280, 720)):
-        lines, _ = run(w, h, args.repeats)
+    summary = []
+    for w, h in ((640, 480), (1280, 720), (1920, 1080)):
+        lines, res = run(w, h, args.repeats)
         print("\n".join(lines), flush=True)
         body += lines + [""]
+        mert = res["OpenCV MergeMertens (+ to uint8)"]
+        fz = res["chromaseg fuse, DEFAULT (spatial), end to end"]
+        comp = res["chromaseg fuse, DEFAULT, composed from the public kernels (before the engine)"]
+        summary.append(
+            f"- {w}×{h}: `fuse` {fz:.2f} ms, MergeMertens {mert:.2f} ms ({mert / fz:.2f}× faster); the composed "
+            f"pipeline {comp:.2f} ms ({comp / fz:.2f}× the engine); no restoration (pre-check) "
+            f"{res['no restoration: ExposureFuser (pre-check)']:.3f} ms."
+        )
+    s640 = stream(640, 480)
+    print("\n".join(s640), flush=True)
+    body[len(body):] = s640 + [""]
+    body[5:5] = ["**Summary.**", ""] + summary + [""]
     if args.markdown:
         sys.path.insert(0, str(HERE))
         from docsection import write_section

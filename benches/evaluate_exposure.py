@@ -13,6 +13,11 @@ the brighter one (the paper's main camera, "cam-high") unless
   (2000)``, ratio test 0.75) that are inliers of a RANSAC homography
   (3 px), a proxy for whether a tracker keeps its lock (scenes with such a
   middle exposure only);
+* *cross-pair tracking* (scenes with at least 4 exposures): ORB matches that
+  are RANSAC-homography inliers between the results of two *different*
+  exposure pairs of the same scene (the near pair and the same pair one rank
+  brighter or darker; the extreme pair and the near pair): a light-invariant
+  front end should give the same image whichever pair its cameras see;
 * the share of pixels still saturated (Rec. 601 luma ≥ 0.98 or ≤ 0.02);
 * whether that share is lower than both inputs' (or both are 0);
 * the median time per pair.
@@ -168,6 +173,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, list[tuple[float, 
         methods = {k: v for k, v in methods.items() if any(o in k for o in args.only)}
     res: dict[str, dict[str, list[tuple[float, ...]]]] = defaultdict(lambda: defaultdict(list))
     for src, scene, files in scenes(Path(args.data)):
+        if len(files) >= 4 and not args.only:
+            cross_pairs(files, methods, args.primary, res)
         for kind, lo, hi, mids in pairs(files):
             dark, bright = load(files[lo]), load(files[hi])
             refs = [load(files[m]) for m in mids]
@@ -186,6 +193,46 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, list[tuple[float, 
                 d = res[kind]["chromaseg DEFAULT"][-1] if "chromaseg DEFAULT" in res[kind] else None
                 print(kind, scene, d and tuple(round(x, 4) for x in d), flush=True)
     return res
+
+
+#: Methods of the cross-pair tracking measure.
+CROSS = ("primary alone", "MergeMertens (defaults)", "chromaseg PAPER", "chromaseg DEFAULT")
+
+
+def cross_pairs(files: list[Path], methods: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]],
+                primary: str, res: dict[str, dict[str, list[tuple[float, ...]]]]) -> None:
+    """ORB RANSAC inliers between the results of two different exposure
+    pairs of one scene: the near pair against the same gap one rank up (or
+    down), and the extreme pair against the near pair."""
+    n = len(files)
+    near = [p for p in pairs(files) if p[0] == "near"][0]
+    lo, hi = near[1], near[2]
+    shifted = (lo + 1, hi + 1) if hi + 1 < n else (lo - 1, hi - 1)
+    cache: dict[int, np.ndarray] = {}
+
+    def img(k: int) -> np.ndarray:
+        if k not in cache:
+            cache[k] = load(files[k])
+        return cache[k]
+
+    def fused(fn: Callable[[np.ndarray, np.ndarray], np.ndarray], a: int, b: int) -> np.ndarray:
+        dark, bright = img(a), img(b)
+        return fn(bright, dark) if primary == "bright" else fn(dark, bright)
+
+    for kind, p1, p2 in (("cross: near vs shifted near", (lo, hi), shifted), ("cross: extreme vs near", (0, n - 1), (lo, hi))):
+        for name in CROSS:
+            if name not in methods:
+                continue
+            fn = methods[name]
+            res[kind][name].append((float(orb_inliers(fused(fn, *p1), fused(fn, *p2))),))
+
+
+def cross_table(rows: dict[str, list[tuple[float, ...]]]) -> list[str]:
+    out = ["| method | ORB inliers between the two results (mean) | median |", "|---|---|---|"]
+    for name, v in rows.items():
+        a = np.array(v, dtype=float)[:, 0]
+        out.append(f"| {name} | {a.mean():.0f} | {np.median(a):.0f} |")
+    return out
 
 
 def table(rows: dict[str, list[tuple[float, ...]]]) -> list[str]:
@@ -255,6 +302,22 @@ def markdown(res: dict[str, dict[str, list[tuple[float, ...]]]], args: argparse.
         n = len(next(iter(res[kind].values())))
         title = "darkest + brightest" if kind == "extreme" else "2–3 ranks apart"
         lines += [f"### {title} ({n} scenes)", ""] + table(res[kind]) + [""]
+    cross = [k for k in res if k.startswith("cross")]
+    if cross:
+        n = len(next(iter(res[cross[0]].values())))
+        lines += [
+            f"### Cross-pair tracking ({n} scenes with at least 4 exposures)",
+            "",
+            "ORB (2000 features, ratio test 0.75) matches that are inliers of a RANSAC homography (3 px)",
+            "between the results of two *different* exposure pairs of the same static scene: a",
+            "light-invariant front end should give the same image whichever pair it is given, so more",
+            "is better. *near vs shifted near*: the near pair against the pair of the same gap one rank",
+            "brighter (or darker at the top); *extreme vs near*: the darkest + brightest pair against the",
+            "near pair. *primary alone* compares the two primaries (two different exposures).",
+            "",
+        ]
+        for kind in cross:
+            lines += [f"#### {kind[len('cross: '):]}", ""] + cross_table(res[kind]) + [""]
     return "\n".join(lines)
 
 
@@ -272,10 +335,10 @@ def main() -> None:
         raise SystemExit(f"no manifest.csv under {args.data}")
     res = evaluate(args)
     if args.pairs != "all":
-        res = {k: v for k, v in res.items() if k == args.pairs}
+        res = {k: v for k, v in res.items() if k == args.pairs or k.startswith("cross")}
     for kind, rows in res.items():
         print(f"## {kind}")
-        print("\n".join(table(rows)))
+        print("\n".join(cross_table(rows) if kind.startswith("cross") else table(rows)))
     if args.markdown:
         sys.path.insert(0, str(HERE))
         from docsection import write_section

@@ -260,7 +260,7 @@ def test_the_pre_check_skips_well_exposed_frames_without_detection() -> None:
     assert r.restored and fuser.restored == 1
 
 
-def test_fft_activities_are_batched_and_transfer_functions_cached() -> None:
+def test_fft_activities_batched_or_not_and_transfer_functions_cached() -> None:
     prim, sec = bright_pair(45, 70, seed=6)
     y = [ex.activity(f, 5.0, method="fft") for f in (prim, sec)]
     for boundary in ("mirror", "periodic"):
@@ -268,6 +268,10 @@ def test_fft_activities_are_batched_and_transfer_functions_cached() -> None:
         one = fft_activities(prim, None, 5.0, boundary)[0]
         assert b is not None
         np.testing.assert_allclose(a, one, rtol=0, atol=1e-7)
+        a2, b2 = fft_activities(prim, sec, 5.0, boundary, batched=True)
+        assert b2 is not None
+        np.testing.assert_allclose(a2, a, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(b2, b, rtol=0, atol=1e-7)
         if boundary == "mirror":
             np.testing.assert_allclose(a, y[0], rtol=0, atol=1e-7)
             np.testing.assert_allclose(b, y[1], rtol=0, atol=1e-7)

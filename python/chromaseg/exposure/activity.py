@@ -81,12 +81,19 @@ def _activity_fft(f: np.ndarray, n: float, boundary: str) -> np.ndarray:
     return a.astype(np.float32)
 
 
-def fft_activities(primary: np.ndarray, secondary: np.ndarray | None, n: float, boundary: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """The FFT activities of the lumas of one or two validated frames, both
-    transformed in one batched real FFT call (the fusion engine's FFT
-    path; the median is applied by the engine)."""
+def fft_activities(primary: np.ndarray, secondary: np.ndarray | None, n: float, boundary: str, *,
+                   batched: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """The FFT activities of the lumas of one or two validated frames (the
+    fusion engine's FFT path; the median is applied by the engine), with the
+    transfer function cached per shape. ``batched``: both frames in one
+    stacked real FFT call instead of two calls — measured slower with
+    numpy's pocketfft on the 2-core machine (docs/benchmarks.md: 82 against
+    69 ms for two 640×480 frames, mirror border), so off by default."""
     if secondary is None:
         return _activity_fft(_luma(primary).astype(np.float64), n, boundary), None
+    if not batched:
+        return (_activity_fft(_luma(primary).astype(np.float64), n, boundary),
+                _activity_fft(_luma(secondary).astype(np.float64), n, boundary))
     both = np.stack([_luma(primary), _luma(secondary)]).astype(np.float64)
     a = _activity_fft(both, n, boundary)
     return np.ascontiguousarray(a[0]), np.ascontiguousarray(a[1])
