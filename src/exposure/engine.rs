@@ -26,7 +26,7 @@
 //! rounding into the output).
 
 use super::{
-    classes_into, finish_rows, histograms_of, weights_into, Protect, SaturationParams, WeightParams,
+    class_masks_into, finish_rows, histograms_of, weights_into, Protect, SaturationParams, WeightParams,
 };
 use crate::filter::{binary_dilation, binary_erosion, Footprint, MorphParams};
 use crate::fusion::{
@@ -109,7 +109,6 @@ pub struct FusionWorkspace {
     act_p: Vec<f32>,
     act_s: Vec<f32>,
     tmp: Vec<f32>,
-    cls: Vec<u8>,
     over: Vec<bool>,
     under: Vec<bool>,
     low: Vec<f32>,
@@ -194,7 +193,6 @@ impl FusionWorkspace {
             act_p: vec![0.0; h * w],
             act_s: vec![0.0; h * w],
             tmp: vec![0.0; h * w],
-            cls: vec![0; h * w],
             over: vec![false; h * w],
             under: vec![false; h * w],
             low: Vec::new(),
@@ -348,12 +346,16 @@ impl FusionWorkspace {
         self.times[0] = ta;
         self.times[1] = tm;
         let mut t = std::time::Instant::now();
-        let (_, _, amax) = classes_into(&self.luma_p, &self.act_p, h, w, &p.saturation, &mut self.cls);
+        let (_, _, amax) = class_masks_into(
+            &self.luma_p,
+            &self.act_p,
+            h,
+            w,
+            &p.saturation,
+            &mut self.over,
+            &mut self.under,
+        );
         self.amax_p = amax;
-        for ((o, u), &c) in self.over.iter_mut().zip(self.under.iter_mut()).zip(&self.cls) {
-            *o = c == super::class::OVER;
-            *u = c == super::class::UNDER;
-        }
         self.times[2] = lap(&mut t);
         let (over, under) = (&self.over, &self.under);
         let mut both = crate::parallel::map_indices(2, |i| {

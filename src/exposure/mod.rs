@@ -190,6 +190,56 @@ pub(crate) fn classes_into(
     (over, under, amax)
 }
 
+/// [`classes_into`] writing the over- and under-exposed masks directly
+/// (the fusion engine's form): one pass after the max, counting as it
+/// classifies. Returns (over count, under count, max |a|).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn class_masks_into(
+    fs: &[f32],
+    av: &[f32],
+    h: usize,
+    w: usize,
+    p: &SaturationParams,
+    over: &mut [bool],
+    under: &mut [bool],
+) -> (u64, u64, f32) {
+    let amax = max_abs(av, h, w);
+    let lim = if p.normalised {
+        p.threshold * amax
+    } else {
+        p.threshold
+    };
+    let per = crate::parallel::rows_per_task(w) * w;
+    let under_rows: Vec<std::sync::Mutex<&mut [bool]>> =
+        under.chunks_mut(per.max(1)).map(std::sync::Mutex::new).collect();
+    let counts = crate::parallel::map_chunks_mut(over, per, |i, d| {
+        let off = i * per;
+        let mut u = under_rows[i].lock().unwrap_or_else(|e| e.into_inner());
+        let (fr, ar) = (&fs[off..off + d.len()], &av[off..off + d.len()]);
+        crate::fusion::wide(
+            #[inline(always)]
+            || {
+                let (mut no, mut nu) = (0u32, 0u32);
+                // branch-free so that the loop vectorises
+                for (((o, uo), &v), &a) in d.iter_mut().zip(u.iter_mut()).zip(fr).zip(ar) {
+                    let low_act = a.abs() <= lim;
+                    let ov = (low_act & (v >= p.high)) | (v >= p.clip_high);
+                    let un = ((low_act & (v <= p.low)) | (v <= p.clip_low)) & !ov;
+                    *o = ov;
+                    *uo = un;
+                    no += ov as u32;
+                    nu += un as u32;
+                }
+                (no as u64, nu as u64)
+            },
+        )
+    });
+    let (no, nu) = counts
+        .into_iter()
+        .fold((0u64, 0u64), |x, y| (x.0 + y.0, x.1 + y.1));
+    (no, nu, amax)
+}
+
 /// Parameters of [`fusion_weights`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WeightParams {
@@ -223,10 +273,13 @@ impl Default for WeightParams {
 /// below 4e-7·(1 + |x|) for x ≥ −87, 0 below.
 #[inline(always)]
 fn exp_neg(x: f32) -> f32 {
-    let y = (x * std::f32::consts::LOG2_E).max(-126.0);
+    let y = (x * std::f32::consts::LOG2_E).clamp(-126.0, 0.0);
     // round to nearest by truncation of −y + ½ (y ≤ 0): f32 → i32 conversions
     // vectorise on baseline x86-64, `round` / `floor` are libm calls there
-    let ni = -((0.5 - y) as i32);
+    // SAFETY: y ∈ [−126, 0] (NaN-free inputs), so 0.5 − y ∈ [0.5, 126.5]
+    // fits an i32; the unchecked conversion vectorises where `as` (a
+    // saturating conversion) does not, with the same result in range.
+    let ni = -unsafe { (0.5 - y).to_int_unchecked::<i32>() };
     let f = y - ni as f32; // in [-1/2, 1/2]
                            // 2^f by the Taylor series of e^(f ln 2), truncated after f^6
     let l = std::f32::consts::LN_2;
@@ -405,7 +458,11 @@ pub fn clipped_count(image: ArrayView3<'_, u8>, high: f32, low: f32) -> u64 {
     let img = image.as_standard_layout();
     let s = img.as_slice().expect("standard layout");
     let row = w * c;
-    let (wr, wg, wb) = ((0.299 / 255.0) as f32, (0.587 / 255.0) as f32, (0.114 / 255.0) as f32);
+    let (wr, wg, wb) = (
+        (0.299 / 255.0) as f32,
+        (0.587 / 255.0) as f32,
+        (0.114 / 255.0) as f32,
+    );
     let unit: [f32; 256] = std::array::from_fn(|i| i as f32 / 255.0);
     reduce_rows(
         h,

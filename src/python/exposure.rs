@@ -115,7 +115,11 @@ struct FusionEngine {
 
 /// A C-contiguous `u8` frame's samples, its shape checked against the
 /// workspace's `(h, w)` / `(h, w, c)`.
-fn frame_slice<'a>(a: &'a PyReadonlyArrayDyn<'_, u8>, what: &str, shape: (usize, usize, usize)) -> PyResult<&'a [u8]> {
+fn frame_slice<'a>(
+    a: &'a PyReadonlyArrayDyn<'_, u8>,
+    what: &str,
+    shape: (usize, usize, usize),
+) -> PyResult<&'a [u8]> {
     let (h, w, c) = shape;
     let ok = match a.shape() {
         [y, x] => (*y, *x, 1) == (h, w, c),
