@@ -10,7 +10,10 @@ import pytest
 
 @pytest.mark.parametrize("module", ["chromaseg", "chromaseg.color", "chromaseg.filters", "chromaseg.io", "chromaseg.regions",
                                     "chromaseg.threshold", "chromaseg.edges", "chromaseg.instrument",
-                                    "chromaseg.exposure", "chromaseg.pyramid", "chromaseg.metrics",
+                                    "chromaseg.exposure.activity", "chromaseg.exposure.saturation",
+                                    "chromaseg.exposure.alignment", "chromaseg.exposure.fusion",
+                                    "chromaseg.exposure.stream", "chromaseg.exposure.control",
+                                    "chromaseg.pyramid", "chromaseg.metrics",
                                     "chromaseg.geometry", "chromaseg.sky", "chromaseg.texture",
                                     "chromaseg.gnss.camera", "chromaseg.gnss.satellites", "chromaseg.gnss.orbits",
                                     "chromaseg.gnss.rinex_obs", "chromaseg.gnss.visibility", "chromaseg.gnss.plot"])
