@@ -28,7 +28,7 @@
 use super::{
     class_masks_into, finish_rows, histograms_of, weights_into, Protect, SaturationParams, WeightParams,
 };
-use crate::filter::{binary_dilation, binary_erosion, Footprint, MorphParams};
+use crate::filter::open_then_dilate;
 use crate::fusion::{
     activity_into, blend_map, fill_vec, gaussian_blur, gaussian_kernel, median_into, pyr_down_gen_into,
     pyr_down_into, pyr_up_into, BlendScratch, BlurParams, Geom,
@@ -645,33 +645,14 @@ fn luma_only(g: Geom, f: &[u8], luma: &mut [f32]) {
     }
 }
 
-/// Opening (radius `opening`) then dilation (radius `dilation`) with disks,
-/// each skipped when the mask is empty (as `chromaseg.exposure` does); None
-/// when nothing changes the mask.
+/// Opening (radius `opening`) then dilation (radius `dilation`) with disks
+/// (as `chromaseg.exposure` composes them), packed once; None when the mask
+/// is empty (nothing changes it) or both radii are 0.
 fn morph(m: &[bool], h: usize, w: usize, opening: usize, dilation: usize) -> Option<Vec<bool>> {
-    let disk = |radius: usize| MorphParams {
-        radius,
-        shape: Footprint::Disk,
-        iterations: 1,
-    };
-    let mut cur: Option<ndarray::Array2<bool>> = None;
-    if opening > 0 && m.iter().any(|&v| v) {
-        let v = ArrayView2::from_shape((h, w), m).expect("plane");
-        let e = binary_erosion(v, &disk(opening)).expect("checked");
-        cur = Some(binary_dilation(e.view(), &disk(opening)).expect("checked"));
+    if (opening == 0 && dilation == 0) || !m.iter().any(|&v| v) {
+        return None;
     }
-    let any = match &cur {
-        Some(a) => a.iter().any(|&v| v),
-        None => m.iter().any(|&v| v),
-    };
-    if dilation > 0 && any {
-        let d = match &cur {
-            Some(a) => binary_dilation(a.view(), &disk(dilation)),
-            None => binary_dilation(ArrayView2::from_shape((h, w), m).expect("plane"), &disk(dilation)),
-        };
-        cur = Some(d.expect("checked"));
-    }
-    cur.map(|a| a.into_raw_vec_and_offset().0)
+    Some(open_then_dilate(m, h, w, opening, dilation))
 }
 
 /// The aligned low-pass band `EXPANDⁿ(REDUCEⁿ(table[s]))` into `low`

@@ -417,6 +417,51 @@ fn morph(mask: ArrayView2<'_, bool>, p: &MorphParams, dilate: bool) -> Result<Ar
     Ok(Array2::from_shape_vec((h, w), unpack(&b, dilate)).expect("h × w"))
 }
 
+/// Complement a packed mask in place, the padding bits kept at 1 (the
+/// outside): the erosion of the complement is then the dilation.
+fn complement(b: &mut Bits) {
+    let pad = b.pad_mask();
+    let words = b.words;
+    for row in b.data.chunks_exact_mut(words) {
+        for v in row.iter_mut() {
+            *v = !*v;
+        }
+        row[words - 1] |= pad;
+    }
+}
+
+/// Opening by a disk of radius `opening`, then dilation by a disk of radius
+/// `dilation` (either 0: skipped), of an unchecked `h × w` mask, packed once
+/// and unpacked once: the result of `binary_dilation(binary_dilation(
+/// binary_erosion(m, o), o), d)` with disks, for the fusion engine.
+pub(crate) fn open_then_dilate(
+    mask: &[bool],
+    h: usize,
+    w: usize,
+    opening: usize,
+    dilation: usize,
+) -> Vec<bool> {
+    // SAFETY: `bool` is one byte holding 0 or 1.
+    let bytes = unsafe { std::slice::from_raw_parts(mask.as_ptr() as *const u8, mask.len()) };
+    let mut b = pack(bytes, h, w, false);
+    let mut inverted = false;
+    if opening > 0 {
+        let r = opening.min(h + w);
+        erode_once(&mut b, r, Footprint::Disk);
+        complement(&mut b);
+        erode_once(&mut b, r, Footprint::Disk);
+        inverted = true;
+    }
+    if dilation > 0 {
+        if !inverted {
+            complement(&mut b);
+            inverted = true;
+        }
+        erode_once(&mut b, dilation.min(h + w), Footprint::Disk);
+    }
+    unpack(&b, inverted)
+}
+
 /// Binary erosion: a pixel stays `true` when the footprint centred on it
 /// covers only `true` pixels (or pixels outside the image).
 ///
