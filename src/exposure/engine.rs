@@ -535,9 +535,6 @@ impl FusionWorkspace {
         let levels = p.levels;
         let wts: &[f32] = weights;
         let pr = protect.as_ref();
-        let fin =
-            |y: usize, r: &mut [f32], o: &mut [u8]| finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o);
-        let b_row = |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf);
         match alignment {
             Alignment::None => blend_map(
                 g,
@@ -550,11 +547,15 @@ impl FusionWorkspace {
                         *o = x as f32 - v as f32;
                     }
                 },
-                b_row,
+                #[inline(always)]
+                |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
                 &mut self.scratch,
                 out,
                 row,
-                fin,
+                #[inline(always)]
+                |y: usize, r: &mut [f32], o: &mut [u8]| {
+                    finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o)
+                },
             ),
             Alignment::Full(t) => blend_map(
                 g,
@@ -565,11 +566,15 @@ impl FusionWorkspace {
                     let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
                     table_diff(t, c, ra, rb, buf);
                 },
-                b_row,
+                #[inline(always)]
+                |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
                 &mut self.scratch,
                 out,
                 row,
-                fin,
+                #[inline(always)]
+                |y: usize, r: &mut [f32], o: &mut [u8]| {
+                    finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o)
+                },
             ),
             Alignment::Base(t) => {
                 let mut tl = std::time::Instant::now();
@@ -588,11 +593,15 @@ impl FusionWorkspace {
                             *o = (x as f32 + l) - v as f32;
                         }
                     },
-                    b_row,
+                    #[inline(always)]
+                    |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
                     &mut self.scratch,
                     out,
                     row,
-                    fin,
+                    #[inline(always)]
+                    |y: usize, r: &mut [f32], o: &mut [u8]| {
+                        finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o)
+                    },
                 )
             }
         }

@@ -92,11 +92,14 @@ fn max_abs(s: &[f32], h: usize, w: usize) -> f32 {
         |rows| {
             // NaN-free inputs (checked by the callers): a plain compare
             // vectorises where f32::max does not
-            crate::fusion::wide(|| {
-                s[rows.start * w..rows.end * w]
-                    .iter()
-                    .fold(0.0f32, |m, &v| if v.abs() > m { v.abs() } else { m })
-            })
+            crate::fusion::wide(
+                #[inline(always)]
+                || {
+                    s[rows.start * w..rows.end * w]
+                        .iter()
+                        .fold(0.0f32, |m, &v| if v.abs() > m { v.abs() } else { m })
+                },
+            )
         },
         f32::max,
     )
@@ -372,21 +375,24 @@ pub(crate) fn weights_into(
         let n = d.len();
         let (fpr, fsr) = (&fp[off..off + n], &fs[off..off + n]);
         let (apr, asr) = (&ap[off..off + n], &as_[off..off + n]);
-        crate::fusion::wide(|| {
-            let (fpr, fsr, apr, asr) = (&fpr[..n], &fsr[..n], &apr[..n], &asr[..n]);
-            for i in 0..n {
-                let (vp, vs) = (fpr[i], fsr[i]);
-                let wp = (apr[i].abs() * inv + p.floor) * exp_neg(k * (vp - 0.5) * (vp - 0.5));
-                let ws = (asr[i].abs() * inv + p.floor) * exp_neg(k * (vs - 0.5) * (vs - 0.5));
-                let sum = wp + ws;
-                let m = ws / sum.max(f32::MIN_POSITIVE);
-                let m = if sum > 0.0 { m } else { 0.5 };
-                let cp = (vp >= p.clip_high) | (vp <= p.clip_low);
-                let cs = (vs >= p.clip_high) | (vs <= p.clip_low);
-                let m = if cp & !cs { 1.0 } else { m };
-                d[i] = if cs & !cp { 0.0 } else { m };
-            }
-        });
+        crate::fusion::wide(
+            #[inline(always)]
+            || {
+                let (fpr, fsr, apr, asr) = (&fpr[..n], &fsr[..n], &apr[..n], &asr[..n]);
+                for i in 0..n {
+                    let (vp, vs) = (fpr[i], fsr[i]);
+                    let wp = (apr[i].abs() * inv + p.floor) * exp_neg(k * (vp - 0.5) * (vp - 0.5));
+                    let ws = (asr[i].abs() * inv + p.floor) * exp_neg(k * (vs - 0.5) * (vs - 0.5));
+                    let sum = wp + ws;
+                    let m = ws / sum.max(f32::MIN_POSITIVE);
+                    let m = if sum > 0.0 { m } else { 0.5 };
+                    let cp = (vp >= p.clip_high) | (vp <= p.clip_low);
+                    let cs = (vs >= p.clip_high) | (vs <= p.clip_low);
+                    let m = if cp & !cs { 1.0 } else { m };
+                    d[i] = if cs & !cp { 0.0 } else { m };
+                }
+            },
+        );
     });
 }
 
@@ -470,21 +476,24 @@ pub fn clipped_count(image: ArrayView3<'_, u8>, high: f32, low: f32) -> u64 {
         0u64,
         |rows| {
             let src = &s[rows.start * row..rows.end * row];
-            crate::fusion::wide(|| {
-                let mut n = 0u64;
-                if c == 3 {
-                    for px in src.chunks_exact(3) {
-                        let y = wr * px[0] as f32 + wg * px[1] as f32 + wb * px[2] as f32;
-                        n += ((y >= high) | (y <= low)) as u64;
+            crate::fusion::wide(
+                #[inline(always)]
+                || {
+                    let mut n = 0u64;
+                    if c == 3 {
+                        for px in src.chunks_exact(3) {
+                            let y = wr * px[0] as f32 + wg * px[1] as f32 + wb * px[2] as f32;
+                            n += ((y >= high) | (y <= low)) as u64;
+                        }
+                    } else {
+                        for px in src.chunks_exact(c.max(1)) {
+                            let y = unit[px[0] as usize];
+                            n += ((y >= high) | (y <= low)) as u64;
+                        }
                     }
-                } else {
-                    for px in src.chunks_exact(c.max(1)) {
-                        let y = unit[px[0] as usize];
-                        n += ((y >= high) | (y <= low)) as u64;
-                    }
-                }
-                n
-            })
+                    n
+                },
+            )
         },
         |a, b| a + b,
     )

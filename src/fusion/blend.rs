@@ -440,11 +440,14 @@ fn mixed_into(gv: &[f32], g: Geom, m: &[f32], out: &mut Vec<f32>) {
             let mr = &m[rows.start * w..rows.end * w];
             let mut me = MEXP.with(|cell| cell.take());
             let mev = expand_mask(mr, c, &mut me);
-            wide(|| {
-                for ((o, &gp), &mv) in o.iter_mut().zip(gr).zip(mev) {
-                    o.write(mv * gp);
-                }
-            });
+            wide(
+                #[inline(always)]
+                || {
+                    for ((o, &gp), &mv) in o.iter_mut().zip(gr).zip(mev) {
+                        o.write(mv * gp);
+                    }
+                },
+            );
             MEXP.with(|cell| cell.replace(me));
         })
     });
