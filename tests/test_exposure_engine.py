@@ -280,3 +280,25 @@ def test_fft_activities_batched_or_not_and_transfer_functions_cached() -> None:
     assert _transfer.cache_info().hits == before + 1
     with pytest.raises(ValueError):
         _transfer(45, 70, 5.0, "mirror")[0, 0] = 1.0  # read-only
+
+
+def test_one_fuser_shared_by_threads_takes_turns() -> None:
+    fuser = ex.ExposureFuser(skip_below=0.0)
+    pairs = [bright_pair(40, 56, seed=k) for k in range(3)]
+    expected = [composed(p, s, fuser.params).image for p, s in pairs]
+    errors: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            for _ in range(4):
+                for (prim, sec), want in zip(pairs, expected):
+                    np.testing.assert_array_equal(fuser.process(prim, sec).image, want)
+        except BaseException as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any
 
@@ -69,6 +70,7 @@ class ExposureFuser:
         self.last: FusionResult | None = None
         self._engine: Any = None
         self._engine_shape: tuple[int, ...] | None = None
+        self._lock = threading.Lock()
 
     def clipped_fraction(self, frame: Any) -> float:
         """Share of the frame's pixels whose luma is clipped."""
@@ -100,7 +102,8 @@ class ExposureFuser:
         The pair is validated once; uint8 pairs run on this fuser's own
         engine workspace (see :mod:`chromaseg.exposure`), which is reused
         for every frame of the same shape, so a stream allocates no scratch
-        after its first frame. One fuser serves one thread at a time."""
+        after its first frame. Calls from several threads take turns on it
+        (use one fuser per thread to fuse in parallel)."""
         t0 = time.perf_counter()
         self.frames += 1
         prim, sec = _check_pair(primary, secondary)
@@ -113,7 +116,9 @@ class ExposureFuser:
             self.last = res
             return res
         if prim.dtype == np.uint8:
-            res = _fuse_engine(prim, sec, self.params, mat, t0, self._workspace(prim.shape))
+            # one workspace: calls from several threads take turns
+            with self._lock:
+                res = _fuse_engine(prim, sec, self.params, mat, t0, self._workspace(prim.shape))
         else:
             res = _fuse_composed(prim, sec, self.params, mat, t0)
         if res.restored:
