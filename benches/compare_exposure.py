@@ -39,6 +39,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import sys
 import time
@@ -295,7 +296,8 @@ def main() -> None:
         f"{args.repeats} interleaved rounds in one process, whole Python calls, chromaseg "
         f"{chromaseg.__version__} with {chromaseg.get_num_threads()} threads, OpenCV {cv2.__version__} "
         f"with {cv2.getNumThreads()} threads, Python {platform.python_version()}, "
-        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Rows are described in the script's docstring.",
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Rows are described in the script's docstring. "
+        f"Load average (1 / 5 / 15 min) when written: {' / '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} cores.",
         "",
     ]
     summary = []

@@ -39,6 +39,7 @@ place and writes only aggregate figures.
 from __future__ import annotations
 
 import argparse
+import os
 import ast
 import csv
 import platform
@@ -293,7 +294,8 @@ def markdown(res: dict[str, dict[str, list[tuple[float, ...]]]], args: argparse.
         f"Command: `{cmd}`  ",
         f"chromaseg {chromaseg.__version__}, OpenCV {cv2.__version__}, Python {platform.python_version()}, "
         f"{chromaseg.get_num_threads() if hasattr(chromaseg, 'get_num_threads') else '?'} threads, "
-        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. "
+        f"Load average (1 / 5 / 15 min) when written: {' / '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} cores.",
         "",
     ]
     for kind in ("extreme", "near"):

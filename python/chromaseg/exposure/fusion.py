@@ -163,6 +163,17 @@ def fuse(
 
     Notes
     -----
+    uint8 pairs run on the native fusion engine (``chromaseg._core.
+    FusionEngine``): the pair is validated once here, then two native calls
+    (the primary's detection, which also counts both frames' histograms for
+    the radiometric table; the blend, whose last pass rolls off and rounds
+    each row straight into the output) on a workspace holding every scratch
+    plane and pyramid. ``fuse`` keeps up to four workspaces per thread, one
+    per frame shape and set of parameters, so repeated calls allocate no
+    scratch; :class:`ExposureFuser` keeps its own. uint16 and float frames
+    run the same method composed from the public kernels; both give the
+    same result bit for bit on uint8 frames.
+
     Constant, all-black or all-white frames are valid: a constant primary
     is wholly saturated if its level is past ``over_level`` /
     ``under_level``, and the result then comes from the secondary; a
