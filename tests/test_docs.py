@@ -9,7 +9,8 @@ import pytest
 
 
 @pytest.mark.parametrize("module", ["chromaseg", "chromaseg.color", "chromaseg.filters", "chromaseg.io", "chromaseg.regions",
-                                    "chromaseg.threshold", "chromaseg.edges", "chromaseg.instrument",
+                                    "chromaseg.threshold", "chromaseg.edges", "chromaseg.instrument.stages",
+                                    "chromaseg.instrument.pipeline",
                                     "chromaseg.exposure", "chromaseg.pyramid", "chromaseg.metrics",
                                     "chromaseg.geometry", "chromaseg.sky", "chromaseg.texture",
                                     "chromaseg.gnss.camera", "chromaseg.gnss.satellites", "chromaseg.gnss.orbits",
