@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 
-from .. import _core, edges, filters, regions
+from .. import _core
+from . import _kernels as K
 from .params import InstrumentParams
 from .stages import _border_stats, _unit_rgb
 
@@ -55,12 +56,12 @@ def _boundary_contrast(img: np.ndarray, labels: np.ndarray, n: int, view: np.nda
     """Mean Di Zenzo edge strength (on the 8-bit scale) on each region's
     inner contour (pixels with a 4-neighbour outside the region), the image
     border and the view's edge excluded."""
-    inner = (labels > 0) & ~filters.binary_erosion(labels > 0, 1, shape="cross")
+    inner = (labels > 0) & ~K.erosion(labels > 0, 1, "cross")
     inner[0] = inner[-1] = False
     inner[:, 0] = inner[:, -1] = False
     if not view.all():
-        inner &= ~filters.binary_dilation(~view, 2)
-    mag, _ = edges.di_zenzo(img, mask=inner)
+        inner &= ~K.dilation(~view, 2)
+    mag, _ = K.di_zenzo(img, inner)
     full = 255.0 if img.dtype == np.uint8 else 65535.0 if img.dtype == np.uint16 else 1.0
     lab = labels[inner]
     tot = np.bincount(lab, weights=mag[inner].astype(np.float64) * (255.0 / full), minlength=n)
@@ -79,9 +80,9 @@ def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: i
     grey = ((filt <= t) | high) & view
     min_px = int(p.min_region * view_px)
     if min_px > 0:
-        grey = regions.remove_small_objects(grey, min_px, connectivity=p.connectivity)
-        grey = regions.remove_small_holes(grey, min_px) & view
-    labels, n_lab = regions.label(grey, connectivity=p.connectivity, return_num=True)
+        grey = K.remove_small_objects(grey, min_px, p.connectivity)
+        grey = K.remove_small_holes(grey, min_px) & view
+    labels, n_lab = K.label(grey, p.connectivity)
     rho, border, _, areas = _border_stats(labels, ~view, int(n_lab))
     order = [int(i) for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
     keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
@@ -111,8 +112,8 @@ def _elongation(labels: np.ndarray, n: int) -> np.ndarray:
         coords = np.stack([rr, cc, rr + cc], axis=-1)
         _COORDS.clear()
         _COORDS[key] = coords
-    g = regions.region_graph(labels.astype(np.uint32, copy=False), coords, n_regions=n)
-    var = np.asarray(g.var, dtype=np.float64)
+    g = K.region_graph(np.ascontiguousarray(labels, dtype=np.uint32), n, coords)
+    var = np.asarray(g["var"], dtype=np.float64)
     vr, vc, vs = var[:, 0], var[:, 1], var[:, 2]
     cov = 0.5 * (vs - vr - vc)
     tr = vr + vc
@@ -121,7 +122,7 @@ def _elongation(labels: np.ndarray, n: int) -> np.ndarray:
     l1 = tr / 2 + disc
     l2 = np.maximum(tr / 2 - disc, 1e-9)
     out = np.sqrt(np.maximum(l1, 1e-9) / l2)
-    out[np.asarray(g.area) < 2] = 1.0
+    out[np.asarray(g["area"]) < 2] = 1.0
     return out
 
 
@@ -159,7 +160,7 @@ def _shrink_view(view: np.ndarray, margin: int) -> np.ndarray:
     v[:, :m] = False
     v[:, -m:] = False
     if not view.all():
-        v &= ~filters.binary_dilation(~view, m)
+        v &= ~K.dilation(~view, m)
     return v
 
 
@@ -183,7 +184,7 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     else:
         bg = _reduce_mask((cores == 0) & view, k, 1.0)
     # each background component is its own region: the background is multi-modal
-    bgl = regions.label(bg, connectivity=p.connectivity)
+    bgl, _ = K.label(np.ascontiguousarray(bg), p.connectivity)
     seeds[bg] = bgl[bg] + n
     # a block entirely inside the cores lies in one core (a fully covered
     # block is connected), so its top-left pixel's label is the block's
@@ -192,7 +193,8 @@ def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray
     corner = cores[: hb * k: k, : wb * k: k] if k > 1 else cores
     seeds[full] = corner[full]
     outside = _reduce_mask(~view, k, 0.5)
-    grown = regions.seeded_region_growing(small, seeds, mask=~outside, connectivity=p.connectivity, queue=p.grow_queue)
+    grown = _core.seeded_region_growing(np.ascontiguousarray(small if small.ndim == 3 else small[:, :, np.newaxis]),
+                                        seeds, ~outside, p.connectivity, "nearest", p.grow_queue, 0.25)
     grown = np.where(grown <= n, grown, 0).astype(np.uint32)
     out = _expand(grown, k, shape)
     if k > 1:

@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import edges, filters, regions
+from .. import edges
+from . import _kernels as K
 from .._instrument_pose import segment_distance
 from .._validate import bool_param, float_param, int_param, mask_array, real_array
 from ..errors import InvalidInputError
@@ -172,6 +173,36 @@ def fit_line_pair(
     ipts = np.round(pts).astype(np.intp)
     hs = edges.hough_line_points(ipts[:, 0], ipts[:, 1], shape, np.linspace(-np.pi / 2, np.pi / 2, n_theta, endpoint=False),
                                  orientation=orientation)
+    return _pair_from_hough(np.ascontiguousarray(pts, dtype=np.float64), hs, num_peaks=num_peaks, epsilon=epsilon,
+                            max_pair_angle=max_pair_angle, min_pair_width=min_pair_width,
+                            peak_threshold=peak_threshold, max_gap=max_gap, min_inliers=min_inliers, region=region,
+                            min_fill=min_fill, max_outside_fill=max_outside_fill, exact_peaks=exact_peaks,
+                            axis_point=axis_point, axis_tolerance=axis_tolerance)
+
+
+def _fit_line_pair(pts: np.ndarray, shape: tuple[int, int], orientation: np.ndarray | None, region: np.ndarray,
+                   p: InstrumentParams, axis_point: tuple[float, float] | None,
+                   axis_tolerance: float) -> LinePair | None:
+    """:func:`fit_line_pair` of the pipeline: (K, 2) float64 edge pixels
+    inside ``shape`` from ``np.argwhere``, the parameters already checked."""
+    if pts.shape[0] < 4:
+        return None
+    ipts = pts.astype(np.int64)
+    hs = K.hough_points(np.ascontiguousarray(ipts[:, 0]), np.ascontiguousarray(ipts[:, 1]), shape, p.n_theta,
+                        orientation)
+    return _pair_from_hough(pts, hs, num_peaks=p.num_peaks, epsilon=p.epsilon, max_pair_angle=p.max_pair_angle,
+                            min_pair_width=p.min_pair_width, peak_threshold=p.peak_threshold, max_gap=p.max_gap,
+                            min_inliers=p.min_inliers, region=region, min_fill=p.min_fill, max_outside_fill=0.5,
+                            exact_peaks=False, axis_point=axis_point, axis_tolerance=axis_tolerance)
+
+
+def _pair_from_hough(pts: np.ndarray, hs: tuple[np.ndarray, np.ndarray, np.ndarray], *, num_peaks: int,
+                     epsilon: float, max_pair_angle: float, min_pair_width: float, peak_threshold: float,
+                     max_gap: float, min_inliers: int, region: np.ndarray | None, min_fill: float,
+                     max_outside_fill: float, exact_peaks: bool, axis_point: tuple[float, float] | None,
+                     axis_tolerance: float) -> LinePair | None:
+    """Peaks, refined lines and the best pair from a Hough accumulator
+    (checked arguments)."""
     hspace = hs[0]
     top = float(hspace.max()) if hspace.size else 0.0
     if exact_peaks:
@@ -180,10 +211,10 @@ def fit_line_pair(
         ang, dist = _greedy_peaks(hspace, hs[1], hs[2], num_peaks, max(peak_threshold * top, 2.0))
     lines: list[Line] = []
     for th, rh in zip(ang, dist):
-        ref = edges.refine_line(pts, float(rh), float(th), epsilon=epsilon)
-        if ref is None or ref.n_inliers < 2:
+        ref = K.refine_line(pts, float(rh), float(th), epsilon)
+        if ref is None or int(ref["segment_inliers"]) < 2:
             continue
-        ln = _longest_run(pts[ref.inliers], max_gap, epsilon)
+        ln = _longest_run(pts[ref["inliers"]], max_gap, epsilon)
         if ln is not None and ln.n_inliers >= min_inliers:
             lines.append(ln)
     best: tuple[float, int, int] | None = None
@@ -264,9 +295,9 @@ def _longest_run(pts: np.ndarray, max_gap: float, epsilon: float) -> Line | None
     """Refit the longest gap-free run of collinear points."""
     if pts.shape[0] < 2:
         return None
-    fit = edges.fit_line(pts, loss="huber")
-    d = np.asarray(fit.direction, dtype=np.float64)
-    t = (pts - np.asarray(fit.point)) @ d
+    fit = K.fit_line(np.ascontiguousarray(pts, dtype=np.float64))
+    d = np.asarray(fit["direction"], dtype=np.float64)
+    t = (pts - np.asarray(fit["point"], dtype=np.float64)) @ d
     order = np.argsort(t, kind="stable")
     ts = t[order]
     cuts = np.flatnonzero(np.diff(ts) > max_gap)
@@ -276,14 +307,14 @@ def _longest_run(pts: np.ndarray, max_gap: float, epsilon: float) -> Line | None
     run = pts[order[starts[k]:ends[k]]]
     if run.shape[0] < 2:
         return None
-    fit = edges.fit_line(run, loss="huber")
-    d = np.asarray(fit.direction, dtype=np.float64)
-    c = np.asarray(fit.point, dtype=np.float64)
+    fit = K.fit_line(np.ascontiguousarray(run, dtype=np.float64))
+    d = np.asarray(fit["direction"], dtype=np.float64)
+    c = np.asarray(fit["point"], dtype=np.float64)
     tt = (run - c) @ d
     p0 = c + d * tt.min()
     p1 = c + d * tt.max()
-    return Line(float(fit.rho), float(fit.theta), (float(p0[0]), float(p0[1])), (float(p1[0]), float(p1[1])),
-                int(run.shape[0]), float(fit.rms))
+    return Line(float(fit["rho"]), float(fit["theta"]), (float(p0[0]), float(p0[1])), (float(p1[0]), float(p1[1])),
+                int(run.shape[0]), float(fit["rms"]))
 
 
 def _fill(a: Line, b: Line, region: np.ndarray, n: int = 24) -> float:
@@ -306,9 +337,9 @@ def _fill(a: Line, b: Line, region: np.ndarray, n: int = 24) -> float:
 def _fill_all_holes(mask: np.ndarray) -> np.ndarray:
     """The mask with every hole filled: background components (4-connected)
     that do not touch the image border."""
-    lab = regions.label(~mask, connectivity=4)
+    lab, n = K.label(~mask, 4)
     edge = np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]])
-    outer = np.zeros(int(lab.max()) + 1, bool)
+    outer = np.zeros(n + 1, bool)
     outer[edge] = True
     outer[0] = True  # label 0 is the mask itself
     return mask | ~outer[lab]
@@ -369,23 +400,23 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
     if c1 == frame[1]:
         keep_out[:, -margin:] = True
     if not view.all():
-        keep_out |= filters.binary_dilation(~view, margin)
-    band = filters.boundary_band(mask, p.band_inner, p.band_outer) & ~keep_out
+        keep_out |= K.dilation(~view, margin)
+    band = K.boundary_band(mask, p.band_inner, p.band_outer) & ~keep_out
     clock.lap("erosion and dilation")
     if p.edge_source == "mask":
         # the outer contour only: holes (logos, highlights) have straight
         # edges inside the shaft
         solid = _fill_all_holes(mask)
-        e = solid & ~filters.binary_erosion(solid, 1, shape="cross") & ~keep_out
+        e = solid & ~K.erosion(solid, 1, "cross") & ~keep_out
         direction = None
     else:
-        mag, direction = edges.di_zenzo(img, mask=band)
+        mag, direction = K.di_zenzo(img, band)
         vals = mag[band]
         if vals.size == 0 or float(vals.max()) <= 0:
             clock.lap("edge detection")
             return [None] * n, "no colour edge around the region"
         high = float(np.quantile(vals, p.edge_quantile))
-        e = edges.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), mask=band)
+        e = K.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), band)
     clock.lap("edge detection")
     pairs: list[LinePair | None] = []
     areas = np.bincount(labels.ravel(), minlength=n + 1)[1:]
@@ -396,17 +427,13 @@ def _lines(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray, p: Ins
         if r not in chosen:
             pairs.append(None)
             continue
-        band_r = filters.boundary_band(labels == r, p.band_inner, p.band_outer) if n > 1 else band
+        band_r = K.boundary_band(labels == r, p.band_inner, p.band_outer) if n > 1 else band
         er = e & band_r
-        pts = np.argwhere(er)
+        pts = np.argwhere(er).astype(np.float64)
         orient = None if direction is None else direction[er]
-        pairs.append(fit_line_pair(pts, img.shape[:2], n_theta=p.n_theta, num_peaks=p.num_peaks,
-                                   epsilon=p.epsilon, max_pair_angle=p.max_pair_angle,
-                                   min_pair_width=p.min_pair_width, orientation=orient,
-                                   peak_threshold=p.peak_threshold, max_gap=p.max_gap,
-                                   min_inliers=p.min_inliers, region=labels == r, min_fill=p.min_fill,
-                                   axis_point=None if axis_hint is None else (axis_hint[0], axis_hint[1]),
-                                   axis_tolerance=20.0 if axis_hint is None else axis_hint[2]))
+        pairs.append(_fit_line_pair(pts, (int(img.shape[0]), int(img.shape[1])), orient, labels == r, p,
+                                    None if axis_hint is None else (axis_hint[0], axis_hint[1]),
+                                    20.0 if axis_hint is None else axis_hint[2]))
     clock.lap("hough transform and robust line fitting")
     if p.edge_source == "mask" and p.refine_distance > 0 and any(q is not None for q in pairs):
         pairs = _refine_pairs_with_colour(img, mask, pairs, keep_out, p)
@@ -459,13 +486,13 @@ def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[Lin
     """
     d = p.refine_distance
     r = int(math.ceil(d)) + 1
-    band = filters.boundary_band(mask, r, r) & ~keep_out
-    mag, _ = edges.di_zenzo(img, mask=band)
+    band = K.boundary_band(mask, r, r) & ~keep_out
+    mag, _ = K.di_zenzo(img, band)
     vals = mag[band]
     if vals.size == 0 or float(vals.max()) <= 0:
         return pairs
     high = float(np.quantile(vals, p.edge_quantile))
-    e = edges.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), mask=band)
+    e = K.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), band)
     pts = np.argwhere(e).astype(np.float64)
     if pts.shape[0] < 2:
         return pairs

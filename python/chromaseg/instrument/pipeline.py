@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import filters, regions, threshold
+from .. import threshold
+from . import _kernels as K
 from .._instrument_pose import segment_distance
 from .._validate import color_image, instance_param
 from ..errors import InvalidInputError
@@ -17,7 +18,7 @@ from .candidates import _grow, _level_candidates, _nearest_label, _shrink_view
 from .lines import _lines_in_box, _shift_line
 from .params import DEFAULT, InstrumentParams
 from .result import Candidate, InstrumentResult, LinePair, _Clock
-from .stages import deinterlace, field_of_view, grey_maps
+from .stages import _deinterlace, _field_of_view, _grey_maps
 
 
 def _empty(shape: tuple[int, int], reason: str, p: InstrumentParams, clock: _Clock,
@@ -111,22 +112,22 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         img = np.ascontiguousarray(img[r0:r1, c0:c1])
     hint = _axis_hint(axis_hint, r0, c0)
     if p.deinterlace is not None:
-        img = deinterlace(img, p.deinterlace)
+        img = _deinterlace(img, p.deinterlace)
         clock.lap("deinterlace")
     shape = img.shape[:2]
 
-    maps = grey_maps(img, p.feature, high_intensity=p.high_intensity, dark_level=p.dark_level)
+    maps = _grey_maps(img, p.feature, float(p.high_intensity), None if p.dark_level is None else float(p.dark_level))
     meaningless, high = maps.meaningless, maps.high
     clock.lap("high-intensity classification and purity computation")
     if p.use_field_of_view and p.dark_level is not None:
-        view = field_of_view(maps.dark)
+        view = _field_of_view(maps.dark)
     else:
         view = np.ones(shape, bool)
     if p.view_margin > 0:
         view = _shrink_view(view, p.view_margin)
     clock.lap("field of view")
     feat = maps.feature
-    filt = filters.sigma_filter(feat, p.half_window, p.sigma, min_fraction=p.min_fraction)
+    filt = K.sigma_filter(feat, p.half_window, p.sigma, p.min_fraction)
     clock.lap("sigma filtering")
     counted = view & ~meaningless
     n_counted = int(counted.sum())
@@ -134,7 +135,7 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         reason = "no meaningful pixel (black, saturated or empty view)"
         return _wrap(_empty(shape, reason, p, clock, feat=filt), full_shape, r0, c0)
     if thresholds is None:
-        hist = threshold.smooth_histogram(threshold.histogram(filt, counted), p.histogram_sigma)
+        hist = threshold.smooth_histogram(K.histogram(filt, counted), p.histogram_sigma)
         clock.lap("histogram computation and smoothing")
         rec = threshold.recursive_otsu(hist, p.max_iterations, eta_min=p.eta_min, min_pixels=p.min_pixels,
                                        min_peaks=p.min_peaks)
@@ -186,19 +187,20 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
         cores = _grow(img, filt, cores, view, ts, p)
     if p.fill_holes > 0:
         # holes in a grown region are logos, screws and highlights on the shaft
-        filled = regions.remove_small_holes(cores > 0, int(p.fill_holes * view_px)) & view
+        filled = K.remove_small_holes(cores > 0, int(p.fill_holes * view_px)) & view
         if filled.sum() > (cores > 0).sum():
             near = _nearest_label(cores, filled)
             cores = np.where(filled, near, 0).astype(np.uint32)
     clock.lap("region growing")
     cand_labels = cores.astype(np.uint32, copy=False)
     mask = cand_labels > 0
-    g = regions.region_graph(cand_labels, n_regions=len(keep) + 1)
+    g = K.region_graph(np.ascontiguousarray(cand_labels), len(keep) + 1)
     cands = []
+    g_bbox, g_cen, g_area = np.asarray(g["bbox"]), np.asarray(g["centroid"]), np.asarray(g["area"])
     for r, i in enumerate(keep, start=1):
-        bb = tuple(int(v) for v in np.asarray(g.bbox)[r])
-        cen = tuple(float(v) for v in np.asarray(g.centroid)[r])
-        cands.append(Candidate(r, int(np.asarray(g.area)[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
+        bb = tuple(int(v) for v in g_bbox[r])
+        cen = tuple(float(v) for v in g_cen[r])
+        cands.append(Candidate(r, int(g_area[r]), float(rho[i]), bb, cen, True))  # type: ignore[arg-type]
     pairs, why = _lines_in_box(img, cand_labels, len(keep), view, p, clock, hint)
     cands = [dataclasses.replace(c, lines=q) for c, q in zip(cands, pairs)]
     with_lines = [q for q in pairs if q is not None]

@@ -8,7 +8,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .. import _core, regions
+from .. import _core
+from ..regions import _connectivity
+from . import _kernels as K
 from .._validate import as_array, choice_param, color_image, float_param, label_image, mask_array
 from ..errors import InvalidDtypeError, InvalidInputError
 from .params import Feature
@@ -45,6 +47,11 @@ def deinterlace(image: Any, field: Literal["even", "odd"] = "even") -> np.ndarra
     if a.dtype.kind == "f" and not np.isfinite(a).all():
         raise InvalidInputError("image: contains NaN or infinite values")
     choice_param("field", field, ("even", "odd"))
+    return _deinterlace(a, field)
+
+
+def _deinterlace(a: np.ndarray, field: str) -> np.ndarray:
+    """:func:`deinterlace` of a checked (M, N[, C]) array, M >= 2."""
     start = 0 if field == "even" else 1
     out = a.copy()
     kept = a[start::2].astype(np.float64)
@@ -164,8 +171,13 @@ def grey_maps(
         if not isinstance(direction, (tuple, list, np.ndarray)) or len(direction) != 2:
             raise InvalidInputError(f"direction: expected a (u1, u2) pair, got {direction!r}")
         d = (float_param("direction[0]", direction[0], -1e6, 1e6), float_param("direction[1]", direction[1], -1e6, 1e6))
-    f, hi, dk, u = _core.grey_maps(img, feature, float(high_intensity),
-                                   None if dark_level is None else float(dark_level), d)
+    return _grey_maps(img, feature, float(high_intensity), None if dark_level is None else float(dark_level), d)
+
+
+def _grey_maps(img: np.ndarray, feature: str, high_intensity: float, dark_level: float | None,
+               direction: tuple[float, float] | None = None) -> GreyMaps:
+    """:func:`grey_maps` of a frame already checked by ``color_image``."""
+    f, hi, dk, u = _core.grey_maps(img, feature, high_intensity, dark_level, direction)
     return GreyMaps(f, hi, dk, (float(u[0]), float(u[1])))
 
 
@@ -237,12 +249,17 @@ def field_of_view(dark: Any, *, connectivity: int = 4) -> np.ndarray:
         raise InvalidInputError(f"dark: expected an (M, N) mask, got shape {raw.shape}")
     d = mask_array(raw, raw.shape, "dark")
     assert d is not None
-    labels = regions.label(d, connectivity=connectivity)
+    return _field_of_view(d, _connectivity(connectivity))
+
+
+def _field_of_view(d: np.ndarray, connectivity: int = 4) -> np.ndarray:
+    """:func:`field_of_view` of a C-contiguous bool mask."""
+    labels, n = K.label(d, connectivity)
     edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
     touching = np.unique(edge[edge > 0])
     if touching.size == 0:
         return np.ones(d.shape, dtype=bool)
-    lut = np.zeros(int(labels.max()) + 1, dtype=bool)
+    lut = np.zeros(n + 1, dtype=bool)
     lut[touching] = True
     return ~lut[labels]
 
@@ -288,18 +305,18 @@ def _border_stats(lab: np.ndarray, out: np.ndarray, n: int) -> tuple[np.ndarray,
     boundary with a region counts as border."""
     if out.any():
         lab = np.where(out, n + 1, lab).astype(np.uint32)
-        g = regions.region_graph(lab, n_regions=n + 2)
-        perimeter = np.asarray(g.perimeter, dtype=np.int64)[: n + 1].copy()
-        border = np.asarray(g.border_length, dtype=np.int64)[: n + 1].copy()
-        e = np.asarray(g.edges)
-        length = np.asarray(g.edge_length, dtype=np.int64)
+        g = K.region_graph(lab, n + 2)
+        perimeter = np.asarray(g["perimeter"], dtype=np.int64)[: n + 1].copy()
+        border = np.asarray(g["border_length"], dtype=np.int64)[: n + 1].copy()
+        e = np.asarray(g["edges"])
+        length = np.asarray(g["edge_length"], dtype=np.int64)
         sel = e[:, 1] == n + 1
         np.add.at(border, e[sel, 0], length[sel])
     else:
-        g = regions.region_graph(lab.astype(np.uint32, copy=False), n_regions=n + 1)
-        perimeter = np.asarray(g.perimeter, dtype=np.int64).copy()
-        border = np.asarray(g.border_length, dtype=np.int64).copy()
-    area = np.asarray(g.area, dtype=np.int64)[: n + 1]
+        g = K.region_graph(np.ascontiguousarray(lab, dtype=np.uint32), n + 1)
+        perimeter = np.asarray(g["perimeter"], dtype=np.int64).copy()
+        border = np.asarray(g["border_length"], dtype=np.int64).copy()
+    area = np.asarray(g["area"], dtype=np.int64)[: n + 1]
     rho = np.zeros(n + 1)
     nz = perimeter > 0
     rho[nz] = border[nz] / perimeter[nz]
