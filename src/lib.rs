@@ -43,6 +43,7 @@ pub mod exposure;
 pub mod filter;
 pub mod fusion;
 pub mod geometry;
+pub mod instrument;
 pub mod io;
 pub mod parallel;
 pub mod region;

@@ -339,3 +339,18 @@ def lpq_covariance(window: int, rho: float, freq_estimation: str) -> npt.NDArray
 def sdh(
     image: npt.NDArray[np.uint8], displacements: list[tuple[int, int]], levels: int, mode: str
 ) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...
+
+# --- instrument pipeline stages, one call each (feat-inst, issue 16) ----------
+__all__ += ["instrument_grow"]
+
+def instrument_grow(
+    small: npt.NDArray[np.generic] | None,
+    feature: npt.NDArray[np.uint8],
+    cores: npt.NDArray[np.uint32],
+    view: npt.NDArray[np.bool_],
+    scale: int,
+    connectivity: int,
+    queue: str,
+    background_threshold: int | None,
+    fill_max: int | None,
+) -> npt.NDArray[np.uint32]: ...

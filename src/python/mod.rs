@@ -19,6 +19,7 @@ mod filter;
 mod fusion;
 mod geometry;
 mod grow;
+mod instrument;
 mod io;
 mod morphology;
 mod region;
@@ -40,6 +41,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fusion::register(m)?;
     geometry::register(m)?;
     grow::register(m)?;
+    instrument::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;
     texture::register(m)?;

@@ -3,7 +3,6 @@ threshold, the candidates' statistics and choice, and region growing."""
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -29,27 +28,6 @@ def _reduce(a: np.ndarray, k: int) -> np.ndarray:
     c = a[: h * k, : w * k].astype(np.float32)
     c = c.reshape(h, k, w, k, *a.shape[2:]).mean(axis=(1, 3))
     return c
-
-
-def _reduce_mask(m: np.ndarray, k: int, need: float) -> np.ndarray:
-    """Blocks of k×k pixels where at least ``need`` of the pixels are set."""
-    if k == 1:
-        return m
-    counts = _core.block_counts(np.ascontiguousarray(m, dtype=bool), k)
-    return counts >= math.ceil(need * k * k - 1e-9)
-
-
-def _expand(m: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
-    if k == 1:
-        return m
-    hb, wb = m.shape
-    out = np.empty(shape, dtype=m.dtype)
-    out[: hb * k, : wb * k].reshape(hb, k, wb, k)[...] = m[:, None, :, None]
-    if hb * k < shape[0]:
-        out[hb * k:, : wb * k] = out[hb * k - 1: hb * k, : wb * k]
-    if wb * k < shape[1]:
-        out[:, wb * k:] = out[:, wb * k - 1: wb * k]
-    return out
 
 
 def _boundary_contrast(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray) -> np.ndarray:
@@ -126,27 +104,6 @@ def _elongation(labels: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _nearest_label(labels: np.ndarray, filled: np.ndarray) -> np.ndarray:
-    """Give the filled-in pixels the label of the region around them (the
-    label of the first labelled pixel to their left, else above)."""
-    out = labels.copy()
-    holes = filled & (labels == 0)
-    if not holes.any():
-        return out
-    if int(labels.max()) == 1:
-        out[holes] = 1
-        return out
-    # forward-fill along rows: each hole pixel takes the last label seen
-    idx = np.where(labels > 0, np.arange(labels.shape[1])[None, :], 0)
-    np.maximum.accumulate(idx, axis=1, out=idx)
-    left = np.take_along_axis(labels, idx, axis=1)
-    out[holes] = left[holes]
-    still = holes & (out == 0)
-    if still.any():
-        out[still] = labels.max()  # a hole with no region to its left: rare, any label of the frame
-    return out
-
-
 def _shrink_view(view: np.ndarray, margin: int) -> np.ndarray:
     """The view eroded by ``margin`` px, the image border included (the dim
     transition rows of a letterbox or an optic's rim are grey, and would
@@ -165,39 +122,31 @@ def _shrink_view(view: np.ndarray, margin: int) -> np.ndarray:
 
 
 def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray,
-          ts: tuple[int, ...], p: InstrumentParams) -> np.ndarray:
-    """Seeded region growing of the ranked cores against background seeds."""
+          ts: tuple[int, ...], p: InstrumentParams, view_px: int) -> np.ndarray:
+    """Seeded region growing of the ranked cores against background seeds,
+    then hole filling, in one native call (``_core.instrument_grow``, see
+    ``chromaseg::instrument::grow_candidates`` for the steps).
+
+    The growing image is reduced by ``grow_scale``: the opponent space
+    block means natively, the feature / RGB spaces by block means here. The
+    background seeds are the blocks above the ``background_level``
+    threshold (or outside the cores), each connected component its own
+    region; holes of fewer than ``fill_holes`` of the view are filled.
+    """
     k = p.grow_scale
-    n = int(cores.max())
-    shape = cores.shape
-    if p.grow_space == "opponent":
-        small = _core.opponent_blocks(img, k)
-    else:
-        space = _grow_space(img, filt, p.grow_space)
-        small = _reduce(space, k)
-        if small.dtype != np.uint8 and space.dtype == np.uint8:
-            small = small * np.float32(1.0 / 255.0)  # block means of the 8-bit feature
-    seeds = np.zeros(small.shape[:2], np.uint32)
+    small: np.ndarray | None = None
+    if p.grow:
+        if p.grow_space == "opponent":
+            small = _core.opponent_blocks(img, k)
+        else:
+            space = _grow_space(img, filt, p.grow_space)
+            small = _reduce(space, k)
+            if small.dtype != np.uint8 and space.dtype == np.uint8:
+                small = small * np.float32(1.0 / 255.0)  # block means of the 8-bit feature
+            small = np.ascontiguousarray(small if small.ndim == 3 else small[:, :, np.newaxis])
+    bg_t = None
     if p.background_level is not None and -len(ts) <= p.background_level < len(ts):
-        bg_t = ts[p.background_level]
-        bg = _reduce_mask((filt > bg_t) & view, k, 1.0)
-    else:
-        bg = _reduce_mask((cores == 0) & view, k, 1.0)
-    # each background component is its own region: the background is multi-modal
-    bgl, _ = K.label(np.ascontiguousarray(bg), p.connectivity)
-    seeds[bg] = bgl[bg] + n
-    # a block entirely inside the cores lies in one core (a fully covered
-    # block is connected), so its top-left pixel's label is the block's
-    full = _reduce_mask(cores > 0, k, 1.0)
-    hb, wb = full.shape
-    corner = cores[: hb * k: k, : wb * k: k] if k > 1 else cores
-    seeds[full] = corner[full]
-    outside = _reduce_mask(~view, k, 0.5)
-    grown = _core.seeded_region_growing(np.ascontiguousarray(small if small.ndim == 3 else small[:, :, np.newaxis]),
-                                        seeds, ~outside, p.connectivity, "nearest", p.grow_queue, 0.25)
-    grown = np.where(grown <= n, grown, 0).astype(np.uint32)
-    out = _expand(grown, k, shape)
-    if k > 1:
-        # keep the full-resolution cores, and nothing outside the view
-        out = np.where(cores > 0, cores, out)
-    return np.where(view, out, 0).astype(np.uint32)
+        bg_t = int(ts[p.background_level])
+    fill_max = max(int(p.fill_holes * view_px) - 1, 0) if p.fill_holes > 0 else None
+    return _core.instrument_grow(small, filt, np.ascontiguousarray(cores, dtype=np.uint32), view, k,  # type: ignore[no-any-return]
+                                 p.connectivity, p.grow_queue, bg_t, fill_max)

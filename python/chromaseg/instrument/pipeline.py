@@ -14,7 +14,7 @@ from . import _kernels as K
 from .._instrument_pose import segment_distance
 from .._validate import color_image, instance_param
 from ..errors import InvalidInputError
-from .candidates import _grow, _level_candidates, _nearest_label, _shrink_view
+from .candidates import _grow, _level_candidates, _shrink_view
 from .lines import _lines_in_box, _shift_line
 from .params import DEFAULT, InstrumentParams
 from .result import Candidate, InstrumentResult, LinePair, _Clock
@@ -183,14 +183,9 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     for r, i in enumerate(keep, start=1):
         rank[i] = r
     cores = rank[labels]
-    if p.grow:
-        cores = _grow(img, filt, cores, view, ts, p)
-    if p.fill_holes > 0:
+    if p.grow or p.fill_holes > 0:
         # holes in a grown region are logos, screws and highlights on the shaft
-        filled = K.remove_small_holes(cores > 0, int(p.fill_holes * view_px)) & view
-        if filled.sum() > (cores > 0).sum():
-            near = _nearest_label(cores, filled)
-            cores = np.where(filled, near, 0).astype(np.uint32)
+        cores = _grow(img, filt, cores, view, ts, p, view_px)
     clock.lap("region growing")
     cand_labels = cores.astype(np.uint32, copy=False)
     mask = cand_labels > 0

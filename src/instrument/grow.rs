@@ -1,0 +1,279 @@
+//! The growing stage: all candidates grown in one call.
+
+use crate::error::{fmt_shape, Error, Result};
+use crate::region::{
+    label, remove_small_holes, seeded_region_growing, Connectivity, SrgParams, SrgQueue, Ties,
+};
+use crate::sample::Sample;
+use ndarray::{Array2, ArrayView2, ArrayView3};
+
+/// Parameters of [`grow_candidates`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GrowStage {
+    /// Block size `k` of the reduced growing image (1 = full resolution).
+    pub scale: usize,
+    /// Neighbourhood of the background components and of the growing.
+    pub connectivity: Connectivity,
+    /// Priority queue of the growing ([`SrgQueue::Bucket`]: δ quantised in
+    /// steps of 0.25 on the 8-bit scale).
+    pub queue: SrgQueue,
+    /// Feature level above which pixels seed the background; `None`: the
+    /// complement of the cores seeds it.
+    pub background_threshold: Option<u8>,
+    /// Holes of at most this many pixels (4-connected background
+    /// components) are filled after growing; `None`: no filling.
+    pub fill_max: Option<u64>,
+}
+
+/// Grow the ranked cores (labels `1..=n`) of the instrument pipeline and
+/// fill their holes, as `chromaseg.instrument`'s Python reference does
+/// step by step:
+///
+/// 1. on `k × k` blocks (`k = scale`), the background seeds are the blocks
+///    whose pixels all lie in the view and above `background_threshold` on
+///    `feature` (or all outside the cores), each connected component of
+///    them its own region `n + 1, n + 2, ...` (the background is
+///    multi-modal); blocks entirely inside the cores are seeded with the
+///    label of their top-left pixel (a fully covered block lies in one
+///    core); blocks with at least half of their pixels outside the view are
+///    not grown;
+/// 2. seeded region growing ([`seeded_region_growing`], ties to the
+///    nearest region) of `small` (the reduced growing image, `(⌊M/k⌋,
+///    ⌊N/k⌋, C)`) from those seeds;
+/// 3. the candidate labels (`<= n`) expanded back to `(M, N)` (the rows
+///    and columns past the last full block repeat it), the full-resolution
+///    cores kept (`k > 1`), nothing outside the view;
+/// 4. with `fill_max`, holes of at most `fill_max` pixels filled (inside
+///    the view); a filled pixel takes the label of the nearest labelled
+///    pixel to its left in its row (the largest label when there is none,
+///    or 1 when only one label exists).
+///
+/// Without `small` step 1–3 are skipped (the cores are only hole-filled).
+///
+/// # Errors
+/// [`Error::Shape`] when `feature`, `cores`, `view` or `small` disagree in
+/// size, [`Error::Parameter`] for `scale == 0`, and the errors of the
+/// growing (an empty reduced image).
+pub fn grow_candidates<T: Sample>(
+    small: Option<ArrayView3<'_, T>>,
+    feature: ArrayView2<'_, u8>,
+    cores: ArrayView2<'_, u32>,
+    view: ArrayView2<'_, bool>,
+    p: &GrowStage,
+) -> Result<Array2<u32>> {
+    let (h, w) = cores.dim();
+    for (what, dim) in [("feature", feature.dim()), ("view", view.dim())] {
+        if dim != (h, w) {
+            return Err(Error::Shape {
+                what,
+                expected: format!("({h}, {w}) to match the cores"),
+                got: format!("({}, {})", dim.0, dim.1),
+            });
+        }
+    }
+    let k = p.scale;
+    if k == 0 {
+        return Err(Error::param("grow_scale", "must be >= 1, got 0"));
+    }
+    let cores = cores.as_standard_layout();
+    let c = cores.as_slice().expect("standard layout");
+    let view = view.as_standard_layout();
+    let v = view.as_slice().expect("standard layout");
+    let mut out = match small {
+        Some(small) => grow(small, feature, c, v, h, w, p)?,
+        None => cores.to_owned(),
+    };
+    if let Some(max) = p.fill_max {
+        fill(&mut out, v, max)?;
+    }
+    Ok(out)
+}
+
+fn grow<T: Sample>(
+    small: ArrayView3<'_, T>,
+    feature: ArrayView2<'_, u8>,
+    c: &[u32],
+    v: &[bool],
+    h: usize,
+    w: usize,
+    p: &GrowStage,
+) -> Result<Array2<u32>> {
+    let k = p.scale;
+    let (hb, wb) = (h / k, w / k);
+    if (small.dim().0, small.dim().1) != (hb, wb) {
+        return Err(Error::Shape {
+            what: "small",
+            expected: format!("({hb}, {wb}, C): the frame reduced by {k}"),
+            got: fmt_shape(small.shape()),
+        });
+    }
+    let feature = feature.as_standard_layout();
+    let f = feature.as_slice().expect("standard layout");
+    let n = c.iter().copied().max().unwrap_or(0);
+    let kk = k * k;
+    let half = ((0.5 * kk as f64) - 1e-9).ceil() as usize;
+    // per block: all background, all core, mostly outside the view
+    let mut bg = Array2::<bool>::from_elem((hb, wb), false);
+    let mut full = vec![false; hb * wb];
+    let mut outside = Array2::<bool>::from_elem((hb, wb), false);
+    for bi in 0..hb {
+        for bj in 0..wb {
+            let (mut nb, mut nc, mut no) = (0usize, 0usize, 0usize);
+            for r in bi * k..bi * k + k {
+                let row = r * w;
+                for col in bj * k..bj * k + k {
+                    let i = row + col;
+                    let inside = v[i];
+                    let is_bg = match p.background_threshold {
+                        Some(t) => f[i] > t,
+                        None => c[i] == 0,
+                    };
+                    nb += usize::from(is_bg && inside);
+                    nc += usize::from(c[i] > 0);
+                    no += usize::from(!inside);
+                }
+            }
+            bg[[bi, bj]] = nb == kk;
+            full[bi * wb + bj] = nc == kk;
+            outside[[bi, bj]] = no >= half;
+        }
+    }
+    let bgl = label(bg.view(), p.connectivity)?;
+    let mut seeds = Array2::<u32>::zeros((hb, wb));
+    {
+        let s = seeds.as_slice_mut().expect("standard layout");
+        let b = bg.as_slice().expect("standard layout");
+        let l = bgl.labels.as_slice().expect("standard layout");
+        for i in 0..hb * wb {
+            if b[i] {
+                s[i] = l[i] + n;
+            }
+            if full[i] {
+                s[i] = c[(i / wb) * k * w + (i % wb) * k];
+            }
+        }
+    }
+    outside.mapv_inplace(|o| !o);
+    let sp = SrgParams {
+        connectivity: p.connectivity,
+        ties: Ties::Nearest,
+        queue: p.queue,
+        bucket_step: 0.25,
+    };
+    let grown = seeded_region_growing(small, seeds.view(), Some(outside.view()), &sp)?;
+    let g = grown.as_slice().expect("standard layout");
+    let mut out = Array2::<u32>::zeros((h, w));
+    let o = out.as_slice_mut().expect("standard layout");
+    for r in 0..h {
+        let br = (r / k).min(hb - 1);
+        for col in 0..w {
+            let i = r * w + col;
+            if !v[i] {
+                continue;
+            }
+            if k > 1 && c[i] > 0 {
+                o[i] = c[i];
+                continue;
+            }
+            let lab = g[br * wb + (col / k).min(wb - 1)];
+            o[i] = if lab <= n { lab } else { 0 };
+        }
+    }
+    Ok(out)
+}
+
+/// Fill the holes of at most `max` pixels of the labelled mask (inside the
+/// view) with the label of the nearest labelled pixel to their left.
+fn fill(out: &mut Array2<u32>, v: &[bool], max: u64) -> Result<()> {
+    let (h, w) = out.dim();
+    let mask = out.mapv(|l| l > 0);
+    let filled = remove_small_holes(mask.view(), Connectivity::Four, max)?;
+    let fl = filled.as_slice().expect("standard layout");
+    let o = out.as_slice_mut().expect("standard layout");
+    let top = o.iter().copied().max().unwrap_or(0);
+    for r in 0..h {
+        let mut last = 0u32;
+        for col in 0..w {
+            let i = r * w + col;
+            let lab = o[i];
+            if lab > 0 {
+                last = lab;
+            } else if fl[i] && v[i] {
+                o[i] = if top == 1 {
+                    1
+                } else if last > 0 {
+                    last
+                } else {
+                    top
+                };
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{array, Array3};
+
+    fn stage(scale: usize, fill_max: Option<u64>) -> GrowStage {
+        GrowStage {
+            scale,
+            connectivity: Connectivity::Eight,
+            queue: SrgQueue::Heap,
+            background_threshold: Some(100),
+            fill_max,
+        }
+    }
+
+    #[test]
+    fn grows_a_core_over_its_similar_pixels() {
+        // one row: a core at the left, similar values, then a bright background
+        let vals = [10u8, 11, 12, 11, 200, 201];
+        let small = Array3::from_shape_fn((1, 6, 1), |(_, j, _)| vals[j]);
+        let feat = array![[10u8, 11, 12, 11, 200, 201]];
+        let cores = array![[1u32, 0, 0, 0, 0, 0]];
+        let view = Array2::from_elem((1, 6), true);
+        let out = grow_candidates(
+            Some(small.view()),
+            feat.view(),
+            cores.view(),
+            view.view(),
+            &stage(1, None),
+        )
+        .unwrap();
+        assert_eq!(out, array![[1u32, 1, 1, 1, 0, 0]]);
+    }
+
+    #[test]
+    fn fills_holes_with_the_label_on_their_left() {
+        let cores = array![[1u32, 1, 1, 2, 2], [1, 0, 1, 2, 2], [1, 1, 1, 2, 2]];
+        let feat = Array2::<u8>::zeros((3, 5));
+        let view = Array2::from_elem((3, 5), true);
+        let out = grow_candidates(
+            None::<ArrayView3<'_, u8>>,
+            feat.view(),
+            cores.view(),
+            view.view(),
+            &stage(1, Some(1)),
+        )
+        .unwrap();
+        assert_eq!(out[[1, 1]], 1);
+    }
+
+    #[test]
+    fn rejects_mismatched_shapes() {
+        let cores = Array2::<u32>::zeros((4, 4));
+        let feat = Array2::<u8>::zeros((4, 5));
+        let view = Array2::from_elem((4, 4), true);
+        let e = grow_candidates(
+            None::<ArrayView3<'_, u8>>,
+            feat.view(),
+            cores.view(),
+            view.view(),
+            &stage(1, None),
+        );
+        assert!(matches!(e, Err(Error::Shape { .. })));
+    }
+}
