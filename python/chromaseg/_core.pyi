@@ -341,7 +341,7 @@ def sdh(
 ) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...
 
 # --- instrument pipeline stages, one call each (feat-inst, issue 16) ----------
-__all__ += ["instrument_grow"]
+__all__ += ["instrument_grow", "instrument_line_pairs", "instrument_longest_run"]
 
 def instrument_grow(
     small: npt.NDArray[np.generic] | None,
@@ -354,3 +354,26 @@ def instrument_grow(
     background_threshold: int | None,
     fill_max: int | None,
 ) -> npt.NDArray[np.uint32]: ...
+
+_Segment = tuple[float, float, tuple[float, float], tuple[float, float], int, float]
+
+def instrument_line_pairs(
+    points: npt.NDArray[np.float64],
+    shape: tuple[int, int],
+    theta: npt.NDArray[np.float64],
+    cos: npt.NDArray[np.float64],
+    sin: npt.NDArray[np.float64],
+    orientation: npt.NDArray[np.float32] | None,
+    tolerance: float,
+    region: npt.NDArray[np.bool_] | None,
+    num_peaks: int,
+    epsilon: float,
+    max_pair_angle: float,
+    min_pair_width: float,
+    peak_threshold: float,
+    max_gap: float,
+    min_inliers: int,
+    min_fill: float,
+    max_outside_fill: float,
+) -> tuple[list[_Segment], list[tuple[int, int]]]: ...
+def instrument_longest_run(points: npt.NDArray[np.float64], max_gap: float) -> _Segment | None: ...

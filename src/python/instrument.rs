@@ -5,12 +5,27 @@
 use super::convert::Image3;
 use super::errors::to_py;
 use super::runtime::run;
-use crate::instrument::{self as core, GrowStage};
+use crate::edge::{HoughAngles, HoughVoting};
+use crate::instrument::{self as core, GrowStage, PairParams, Segment};
 use crate::region::{Connectivity, SrgQueue};
 use crate::Error;
 use ndarray::ArrayView3;
-use numpy::{IntoPyArray, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
+
+/// A segment as `(rho, theta, (r0, c0), (r1, c1), n_inliers, rms)`.
+type SegmentTuple = (f64, f64, (f64, f64), (f64, f64), usize, f64);
+
+fn seg(s: &Segment) -> SegmentTuple {
+    (
+        s.rho,
+        s.theta,
+        (s.p0[0], s.p0[1]),
+        (s.p1[0], s.p1[1]),
+        s.n_inliers,
+        s.rms,
+    )
+}
 
 fn stage(
     scale: usize,
@@ -77,7 +92,82 @@ fn instrument_grow<'py>(
     Ok(out.into_pyarray(py).into_any())
 }
 
+/// `instrument_line_pairs(points, shape, theta, cos, sin, orientation,
+/// tolerance, region, num_peaks, epsilon, max_pair_angle, min_pair_width,
+/// peak_threshold, max_gap, min_inliers, min_fill, max_outside_fill)`:
+/// the lines of one candidate and the passing pairs
+/// (`chromaseg::instrument::line_candidates`).
+#[pyfunction]
+#[pyo3(signature = (points, shape, theta, cos, sin, orientation, tolerance, region, num_peaks, epsilon,
+                    max_pair_angle, min_pair_width, peak_threshold, max_gap, min_inliers, min_fill,
+                    max_outside_fill))]
+#[allow(clippy::too_many_arguments)]
+fn instrument_line_pairs<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    shape: (usize, usize),
+    theta: PyReadonlyArray1<'py, f64>,
+    cos: PyReadonlyArray1<'py, f64>,
+    sin: PyReadonlyArray1<'py, f64>,
+    orientation: Option<PyReadonlyArray1<'py, f32>>,
+    tolerance: f64,
+    region: Option<PyReadonlyArray2<'py, bool>>,
+    num_peaks: usize,
+    epsilon: f64,
+    max_pair_angle: f64,
+    min_pair_width: f64,
+    peak_threshold: f64,
+    max_gap: f64,
+    min_inliers: usize,
+    min_fill: f64,
+    max_outside_fill: f64,
+) -> PyResult<(Vec<SegmentTuple>, Vec<(usize, usize)>)> {
+    let angles = HoughAngles::with_tables(
+        theta.as_array().to_vec(),
+        cos.as_array().to_vec(),
+        sin.as_array().to_vec(),
+    )
+    .map_err(|e| to_py(py, e))?;
+    let p = PairParams {
+        num_peaks,
+        epsilon,
+        max_pair_angle,
+        min_pair_width,
+        peak_threshold,
+        max_gap,
+        min_inliers,
+        min_fill,
+        max_outside_fill,
+    };
+    let pts = points.as_array();
+    let reg = region.as_ref().map(|r| r.as_array());
+    let ori = orientation.as_ref().map(|o| o.as_slice()).transpose()?;
+    let out = run(py, || {
+        let voting = ori.map(|o| HoughVoting {
+            orientation: o,
+            tolerance,
+        });
+        core::line_candidates(pts, shape, &angles, voting, reg, &p)
+    })?;
+    Ok((out.lines.iter().map(seg).collect(), out.pairs))
+}
+
+/// `instrument_longest_run(points, max_gap)`: the refitted longest
+/// gap-free run of the points (`chromaseg::instrument::longest_run`), or None.
+#[pyfunction]
+fn instrument_longest_run<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    max_gap: f64,
+) -> PyResult<Option<SegmentTuple>> {
+    let pts = points.as_array();
+    let out = run(py, || core::longest_run(pts, max_gap))?;
+    Ok(out.as_ref().map(seg))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(instrument_grow, m)?)?;
+    m.add_function(wrap_pyfunction!(instrument_line_pairs, m)?)?;
+    m.add_function(wrap_pyfunction!(instrument_longest_run, m)?)?;
     Ok(())
 }

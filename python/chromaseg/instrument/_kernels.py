@@ -117,3 +117,26 @@ def refine_line(points: np.ndarray, rho: float, theta: float, epsilon: float) ->
     """:func:`chromaseg.edges.refine_line` (Huber, 5 iterations) of finite
     C-contiguous float64 points: the native result dict or None."""
     return _core.refine_line(points, float(rho), float(theta), float(epsilon), "huber", None, 5)  # type: ignore[no-any-return]
+
+
+def line_pairs(points: np.ndarray, shape: tuple[int, int], p: Any, orientation: np.ndarray | None,
+               region: np.ndarray | None) -> tuple[list[tuple[Any, ...]], list[tuple[int, int]]]:
+    """The native line stage of one candidate (``_core.instrument_line_pairs``):
+    the refined, gap-split lines of the greedy Hough peaks of ``points``
+    ((K, 2) float64 pixels inside ``shape``) and the pairs passing the tests,
+    with the parameters of the checked :class:`InstrumentParams` ``p``."""
+    tab = _THETA.get(p.n_theta)
+    if tab is None:
+        hough_points(np.zeros(0, np.int64), np.zeros(0, np.int64), (1, 1), p.n_theta, None)
+        tab = _THETA[p.n_theta]
+    t, c, s = tab
+    o = None if orientation is None else np.ascontiguousarray(orientation, dtype=np.float32)
+    return _core.instrument_line_pairs(  # type: ignore[no-any-return]
+        points, shape, t, c, s, o, float(np.pi / 18), region, p.num_peaks, float(p.epsilon),
+        float(p.max_pair_angle), float(p.min_pair_width), float(p.peak_threshold), float(p.max_gap),
+        p.min_inliers, float(p.min_fill), 0.5)
+
+
+def longest_run(points: np.ndarray, max_gap: float) -> tuple[Any, ...] | None:
+    """``_core.instrument_longest_run`` of finite (K, 2) float64 points."""
+    return _core.instrument_longest_run(np.ascontiguousarray(points, dtype=np.float64), float(max_gap))  # type: ignore[no-any-return]

@@ -187,13 +187,35 @@ def _fit_line_pair(pts: np.ndarray, shape: tuple[int, int], orientation: np.ndar
     inside ``shape`` from ``np.argwhere``, the parameters already checked."""
     if pts.shape[0] < 4:
         return None
-    ipts = pts.astype(np.int64)
-    hs = K.hough_points(np.ascontiguousarray(ipts[:, 0]), np.ascontiguousarray(ipts[:, 1]), shape, p.n_theta,
-                        orientation)
-    return _pair_from_hough(pts, hs, num_peaks=p.num_peaks, epsilon=p.epsilon, max_pair_angle=p.max_pair_angle,
-                            min_pair_width=p.min_pair_width, peak_threshold=p.peak_threshold, max_gap=p.max_gap,
-                            min_inliers=p.min_inliers, region=region, min_fill=p.min_fill, max_outside_fill=0.5,
-                            exact_peaks=False, axis_point=axis_point, axis_tolerance=axis_tolerance)
+    raw, pairs = K.line_pairs(pts, shape, p, orientation, region)
+    lines = [Line(rho, theta, p0, p1, n, rms) for rho, theta, p0, p1, n, rms in raw]
+    return _choose_pair(lines, pairs, math.radians(p.max_pair_angle), axis_point, axis_tolerance)
+
+
+def _choose_pair(lines: list[Line], pairs: list[tuple[int, int]], max_angle: float,
+                 axis_point: tuple[float, float] | None, axis_tolerance: float) -> LinePair | None:
+    """The pair of largest support among the passing ``pairs`` (in loop
+    order; ties: the first), or the best one whose axis passes near
+    ``axis_point`` when it has at least half that support."""
+    best: tuple[float, int, int] | None = None
+    best_near: tuple[float, int, int] | None = None
+    for i, j in pairs:
+        a, b = lines[i], lines[j]
+        score = a.n_inliers + b.n_inliers
+        if best is None or score > best[0]:
+            best = (score, i, j)
+        if axis_point is not None and (best_near is None or score > best_near[0]) \
+                and segment_distance(_bisector(a, b), *axis_point) <= axis_tolerance:
+            best_near = (score, i, j)
+    if best is None:
+        return None
+    if best_near is not None and best_near[0] >= 0.5 * best[0]:
+        best = best_near
+    a, b = lines[best[1]], lines[best[2]]
+    density = (a.n_inliers + b.n_inliers) / max(a.length + b.length, 1.0)
+    agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
+    conf = float(np.clip(density, 0.0, 1.0) * np.clip(agreement, 0.0, 1.0))
+    return LinePair((a, b), _bisector(a, b), conf)
 
 
 def _pair_from_hough(pts: np.ndarray, hs: tuple[np.ndarray, np.ndarray, np.ndarray], *, num_peaks: int,
@@ -217,10 +239,9 @@ def _pair_from_hough(pts: np.ndarray, hs: tuple[np.ndarray, np.ndarray, np.ndarr
         ln = _longest_run(pts[ref["inliers"]], max_gap, epsilon)
         if ln is not None and ln.n_inliers >= min_inliers:
             lines.append(ln)
-    best: tuple[float, int, int] | None = None
-    best_near: tuple[float, int, int] | None = None
     max_angle = math.radians(max_pair_angle)
     reg = None if region is None else np.asarray(region, dtype=bool)
+    pairs: list[tuple[int, int]] = []
     for i in range(len(lines)):
         for j in range(i + 1, len(lines)):
             a, b = lines[i], lines[j]
@@ -237,21 +258,8 @@ def _pair_from_hough(pts: np.ndarray, hs: tuple[np.ndarray, np.ndarray, np.ndarr
                 continue
             if reg is not None and _outside_fill(a, b, reg) > max_outside_fill:
                 continue
-            score = a.n_inliers + b.n_inliers
-            if best is None or score > best[0]:
-                best = (score, i, j)
-            if axis_point is not None and (best_near is None or score > best_near[0]) \
-                    and segment_distance(_bisector(a, b), *axis_point) <= axis_tolerance:
-                best_near = (score, i, j)
-    if best is None:
-        return None
-    if best_near is not None and best_near[0] >= 0.5 * best[0]:
-        best = best_near
-    a, b = lines[best[1]], lines[best[2]]
-    density = (a.n_inliers + b.n_inliers) / max(a.length + b.length, 1.0)
-    agreement = 1.0 - _angle_diff(a.theta, b.theta) / max(max_angle, 1e-9)
-    conf = float(np.clip(density, 0.0, 1.0) * np.clip(agreement, 0.0, 1.0))
-    return LinePair((a, b), _bisector(a, b), conf)
+            pairs.append((i, j))
+    return _choose_pair(lines, pairs, max_angle, axis_point, axis_tolerance)
 
 
 def _greedy_peaks(hspace: np.ndarray, angles: np.ndarray, dists: np.ndarray, num_peaks: int,
@@ -315,6 +323,12 @@ def _longest_run(pts: np.ndarray, max_gap: float, epsilon: float) -> Line | None
     p1 = c + d * tt.max()
     return Line(float(fit["rho"]), float(fit["theta"]), (float(p0[0]), float(p0[1])), (float(p1[0]), float(p1[1])),
                 int(run.shape[0]), float(fit["rms"]))
+
+
+def _native_run(pts: np.ndarray, max_gap: float) -> Line | None:
+    """:func:`_longest_run` natively (``_core.instrument_longest_run``)."""
+    r = K.longest_run(pts, max_gap)
+    return None if r is None else Line(*r)
 
 
 def _fill(a: Line, b: Line, region: np.ndarray, n: int = 24) -> float:
@@ -509,7 +523,7 @@ def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[Lin
             sel = (np.abs(dist) <= d) & (t >= -p.max_gap) & (t <= ln.length + p.max_gap)
             best = ln
             if sel.sum() >= max(p.min_inliers, 2):
-                ref = _longest_run(pts[sel], p.max_gap, p.epsilon)
+                ref = _native_run(pts[sel], p.max_gap)
                 if ref is not None and ref.n_inliers >= 0.5 * ln.n_inliers:
                     mid = 0.5 * (np.array(ref.p0) + np.array(ref.p1))
                     off = abs(_distance_at(ln, mid[0], mid[1]))
