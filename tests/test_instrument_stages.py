@@ -553,30 +553,22 @@ def test_stage_colour_edge_refinement() -> None:
     """Edges blurred by σ = 1.5 px: the grown mask's contour (block-quantised
     by the half-resolution growing) lies off the edge, and moving each line
     onto the Di Zenzo colour edges next to it brings it back. Mean worse-line
-    distance over 9 scenes, measured: 0.56 px refined, 1.62 px with
+    distance over 9 scenes, measured: 0.46 px refined (0.56 px with the
+    Canny-edge refinement before issue 16), 1.62 px with
     ``refine_distance=0``."""
     on, off = _refinement_errors(1.5)
     assert np.mean(on) <= 0.9
     assert np.mean(off) - np.mean(on) >= 0.5, (np.mean(on), np.mean(off))
 
 
-_REFINE_REASON = (
-    "colour-edge refinement moves lines off a sharp edge: its Canny high threshold is the "
-    "edge_quantile (0.8) of the Di Zenzo magnitude over a band 2 (refine_distance + 1) px wide, in which the "
-    "true edge is one pixel, so about two thirds of the edge points within refine_distance of a line are "
-    "noise more than 1.5 px off the edge (405 of 606 on seed 0, slope 0.15), and the Huber fit of their "
-    "longest gap-free run (the noise fills the gaps) tilts and shifts the line: mean worse-line distance "
-    "0.54 px refined against 0.29 px for the mask contour alone over these 9 scenes; on the real frames "
-    "refine_distance=0 finds the shaft more often (rigid 55/114 against 51/114, robotic 14/30 against 13/30)"
-)
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=_REFINE_REASON)
 def test_colour_edge_refinement_keeps_a_sharp_edge() -> None:
-    """On sharp edges, where the mask contour is already on the edge, the
-    refinement must not move the lines away from it (at most 0.1 px worse on
-    average). Measured: 0.54 px refined, 0.29 px with
-    ``refine_distance=0`` (see the xfail reason)."""
+    """On sharp edges, where the mask contour is already within a pixel of
+    the edge, the refinement must not move the lines away from it (at most
+    0.1 px worse on average). Before issue 16 it did (0.54 px refined
+    against 0.29 px: its Canny edges in a 7 px band were mostly texture, and
+    their Huber fit tilted the line); the sub-pixel localisation along the
+    line's normal puts the lines on the crack between the pixels. Measured:
+    0.02 px refined, 0.29 px with ``refine_distance=0``."""
     on, off = _refinement_errors(0.0)
     assert np.mean(on) <= np.mean(off) + 0.1, (np.mean(on), np.mean(off))
 
@@ -641,7 +633,7 @@ _VARIANTS: list[tuple[dict[str, object], bool]] = [
     ({"grow_scale": 1}, True),
     ({"grow_queue": "heap"}, False),
     ({"band_inner": 3, "band_outer": 3}, True),
-    ({"edge_quantile": 0.6}, True),
+    ({"edge_quantile": 0.99}, True),  # the profile peaks of the refinement fall below it
     ({"n_theta": 360}, True),
     ({"num_peaks": 4}, False),
     ({"epsilon": 2.5}, True),

@@ -490,13 +490,27 @@ def _lines_in_box(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray,
 
 def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[LinePair | None],
                               keep_out: np.ndarray, p: InstrumentParams) -> list[LinePair | None]:
-    """Move each line of a mask-based pair onto the colour edges next to it.
+    """Move each line of a mask-based pair onto the colour edge next to it,
+    by sub-pixel edge localisation along the line's normal.
 
-    Di Zenzo edges (hysteresis at the ``edge_quantile`` of the magnitude in
-    the band, low = high / 2) within ``refine_distance`` px of the line and
-    within its extent are fitted robustly; the refined line replaces the
-    mask line when it keeps at least half of its support and stays within
-    ``refine_distance`` px of it.
+    The Di Zenzo magnitude ``m`` is computed in a band of
+    ``refine_distance + 1`` px around the region. Every pixel along the
+    line's segment, ``m`` is sampled (bilinearly) across the line at the
+    offsets s = −D, ..., D px (D = ``refine_distance``); the largest sample
+    at an inner offset s₀, if it reaches the ``edge_quantile`` of ``m`` in
+    the band, is the profile's edge, placed at the vertex of the parabola
+    through its three samples,
+
+        s* = s₀ + (m(s₀ − 1) − m(s₀ + 1)) / (2 (m(s₀ − 1) − 2 m(s₀) + m(s₀ + 1))),
+
+    which lies on the crack between the two pixels of a sharp step (the
+    Sobel responses on either side of it are equal) and on the half-mixture
+    line of a blurred one, to a fraction of a pixel, where the grown mask's
+    contour is quantised to whole (half-resolution) pixels. Samples off the
+    image or outside the band are 0. The longest gap-free run of these edge points is
+    fitted robustly; the refined line replaces the mask line when it keeps
+    at least half of its support, its middle stays within D px of it and it
+    turns by at most 5°.
     """
     d = p.refine_distance
     r = int(math.ceil(d)) + 1
@@ -506,24 +520,18 @@ def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[Lin
     if vals.size == 0 or float(vals.max()) <= 0:
         return pairs
     high = float(np.quantile(vals, p.edge_quantile))
-    e = K.color_canny(img, max(high * 0.5, 1e-6), max(high, 1e-6), band)
-    pts = np.argwhere(e).astype(np.float64)
-    if pts.shape[0] < 2:
-        return pairs
+    m = mag.astype(np.float64)
     out: list[LinePair | None] = []
     for pair in pairs:
         if pair is None:
             out.append(None)
             continue
         new_lines = []
-        for ln in pair.lines:
-            dist = pts[:, 1] * math.cos(ln.theta) + pts[:, 0] * math.sin(ln.theta) - ln.rho
-            dvec = np.array(ln.direction)
-            t = (pts - np.array(ln.p0)) @ dvec
-            sel = (np.abs(dist) <= d) & (t >= -p.max_gap) & (t <= ln.length + p.max_gap)
+        for k, ln in enumerate(pair.lines):
             best = ln
-            if sel.sum() >= max(p.min_inliers, 2):
-                ref = _native_run(pts[sel], p.max_gap)
+            pts = _edge_profile_points(m, ln, pair.lines[1 - k], d, high)
+            if pts.shape[0] >= max(p.min_inliers, 2):
+                ref = _native_run(pts, p.max_gap)
                 if ref is not None and ref.n_inliers >= 0.5 * ln.n_inliers:
                     mid = 0.5 * (np.array(ref.p0) + np.array(ref.p1))
                     off = abs(_distance_at(ln, mid[0], mid[1]))
@@ -533,6 +541,55 @@ def _refine_pairs_with_colour(img: np.ndarray, mask: np.ndarray, pairs: list[Lin
         a, b = new_lines
         out.append(LinePair((a, b), _bisector(a, b), pair.confidence))
     return out
+
+
+def _bilinear(m: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Bilinear samples of ``m`` at (rows, cols); 0 outside the image."""
+    h, w = m.shape
+    r0 = np.floor(rows).astype(np.intp)
+    c0 = np.floor(cols).astype(np.intp)
+    fr = rows - r0
+    fc = cols - c0
+    ok = (r0 >= 0) & (c0 >= 0) & (r0 < h - 1) & (c0 < w - 1)
+    r0 = np.where(ok, r0, 0)
+    c0 = np.where(ok, c0, 0)
+    v = (m[r0, c0] * (1 - fr) * (1 - fc) + m[r0 + 1, c0] * fr * (1 - fc)
+         + m[r0, c0 + 1] * (1 - fr) * fc + m[r0 + 1, c0 + 1] * fr * fc)
+    return np.where(ok, v, 0.0)
+
+
+def _edge_profile_points(m: np.ndarray, ln: Line, other: Line, d: float, high: float) -> np.ndarray:
+    """Sub-pixel colour-edge points across ``ln`` (see
+    :func:`_refine_pairs_with_colour`), as (K, 2) (row, col)."""
+    length = ln.length
+    n_t = int(length) + 1
+    if n_t < 2:
+        return np.zeros((0, 2))
+    direction = np.array(ln.direction)
+    nrm = np.array([math.sin(ln.theta), math.cos(ln.theta)])  # (row, col) of the normal
+    inward = 0.5 * (np.array(other.p0) + np.array(other.p1)) - np.array(ln.p0)
+    if float(np.dot(inward, nrm)) < 0:
+        nrm = -nrm  # point toward the other line: the region's inside
+    ts = np.linspace(0.0, length, n_t)
+    n_s = int(math.floor(d))
+    ss = np.arange(-n_s, n_s + 1, dtype=np.float64)
+    base = np.array(ln.p0) + ts[:, None] * direction
+    rows = base[:, None, 0] + ss[None, :] * nrm[0]
+    cols = base[:, None, 1] + ss[None, :] * nrm[1]
+    prof = _bilinear(m, rows, cols)
+    if prof.shape[1] < 3:
+        return np.zeros((0, 2))
+    k = np.argmax(prof[:, 1:-1], axis=1) + 1
+    idx = np.arange(n_t)
+    m0 = prof[idx, k]
+    lo = prof[idx, k - 1]
+    hi = prof[idx, k + 1]
+    ok = (m0 >= high) & (m0 > 0) & (m0 >= lo) & (m0 >= hi)
+    den = lo - 2.0 * m0 + hi
+    delta = np.where(den < 0, 0.5 * (lo - hi) / np.where(den < 0, den, -1.0), 0.0)
+    s_star = ss[k] + np.clip(delta, -0.5, 0.5)
+    pts = base + s_star[:, None] * nrm
+    return np.ascontiguousarray(pts[ok])
 
 
 def _shift_line(line: Line, r0: int, c0: int) -> Line:
