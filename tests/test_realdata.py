@@ -189,8 +189,11 @@ def _instrument_scores(shared_data: Path, name: str, step: int, **params: object
 #: (set, mean IoU floor, shaft-found floor, median worse-line distance ceiling)
 _INSTRUMENT_FLOORS = (
     # rigid, 120 frames: IoU 0.5675; shaft found 51 of 114 = 0.447; median 3.10 px
+    # (issue 16, sub-pixel colour-edge refinement: the same IoU and found
+    # share, median 3.53 px)
     ("endovis15_rigid", 0.54, 0.42, 3.6),
     # robotic, 30 frames: IoU 0.8241; shaft found 13 of 30 = 0.433; median 5.41 px
+    # (issue 16: the same, median 5.47 px)
     ("endovis15_robotic", 0.80, 0.40, 5.9),
 )
 # Ablations on the same frames (IoU rigid / robotic; shaft found rigid /

@@ -579,12 +579,17 @@ def _edge_profile_points(m: np.ndarray, ln: Line, other: Line, d: float, high: f
     prof = _bilinear(m, rows, cols)
     if prof.shape[1] < 3:
         return np.zeros((0, 2))
-    k = np.argmax(prof[:, 1:-1], axis=1) + 1
+    inner = prof[:, 1:-1]
+    peak = (inner >= prof[:, :-2]) & (inner >= prof[:, 2:]) & (inner >= high) & (inner > 0)
+    # the significant local maximum nearest to the line (the mask contour
+    # is within a few pixels of the boundary; farther edges are highlights
+    # on the shaft or shadows beside it)
+    k = np.argmin(np.where(peak, np.abs(ss[1:-1])[None, :], np.inf), axis=1) + 1
     idx = np.arange(n_t)
     m0 = prof[idx, k]
     lo = prof[idx, k - 1]
     hi = prof[idx, k + 1]
-    ok = (m0 >= high) & (m0 > 0) & (m0 >= lo) & (m0 >= hi)
+    ok = peak[idx, k - 1]
     den = lo - 2.0 * m0 + hi
     delta = np.where(den < 0, 0.5 * (lo - hi) / np.where(den < 0, den, -1.0), 0.0)
     s_star = ss[k] + np.clip(delta, -0.5, 0.5)
