@@ -16,6 +16,9 @@ use pyo3::prelude::*;
 /// A segment as `(rho, theta, (r0, c0), (r1, c1), n_inliers, rms)`.
 type SegmentTuple = (f64, f64, (f64, f64), (f64, f64), usize, f64);
 
+/// The lines of a candidate and the `(i, j)` pairs that pass the tests.
+type LinePairsOut = (Vec<SegmentTuple>, Vec<(usize, usize)>);
+
 fn seg(s: &Segment) -> SegmentTuple {
     (
         s.rho,
@@ -121,7 +124,7 @@ fn instrument_line_pairs<'py>(
     min_inliers: usize,
     min_fill: f64,
     max_outside_fill: f64,
-) -> PyResult<(Vec<SegmentTuple>, Vec<(usize, usize)>)> {
+) -> PyResult<LinePairsOut> {
     let angles = HoughAngles::with_tables(
         theta.as_array().to_vec(),
         cos.as_array().to_vec(),
