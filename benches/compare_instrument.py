@@ -23,21 +23,28 @@ the call a user would reach for, not always the same result:
   ``remove_small_holes`` + ``label`` vs ``cv2.connectedComponentsWithStats``
   (twice: objects and holes) and skimage's ``remove_small_objects`` /
   ``remove_small_holes`` / ``label``;
-* region growing: ``seeded_region_growing`` (bucket queue) vs
+* region growing: ``seeded_region_growing`` (bucket queue), and the
+  pipeline's native growing stage on its own intermediates (seeds, growing
+  at half resolution, expansion, hole filling: ``_core.instrument_grow``) vs
   ``cv2.floodFill`` from one seed (fixed range) and
   ``skimage.segmentation.watershed`` (markers on the gradient);
 * erosion and dilation (radius 2 square): ``boundary_band`` vs
   ``cv2.erode`` + ``cv2.dilate``;
 * edge detection (band): ``di_zenzo`` + ``color_canny`` vs ``cv2.Canny`` on
   the grey frame;
-* Hough transform: ``hough_line_points`` + ``hough_line_peaks`` vs
-  ``cv2.HoughLines`` and skimage ``hough_line`` + ``hough_line_peaks``;
+* Hough transform: ``hough_line_points`` + ``hough_line_peaks``, and the
+  pipeline's native line stage of one candidate (Hough, greedy peaks, robust
+  refits cut to their longest run, pair tests: ``_core.instrument_line_pairs``)
+  vs ``cv2.HoughLines`` and skimage ``hough_line`` + ``hough_line_peaks``;
 * robust line fitting: ``edges.fit_line`` (Huber) vs ``cv2.fitLine``
   (DIST_HUBER) on the same points;
 * whole frame: ``instrument.segment`` (default and paper configurations)
   vs an OpenCV-composed pipeline (bilateral filter, Otsu thresholds,
   connected components, flood fill, erode / dilate, Canny, HoughLines,
   fitLine).
+
+Then the pipeline's own per-stage split (``InstrumentResult.timings``,
+medians over the same rounds), the paper's Table I for this implementation.
 
 Usage:
     python benches/compare_instrument.py [--sizes 640x480,720x576] [--repeats 15] [--markdown FILE]
@@ -59,6 +66,9 @@ from compare_peers import DEFAULT_DATA, fmt_ms, fmt_ratio, machine_lines, measur
 
 import chromaseg  # noqa: E402
 from chromaseg import edges, filters, instrument, regions, threshold  # noqa: E402
+from chromaseg.instrument import candidates as _cand  # noqa: E402
+from chromaseg.instrument import lines as _lines  # noqa: E402
+from chromaseg.instrument import pipeline as _pipe  # noqa: E402
 
 ROBOTIC = Path("instrument") / "endovis15_robotic" / "images"
 RIGID = Path("instrument") / "endovis15_rigid" / "images"
@@ -159,6 +169,20 @@ def stage_table(img: np.ndarray, repeats: int, warmup: int, min_round_s: float) 
     grad = cv2.morphologyEx(grey_img, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
     markers = seeds.astype(np.int32)
     r0, c0 = (np.argwhere(grey)[0] if grey.any() else (0, 0))
+    # the growing stage's own inputs, captured from one run of the pipeline
+    grow_args: list[Any] = []
+    real_grow = _cand._grow
+
+    def capture(*a: Any) -> Any:
+        grow_args.append(a)
+        return real_grow(*a)
+
+    _pipe._grow = capture  # type: ignore[assignment]
+    try:
+        instrument.segment(img)
+    finally:
+        _pipe._grow = real_grow  # type: ignore[assignment]
+    region = np.ascontiguousarray(mask)
 
     def np_maps() -> Any:
         mx = img.max(axis=2)
@@ -243,6 +267,7 @@ def stage_table(img: np.ndarray, repeats: int, warmup: int, min_round_s: float) 
         ("region growing", {
             "chromaseg SRG (bucket)": lambda: regions.seeded_region_growing(filt, seeds, queue="bucket"),
             "chromaseg SRG (heap)": lambda: regions.seeded_region_growing(filt, seeds, queue="heap"),
+            **({"chromaseg growing stage (pipeline)": lambda: real_grow(*grow_args[0])} if grow_args else {}),
             "cv2.floodFill": cv_flood,
             "skimage watershed": lambda: watershed(grad, markers)}),
         ("erosion and dilation (band)", {"chromaseg boundary_band": lambda: filters.boundary_band(mask, 2, 2),
@@ -250,6 +275,8 @@ def stage_table(img: np.ndarray, repeats: int, warmup: int, min_round_s: float) 
         ("edge detection (band)", {"chromaseg di_zenzo + color_canny": cs_edges,
                                    "cv2.Canny (grey, full frame)": lambda: cv2.Canny(grey_img, 50, 150)}),
         ("Hough transform + peaks", {"chromaseg": cs_hough,
+                                     "chromaseg line stage (native, one candidate)": lambda: _lines._fit_line_pair(
+                                         fpts64, (int(img.shape[0]), int(img.shape[1])), None, region, p, None, 20.0),
                                      "cv2.HoughLines": lambda: cv2.HoughLines(e8, 1, np.pi / 180, 30),
                                      "skimage": sk_hough}),
         ("robust line fitting", {"chromaseg fit_line (Huber)": lambda: edges.fit_line(fpts64, loss="huber"),
@@ -262,6 +289,22 @@ def stage_table(img: np.ndarray, repeats: int, warmup: int, min_round_s: float) 
     for name, fns in rows:
         out.append((name, measure(fns, repeats, warmup, min_round_s)))
     return out
+
+
+def pipeline_stages(img: np.ndarray, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Median per-stage times (ms) of ``segment`` (default, paper), from
+    ``InstrumentResult.timings``, over ``repeats`` interleaved calls."""
+    acc: tuple[dict[str, list[float]], dict[str, list[float]]] = ({}, {})
+    for _ in range(2):
+        instrument.segment(img)
+    for _ in range(repeats):
+        for k, params in enumerate((instrument.DEFAULT, instrument.PAPER)):
+            res = instrument.segment(img, params)
+            for stage, t in res.timings.items():
+                acc[k].setdefault(stage, []).append(1000 * t)
+            acc[k].setdefault("total", []).append(1000 * res.total_time)
+    d, pa = ({k: float(np.median(v)) for k, v in a.items()} for a in acc)
+    return d, pa
 
 
 def main() -> None:
@@ -285,6 +328,14 @@ def main() -> None:
             for k, (impl, t) in enumerate(times.items()):
                 lines.append(f"| {stage if k == 0 else ''} | {impl} | {fmt_ms(t)} | {fmt_ratio(t, base)} |")
         print("\n".join(lines[-(sum(len(t) for _, t in table) + 4):]), flush=True)
+        d, pa = pipeline_stages(img, args.repeats)
+        lines += ["", f"Per-stage split of `segment` at {w}x{h} (`InstrumentResult.timings`, medians of "
+                  f"{args.repeats} calls, ms):", "", "| stage | default | paper |", "|---|---|---|"]
+        for stage in list(d) + [s_ for s_ in pa if s_ not in d]:
+            dv = "—" if stage not in d else f"{d[stage]:.2f}"
+            pv = "—" if stage not in pa else f"{pa[stage]:.2f}"
+            lines.append(f"| {stage} | {dv} | {pv} |")
+        print("\n".join(lines[-(len(d) + 3):]), flush=True)
     if args.markdown:
         Path(args.markdown).write_text("\n".join(lines) + "\n")
 

@@ -208,3 +208,77 @@ def test_line_stage_bad_arguments() -> None:
         _core.instrument_line_pairs(pts, (60, 60), t, np.cos(t)[:-1], np.sin(t), *args[3:])
     with pytest.raises(InvalidInputError, match="region"):
         _core.instrument_line_pairs(pts, (60, 60), *args[:5], np.zeros((5, 5), bool), *args[6:])
+
+
+# ----------------------------------------------------------- candidates stage
+
+
+def _level_reference(feat: np.ndarray, high: np.ndarray, view: np.ndarray, t: int, min_px: int,
+                     connectivity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Labels, ρ, border sides, area and elongation by scipy / numpy: the
+    sides of each region's pixels that face the image edge or another
+    label (perimeter) and those that face the image edge or the outside
+    of the view (border)."""
+    structure = np.ones((3, 3)) if connectivity == 8 else None
+    grey = ((feat <= t) | high) & view
+    if min_px > 0:
+        lab, _ = ndi.label(grey, structure)
+        grey = grey & (np.bincount(lab.ravel())[lab] >= min_px)
+        holes, _ = ndi.label(~grey)
+        grey = (grey | ((holes > 0) & (np.bincount(holes.ravel())[holes] < min_px))) & view
+    lab, n = ndi.label(grey, structure)
+    h, w = lab.shape
+    pad = np.pad(lab, 1, constant_values=-1)
+    vpad = np.pad(view, 1, constant_values=False)
+    perim = np.zeros(n + 1, np.int64)
+    border = np.zeros(n + 1, np.int64)
+    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+        nb = pad[1 + dr: 1 + dr + h, 1 + dc: 1 + dc + w]
+        nv = vpad[1 + dr: 1 + dr + h, 1 + dc: 1 + dc + w]
+        for i in range(1, n + 1):
+            me = lab == i
+            perim[i] += int((me & (nb != i)).sum())
+            border[i] += int((me & ((nb == -1) | ~nv)).sum())
+    rho = np.where(perim > 0, border / np.maximum(perim, 1), 0.0)
+    rho[0] = 0.0
+    area = np.bincount(lab.ravel(), minlength=n + 1)
+    el = np.ones(n + 1)
+    for i in range(1, n + 1):
+        rc = np.argwhere(lab == i).astype(np.float64)
+        if rc.shape[0] >= 2:
+            ev = np.linalg.eigvalsh(np.cov(rc.T, bias=True))
+            el[i] = math.sqrt(max(ev[1], 1e-9) / max(ev[0], 1e-9))
+    return lab.astype(np.uint32), rho, border, area, el
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("connectivity", [4, 8])
+def test_candidates_stage_matches_scipy(seed: int, connectivity: int) -> None:
+    rng = np.random.default_rng(seed)
+    feat = ndi.uniform_filter(rng.integers(0, 256, (40, 56)).astype(float), 5).astype(np.uint8)
+    high = rng.random((40, 56)) < 0.01
+    view = np.ones((40, 56), bool)
+    view[:6, :6] = False
+    view[-3:, 20:30] = False
+    t = int(np.quantile(feat, 0.4))
+    for min_px in (0, 6):
+        lab, rho, border, area, el, con = _core.instrument_level(feat, high, view, None, t, min_px, connectivity,
+                                                                 True, False)
+        want = _level_reference(feat, high, view, t, min_px, connectivity)
+        np.testing.assert_array_equal(lab, want[0])
+        np.testing.assert_allclose(rho, want[1], rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(border[1:], want[2][1:])  # entry 0 (the background) is unused
+        np.testing.assert_array_equal(area[1:], want[3][1:])
+        np.testing.assert_allclose(el[1:], want[4][1:], rtol=1e-6)
+        assert con.size == 0
+
+
+def test_candidates_stage_bad_arguments() -> None:
+    feat = np.zeros((10, 12), np.uint8)
+    ok = np.ones((10, 12), bool)
+    with pytest.raises(InvalidInputError, match="view"):
+        _core.instrument_level(feat, ok, ok[:-1], None, 10, 0, 8, False, False)
+    with pytest.raises(InvalidInputError, match="image"):
+        _core.instrument_level(feat, ok, ok, None, 10, 0, 8, False, True)
+    with pytest.raises(InvalidInputError, match="connectivity"):
+        _core.instrument_level(feat, ok, ok, None, 10, 0, 5, False, False)

@@ -341,7 +341,7 @@ def sdh(
 ) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...
 
 # --- instrument pipeline stages, one call each (feat-inst, issue 16) ----------
-__all__ += ["instrument_grow", "instrument_line_pairs", "instrument_longest_run"]
+__all__ += ["instrument_grow", "instrument_level", "instrument_line_pairs", "instrument_longest_run"]
 
 def instrument_grow(
     small: npt.NDArray[np.generic] | None,
@@ -377,3 +377,21 @@ def instrument_line_pairs(
     max_outside_fill: float,
 ) -> tuple[list[_Segment], list[tuple[int, int]]]: ...
 def instrument_longest_run(points: npt.NDArray[np.float64], max_gap: float) -> _Segment | None: ...
+def instrument_level(
+    feature: npt.NDArray[np.uint8],
+    high: npt.NDArray[np.bool_],
+    view: npt.NDArray[np.bool_],
+    image: npt.NDArray[np.generic] | None,
+    threshold: int,
+    min_region: int,
+    connectivity: int,
+    elongation: bool,
+    contrast: bool,
+) -> tuple[
+    npt.NDArray[np.uint32],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.uint64],
+    npt.NDArray[np.uint64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+]: ...

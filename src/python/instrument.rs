@@ -6,10 +6,10 @@ use super::convert::Image3;
 use super::errors::to_py;
 use super::runtime::run;
 use crate::edge::{HoughAngles, HoughVoting};
-use crate::instrument::{self as core, GrowStage, PairParams, Segment};
+use crate::instrument::{self as core, GrowStage, LevelParams, PairParams, Segment};
 use crate::region::{Connectivity, SrgQueue};
 use crate::Error;
-use ndarray::ArrayView3;
+use ndarray::{Array1, ArrayView3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
@@ -168,7 +168,74 @@ fn instrument_longest_run<'py>(
     Ok(out.as_ref().map(seg))
 }
 
+/// `(labels, rho, border, area, elongation, contrast)` of one level.
+type LevelOut<'py> = (
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+);
+
+fn conn(connectivity: u32) -> crate::Result<Connectivity> {
+    match connectivity {
+        4 => Ok(Connectivity::Four),
+        8 => Ok(Connectivity::Eight),
+        other => Err(Error::param(
+            "connectivity",
+            format!("expected 4 or 8, got {other}"),
+        )),
+    }
+}
+
+/// `instrument_level(feature, high, view, image, threshold, min_region,
+/// connectivity, elongation, contrast)`: the candidates at one level
+/// (`chromaseg::instrument::level_candidates`), as `(labels, rho, border,
+/// area, elongation, contrast)` (the last two empty unless requested).
+#[pyfunction]
+#[pyo3(signature = (feature, high, view, image, threshold, min_region, connectivity, elongation, contrast))]
+#[allow(clippy::too_many_arguments)]
+fn instrument_level<'py>(
+    py: Python<'py>,
+    feature: PyReadonlyArray2<'py, u8>,
+    high: PyReadonlyArray2<'py, bool>,
+    view: PyReadonlyArray2<'py, bool>,
+    image: Option<Image3<'py>>,
+    threshold: u8,
+    min_region: u64,
+    connectivity: u32,
+    elongation: bool,
+    contrast: bool,
+) -> PyResult<LevelOut<'py>> {
+    let p = LevelParams {
+        threshold,
+        min_region,
+        connectivity: conn(connectivity).map_err(|e| to_py(py, e))?,
+        elongation,
+        contrast,
+    };
+    let f = feature.as_array();
+    let hi = high.as_array();
+    let v = view.as_array();
+    let out = match image {
+        Some(img) => on_image!(py, img, |s| core::level_candidates(f, hi, v, Some(s), &p)),
+        None => run(py, || {
+            core::level_candidates(f, hi, v, None::<ArrayView3<'_, u8>>, &p)
+        })?,
+    };
+    Ok((
+        out.labels.into_pyarray(py).into_any(),
+        Array1::from(out.rho).into_pyarray(py).into_any(),
+        Array1::from(out.border).into_pyarray(py).into_any(),
+        Array1::from(out.area).into_pyarray(py).into_any(),
+        Array1::from(out.elongation).into_pyarray(py).into_any(),
+        Array1::from(out.contrast).into_pyarray(py).into_any(),
+    ))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(instrument_level, m)?)?;
     m.add_function(wrap_pyfunction!(instrument_grow, m)?)?;
     m.add_function(wrap_pyfunction!(instrument_line_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(instrument_longest_run, m)?)?;

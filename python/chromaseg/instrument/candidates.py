@@ -9,7 +9,7 @@ import numpy as np
 from .. import _core
 from . import _kernels as K
 from .params import InstrumentParams
-from .stages import _border_stats, _unit_rgb
+from .stages import _unit_rgb
 
 
 def _grow_space(img: np.ndarray, feat: np.ndarray, space: str) -> np.ndarray:
@@ -30,78 +30,36 @@ def _reduce(a: np.ndarray, k: int) -> np.ndarray:
     return c
 
 
-def _boundary_contrast(img: np.ndarray, labels: np.ndarray, n: int, view: np.ndarray) -> np.ndarray:
-    """Mean Di Zenzo edge strength (on the 8-bit scale) on each region's
-    inner contour (pixels with a 4-neighbour outside the region), the image
-    border and the view's edge excluded."""
-    inner = (labels > 0) & ~K.erosion(labels > 0, 1, "cross")
-    inner[0] = inner[-1] = False
-    inner[:, 0] = inner[:, -1] = False
-    if not view.all():
-        inner &= ~K.dilation(~view, 2)
-    mag, _ = K.di_zenzo(img, inner)
-    full = 255.0 if img.dtype == np.uint8 else 65535.0 if img.dtype == np.uint16 else 1.0
-    lab = labels[inner]
-    tot = np.bincount(lab, weights=mag[inner].astype(np.float64) * (255.0 / full), minlength=n)
-    cnt = np.bincount(lab, minlength=n)
-    out = np.zeros(n)
-    nz = cnt > 0
-    out[nz] = tot[nz] / cnt[nz]
-    return out
-
-
 def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: int, view_px: int,
                       p: InstrumentParams, img: np.ndarray | None = None
                       ) -> tuple[np.ndarray, np.ndarray, list[int], list[int]]:
     """Grey components at threshold t: labels, ρ, the kept candidates
-    (ranked by ρ) and every border-touching component (ranked)."""
-    grey = ((filt <= t) | high) & view
-    min_px = int(p.min_region * view_px)
-    if min_px > 0:
-        grey = K.remove_small_objects(grey, min_px, p.connectivity)
-        grey = K.remove_small_holes(grey, min_px) & view
-    labels, n_lab = K.label(grey, p.connectivity)
-    rho, border, _, areas = _border_stats(labels, ~view, int(n_lab))
+    (ranked by ρ) and every border-touching component (ranked).
+
+    The components and their statistics come from one native call
+    (``_core.instrument_level``, ``chromaseg::instrument::level_candidates``:
+    grey = (feature <= t or high) and view, minor regions of fewer than
+    ``min_region`` of the view removed and holes filled, components, ρ with
+    the view's outside as border, area, and when their rules are on the
+    elongation sqrt(λ1/λ2) of the coordinate covariance and the mean Di
+    Zenzo contrast on the inner contour); the rules are applied here.
+    """
+    min_px = max(int(p.min_region * view_px), 0)
+    want_el = p.min_elongation > 0
+    want_con = p.min_contrast > 0 and img is not None
+    labels, rho, border, areas, el, con = _core.instrument_level(
+        filt, high, view, img if want_con else None, int(t), min_px, p.connectivity, want_el, want_con)
     order = [int(i) for i in np.argsort(rho, kind="stable") if i > 0 and border[i] > 0]
     keep = [i for i in order if rho[i] <= p.max_border_ratio and areas[i] >= p.min_area * view_px]
-    if keep and p.min_elongation > 0:
-        el = _elongation(labels, rho.size)
+    if keep and want_el:
         keep = [i for i in keep if el[i] >= p.min_elongation]
-    if keep and p.min_contrast > 0 and img is not None:
-        con = _boundary_contrast(img, labels, rho.size, view)
+    if keep and want_con:
         keep = [i for i in keep if con[i] >= p.min_contrast]
     if not keep and p.fallback_lowest:
         # nothing passes the ratio rule: the paper's choice among the
         # border regions that are large enough
         keep = [i for i in order if areas[i] >= p.min_area * view_px and rho[i] <= 0.6][:1]
     return labels, rho, keep, order
-
-
-_COORDS: dict[tuple[int, int], np.ndarray] = {}
-
-
-def _elongation(labels: np.ndarray, n: int) -> np.ndarray:
-    """sqrt(λ1 / λ2) of each region's pixel-coordinate covariance (1 for a
-    disc or a square, large for a shaft); regions of < 2 px give 1."""
-    key = labels.shape
-    coords = _COORDS.get(key)
-    if coords is None:
-        rr, cc = np.mgrid[0: key[0], 0: key[1]].astype(np.float32)
-        coords = np.stack([rr, cc, rr + cc], axis=-1)
-        _COORDS.clear()
-        _COORDS[key] = coords
-    g = K.region_graph(np.ascontiguousarray(labels, dtype=np.uint32), n, coords)
-    var = np.asarray(g["var"], dtype=np.float64)
-    vr, vc, vs = var[:, 0], var[:, 1], var[:, 2]
-    cov = 0.5 * (vs - vr - vc)
-    tr = vr + vc
-    det = vr * vc - cov * cov
-    disc = np.sqrt(np.maximum(tr * tr / 4 - det, 0.0))
-    l1 = tr / 2 + disc
-    l2 = np.maximum(tr / 2 - disc, 1e-9)
-    out = np.sqrt(np.maximum(l1, 1e-9) / l2)
-    out[np.asarray(g["area"]) < 2] = 1.0
-    return out
 
 
 def _shrink_view(view: np.ndarray, margin: int) -> np.ndarray:
