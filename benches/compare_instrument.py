@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Callable
@@ -318,6 +319,7 @@ def main() -> None:
     args = ap.parse_args()
     lines = ["## Instrument pipeline, per stage (the paper's Table I) against OpenCV / scikit-image", ""]
     lines += machine_lines(args)
+    load0 = os.getloadavg()[0]
     for size in args.sizes.split(","):
         w, h = (int(v) for v in size.lower().split("x"))
         img, src = frame(args.data, w, h)
@@ -336,6 +338,10 @@ def main() -> None:
             pv = "—" if stage not in pa else f"{pa[stage]:.2f}"
             lines.append(f"| {stage} | {dv} | {pv} |")
         print("\n".join(lines[-(len(d) + 3):]), flush=True)
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("### "))
+    lines.insert(k - 1, f"- load average: {load0:.1f} before, {os.getloadavg()[0]:.1f} after (a shared machine: above 1, "
+                 "other processes took CPU time and the absolute times are inflated; the ratios, measured "
+                 "interleaved, much less)")
     if args.markdown:
         Path(args.markdown).write_text("\n".join(lines) + "\n")
 

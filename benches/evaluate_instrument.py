@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import platform
 import sys
 import time
@@ -339,7 +340,9 @@ def markdown(res: dict[str, dict[str, dict[str, float]]], args: argparse.Namespa
         "",
         f"Command: `python benches/evaluate_instrument.py --markdown {args.markdown}`  ",
         f"chromaseg {chromaseg.__version__}, Python {platform.python_version()}, "
-        f"{chromaseg.get_num_threads()} threads, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        f"{chromaseg.get_num_threads()} threads, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+        f"load average {args.load_before:.1f} before the run and {os.getloadavg()[0]:.1f} after it "
+        "(the machine is shared: above 1, other processes took CPU time and the times are inflated).",
         "",
     ]
     for s, rows in res.items():
@@ -390,6 +393,7 @@ def main() -> None:
     ap.add_argument("--found-angle", type=float, default=5.0)
     ap.add_argument("--found-distance", type=float, default=5.0)
     args = ap.parse_args()
+    args.load_before = os.getloadavg()[0]
     res = evaluate(args.data, args)
     tracker = evaluate_tracker(args.data) if not args.limit else {}
     if args.markdown:

@@ -52,8 +52,8 @@ pub struct GrowStage {
 ///
 /// # Errors
 /// [`Error::Shape`] when `feature`, `cores`, `view` or `small` disagree in
-/// size, [`Error::Parameter`] for `scale == 0`, and the errors of the
-/// growing (an empty reduced image).
+/// size, [`Error::Parameter`] for `scale == 0` or larger than the frame, and
+/// the errors of the growing.
 pub fn grow_candidates<T: Sample>(
     small: Option<ArrayView3<'_, T>>,
     feature: ArrayView2<'_, u8>,
@@ -100,6 +100,12 @@ fn grow<T: Sample>(
 ) -> Result<Array2<u32>> {
     let k = p.scale;
     let (hb, wb) = (h / k, w / k);
+    if hb == 0 || wb == 0 {
+        return Err(Error::param(
+            "grow_scale",
+            format!("{k} is larger than the frame ({h}x{w}): no {k}x{k} block to grow on"),
+        ));
+    }
     if (small.dim().0, small.dim().1) != (hb, wb) {
         return Err(Error::Shape {
             what: "small",
