@@ -282,3 +282,36 @@ def test_candidates_stage_bad_arguments() -> None:
         _core.instrument_level(feat, ok, ok, None, 10, 0, 8, False, True)
     with pytest.raises(InvalidInputError, match="connectivity"):
         _core.instrument_level(feat, ok, ok, None, 10, 0, 5, False, False)
+
+
+# ------------------------------------------------------------- field of view
+
+
+def _view_reference(dark: np.ndarray | None, shape: tuple[int, int], margin: int) -> np.ndarray:
+    h, w = shape
+    view = np.ones(shape, bool)
+    if dark is not None:
+        lab, _ = ndi.label(dark)  # 4-connected
+        ring = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+        view = ~np.isin(lab, ring[ring > 0])
+    m = min(margin, (min(h, w) - 1) // 2)
+    if m <= 0:
+        return view
+    out = view.copy()
+    out[:m] = out[-m:] = False
+    out[:, :m] = out[:, -m:] = False
+    if not view.all():
+        out &= ~ndi.binary_dilation(~view, np.ones((2 * m + 1, 2 * m + 1), bool))
+    return out
+
+
+@pytest.mark.parametrize("margin", [0, 1, 3, 100])
+def test_field_of_view_stage_matches_scipy(margin: int) -> None:
+    yy, xx = np.mgrid[0:30, 0:40]
+    dark = (yy - 15) ** 2 + (xx - 20) ** 2 > 14 ** 2  # a circular optic's corners
+    dark[15, 20] = True  # dark inside the view stays in it
+    for d in (dark, None):
+        got = _core.instrument_view(d, (30, 40), margin)
+        np.testing.assert_array_equal(got, _view_reference(d, (30, 40), margin))
+    with pytest.raises(InvalidInputError, match="dark"):
+        _core.instrument_view(dark, (30, 41), margin)

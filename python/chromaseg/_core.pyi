@@ -341,7 +341,7 @@ def sdh(
 ) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...
 
 # --- instrument pipeline stages, one call each (feat-inst, issue 16) ----------
-__all__ += ["instrument_grow", "instrument_level", "instrument_line_pairs", "instrument_longest_run"]
+__all__ += ["instrument_grow", "instrument_level", "instrument_line_pairs", "instrument_longest_run", "instrument_view"]
 
 def instrument_grow(
     small: npt.NDArray[np.generic] | None,
@@ -395,3 +395,6 @@ def instrument_level(
     npt.NDArray[np.float64],
     npt.NDArray[np.float64],
 ]: ...
+def instrument_view(
+    dark: npt.NDArray[np.bool_] | None, shape: tuple[int, int], margin: int
+) -> npt.NDArray[np.bool_]: ...

@@ -1,7 +1,6 @@
 //! The candidates stage: the grey components at one threshold and their
 //! statistics.
 
-use crate::edge::di_zenzo;
 use crate::error::{Error, Result};
 use crate::filter::{binary_dilation, binary_erosion, Footprint, MorphParams};
 use crate::region::{label, region_graph, remove_small_holes, remove_small_objects, Connectivity};
@@ -236,17 +235,49 @@ fn contrast<T: Sample>(
         )?;
         inner.zip_mut_with(&near, |i, &d| *i &= !d);
     }
-    let dz = di_zenzo(image, Some(inner.view()))?;
+    let image = image.as_standard_layout();
+    let data = image.as_slice().expect("standard layout");
+    if !T::INTEGER {
+        crate::color::check_samples(data, "image", false)?;
+    }
+    let ch = image.dim().2;
     let scale = 255.0 / T::FULL;
     let mut tot = vec![0.0f64; n + 1];
     let mut cnt = vec![0u64; n + 1];
-    for ((&m, &i), &l) in dz.magnitude.iter().zip(inner.iter()).zip(labels.iter()) {
+    for ((r, c), &i) in inner.indexed_iter() {
         if i {
-            tot[l as usize] += m as f64 * scale;
-            cnt[l as usize] += 1;
+            let l = labels[[r, c]] as usize;
+            tot[l] += di_zenzo_at(data, h, w, ch, r, c) as f64 * scale;
+            cnt[l] += 1;
         }
     }
     Ok((0..=n)
         .map(|i| if cnt[i] > 0 { tot[i] / cnt[i] as f64 } else { 0.0 })
         .collect())
+}
+
+/// The Di Zenzo magnitude of [`crate::edge::di_zenzo`] at one pixel:
+/// Sobel derivatives per channel with replicated borders, the tensor summed
+/// in channel order and `√λ+`, with the same operations in the same order
+/// (for `u8` images the kernel accumulates in `f32`, where every value is
+/// an exact integer, so `f64` gives the same numbers).
+fn di_zenzo_at<T: Sample>(data: &[T], h: usize, w: usize, ch: usize, r: usize, c: usize) -> f32 {
+    let (rt, rb) = (r.saturating_sub(1), (r + 1).min(h - 1));
+    let (cl, cr) = (c.saturating_sub(1), (c + 1).min(w - 1));
+    let at = |y: usize, x: usize, k: usize| data[(y * w + x) * ch + k].to_f64();
+    let (mut xx, mut yy, mut xy) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..ch {
+        let s = |x: usize| at(rt, x, k) + 2.0 * at(r, x, k) + at(rb, x, k);
+        let d = |x: usize| at(rb, x, k) - at(rt, x, k);
+        let gx = s(cr) - s(cl);
+        let gy = d(cl) + 2.0 * d(c) + d(cr);
+        xx += gx * gx;
+        yy += gy * gy;
+        xy += gx * gy;
+    }
+    let a = xx - yy;
+    let b = 2.0 * xy;
+    let rr = (a * a + b * b).sqrt();
+    let lam = 0.5 * ((xx + yy) + rr);
+    lam.sqrt() as f32
 }

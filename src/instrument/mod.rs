@@ -3,6 +3,8 @@
 //! crate's kernels, so the Python layer validates the frame once and does
 //! not glue dozens of calls per frame.
 //!
+//! * [`field_of_view`]: the view of the optic (dark surround removed) eroded
+//!   by the margin.
 //! * [`level_candidates`]: the grey components at one threshold after
 //!   minor-region removal, with their border ratio, area, elongation and
 //!   contour contrast.
@@ -16,7 +18,9 @@
 mod candidates;
 mod grow;
 mod lines;
+mod view;
 
 pub use candidates::{level_candidates, LevelCandidates, LevelParams};
 pub use grow::{grow_candidates, GrowStage};
 pub use lines::{line_candidates, longest_run, LineCandidates, PairParams, Segment};
+pub use view::field_of_view;

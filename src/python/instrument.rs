@@ -234,7 +234,22 @@ fn instrument_level<'py>(
     ))
 }
 
+/// `instrument_view(dark, shape, margin)`: the pipeline's field of view
+/// (`chromaseg::instrument::field_of_view`); `dark` None: the whole frame.
+#[pyfunction]
+fn instrument_view<'py>(
+    py: Python<'py>,
+    dark: Option<PyReadonlyArray2<'py, bool>>,
+    shape: (usize, usize),
+    margin: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let d = dark.as_ref().map(|d| d.as_array());
+    let out = run(py, || core::field_of_view(d, shape, margin))?;
+    Ok(out.into_pyarray(py).into_any())
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(instrument_view, m)?)?;
     m.add_function(wrap_pyfunction!(instrument_level, m)?)?;
     m.add_function(wrap_pyfunction!(instrument_grow, m)?)?;
     m.add_function(wrap_pyfunction!(instrument_line_pairs, m)?)?;

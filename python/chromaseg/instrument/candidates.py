@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _core
-from . import _kernels as K
 from .params import InstrumentParams
 from .stages import _unit_rgb
 
@@ -60,23 +59,6 @@ def _level_candidates(filt: np.ndarray, high: np.ndarray, view: np.ndarray, t: i
         # border regions that are large enough
         keep = [i for i in order if areas[i] >= p.min_area * view_px and rho[i] <= 0.6][:1]
     return labels, rho, keep, order
-
-
-def _shrink_view(view: np.ndarray, margin: int) -> np.ndarray:
-    """The view eroded by ``margin`` px, the image border included (the dim
-    transition rows of a letterbox or an optic's rim are grey, and would
-    join every region along the border)."""
-    v = view.copy()
-    m = min(margin, (min(v.shape) - 1) // 2)
-    if m <= 0:
-        return v
-    v[:m] = False
-    v[-m:] = False
-    v[:, :m] = False
-    v[:, -m:] = False
-    if not view.all():
-        v &= ~K.dilation(~view, m)
-    return v
 
 
 def _grow(img: np.ndarray, filt: np.ndarray, cores: np.ndarray, view: np.ndarray,

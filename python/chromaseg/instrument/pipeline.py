@@ -9,16 +9,16 @@ from typing import Any
 
 import numpy as np
 
-from .. import threshold
+from .. import _core, threshold
 from . import _kernels as K
 from .._instrument_pose import segment_distance
 from .._validate import color_image, instance_param
 from ..errors import InvalidInputError
-from .candidates import _grow, _level_candidates, _shrink_view
+from .candidates import _grow, _level_candidates
 from .lines import _lines_in_box, _shift_line
 from .params import DEFAULT, InstrumentParams
 from .result import Candidate, InstrumentResult, LinePair, _Clock
-from .stages import _deinterlace, _field_of_view, _grey_maps
+from .stages import _deinterlace, _grey_maps
 
 
 def _empty(shape: tuple[int, int], reason: str, p: InstrumentParams, clock: _Clock,
@@ -119,12 +119,10 @@ def segment(image: Any, params: InstrumentParams | None = None, *, channel_axis:
     maps = _grey_maps(img, p.feature, float(p.high_intensity), None if p.dark_level is None else float(p.dark_level))
     meaningless, high = maps.meaningless, maps.high
     clock.lap("high-intensity classification and purity computation")
-    if p.use_field_of_view and p.dark_level is not None:
-        view = _field_of_view(maps.dark)
-    else:
-        view = np.ones(shape, bool)
-    if p.view_margin > 0:
-        view = _shrink_view(view, p.view_margin)
+    # the optic's dark surround is outside the view, and the view is eroded
+    # by the margin (one native call, ``chromaseg::instrument::field_of_view``)
+    dark = maps.dark if p.use_field_of_view and p.dark_level is not None else None
+    view = _core.instrument_view(dark, (int(shape[0]), int(shape[1])), int(p.view_margin))
     clock.lap("field of view")
     feat = maps.feature
     filt = K.sigma_filter(feat, p.half_window, p.sigma, p.min_fraction)
