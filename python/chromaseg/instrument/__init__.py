@@ -50,6 +50,11 @@ The package's modules, by role: ``params`` (:class:`InstrumentParams`,
 ``candidates`` (regions and growing), ``lines`` (the line pair),
 ``result`` (the result objects), ``pipeline`` (:func:`segment`),
 ``drawing`` (:func:`overlay`) and ``tracker`` (:class:`InstrumentTracker`).
+:func:`segment` checks the frame and the parameters once; the field of view,
+the candidates of a level (components, ρ, area, elongation, contrast), the
+growing with hole filling and each candidate's line search then run as one
+native call each (``src/instrument/`` in the Rust core), the public stage
+functions above being the same computations with their own checks.
 """
 
 from __future__ import annotations

@@ -143,6 +143,14 @@ def fit_line_pair(
     -------
     LinePair or None
         None when fewer than two lines or no valid pair exist.
+
+    Notes
+    -----
+    :func:`segment` runs the same rules (greedy peaks, ``max_outside_fill``
+    0.5) natively, one call per candidate
+    (``chromaseg::instrument::line_candidates``); this function keeps the
+    numpy implementation, which also serves ``exact_peaks``. The two agree
+    to 1e-7 px (``tests/test_instrument_native.py``).
     """
     pts = real_array(points, "points")
     if pts.size % 2 or (pts.ndim == 2 and pts.shape[1] != 2) or pts.ndim > 2:
