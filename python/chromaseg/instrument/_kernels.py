@@ -24,18 +24,6 @@ def label(mask: np.ndarray, connectivity: int) -> tuple[np.ndarray, int]:
     return labels, int(area.shape[0]) - 1
 
 
-def remove_small_objects(mask: np.ndarray, min_size: int, connectivity: int) -> np.ndarray:
-    """``chromaseg.regions.remove_small_objects(mask, min_size)``: components
-    of fewer than ``min_size`` pixels removed."""
-    return _core.remove_small_components(mask, max(int(min_size) - 1, 0), int(connectivity), False)  # type: ignore[no-any-return]
-
-
-def remove_small_holes(mask: np.ndarray, area_threshold: int) -> np.ndarray:
-    """``chromaseg.regions.remove_small_holes(mask, area_threshold)`` (holes
-    4-connected, of fewer than ``area_threshold`` pixels, filled)."""
-    return _core.remove_small_components(mask, max(int(area_threshold) - 1, 0), 4, True)  # type: ignore[no-any-return]
-
-
 def region_graph(labels: np.ndarray, n_regions: int, image: np.ndarray | None = None) -> dict[str, Any]:
     """The native region graph of C-contiguous uint32 labels (a dict of arrays)."""
     return _core.region_graph(labels, image, int(n_regions))  # type: ignore[no-any-return]
@@ -88,11 +76,10 @@ def color_canny(image: np.ndarray, low: float, high: float, mask: np.ndarray | N
 _THETA: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
-def hough_points(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], n_theta: int,
-                 orientation: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`chromaseg.edges.hough_line_points` over ``n_theta`` angles of
-    [-π/2, π/2) for int64 coordinates inside ``shape`` (the angle tables are
-    cached per ``n_theta``); returns (accumulator, angles, distances)."""
+def _theta_tables(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Hough angles over [-π/2, π/2) (``np.linspace``, as the public
+    :func:`chromaseg.edges.hough_line_points` takes them) with numpy's cosine
+    and sine tables, cached per ``n_theta``."""
     tab = _THETA.get(n_theta)
     if tab is None:
         t = np.linspace(-np.pi / 2, np.pi / 2, n_theta, endpoint=False)
@@ -100,11 +87,7 @@ def hough_points(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], n_t
         if len(_THETA) > 8:
             _THETA.clear()
         _THETA[n_theta] = tab
-    t, c, s = tab
-    o = None if orientation is None else np.ascontiguousarray(orientation, dtype=np.float32)
-    h = _core.hough_line_points(rows, cols, shape, t, c, s, o, 0.0 if o is None else float(np.pi / 18))
-    d = int(np.ceil(np.sqrt(float(shape[0]) ** 2 + float(shape[1]) ** 2)))
-    return h, t, np.linspace(-d, d, 2 * d + 1)
+    return tab
 
 
 def fit_line(points: np.ndarray) -> dict[str, Any]:
@@ -125,11 +108,7 @@ def line_pairs(points: np.ndarray, shape: tuple[int, int], p: Any, orientation: 
     the refined, gap-split lines of the greedy Hough peaks of ``points``
     ((K, 2) float64 pixels inside ``shape``) and the pairs passing the tests,
     with the parameters of the checked :class:`InstrumentParams` ``p``."""
-    tab = _THETA.get(p.n_theta)
-    if tab is None:
-        hough_points(np.zeros(0, np.int64), np.zeros(0, np.int64), (1, 1), p.n_theta, None)
-        tab = _THETA[p.n_theta]
-    t, c, s = tab
+    t, c, s = _theta_tables(p.n_theta)
     o = None if orientation is None else np.ascontiguousarray(orientation, dtype=np.float32)
     return _core.instrument_line_pairs(  # type: ignore[no-any-return]
         points, shape, t, c, s, o, float(np.pi / 18), region, p.num_peaks, float(p.epsilon),
