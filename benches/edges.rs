@@ -2,7 +2,9 @@
 //! uint8 RGB scene of `benches/common`: the Di Zenzo gradient over the full
 //! frame and over a band of about 20 % of it, colour Canny, the Hough
 //! transform of 5 000 edge points (180 angles, plain and oriented), peak
-//! picking, and a robust line fit of 2 000 points.
+//! picking, a robust line fit of 2 000 points, and the instrument
+//! pipeline's line stage of one candidate (Hough, greedy peaks, refits cut
+//! to their longest run, pair tests) on the two limbs of a slanted bar.
 //!
 //! Run: `cargo bench --bench edges`.
 
@@ -13,6 +15,7 @@ use chromaseg::edge::{
     color_canny, di_zenzo, fit_line, hough_line_peaks, hough_line_points, CannyParams, FitParams,
     HoughAngles, HoughVoting, Loss,
 };
+use chromaseg::instrument::{line_candidates, PairParams};
 use criterion::{criterion_group, criterion_main, Criterion};
 use ndarray::{Array2, ArrayView2};
 
@@ -105,6 +108,36 @@ fn bench_edges(c: &mut Criterion) {
             b.iter(|| black_box(fit_line(black_box(pts.view()), None, &fp).unwrap()))
         });
     }
+    // the two limbs (rows 200 + 0.3 col and 240 + 0.3 col, columns 20..560)
+    // of a bar and the bar as the region
+    let mut limbs = Vec::new();
+    for a in [200.0, 240.0] {
+        for x in 20..560 {
+            limbs.extend([(a + 0.3 * x as f64).round(), x as f64]);
+        }
+    }
+    let limbs = Array2::from_shape_vec((limbs.len() / 2, 2), limbs).expect("(K, 2)");
+    let region = Array2::from_shape_fn((h, w), |(r, x)| {
+        let (r, x) = (r as f64, x as f64);
+        r >= 200.0 + 0.3 * x && r <= 240.0 + 0.3 * x && (20.0..560.0).contains(&x)
+    });
+    let pp = PairParams {
+        num_peaks: 8,
+        epsilon: 1.5,
+        max_pair_angle: 15.0,
+        min_pair_width: 6.0,
+        peak_threshold: 0.25,
+        max_gap: 10.0,
+        min_inliers: 20,
+        min_fill: 0.7,
+        max_outside_fill: 0.5,
+    };
+    let angles = HoughAngles::skimage_default();
+    g.bench_function("instrument_line_stage/1080pts", |b| {
+        b.iter(|| {
+            black_box(line_candidates(limbs.view(), (h, w), &angles, None, Some(region.view()), &pp).unwrap())
+        })
+    });
     g.finish();
 }
 

@@ -5,14 +5,19 @@
 //! (channel mean) version of the shared scene with seeds covering ~70 % of
 //! the pixels (heap and bucket queues), and the instrument pipeline's case:
 //! a float32 RGB 320×240 scene with ~75 % of the pixels seeded in a few
-//! dozen regions (8-connectivity, bucket queue).
+//! dozen regions (8-connectivity, bucket queue), and the pipeline's whole
+//! growing stage at 640×480 (block seeds, half-resolution growing of the
+//! opponent image, expansion and hole filling).
 //!
 //! Run: `cargo bench --bench grow`.
 
 use std::hint::black_box;
 use std::time::Duration;
 
-use chromaseg::filter::{binary_dilation, binary_erosion, boundary_band, Footprint, MorphParams};
+use chromaseg::filter::{
+    binary_dilation, binary_erosion, boundary_band, opponent_blocks, Footprint, MorphParams,
+};
+use chromaseg::instrument::{grow_candidates, GrowStage};
 use chromaseg::region::{label, seeded_region_growing, Connectivity, SrgParams, SrgQueue};
 use criterion::{criterion_group, criterion_main, Criterion};
 use ndarray::{Array2, Array3};
@@ -169,6 +174,38 @@ fn bench_grow(c: &mut Criterion) {
             b.iter(|| black_box(seeded_region_growing(rgb.view(), seeds.view(), None, &p).unwrap()))
         });
     }
+    g.finish();
+    // the growing stage: the mask's large components are the cores, the
+    // grey channel mean the feature (background above 160)
+    let (h, w) = (480, 640);
+    let scene = common::scene(h, w);
+    let comp = label(instrument_mask(h, w).view(), Connectivity::Eight).unwrap();
+    let cores = comp
+        .labels
+        .mapv(|l| if comp.area[l as usize] >= 1000 { l } else { 0 });
+    let feat = Array2::from_shape_fn((h, w), |(y, x)| {
+        ((scene[[y, x, 0]] as u32 + scene[[y, x, 1]] as u32 + scene[[y, x, 2]] as u32) / 3) as u8
+    });
+    let view = Array2::from_elem((h, w), true);
+    let small = opponent_blocks(scene.view(), 2).unwrap();
+    let stage = GrowStage {
+        scale: 2,
+        connectivity: Connectivity::Eight,
+        queue: SrgQueue::Bucket,
+        background_threshold: Some(160),
+        fill_max: Some(3071),
+    };
+    let mut g = c.benchmark_group("instrument_640x480");
+    g.sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    g.bench_function("grow_stage", |b| {
+        b.iter(|| {
+            black_box(
+                grow_candidates(Some(small.view()), feat.view(), cores.view(), view.view(), &stage).unwrap(),
+            )
+        })
+    });
     g.finish();
 }
 
