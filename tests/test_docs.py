@@ -9,7 +9,8 @@ import pytest
 
 
 @pytest.mark.parametrize("module", ["chromaseg", "chromaseg.color", "chromaseg.filters", "chromaseg.io", "chromaseg.regions",
-                                    "chromaseg.threshold", "chromaseg.edges", "chromaseg.instrument",
+                                    "chromaseg.threshold", "chromaseg.edges", "chromaseg.instrument.stages",
+                                    "chromaseg.instrument.pipeline",
                                     "chromaseg.exposure.activity", "chromaseg.exposure.saturation",
                                     "chromaseg.exposure.alignment", "chromaseg.exposure.fusion",
                                     "chromaseg.exposure.stream", "chromaseg.exposure.control",

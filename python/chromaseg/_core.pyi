@@ -392,3 +392,62 @@ def lpq_covariance(window: int, rho: float, freq_estimation: str) -> npt.NDArray
 def sdh(
     image: npt.NDArray[np.uint8], displacements: list[tuple[int, int]], levels: int, mode: str
 ) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...
+
+# --- instrument pipeline stages, one call each (feat-inst, issue 16) ----------
+__all__ += ["instrument_grow", "instrument_level", "instrument_line_pairs", "instrument_longest_run", "instrument_view"]
+
+def instrument_grow(
+    small: npt.NDArray[np.generic] | None,
+    feature: npt.NDArray[np.uint8],
+    cores: npt.NDArray[np.uint32],
+    view: npt.NDArray[np.bool_],
+    scale: int,
+    connectivity: int,
+    queue: str,
+    background_threshold: int | None,
+    fill_max: int | None,
+) -> npt.NDArray[np.uint32]: ...
+
+_Segment = tuple[float, float, tuple[float, float], tuple[float, float], int, float]
+
+def instrument_line_pairs(
+    points: npt.NDArray[np.float64],
+    shape: tuple[int, int],
+    theta: npt.NDArray[np.float64],
+    cos: npt.NDArray[np.float64],
+    sin: npt.NDArray[np.float64],
+    orientation: npt.NDArray[np.float32] | None,
+    tolerance: float,
+    region: npt.NDArray[np.bool_] | None,
+    num_peaks: int,
+    epsilon: float,
+    max_pair_angle: float,
+    min_pair_width: float,
+    peak_threshold: float,
+    max_gap: float,
+    min_inliers: int,
+    min_fill: float,
+    max_outside_fill: float,
+) -> tuple[list[_Segment], list[tuple[int, int]]]: ...
+def instrument_longest_run(points: npt.NDArray[np.float64], max_gap: float) -> _Segment | None: ...
+def instrument_level(
+    feature: npt.NDArray[np.uint8],
+    high: npt.NDArray[np.bool_],
+    view: npt.NDArray[np.bool_],
+    image: npt.NDArray[np.generic] | None,
+    threshold: int,
+    min_region: int,
+    connectivity: int,
+    elongation: bool,
+    contrast: bool,
+) -> tuple[
+    npt.NDArray[np.uint32],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.uint64],
+    npt.NDArray[np.uint64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+]: ...
+def instrument_view(
+    dark: npt.NDArray[np.bool_] | None, shape: tuple[int, int], margin: int
+) -> npt.NDArray[np.bool_]: ...
