@@ -19,7 +19,10 @@ import re, sys
 doc, new = open(sys.argv[1]).read(), open(sys.argv[2]).read()
 head = "## Instrument pipeline per stage"
 i = doc.index(head)
-j = doc.find("\n## ", i + len(head))
+# the section ends at the next heading or the next generated section's
+# BEGIN marker (which precedes that section's heading)
+ends = [k for k in (doc.find("\n## ", i + len(head)), doc.find("\n<!-- BEGIN", i + len(head))) if k >= 0]
+j = min(ends) if ends else -1
 body = re.sub(r"^## Instrument pipeline, per stage.*$", "", new, flags=re.M)
 section = doc[i:doc.index("\n\n", doc.index("whole frame against an OpenCV-composed pipeline.")) + 2]
 doc = doc[:i] + section + body + ("" if j < 0 else doc[j:])
