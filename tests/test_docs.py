@@ -11,7 +11,9 @@ import pytest
 @pytest.mark.parametrize("module", ["chromaseg", "chromaseg.color", "chromaseg.filters", "chromaseg.io", "chromaseg.regions",
                                     "chromaseg.threshold", "chromaseg.edges", "chromaseg.instrument",
                                     "chromaseg.exposure", "chromaseg.pyramid", "chromaseg.metrics",
-                                    "chromaseg.geometry", "chromaseg.sky", "chromaseg.texture",
+                                    "chromaseg.geometry", "chromaseg.sky.params", "chromaseg.sky.frontend",
+                                    "chromaseg.sky.descriptors", "chromaseg.sky.similarity",
+                                    "chromaseg.sky.database", "chromaseg.sky.classifier", "chromaseg.texture",
                                     "chromaseg.gnss.camera", "chromaseg.gnss.satellites", "chromaseg.gnss.orbits",
                                     "chromaseg.gnss.rinex_obs", "chromaseg.gnss.visibility", "chromaseg.gnss.plot"])
 def test_docstring_examples(module: str) -> None:
