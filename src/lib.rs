@@ -47,6 +47,7 @@ pub mod io;
 pub mod parallel;
 pub mod region;
 mod sample;
+pub mod sky;
 pub mod texture;
 
 #[cfg(feature = "python")]

@@ -339,3 +339,16 @@ def lpq_covariance(window: int, rho: float, freq_estimation: str) -> npt.NDArray
 def sdh(
     image: npt.NDArray[np.uint8], displacements: list[tuple[int, int]], levels: int, mode: str
 ) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...
+
+# --- sky: native similarity search and front end (feat-sky) ------------------
+__all__ += ["sky_search"]
+
+def sky_search(
+    query: npt.NDArray[np.float32],
+    indptr: npt.NDArray[np.uint64],
+    rows: npt.NDArray[np.uint32],
+    vals: npt.NDArray[np.float32],
+    sky: npt.NDArray[np.bool_],
+    k: int,
+    rule: str,
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]: ...

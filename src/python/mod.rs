@@ -23,6 +23,7 @@ mod io;
 mod morphology;
 mod region;
 mod runtime;
+mod sky;
 mod texture;
 mod texture_ext;
 
@@ -42,6 +43,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     grow::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;
+    sky::register(m)?;
     texture::register(m)?;
     texture_ext::register(m)?;
     Ok(())

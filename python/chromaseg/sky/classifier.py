@@ -16,7 +16,7 @@ from .database import ROI_POLICIES, LearningDatabase, _canon, _read, _write, reg
 from .descriptors import RegionDescriptors, region_descriptors
 from .frontend import _roi, _unit_rgb, segment
 from .params import COLOR_DESCRIPTORS, TEXTURE_DEFAULTS, TEXTURE_DESCRIPTORS, descriptor_info
-from .similarity import _bc_t, _k, knn, msrc
+from .similarity import _k, _search, _sparse_index, _SparseIndex
 
 # ------------------------------------------------------------- classifier
 
@@ -155,10 +155,12 @@ class SkyClassifier:
     :meth:`paper` returns the paper's configuration (Q = 32 at full
     resolution, no merging, no refinement, learning regions of 20+ pixels).
 
-    Threads: the native stages use chromaseg's pool; the similarity product
-    is numpy's (BLAS). On a machine shared with other busy processes,
-    ``OPENBLAS_NUM_THREADS=1`` avoids BLAS threads spinning against each
-    other, which made the product 50x slower in our measurements.
+    Threads: every stage runs in chromaseg's own pool
+    (:func:`chromaseg.set_num_threads`). The similarity search is native
+    (an inverted index of the database by histogram bin, summed in float64
+    over each region's nonzero bins), so ``predict`` does not depend on
+    numpy's BLAS threads; on a machine shared with busy processes, those
+    had made the former matrix product up to 50x slower.
 
     Examples
     --------
@@ -455,24 +457,20 @@ class SkyClassifier:
 
     # -- prediction -------------------------------------------------------
 
-    def _split(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The database's histograms transposed (bins, N) -- all, sky, other --
-        cached until the database changes."""
+    def _index(self) -> _SparseIndex:
+        """The database's inverted index (:func:`_sparse_index`), cached
+        until the database changes."""
         db = self.database
-        c = getattr(self, "_split_cache", None)
+        c = getattr(self, "_index_cache", None)
         if c is None or c[0] is not db.hist or c[1] is not db.sky:
-            t = np.ascontiguousarray(db.hist.T)
-            c = (db.hist, db.sky, t, np.ascontiguousarray(t[:, db.sky]), np.ascontiguousarray(t[:, ~db.sky]))
-            self._split_cache = c
-        return c[2], c[3], c[4]
+            c = (db.hist, db.sky, _sparse_index(db.hist, db.sky))
+            self._index_cache = c
+        return c[2]
 
     def _classify(self, hist: np.ndarray, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Native similarity search (:func:`_search`): no BLAS, chromaseg's pool."""
         kk = self.k if k is None else k
-        every, sky_t, other_t = self._split()
-        x = np.ascontiguousarray(hist, dtype=np.float32)
-        if self.classifier == "msrc":
-            return msrc(_bc_t(x, sky_t), _bc_t(x, other_t), kk)
-        return knn(_bc_t(x, every), self.database.sky, kk)
+        return _search(hist, self._index(), kk, self.classifier)
 
     def predict_regions(self, image: Any, roi: Any = "model") -> RegionPrediction:
         """Segment the image and classify every region.

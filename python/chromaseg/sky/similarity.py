@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .. import _core
 from .._validate import as_array, int_param, real_array
 from ..errors import DatabaseError, InvalidDtypeError, InvalidInputError
 
@@ -154,3 +156,40 @@ def knn(similarity: Any, sky: Any, k: int = 5) -> tuple[np.ndarray, np.ndarray]:
     out = (2 * n_sky > k) | ((2 * n_sky == k) & (w_sky >= w_oth))
     scores = np.stack([n_sky / k, 1.0 - n_sky / k], axis=1)
     return out, scores
+
+
+@dataclass(frozen=True)
+class _SparseIndex:
+    """A database's histograms by bin (CSC): bin ``b``'s nonzero entries are
+    ``rows[indptr[b]:indptr[b + 1]]`` (learning-region indices, ascending)
+    with values ``vals[...]``; ``sky`` is each learning region's class."""
+
+    indptr: np.ndarray
+    rows: np.ndarray
+    vals: np.ndarray
+    sky: np.ndarray
+
+
+def _sparse_index(hist: np.ndarray, sky: np.ndarray) -> _SparseIndex:
+    """The inverted index of a database's ``(N, B)`` histograms."""
+    n_bins = hist.shape[1]
+    r, b = np.nonzero(hist)  # row-major: by row, then bin
+    order = np.argsort(b, kind="stable")  # by bin, rows ascending within a bin
+    rows, bins = r[order], b[order]
+    indptr = np.zeros(n_bins + 1, np.uint64)
+    np.cumsum(np.bincount(bins, minlength=n_bins), out=indptr[1:])
+    return _SparseIndex(
+        indptr=indptr,
+        rows=np.ascontiguousarray(rows, dtype=np.uint32),
+        vals=np.ascontiguousarray(hist[rows, bins], dtype=np.float32),
+        sky=np.ascontiguousarray(sky, dtype=bool),
+    )
+
+
+def _search(query: np.ndarray, index: _SparseIndex, k: int, rule: str) -> tuple[np.ndarray, np.ndarray]:
+    """Native MSRC / KNN of ``query`` (R, B) float32 against ``index``: the
+    decisions of :func:`msrc` / :func:`knn` with similarities summed in
+    float64 (KNN ties at the K-th place taken in database order)."""
+    q = np.ascontiguousarray(query, dtype=np.float32)
+    sky, scores = _core.sky_search(q, index.indptr, index.rows, index.vals, index.sky, k, rule)
+    return sky, scores
