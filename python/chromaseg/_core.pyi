@@ -341,7 +341,7 @@ def sdh(
 ) -> npt.NDArray[np.uint8] | npt.NDArray[np.uint16]: ...
 
 # --- sky: native similarity search and front end (feat-sky) ------------------
-__all__ += ["sky_search"]
+__all__ += ["sky_search", "sky_front_end", "sky_upsample_labels"]
 
 def sky_search(
     query: npt.NDArray[np.float32],
@@ -352,3 +352,12 @@ def sky_search(
     k: int,
     rule: str,
 ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]: ...
+def sky_front_end(
+    rgb: npt.NDArray[np.uint8],
+    roi: npt.NDArray[np.bool_] | None,
+    invariant: str | None,
+    window: int | None,
+    exponential: bool,
+    scale: int,
+) -> npt.NDArray[np.uint16]: ...
+def sky_upsample_labels(labels: npt.NDArray[np.uint32], scale: int, h: int, w: int) -> npt.NDArray[np.uint32]: ...

@@ -251,16 +251,35 @@ fn et_rows_avx2<T: Copy + Into<f64>, O: Real>(sc: &[T], dc: &mut [O], p: &[[O; 3
     et_rows(sc, dc, p, lo, hi)
 }
 
+/// The transform of one value; `pc = [I_min, I_max, slope]`.
+#[inline(always)]
+fn et_one<O: Real>(x: O, [mn, mx, sl]: [O; 3], lo: O, hi: O) -> O {
+    (((x.max_of(mn).min_of(mx) - mn) * sl).exp() - O::ONE + lo)
+        .max_of(lo)
+        .min_of(hi)
+}
+
+/// The exponential transform of `f32` values whose channel extremes over the
+/// valid pixels are `min`, `max`, into `[out_min, out_max]`: bit for bit the
+/// value [`exponential_transform`] (`f32` in and out) gives a sample `x` of
+/// that channel.
+pub(crate) fn et_map_f32(x: &mut [f32], min: f64, max: f64, out_min: f64, out_max: f64) {
+    // As `exponential_transform_into`: the slope in f64, then every
+    // parameter rounded to the output type.
+    let log_range = (out_max - out_min + 1.0).ln();
+    let slope = if max > min { log_range / (max - min) } else { 0.0 };
+    let pc = [min, max, slope].map(<f32 as Real>::from_f64);
+    let (lo, hi) = (<f32 as Real>::from_f64(out_min), <f32 as Real>::from_f64(out_max));
+    for v in x.iter_mut() {
+        *v = et_one(*v, pc, lo, hi);
+    }
+}
+
 /// The transform of whole rows; `p[ch] = [I_min, I_max, slope]`.
 #[inline(always)]
 fn et_rows<T: Copy + Into<f64>, O: Real>(sc: &[T], dc: &mut [O], p: &[[O; 3]], lo: O, hi: O) {
     let c = p.len();
-    let one = O::ONE;
-    let et = |x: O, [mn, mx, sl]: [O; 3]| {
-        (((x.max_of(mn).min_of(mx) - mn) * sl).exp() - one + lo)
-            .max_of(lo)
-            .min_of(hi)
-    };
+    let et = |x: O, pc: [O; 3]| et_one(x, pc, lo, hi);
     let mut src_blocks = sc.chunks_exact(c * BLOCK);
     let mut dst_blocks = dc.chunks_exact_mut(c * BLOCK);
     for (sb, db) in src_blocks.by_ref().zip(dst_blocks.by_ref()) {

@@ -342,6 +342,12 @@ fn sample_stats<T: Sample>(
             x
         },
     );
+    hist_stats(&hist)
+}
+
+/// [`Stats`] of 8-bit samples from their per-channel histograms
+/// (`hist[256 c + v]`, exact integer sums).
+fn hist_stats(hist: &[u64]) -> Stats {
     let mut st = Stats {
         mean: [0.0; 3],
         std: [0.0; 3],
@@ -363,6 +369,26 @@ fn sample_stats<T: Sample>(
         st.max[c] = hc.iter().rposition(|&k| k > 0).unwrap_or(0) as f64;
     }
     st
+}
+
+/// The global affine normalisation of 8-bit samples as one table per
+/// channel: `lut[c][v]` is, bit for bit, what [`invariant`] with
+/// [`Invariant::Affine`], no window and `f32` output gives a pixel whose
+/// channel `c` is `v`, for an image whose valid pixels have the per-channel
+/// histograms `hist` (`hist[256 c + v]`).
+pub(crate) fn affine_lut_u8(hist: &[u64]) -> [[f32; 256]; 3] {
+    let st = hist_stats(hist);
+    let mu: [f32; 3] = st.mean.map(<f32 as Real>::from_f64);
+    let f: [f32; 3] = st.std.map(recip_or_zero);
+    let mut lut = [[0.0f32; 256]; 3];
+    for c in 0..3 {
+        for v in 0..256 {
+            // map_pixels: the sample as f32 times 255 / 255, then (x − μ)·(1/σ).
+            let x = <f32 as Real>::from_sample(v as u8) * <f32 as Real>::from_f64(1.0);
+            lut[c][v] = (x - mu[c]) * f[c];
+        }
+    }
+    lut
 }
 
 #[inline(always)]

@@ -12,8 +12,10 @@ mod invariants;
 mod pixelwise;
 mod purity;
 
+pub(crate) use exponential::et_map_f32;
 pub use exponential::{exponential_transform, exponential_transform_into, ExpTransformParams};
 pub use grey::{grey_maps, masked_histogram, GreyFeature, GreyMaps, GreyParams};
+pub(crate) use invariants::affine_lut_u8;
 pub use invariants::{invariant, invariant_into, ComprehensiveMethod, Invariant, InvariantParams};
 pub use purity::{
     high_intensity_mask, high_intensity_mask_into, luminance, luminance_into, purity, purity_display,

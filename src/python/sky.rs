@@ -1,11 +1,13 @@
 //! Bindings for `chromaseg::sky`.
 
+use super::convert::Mask;
 use super::errors::to_py;
 use super::runtime::run;
-use crate::sky::{self as core, Rule, SparseDatabase};
+use crate::color::Invariant;
+use crate::sky::{self as core, FrontEndParams, Rule, SparseDatabase};
 use crate::Error;
 use ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 
 /// MSRC / KNN decisions of the query regions against a database index
@@ -23,8 +25,7 @@ fn sky_search<'py>(
     k: usize,
     rule: &str,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let slice =
-        |name: &'static str, e: numpy::NonContiguousError| to_py(py, Error::param(name, e.to_string()));
+    let slice = |name: &'static str, e: numpy::AsSliceError| to_py(py, Error::param(name, e.to_string()));
     let indptr = indptr.as_slice().map_err(|e| slice("indptr", e))?;
     let rows = rows.as_slice().map_err(|e| slice("rows", e))?;
     let vals = vals.as_slice().map_err(|e| slice("vals", e))?;
@@ -52,7 +53,51 @@ fn sky_search<'py>(
     ))
 }
 
+/// Simplify (invariant + ET), reduce and quantise a uint8 RGB frame for SRM.
+#[pyfunction]
+#[pyo3(signature = (rgb, roi, invariant, window, exponential, scale))]
+fn sky_front_end<'py>(
+    py: Python<'py>,
+    rgb: PyReadonlyArray3<'py, u8>,
+    roi: Mask<'py>,
+    invariant: Option<&str>,
+    window: Option<usize>,
+    exponential: bool,
+    scale: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let inv = match invariant {
+        None => None,
+        Some(name) => Some(Invariant::from_name(name).map_err(|e| to_py(py, e))?),
+    };
+    let p = FrontEndParams {
+        invariant: inv,
+        window,
+        exponential,
+        scale,
+    };
+    let v = rgb.as_array();
+    let r = roi.as_ref().map(|m| m.as_array());
+    let out = run(py, || core::front_end(v, r, &p))?;
+    Ok(out.into_pyarray(py).into_any())
+}
+
+/// Labels of a reduced image repeated back to (h, w).
+#[pyfunction]
+fn sky_upsample_labels<'py>(
+    py: Python<'py>,
+    labels: PyReadonlyArray2<'py, u32>,
+    scale: usize,
+    h: usize,
+    w: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let l = labels.as_array();
+    let out = run(py, || core::upsample_labels(l, scale, h, w))?;
+    Ok(out.into_pyarray(py).into_any())
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sky_search, m)?)?;
+    m.add_function(wrap_pyfunction!(sky_front_end, m)?)?;
+    m.add_function(wrap_pyfunction!(sky_upsample_labels, m)?)?;
     Ok(())
 }

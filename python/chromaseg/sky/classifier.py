@@ -14,7 +14,7 @@ from .._validate import bool_param, choice_param, float_param, int_param, mask_a
 from ..errors import DatabaseError, InvalidInputError
 from .database import ROI_POLICIES, LearningDatabase, _canon, _read, _write, region_targets
 from .descriptors import RegionDescriptors, region_descriptors
-from .frontend import _roi, _unit_rgb, segment
+from .frontend import _roi, _segment_u8, _unit_rgb
 from .params import COLOR_DESCRIPTORS, TEXTURE_DEFAULTS, TEXTURE_DESCRIPTORS, descriptor_info
 from .similarity import _k, _search, _sparse_index, _SparseIndex
 
@@ -335,15 +335,11 @@ class SkyClassifier:
         self.roi_policy, self.roi_mask = policy, mask
 
     def _segment(self, rgb: np.ndarray, roi: np.ndarray | None) -> np.ndarray:
-        seg = segment(
-            rgb,
-            self.invariant,
-            transform=self.transform,
-            roi=roi,
-            q=self.q,
-            min_size=self.min_size,
-            scale=self.scale,
-            window=self.window,
+        """Labels of a frame checked by :meth:`_prepare` (native front end)."""
+        r = None if roi is None else np.ascontiguousarray(roi, dtype=bool)
+        seg = _segment_u8(
+            np.ascontiguousarray(rgb, dtype=np.uint8), r, self.invariant, self.transform, self.q, self.min_size,
+            self.scale, self.window,
         )
         return seg.labels
 

@@ -6,7 +6,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .. import color, pyramid, regions
+from .. import _core, color, pyramid, regions
 from .._validate import as_array, color_image, float_param, int_param, mask_array, unit_range
 from ..errors import InvalidInputError
 
@@ -255,3 +255,32 @@ def segment(
         return seg
     lab = np.repeat(np.repeat(seg.labels, scale, axis=0), scale, axis=1)[:h, :w]
     return regions.SRMResult(labels=np.ascontiguousarray(lab), means=seg.means)
+
+
+def _segment_u8(
+    rgb: np.ndarray,
+    roi: np.ndarray | None,
+    invariant: str | None,
+    transform: str | None,
+    q: float,
+    min_size: int | float,
+    scale: int,
+    window: int | None,
+) -> regions.SRMResult:
+    """:func:`segment` of an already validated frame, natively: ``rgb`` is
+    C-contiguous uint8 (M, N, 3), ``roi`` None or a C-contiguous bool mask
+    with a valid pixel, the options as :class:`SkyClassifier` checked them
+    (``invariant`` lower-case, never ``"rgb"``). Same labels and means as
+    :func:`segment` (``_core.sky_front_end`` computes the simplification,
+    reduction and quantisation bit for bit as the stages do)."""
+    h, w = rgb.shape[:2]
+    levels = _core.sky_front_end(rgb, roi, invariant, window, transform == "exponential", scale)
+    if isinstance(min_size, (float, np.floating)) and not float(min_size).is_integer():
+        min_pixels = int(np.floor(float(min_size) * levels.shape[0] * levels.shape[1]))
+    else:
+        min_pixels = int(min_size)
+    small = "sorted" if min_pixels else "nielsen"
+    labels, means = _core.srm(levels, float(q), 256, "paper", 1.0, False, "fiji", min_pixels, small)
+    if scale != 1:
+        labels = _core.sky_upsample_labels(labels, scale, h, w)
+    return regions.SRMResult(labels=labels, means=means)
