@@ -136,12 +136,14 @@ def main() -> None:
     rows: list[tuple[str, float, float | None]] = []
     per: dict[str, list[float]] = {}
     paper = sky.SkyClassifier.paper().fit(*train, roi)
+    from chromaseg import _core
+
+    r8 = np.ascontiguousarray(roi) if roi is not None else None
     for img in test:
-        s = sky.simplify(img, roi=roi)
-        s2 = pyramid.pyr_down(s, channel_axis=-1)
-        small = regions.srm(s2, clf.q, data_range=(0, 255), min_size=clf.min_size, small_regions="sorted").labels
         h, w = img.shape[:2]
-        lab = np.ascontiguousarray(np.repeat(np.repeat(small, 2, axis=0), 2, axis=1)[:h, :w])
+        levels = _core.sky_front_end(img, r8, "affine", None, True, 2)
+        small, _ = _core.srm(levels, clf.q, 256, "paper", 1.0, False, "fiji", int(clf.min_size), "sorted")
+        lab = _core.sky_upsample_labels(small, 2, h, w)
         d = sky.region_descriptors(img, lab, roi=roi)
         valid = d.counts > 0
         hist = d.hist[valid]
@@ -152,17 +154,22 @@ def main() -> None:
         phist = peer_hist(img, plab, roi)
         stages = {
             "predict, chromaseg default (whole pipeline)": lambda: clf.predict(img, roi),
-            "  simplify (affine invariant + ET)": lambda: sky.simplify(img, roi=roi),
-            "  reduce to half size (pyr_down)": lambda: pyramid.pyr_down(s, channel_axis=-1),
-            "  SRM (Q = 128, 463×463, merge < 20 px)": lambda: regions.srm(
-                s2, clf.q, data_range=(0, 255), min_size=clf.min_size, small_regions="sorted"
+            "  front end: affine + ET (one table per channel), pyr_down, quantise": lambda: _core.sky_front_end(
+                img, r8, "affine", None, True, 2
             ),
-            "  labels back to full size": lambda: np.ascontiguousarray(
-                np.repeat(np.repeat(small, 2, axis=0), 2, axis=1)[:h, :w]
+            "  SRM (Q = 128, 463×463, merge < 20 px)": lambda: _core.srm(
+                levels, clf.q, 256, "paper", 1.0, False, "fiji", int(clf.min_size), "sorted"
             ),
+            "  labels back to full size": lambda: _core.sky_upsample_labels(small, 2, h, w),
             "  region histograms (16³, sqrt)": lambda: sky.region_descriptors(img, lab, roi=roi),
-            "  MSRC (Bhattacharyya product + top K)": lambda: clf._classify(hist),
+            "  MSRC (native similarity search + top K)": lambda: clf._classify(hist),
             "  pixel refinement (table lookup)": lambda: clf._finish(img, rp),
+            "  (for reference) public simplify: invariant + ET as two float images": lambda: sky.simplify(
+                img, roi=roi
+            ),
+            "  (for reference) MSRC as a float32 BLAS product (sky.msrc of sky.bhattacharyya)": lambda: sky.msrc(
+                sky.bhattacharyya(hist, db.hist[db.sky]), sky.bhattacharyya(hist, db.hist[~db.sky]), clf.k
+            ),
             "predict, the paper's configuration (Q = 32, full size)": lambda: paper.predict(img, roi),
             "peer: whole pipeline": lambda: peer_pipeline(img, roi, p_sky, p_other),
             "peer:  dpm-srm grey + label": lambda: peer_labels(img),
@@ -183,7 +190,8 @@ def main() -> None:
         f"{len(db)} regions ({db.n_sky} sky) learned from {len(train[0])} frames in {fit_s:.1f} s; "
         f"the peer's (same rule, its own regions): {len(ph)} regions. Median over 3 test frames of the median of {args.repeats} runs. "
         "Peer pipeline: dpm-srm grey SRM (Q = 25) + `skimage.measure.label`, numpy `bincount` "
-        "histograms, numpy matrix product and `partition`. Target: 30 ms per frame.",
+        "histograms, numpy matrix product and `partition`. Target: ≤ 25 ms per frame and ≥ 30× the peer; "
+        f"load average while measuring: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other processes busy).",
         "",
         "| stage | median (ms) |",
         "|---|---|",
@@ -192,6 +200,7 @@ def main() -> None:
         lines.append(f"| {name.strip() if not name.startswith('  ') else '… ' + name.strip()} | {t:.1f} |")
     ratio = ours["peer: whole pipeline"] / ours["predict, chromaseg default (whole pipeline)"]
     lines += ["", f"chromaseg's pipeline is {ratio:.2f}× the peer pipeline's speed on the same frames."]
+
     # The ten texture code images of one RGB frame and their region histograms.
     from chromaseg import texture
 

@@ -113,3 +113,18 @@ def test_exponential_transform_of_an_image_uses_the_same_map() -> None:
     e = color.exponential_transform(z, out_range=(0.0, 255.0), mask=roi).astype(np.float32)
     got = chromaseg._core.sky_front_end(img, roi, "affine", None, True, 1)
     assert np.array_equal(got, regions.quantize(e, 256, data_range=(0.0, 255.0)))
+
+
+@pytest.mark.parametrize("use_roi", [True, False])
+def test_classifier_stages_equal_the_public_stages(use_roi: bool) -> None:
+    # The classifier validates a frame once and then calls the native stages
+    # directly; its labels and descriptors are those of segment() and
+    # region_descriptors().
+    img, roi = _frame(7, 96, 88)
+    r = roi if use_roi else None
+    clf = sky.SkyClassifier()
+    rgb, rr = clf._prepare(img, r)
+    lab = clf._segment(rgb, rr)
+    assert np.array_equal(lab, sky.segment(img, roi=r, q=clf.q, min_size=clf.min_size, scale=clf.scale).labels)
+    a, b = clf._describe(rgb, lab, rr), sky.region_descriptors(img, lab, roi=r)
+    assert np.array_equal(a.hist, b.hist) and np.array_equal(a.counts, b.counts)

@@ -344,6 +344,13 @@ class SkyClassifier:
         return seg.labels
 
     def _describe(self, rgb: np.ndarray, labels: np.ndarray, roi: np.ndarray | None) -> RegionDescriptors:
+        if self.descriptor == "rgb":
+            # The frame was checked once (_prepare) and the labels are SRM's:
+            # region_descriptors' own checks would repeat that work.
+            lab = np.ascontiguousarray(labels, dtype=np.uint32)
+            r = None if roi is None else np.ascontiguousarray(roi, dtype=bool)
+            hist, counts = _core.color_histograms(lab, rgb, self.levels, r, None, True, True)
+            return RegionDescriptors(descriptor="rgb", hist=hist, counts=counts)
         return region_descriptors(
             rgb, labels, self.descriptor, roi=roi, levels=self.levels, texture_params=self.texture_params
         )
