@@ -23,12 +23,14 @@ Tables:
 * ``classifiers``: MSRC and KNN over K = 1..10, the pixel refinement, and
   the baselines computed here: a pixel KNN on RGB (scikit-learn), Otsu on a
   blueness channel (scikit-image), MSRC on dpm-srm grey regions (Table 7).
+* ``context``: the context stages and finer segmentations tried for issue 17
+  (region-graph mean field, radial and out-of-sample refinements).
 * ``ade``: the default configuration and the baselines on ADE20K.
 
 Usage::
 
     python benches/evaluate_sky.py [--data ../shared/data/sky]
-        [--tables couples,descriptors,classifiers,ade] [--descriptors a,b,...]
+        [--tables couples,descriptors,classifiers,context,ade] [--descriptors a,b,...]
         [--markdown docs/evaluation.md]
 """
 
@@ -46,7 +48,7 @@ from typing import Any
 import numpy as np
 
 import chromaseg
-from chromaseg import io, metrics, sky
+from chromaseg import io, metrics, regions, sky
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = HERE.parent.parent / "shared" / "data" / "sky"
@@ -311,6 +313,132 @@ def classifiers_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.n
     return table(["method", *SCORE_COLS], rows)
 
 
+# ------------------------------------------------------- context experiments
+
+
+def _oos_margins(clf: sky.SkyClassifier, frames: list[Any], train: list[int], test: list[int]) -> dict[int, np.ndarray]:
+    """MSRC margins (score_sky - score_other) of the ``test`` frames' regions
+    against a database learned from the ``train`` frames (invalid regions -1)."""
+    clf._learn(frames[i] for i in train)
+    out = {}
+    for i in test:
+        f = frames[i]
+        valid = f.desc.counts > 0
+        m = np.full(f.desc.n_regions, -1.0)
+        if valid.any():
+            _, sc = clf._classify(f.desc.hist[valid])
+            m[valid] = sc[:, 0] - sc[:, 1]
+        out[i] = m
+    return out
+
+
+def _smooth(f: Any, graph: Any, margin: np.ndarray, lam: float, tau: float, sim_power: float,
+            iters: int = 5) -> np.ndarray:
+    """Region-graph context: each region's margin plus lam·tau times the
+    border-weighted mean of its neighbours' tanh(margin / tau), the border
+    lengths weighted by the Bhattacharyya coefficient of the two regions'
+    histograms to the power ``sim_power`` (a mean-field pass of a
+    similarity-weighted Potts model); ``iters`` synchronous updates."""
+    e = graph.edges.astype(np.int64)
+    w = graph.edge_length.astype(np.float64)
+    n = margin.size
+    if sim_power:
+        h = f.desc.hist
+        w = w * np.einsum("ij,ij->i", h[e[:, 0]], h[e[:, 1]]) ** sim_power
+    per = np.maximum(np.bincount(e[:, 0], w, n) + np.bincount(e[:, 1], w, n), 1e-12)
+    valid = f.desc.counts > 0
+    cur = margin.copy()
+    for _ in range(iters):
+        v = np.tanh(cur / tau) * valid
+        cur = margin + lam * tau * (np.bincount(e[:, 0], w * v[e[:, 1]], n) + np.bincount(e[:, 1], w * v[e[:, 0]], n)) / per
+    out: np.ndarray = (cur >= 0) & valid
+    return out
+
+
+def _colour_index(rgb: np.ndarray, levels: int = 64) -> np.ndarray:
+    q = (rgb >> (8 - int(np.log2(levels)))).astype(np.int64)
+    out: np.ndarray = (q[..., 0] * levels + q[..., 1]) * levels + q[..., 2]
+    return out
+
+
+def _cell_table(frames: list[Any], train: list[int], cells: dict[int, np.ndarray], n_cells: int, sky_cells: np.ndarray,
+                roi: np.ndarray, levels: int = 64) -> np.ndarray:
+    """A refinement table P(sky | colour, cell) > 0.5 learned from the training
+    pixels (cells: one per pixel), with the default's prior of weight 2 on
+    the cell's region class (``sky_cells``)."""
+    b = levels**3
+    cnt = np.zeros((n_cells, 2, b))
+    for i in train:
+        f = frames[i]
+        idx = cells[i][roi] * b + _colour_index(f.rgb, levels)[roi]
+        cnt[:, 1] += np.bincount(idx, weights=f.truth[roi], minlength=n_cells * b).reshape(n_cells, b)
+        cnt[:, 0] += np.bincount(idx, minlength=n_cells * b).reshape(n_cells, b)
+    prior = np.where(sky_cells, 2.0, 0.0)[:, None]
+    out: np.ndarray = (cnt[:, 1] + prior) / (cnt[:, 0] + 2.0) > 0.5
+    return out
+
+
+def context_table(imgs: list[np.ndarray], masks: list[np.ndarray], roi: np.ndarray) -> str:
+    """Context stages tried for issue 17 (block CV, the default pipeline otherwise)."""
+    rows = []
+    n_img = len(imgs)
+    folds = [t.tolist() for t in sky.block_folds(n_img, FOLDS)]
+    yy, xx = np.nonzero(roi)
+    cy, cx = yy.mean(), xx.mean()
+    rr = np.hypot(*np.mgrid[: roi.shape[0], : roi.shape[1]] - np.array([cy, cx])[:, None, None])
+    rad = rr / rr[roi].max()
+    for q in (128.0, 512.0, 2048.0):
+        clf = sky.SkyClassifier(q=q)
+        frames = [clf._frame(img, m, roi) for img, m in zip(imgs, masks)]
+        graphs = [regions.region_graph(f.labels, n_regions=f.desc.n_regions) for f in frames]
+        n_reg = float(np.mean([f.desc.n_regions for f in frames]))
+        oracle = metrics.oracle_scores([f.labels for f in frames], masks, roi)
+        rows.append(row(f"oracle of the segmentation, Q = {q:g} ({n_reg:.0f} regions / frame)", oracle))
+        preds: dict[str, list[np.ndarray]] = {}
+        for test in folds:
+            train = [i for i in range(n_img) if i not in set(test)]
+            marg = _oos_margins(clf, frames, train, test)
+            for i in test:
+                f = frames[i]
+                valid = f.desc.counts > 0
+                variants = {"MSRC + refine (the default rule)": (marg[i] >= 0) & valid,
+                            "MSRC, region-graph context (lambda 1, tau 0.01, BC^2 edges) + refine":
+                            _smooth(f, graphs[i], marg[i], 1.0, 0.01, 2.0),
+                            "MSRC, region-graph context (lambda 2, tau 0.03, BC^2 edges) + refine":
+                            _smooth(f, graphs[i], marg[i], 2.0, 0.03, 2.0)}
+                for name, cls in variants.items():
+                    rp = sky.RegionPrediction(f.labels, cls, np.zeros((cls.size, 2)), f.desc.counts, roi)
+                    preds.setdefault(name, []).append(clf._finish(f.rgb, rp))
+            if q == 128.0:
+                # Refinement conditioned on 3 radial rings of the lens as well as the region class.
+                rings = np.minimum((rad * 3).astype(np.int64), 2)
+                cells = {i: frames[i].sky[frames[i].labels].astype(np.int64) * 3 + rings for i in train}
+                tab = _cell_table(frames, train, cells, 6, np.array([False] * 3 + [True] * 3), roi)
+                for i in test:
+                    f = frames[i]
+                    cell = ((marg[i] >= 0) & (f.desc.counts > 0))[f.labels].astype(np.int64) * 3 + rings
+                    preds.setdefault("MSRC + refinement by colour, region class and 3 radial rings", []).append(
+                        tab[cell, _colour_index(f.rgb)] & roi)
+                # Refinement learned with out-of-sample region classes (inner 4-block CV) instead of the
+                # training majority labels.
+                oos: dict[int, np.ndarray] = {}
+                for inner in sky.block_folds(len(train), 4):
+                    ids = [train[j] for j in inner]
+                    oos.update(_oos_margins(clf, frames, [i for i in train if i not in set(ids)], ids))
+                cells = {i: (oos[i] >= 0)[frames[i].labels].astype(np.int64) for i in train}
+                tab = _cell_table(frames, train, cells, 2, np.array([False, True]), roi)
+                clf._learn(frames[i] for i in train)
+                for i in test:
+                    f = frames[i]
+                    cell = ((marg[i] >= 0) & (f.desc.counts > 0))[f.labels].astype(np.int64)
+                    preds.setdefault("MSRC + refinement learned on out-of-sample region classes", []).append(
+                        tab[cell, _colour_index(f.rgb)] & roi)
+        for name, p in preds.items():
+            rows.append(row(f"Q = {q:g}: {name}", metrics.segmentation_scores(p, masks, roi)))
+            print(rows[-1], flush=True)
+    return table(["configuration", *SCORE_COLS], rows)
+
+
 def ade_table(data: dict[str, tuple[list[np.ndarray], list[np.ndarray]]]) -> str:
     tr_i, tr_m = data["train"]
     va_i, va_m = data["val"]
@@ -332,7 +460,7 @@ def ade_table(data: dict[str, tuple[list[np.ndarray], list[np.ndarray]]]) -> str
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--data", default=str(DEFAULT_DATA))
-    ap.add_argument("--tables", default="couples,descriptors,classifiers,ade")
+    ap.add_argument("--tables", default="couples,descriptors,classifiers,context,ade")
     ap.add_argument("--descriptors", default=",".join(sky.DESCRIPTORS))
     ap.add_argument("--markdown", default=str(HERE.parent / "docs" / "evaluation.md"))
     ap.add_argument("--jobs", type=int, default=2, help="worker processes for the descriptor table")
@@ -366,7 +494,16 @@ def main() -> None:
         "Default segmentation, MSRC with K = 5; \"MSRC\" scores the region classes alone, \"refined\" "
         "after the pixel refinement (the default classifier). Sorted by refined MCC.\n\n"
         + descriptors_table(root, [n for n in args.descriptors.split(",") if n], args.jobs),
-        "ade": lambda: "### ADE20K sky (ade20k_nky)\n\n" + ade_table(load_ade(root / "ade20k_nky")),
+        "ade": lambda: "### ADE20K sky (ade20k_nky, for information: perspective photos)\n\n"
+        + ade_table(load_ade(root / "ade20k_nky")),
+        "context": lambda: "### Context stages and finer segmentations (fisheye_gnss, 5 contiguous blocks; issue 17)\n\n"
+        "Tried for the target accuracy >= 96.5 % / MCC >= 0.92; none is the default (a gain under 0.002 of "
+        "accuracy in block CV does not justify a new model format). Every row uses the default pipeline "
+        "(affine + ET, SRM at half scale, regions < 20 px merged, RGB 16³, MSRC K = 5) with the Q given, and "
+        "the default 64³ pixel refinement unless the row replaces it. The region-graph context is a mean-field "
+        "pass over the adjacency graph (`regions.region_graph`): margin' = margin + lambda tau · "
+        "(border- and similarity-weighted mean of the neighbours' tanh(margin / tau)), 5 updates.\n\n"
+        + context_table(imgs, masks, roi),
     }
     for name in tables:
         if name not in builders:

@@ -2,13 +2,15 @@
 //!
 //! Region histograms are square-rooted and normalised, so the Bhattacharyya
 //! coefficient of two regions is the dot product of their rows. A region of
-//! a frame fills a few dozen of the 4 096 bins of a 16³ RGB histogram; so do
-//! the learning regions. The database is therefore stored by bin (a CSC
-//! matrix: for every bin, the learning regions where it is nonzero and their
-//! values), and each query region accumulates, over its own nonzero bins
-//! only, `q_b · d_{b,j}` into one f64 similarity per learning region. The
-//! work is the number of (query bin, posting) pairs instead of `R · B · N`,
-//! and a query's accumulator (8 bytes per learning region) stays in cache.
+//! a frame fills a few dozen of the 4 096 bins of a 16³ RGB histogram, and
+//! the regions of one frame share a few hundred bins at most. The database
+//! is stored by bin (a CSC matrix: for every bin, the learning regions where
+//! it is nonzero and their values); for each frame, the rows of the bins its
+//! regions use are expanded into a dense `|U| × N` block, and each query
+//! region accumulates, over its own nonzero bins only, `q_b · d_{b,·}` into
+//! one f64 similarity per learning region with a vectorised streaming
+//! update: `Σ_r nnz(q_r) · N` multiply-adds instead of `R · B · N`, on data
+//! that stays in cache, and no BLAS threads.
 //!
 //! Queries are processed in parallel over fixed chunks of regions; every
 //! region's sums are taken in the same order (bins ascending, postings in
@@ -66,6 +68,16 @@ impl<'a> SparseDatabase<'a> {
             return Err(Error::param(
                 "rows",
                 format!("learning region indices must be below {n}"),
+            ));
+        }
+        let sorted = indptr.windows(2).all(|w| {
+            let list = &rows[w[0] as usize..w[1] as usize];
+            list.windows(2).all(|p| p[0] < p[1])
+        });
+        if !sorted {
+            return Err(Error::param(
+                "rows",
+                "expected strictly increasing indices within each bin",
             ));
         }
         if vals.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
@@ -126,8 +138,11 @@ pub struct Decisions {
     pub scores: Vec<[f64; 2]>,
 }
 
-/// Query regions per parallel task.
+/// Query regions per parallel task of the top-K selection.
 const QUERIES_PER_TASK: usize = 8;
+
+/// Learning regions per parallel task of the similarity product.
+const COLS: usize = 256;
 
 /// Classify every row of `query` (square-rooted normalised histograms,
 /// `(R, B)`) against `db` with `rule` and `k`.
@@ -187,15 +202,74 @@ pub fn classify(
             index: i,
         });
     }
+    if r == 0 {
+        return Ok(Decisions {
+            sky: Vec::new(),
+            scores: Vec::new(),
+        });
+    }
+    // The database restricted to the bins that some query uses, dense
+    // (`|U| × N`, zero-filled): a frame's regions share few bins, and a
+    // dense row per bin turns each (query bin, learning region) product into
+    // a vectorised streaming update instead of a scattered one.
+    let n = db.len();
+    let mut slot = vec![u32::MAX; b];
+    let mut used: Vec<usize> = Vec::new();
+    for bin in 0..b {
+        if query.column(bin).iter().any(|&v| v != 0.0) {
+            slot[bin] = used.len() as u32;
+            used.push(bin);
+        }
+    }
+    let mut dense = vec![0f32; used.len() * n];
+    for (u, &bin) in used.iter().enumerate() {
+        let (s, e) = (db.indptr[bin] as usize, db.indptr[bin + 1] as usize);
+        let row = &mut dense[u * n..(u + 1) * n];
+        for (&j, &v) in db.rows[s..e].iter().zip(&db.vals[s..e]) {
+            row[j as usize] = v;
+        }
+    }
+    // Similarities by blocks of learning regions: a task owns `COLS`
+    // columns of every query's row, so that its slice of the dense block
+    // (`|U| × COLS` floats) stays in cache while every query streams through
+    // it. Stored block-major: `[block][query][column]`.
+    let mut sims = vec![0f64; r * n];
+    let rows_of: Vec<Vec<(u32, f64)>> = (0..r)
+        .map(|i| {
+            query
+                .row(i)
+                .iter()
+                .enumerate()
+                .filter(|(_, &v)| v != 0.0)
+                .map(|(bin, &v)| (slot[bin], f64::from(v)))
+                .collect()
+        })
+        .collect();
+    crate::parallel::for_each_chunk_mut(&mut sims, r * COLS, |blk, chunk| {
+        let j0 = blk * COLS;
+        let width = chunk.len() / r;
+        for (i, acc) in chunk.chunks_exact_mut(width).enumerate() {
+            for &(u, qv) in &rows_of[i] {
+                let start = u as usize * n + j0;
+                axpy(qv, &dense[start..start + width], acc);
+            }
+        }
+    });
     let chunks = r.div_ceil(QUERIES_PER_TASK);
     let parts = crate::parallel::map_indices(chunks, |c| {
         let lo = c * QUERIES_PER_TASK;
         let hi = (lo + QUERIES_PER_TASK).min(r);
-        let mut acc = vec![0f64; db.len()];
-        let mut scratch: Vec<(f64, u32)> = Vec::with_capacity(db.len());
+        let mut acc = vec![0f64; n];
+        let mut scratch: Vec<(f64, u32)> = Vec::with_capacity(n);
         let mut out = Vec::with_capacity(hi - lo);
         for i in lo..hi {
-            similarities(query.row(i).iter().copied(), db, &mut acc);
+            for (blk, j0) in (0..n).step_by(COLS).enumerate() {
+                let width = COLS.min(n - j0);
+                let src = &sims[blk * r * COLS + i * width..][..width];
+                for (a, &v) in acc[j0..j0 + width].iter_mut().zip(src) {
+                    *a = v.clamp(0.0, 1.0);
+                }
+            }
             out.push(match rule {
                 Rule::Msrc => msrc_one(&acc, db.sky, k, &mut scratch),
                 Rule::Knn => knn_one(&acc, db.sky, k, &mut scratch),
@@ -212,25 +286,31 @@ pub fn classify(
     Ok(Decisions { sky, scores })
 }
 
-/// `acc[j] = clip(Σ_b q_b · d_{b,j}, 0, 1)` over the nonzero bins of `q`.
-fn similarities(q: impl Iterator<Item = f32>, db: &SparseDatabase<'_>, acc: &mut [f64]) {
-    acc.fill(0.0);
-    for (bin, qv) in q.enumerate() {
-        if qv == 0.0 {
-            continue;
-        }
-        let (s, e) = (db.indptr[bin] as usize, db.indptr[bin + 1] as usize);
-        let qv = f64::from(qv);
-        assert_eq!(acc.len(), db.len());
-        for (&j, &v) in db.rows[s..e].iter().zip(&db.vals[s..e]) {
-            // SAFETY: `SparseDatabase::new` checked every row index against
-            // `sky.len()`, which is `acc.len()` (asserted above). The bounds
-            // check would otherwise cost a third of this, the hot loop.
-            unsafe { *acc.get_unchecked_mut(j as usize) += qv * f64::from(v) };
+/// `acc += a · x` (x widened to f64), vectorised with AVX2 when the CPU has
+/// it: a separate multiply and add, never a fused one, so that the result is
+/// the same on every machine.
+fn axpy(a: f64, x: &[f32], acc: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { axpy_avx2(a, x, acc) };
+            return;
         }
     }
-    for a in acc.iter_mut() {
-        *a = a.clamp(0.0, 1.0);
+    axpy_body(a, x, acc);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn axpy_avx2(a: f64, x: &[f32], acc: &mut [f64]) {
+    axpy_body(a, x, acc)
+}
+
+#[inline(always)]
+fn axpy_body(a: f64, x: &[f32], acc: &mut [f64]) {
+    for (s, &v) in acc.iter_mut().zip(x) {
+        *s += a * f64::from(v);
     }
 }
 
