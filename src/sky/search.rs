@@ -141,6 +141,9 @@ pub struct Decisions {
 /// Query regions per parallel task of the top-K selection.
 const QUERIES_PER_TASK: usize = 8;
 
+/// Largest K of the one-pass MSRC selection (larger K: a partial sort).
+const SMALL_K: usize = 32;
+
 /// Learning regions per parallel task of the similarity product.
 const COLS: usize = 256;
 
@@ -215,11 +218,15 @@ pub fn classify(
     let n = db.len();
     let mut slot = vec![u32::MAX; b];
     let mut used: Vec<usize> = Vec::new();
-    for bin in 0..b {
-        if query.column(bin).iter().any(|&v| v != 0.0) {
-            slot[bin] = used.len() as u32;
-            used.push(bin);
+    let mut wanted = vec![false; b];
+    for row in query.rows() {
+        for (w, &v) in wanted.iter_mut().zip(row) {
+            *w |= v != 0.0;
         }
+    }
+    for (bin, _) in wanted.iter().enumerate().filter(|(_, &w)| w) {
+        slot[bin] = used.len() as u32;
+        used.push(bin);
     }
     let mut dense = vec![0f32; used.len() * n];
     for (u, &bin) in used.iter().enumerate() {
@@ -340,6 +347,32 @@ fn top_mean(items: &mut [(f64, u32)], k: usize) -> f64 {
 
 fn msrc_one(acc: &[f64], sky: &[bool], k: usize, scratch: &mut Vec<(f64, u32)>) -> (bool, [f64; 2]) {
     let mut sc = [0.0; 2];
+    if k <= SMALL_K {
+        // One pass, the K best of each class kept sorted (descending).
+        let mut best = [[f64::NEG_INFINITY; SMALL_K]; 2];
+        let mut len = [0usize; 2];
+        for (&a, &s) in acc.iter().zip(sky) {
+            let c = usize::from(!s);
+            let (top, l) = (&mut best[c], &mut len[c]);
+            if *l < k {
+                *l += 1;
+            } else if a <= top[k - 1] {
+                continue;
+            }
+            let mut p = *l - 1;
+            while p > 0 && top[p - 1] < a {
+                top[p] = top[p - 1];
+                p -= 1;
+            }
+            top[p] = a;
+        }
+        for c in 0..2 {
+            if len[c] > 0 {
+                sc[c] = best[c][..len[c]].iter().sum::<f64>() / len[c] as f64;
+            }
+        }
+        return (sc[0] >= sc[1], sc);
+    }
     for (c, want) in [(0usize, true), (1, false)] {
         scratch.clear();
         scratch.extend(
