@@ -352,3 +352,31 @@ def test_sky_classifier_on_held_out_fisheye_frames(shared_data: Path) -> None:
     paper = score(sky.SkyClassifier.paper())
     assert paper.accuracy >= 0.845 and paper.mcc >= 0.66  # measured 0.8649 / 0.6805
     assert s.accuracy >= paper.accuracy + 0.015  # measured +0.0254
+
+
+def test_sky_native_stages_equal_numpy_transcriptions_on_a_real_frame(shared_data: Path) -> None:
+    """The native front end and similarity search on a real fisheye frame: the
+    front end's levels equal the public stages composed (invariant, ET,
+    pyr_down, quantize), and every region's MSRC scores equal a float64 numpy
+    transcription (one dense product of the histograms, the mean of the K best
+    per class), with the same decisions."""
+    from chromaseg import _core, pyramid, regions, sky
+
+    root = shared_data / "sky" / "fisheye_gnss"
+    roi = imread(root / "roi_mask.png", mode="gray") > 127
+    train = _sky_frames(root, range(0, 30, 5))
+    img = np.ascontiguousarray(_sky_frames(root, range(40, 41))[0][0])
+    s = pyramid.pyr_down(sky.simplify(img, roi=roi), channel_axis=-1)
+    ref_levels = regions.quantize(s, 256, data_range=(0.0, 255.0))
+    assert np.array_equal(_core.sky_front_end(img, roi, "affine", None, True, 2), ref_levels)
+    clf = sky.SkyClassifier().fit(*train, roi)
+    pred = clf.predict_regions(img)
+    rgb, r = clf._prepare(img, "model")
+    d = clf._describe(rgb, pred.labels, r)
+    valid = d.counts > 0
+    sim = np.clip(d.hist[valid].astype(np.float64) @ clf.database.hist.astype(np.float64).T, 0, 1)
+    sc = np.stack([-np.sort(-sim[:, cls], axis=1)[:, : clf.k].mean(axis=1)
+                   for cls in (clf.database.sky, ~clf.database.sky)], axis=1)
+    np.testing.assert_allclose(pred.scores[valid], sc, rtol=0, atol=1e-12)
+    assert np.array_equal(pred.sky[valid], sc[:, 0] >= sc[:, 1])
+    assert 0 < pred.sky.sum() < pred.sky.size
