@@ -175,3 +175,15 @@ def test_the_native_entry_point_refuses_a_bad_index(edit: object, match: str) ->
     edit(a)  # type: ignore[operator]
     with pytest.raises(InvalidInputError, match=match):
         chromaseg._core.sky_search(a["query"], a["indptr"], a["rows"], a["vals"], a["sky"], a["k"], a["rule"])
+
+
+def test_many_query_regions_in_several_groups() -> None:
+    # More regions than the native search holds at once (512): same scores.
+    rng = np.random.default_rng(11)
+    d, y = _database(rng, 128)
+    q = np.concatenate([_hists(rng, 600, 128, 6, 40), _hists(rng, 600, 128, 6, 60)])
+    for rule, ref in (("msrc", _msrc_ref), ("knn", _knn_ref)):
+        got, sc = _search(q, _sparse_index(d, y), 3, rule)
+        rg, rsc = ref(q, d, y, 3)
+        np.testing.assert_allclose(sc, rsc, rtol=0, atol=1e-12)
+        assert np.array_equal(got, rg)

@@ -144,6 +144,10 @@ const QUERIES_PER_TASK: usize = 8;
 /// Largest K of the one-pass MSRC selection (larger K: a partial sort).
 const SMALL_K: usize = 32;
 
+/// Query regions whose similarities are held at once (memory: `GROUP × N`
+/// f64 values).
+const GROUP: usize = 512;
+
 /// Learning regions per parallel task of the similarity product.
 const COLS: usize = 256;
 
@@ -236,11 +240,6 @@ pub fn classify(
             row[j as usize] = v;
         }
     }
-    // Similarities by blocks of learning regions: a task owns `COLS`
-    // columns of every query's row, so that its slice of the dense block
-    // (`|U| × COLS` floats) stays in cache while every query streams through
-    // it. Stored block-major: `[block][query][column]`.
-    let mut sims = vec![0f64; r * n];
     let rows_of: Vec<Vec<(u32, f64)>> = (0..r)
         .map(|i| {
             query
@@ -252,43 +251,58 @@ pub fn classify(
                 .collect()
         })
         .collect();
-    crate::parallel::for_each_chunk_mut(&mut sims, r * COLS, |blk, chunk| {
-        let j0 = blk * COLS;
-        let width = chunk.len() / r;
-        for (i, acc) in chunk.chunks_exact_mut(width).enumerate() {
-            for &(u, qv) in &rows_of[i] {
-                let start = u as usize * n + j0;
-                axpy(qv, &dense[start..start + width], acc);
-            }
-        }
-    });
-    let chunks = r.div_ceil(QUERIES_PER_TASK);
-    let parts = crate::parallel::map_indices(chunks, |c| {
-        let lo = c * QUERIES_PER_TASK;
-        let hi = (lo + QUERIES_PER_TASK).min(r);
-        let mut acc = vec![0f64; n];
-        let mut scratch: Vec<(f64, u32)> = Vec::with_capacity(n);
-        let mut out = Vec::with_capacity(hi - lo);
-        for i in lo..hi {
-            for (blk, j0) in (0..n).step_by(COLS).enumerate() {
-                let width = COLS.min(n - j0);
-                let src = &sims[blk * r * COLS + i * width..][..width];
-                for (a, &v) in acc[j0..j0 + width].iter_mut().zip(src) {
-                    *a = v.clamp(0.0, 1.0);
-                }
-            }
-            out.push(match rule {
-                Rule::Msrc => msrc_one(&acc, db.sky, k, &mut scratch),
-                Rule::Knn => knn_one(&acc, db.sky, k, &mut scratch),
-            });
-        }
-        out
-    });
     let mut sky = Vec::with_capacity(r);
     let mut scores = Vec::with_capacity(r);
-    for (s, sc) in parts.into_iter().flatten() {
-        sky.push(s);
-        scores.push(sc);
+    // Groups of queries bound the similarity buffer to `GROUP × N` values.
+    let mut sims = vec![0f64; GROUP.min(r) * n];
+    for g0 in (0..r).step_by(GROUP) {
+        let rows_g = &rows_of[g0..(g0 + GROUP).min(r)];
+        let rg = rows_g.len();
+        let sims = &mut sims[..rg * n];
+        if g0 > 0 {
+            sims.fill(0.0);
+        }
+        // Similarities by blocks of learning regions: a task owns `COLS`
+        // columns of every query's row, so that its slice of the dense block
+        // (`|U| × COLS` floats) stays in cache while every query streams
+        // through it. Stored block-major: `[block][query][column]`.
+        crate::parallel::for_each_chunk_mut(sims, rg * COLS, |blk, chunk| {
+            let j0 = blk * COLS;
+            let width = chunk.len() / rg;
+            for (q, acc) in rows_g.iter().zip(chunk.chunks_exact_mut(width)) {
+                for &(u, qv) in q {
+                    let start = u as usize * n + j0;
+                    axpy(qv, &dense[start..start + width], acc);
+                }
+            }
+        });
+        let sims: &[f64] = sims;
+        let chunks = rg.div_ceil(QUERIES_PER_TASK);
+        let parts = crate::parallel::map_indices(chunks, |c| {
+            let lo = c * QUERIES_PER_TASK;
+            let hi = (lo + QUERIES_PER_TASK).min(rg);
+            let mut acc = vec![0f64; n];
+            let mut scratch: Vec<(f64, u32)> = Vec::with_capacity(n);
+            let mut out = Vec::with_capacity(hi - lo);
+            for i in lo..hi {
+                for (blk, j0) in (0..n).step_by(COLS).enumerate() {
+                    let width = COLS.min(n - j0);
+                    let src = &sims[blk * rg * COLS + i * width..][..width];
+                    for (a, &v) in acc[j0..j0 + width].iter_mut().zip(src) {
+                        *a = v.clamp(0.0, 1.0);
+                    }
+                }
+                out.push(match rule {
+                    Rule::Msrc => msrc_one(&acc, db.sky, k, &mut scratch),
+                    Rule::Knn => knn_one(&acc, db.sky, k, &mut scratch),
+                });
+            }
+            out
+        });
+        for (s, sc) in parts.into_iter().flatten() {
+            sky.push(s);
+            scores.push(sc);
+        }
     }
     Ok(Decisions { sky, scores })
 }
