@@ -451,3 +451,24 @@ def instrument_level(
 def instrument_view(
     dark: npt.NDArray[np.bool_] | None, shape: tuple[int, int], margin: int
 ) -> npt.NDArray[np.bool_]: ...
+# --- sky: native similarity search and front end (feat-sky) ------------------
+__all__ += ["sky_search", "sky_front_end", "sky_upsample_labels"]
+
+def sky_search(
+    query: npt.NDArray[np.float32],
+    indptr: npt.NDArray[np.uint64],
+    rows: npt.NDArray[np.uint32],
+    vals: npt.NDArray[np.float32],
+    sky: npt.NDArray[np.bool_],
+    k: int,
+    rule: str,
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]: ...
+def sky_front_end(
+    rgb: npt.NDArray[np.uint8],
+    roi: npt.NDArray[np.bool_] | None,
+    invariant: str | None,
+    window: int | None,
+    exponential: bool,
+    scale: int,
+) -> npt.NDArray[np.uint16]: ...
+def sky_upsample_labels(labels: npt.NDArray[np.uint32], scale: int, h: int, w: int) -> npt.NDArray[np.uint32]: ...

@@ -24,6 +24,7 @@ mod io;
 mod morphology;
 mod region;
 mod runtime;
+mod sky;
 mod texture;
 mod texture_ext;
 
@@ -44,6 +45,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     instrument::register(m)?;
     morphology::register(m)?;
     runtime::register(m)?;
+    sky::register(m)?;
     texture::register(m)?;
     texture_ext::register(m)?;
     Ok(())
