@@ -192,24 +192,34 @@ def test_a_workspace_is_never_used_for_another_shape() -> None:
         eng.blend(a[0], b[1], "none")
 
 
-def test_fuse_keeps_workspaces_per_shape_and_thread() -> None:
-    pairs = [bright_pair(30 + 5 * k, 44, seed=k) for k in range(3)]
-    expected = [composed(p, s, ex.DEFAULT).image for p, s in pairs]
+def check_many(fn: Any, pairs: list[tuple[np.ndarray, np.ndarray]], expected: list[np.ndarray], rounds: int) -> None:
+    for _ in range(rounds):
+        for (prim, sec), want in zip(pairs, expected):
+            np.testing.assert_array_equal(fn(prim, sec).image, want)
+
+
+def in_threads(work: Any, n: int) -> list[BaseException]:
+    """Run ``work`` in ``n`` threads at once; the exceptions they raised."""
     errors: list[BaseException] = []
 
-    def work() -> None:
+    def run() -> None:
         try:
-            for _ in range(5):
-                for (prim, sec), want in zip(pairs, expected):
-                    np.testing.assert_array_equal(ex.fuse(prim, sec).image, want)
-        except BaseException as e:  # pragma: no cover - reported below
+            work()
+        except BaseException as e:  # pragma: no cover - reported by the caller
             errors.append(e)
 
-    threads = [threading.Thread(target=work) for _ in range(3)]
+    threads = [threading.Thread(target=run) for _ in range(n)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
+    return errors
+
+
+def test_fuse_keeps_workspaces_per_shape_and_thread() -> None:
+    pairs = [bright_pair(30 + 5 * k, 44, seed=k) for k in range(3)]
+    expected = [composed(p, s, ex.DEFAULT).image for p, s in pairs]
+    errors = in_threads(lambda: check_many(ex.fuse, pairs, expected, 5), 3)
     assert not errors, errors
     # at most CACHE_SIZE workspaces are kept per thread
     for k in range(_engine.CACHE_SIZE + 3):
@@ -286,19 +296,5 @@ def test_one_fuser_shared_by_threads_takes_turns() -> None:
     fuser = ex.ExposureFuser(skip_below=0.0)
     pairs = [bright_pair(40, 56, seed=k) for k in range(3)]
     expected = [composed(p, s, fuser.params).image for p, s in pairs]
-    errors: list[BaseException] = []
-
-    def work() -> None:
-        try:
-            for _ in range(4):
-                for (prim, sec), want in zip(pairs, expected):
-                    np.testing.assert_array_equal(fuser.process(prim, sec).image, want)
-        except BaseException as e:  # pragma: no cover - reported below
-            errors.append(e)
-
-    threads = [threading.Thread(target=work) for _ in range(3)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    errors = in_threads(lambda: check_many(fuser.process, pairs, expected, 4), 3)
     assert not errors, errors

@@ -247,6 +247,34 @@ def _protect(p: FusionParams, lut: np.ndarray | None, exceeds: bool, darkens: bo
     return None
 
 
+def _radiometric(sec: np.ndarray, prim: np.ndarray, p: FusionParams, cover: np.ndarray | None,
+                 hists: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray | None, float, bool, bool]:
+    """The rolled-off radiometric table (or None), the estimated gain and
+    whether the table was rolled off at the top / bottom."""
+    if p.radiometric == "none" or p.alignment_strength <= 0:
+        return None, 1.0, False, False
+    raw, ratio = _mapping(sec, prim, p.radiometric, cover, p.exposure_values, p.gamma, hists)
+    rolled, exceeds, darkens = _rolloff(raw, 255.0 * p.knee, 255.0 * p.white)
+    return rolled.astype(np.float32), ratio, exceeds, darkens
+
+
+def _restored(image: np.ndarray, w: np.ndarray, sat: SaturationMask, lut: np.ndarray | None, ratio: float,
+              shift: tuple[float, float] | None, t: tuple[float, float, float, float], p: FusionParams) -> FusionResult:
+    """The result of a restored frame; ``t`` = the start and the ends of
+    detection, alignment and blending."""
+    return FusionResult(
+        image=image,
+        restored=True,
+        weights=w,
+        saturation=sat,
+        lut=lut,
+        ratio=ratio,
+        shift=shift,
+        timings=MappingProxyType({"detect": t[1] - t[0], "align": t[2] - t[1], "blend": t[3] - t[2]}),
+        params=p,
+    )
+
+
 def _fuse_engine(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.ndarray | None, t0: float,
                  eng: Any) -> FusionResult:
     """:func:`fuse` of validated uint8 frames on the native engine: two
@@ -270,17 +298,11 @@ def _fuse_engine(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.nda
     sec_w, cover, shift = _geometric(prim, sec, p, mat)
     if cover is not None and p.method == "fft" and p.weights == "activity":
         acts = (acts[0], fft_activities(sec_w, None, p.n, p.boundary)[0])
-    lut = None
-    ratio = 1.0
-    exceeds = darkens = False
-    if p.radiometric != "none" and p.alignment_strength > 0:
-        hists = None
-        if need_hist:
-            hp, hs = eng.histograms()
-            hists = (hs, hp)
-        raw, ratio = _mapping(sec_w, prim, p.radiometric, cover, p.exposure_values, p.gamma, hists)
-        rolled, exceeds, darkens = _rolloff(raw, 255.0 * p.knee, 255.0 * p.white)
-        lut = rolled.astype(np.float32)
+    hists = None
+    if need_hist:
+        hp, hs = eng.histograms()
+        hists = (hs, hp)
+    lut, ratio, exceeds, darkens = _radiometric(sec_w, prim, p, cover, hists)
     lam = float(p.alignment_strength)
     mode, table = "none", None
     if lut is not None:
@@ -290,18 +312,7 @@ def _fuse_engine(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.nda
             mode, table = "base", np.ascontiguousarray(lam * (lut - _IDENTITY_LUT), dtype=np.float32)
     t2 = time.perf_counter()
     image, w = eng.blend(prim, sec_w, mode, table, acts[1], cover, _protect(p, lut, exceeds, darkens))
-    t3 = time.perf_counter()
-    return FusionResult(
-        image=image,
-        restored=True,
-        weights=w,
-        saturation=sat,
-        lut=lut,
-        ratio=ratio,
-        shift=shift,
-        timings=MappingProxyType({"detect": t1 - t0, "align": t2 - t1, "blend": t3 - t2}),
-        params=p,
-    )
+    return _restored(image, w, sat, lut, ratio, shift, (t0, t1, t2, time.perf_counter()), p)
 
 
 def _fuse_composed(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.ndarray | None, t0: float) -> FusionResult:
@@ -325,13 +336,7 @@ def _fuse_composed(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.n
         sec, cover = _warp(sec, mat)
 
     # radiometric alignment
-    lut = None
-    ratio = 1.0
-    exceeds = darkens = False
-    if p.radiometric != "none" and p.alignment_strength > 0:
-        raw, ratio = _mapping(sec, prim, p.radiometric, cover, p.exposure_values, p.gamma)
-        rolled, exceeds, darkens = _rolloff(raw, 255.0 * p.knee, 255.0 * p.white)
-        lut = rolled.astype(np.float32)
+    lut, ratio, exceeds, darkens = _radiometric(sec, prim, p, cover, None)
     lam = float(p.alignment_strength)
     ident = _IDENTITY_LUT
     lut_a = None
@@ -401,15 +406,4 @@ def _fuse_composed(prim: np.ndarray, sec: np.ndarray, p: FusionParams, mat: np.n
             wk = wk[:, :, None] if blended.ndim == 3 else wk
             blended = (blended + wk * (soft - blended)).astype(np.float32)
         image = _output(blended, prim)
-    t3 = time.perf_counter()
-    return FusionResult(
-        image=image,
-        restored=True,
-        weights=w,
-        saturation=sat,
-        lut=lut,
-        ratio=ratio,
-        shift=shift,
-        timings=MappingProxyType({"detect": t1 - t0, "align": t2 - t1, "blend": t3 - t2}),
-        params=p,
-    )
+    return _restored(image, w, sat, lut, ratio, shift, (t0, t1, t2, time.perf_counter()), p)
