@@ -315,3 +315,37 @@ def test_field_of_view_stage_matches_scipy(margin: int) -> None:
         np.testing.assert_array_equal(got, _view_reference(d, (30, 40), margin))
     with pytest.raises(InvalidInputError, match="dark"):
         _core.instrument_view(dark, (30, 41), margin)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_grow_stage_matches_its_steps_on_varied_frames(seed: int) -> None:
+    """Frames whose size is not a multiple of the block, random views, many
+    cores (blocks partly covered), one- and three-channel growing images of
+    both sample types, both connectivities and queues, every block size up to
+    4: the block classification, the seeds, the expansion and the filling of
+    the native stage step by step against the numpy transcription."""
+    rng = np.random.default_rng(1000 + seed)
+    h, w = int(rng.integers(9, 30)), int(rng.integers(9, 30))
+    cores = np.zeros((h, w), np.uint32)
+    for lab in range(1, int(rng.integers(1, 5)) + 1):
+        y, x = int(rng.integers(0, h - 3)), int(rng.integers(0, w - 3))
+        cores[y: y + int(rng.integers(2, 9)), x: x + int(rng.integers(2, 9))] = lab
+    cores[rng.random((h, w)) < 0.05] = 0  # holes
+    feat = rng.integers(0, 256, (h, w)).astype(np.uint8)
+    view = rng.random((h, w)) > 0.15
+    view[: int(rng.integers(0, 6)), : int(rng.integers(0, 8))] = False  # a dark corner
+    for k in (1, 2, 3, 4):
+        hb, wb = h // k, w // k
+        for channels, dtype in ((3, np.float32), (1, np.uint8)):
+            if dtype == np.uint8:
+                small = rng.integers(0, 256, (hb, wb, channels)).astype(np.uint8)
+            else:
+                small = rng.random((hb, wb, channels)).astype(np.float32)
+            conn = int(rng.choice([4, 8]))
+            queue = str(rng.choice(["heap", "bucket"]))
+            bg_t = None if rng.random() < 0.3 else int(rng.integers(40, 220))
+            fill_max = None if rng.random() < 0.3 else int(rng.integers(1, 30))
+            got = _core.instrument_grow(small, feat, cores, view, k, conn, queue, bg_t, fill_max)
+            want = _grow_reference(small, feat, cores, view, k, conn, queue, bg_t, fill_max)
+            np.testing.assert_array_equal(
+                got, want, err_msg=f"{h}x{w} k={k} C={channels} conn={conn} {queue} bg_t={bg_t} fill={fill_max}")

@@ -116,76 +116,144 @@ fn grow<T: Sample>(
     let feature = feature.as_standard_layout();
     let f = feature.as_slice().expect("standard layout");
     let n = c.iter().copied().max().unwrap_or(0);
-    let kk = k * k;
-    let half = ((0.5 * kk as f64) - 1e-9).ceil() as usize;
-    // per block: all background, all core, mostly outside the view
-    let mut bg = Array2::<bool>::from_elem((hb, wb), false);
-    let mut full = vec![false; hb * wb];
-    let mut outside = Array2::<bool>::from_elem((hb, wb), false);
-    for bi in 0..hb {
-        for bj in 0..wb {
-            let (mut nb, mut nc, mut no) = (0usize, 0usize, 0usize);
-            for r in bi * k..bi * k + k {
-                let row = r * w;
-                for col in bj * k..bj * k + k {
-                    let i = row + col;
-                    let inside = v[i];
-                    let is_bg = match p.background_threshold {
-                        Some(t) => f[i] > t,
-                        None => c[i] == 0,
-                    };
-                    nb += usize::from(is_bg && inside);
-                    nc += usize::from(c[i] > 0);
-                    no += usize::from(!inside);
-                }
-            }
-            bg[[bi, bj]] = nb == kk;
-            full[bi * wb + bj] = nc == kk;
-            outside[[bi, bj]] = no >= half;
-        }
-    }
+    let blocks = Blocks { w, k, hb, wb };
+    let (bg, full, growable) = blocks.classify(f, c, v, p.background_threshold);
     let bgl = label(bg.view(), p.connectivity)?;
     let mut seeds = Array2::<u32>::zeros((hb, wb));
     {
         let s = seeds.as_slice_mut().expect("standard layout");
         let b = bg.as_slice().expect("standard layout");
         let l = bgl.labels.as_slice().expect("standard layout");
-        for i in 0..hb * wb {
-            if b[i] {
-                s[i] = l[i] + n;
-            }
-            if full[i] {
-                s[i] = c[(i / wb) * k * w + (i % wb) * k];
+        for bi in 0..hb {
+            let row = bi * wb..(bi + 1) * wb;
+            // the top-left pixel of each block of this block row
+            let corners = c[bi * k * w..].iter().step_by(k);
+            let blocks = s[row.clone()]
+                .iter_mut()
+                .zip(&b[row.clone()])
+                .zip(&l[row.clone()])
+                .zip(&full[row]);
+            for ((((s, &b), &l), &full), &corner) in blocks.zip(corners) {
+                // a fully covered block lies in one core
+                if full {
+                    *s = corner;
+                } else if b {
+                    *s = l + n;
+                }
             }
         }
     }
-    outside.mapv_inplace(|o| !o);
     let sp = SrgParams {
         connectivity: p.connectivity,
         ties: Ties::Nearest,
         queue: p.queue,
         bucket_step: 0.25,
     };
-    let grown = seeded_region_growing(small, seeds.view(), Some(outside.view()), &sp)?;
+    let grown = seeded_region_growing(small, seeds.view(), Some(growable.view()), &sp)?;
     let g = grown.as_slice().expect("standard layout");
-    let mut out = Array2::<u32>::zeros((h, w));
-    let o = out.as_slice_mut().expect("standard layout");
-    for r in 0..h {
-        let br = (r / k).min(hb - 1);
-        for col in 0..w {
-            let i = r * w + col;
-            if !v[i] {
-                continue;
+    Ok(blocks.expand(g, c, v, h, n))
+}
+
+/// The block grid of the reduced growing image: `hb × wb` blocks of
+/// `k × k` pixels of a frame `w` pixels wide.
+struct Blocks {
+    w: usize,
+    k: usize,
+    hb: usize,
+    wb: usize,
+}
+
+impl Blocks {
+    /// Per block: all background (in the view and above the threshold, or
+    /// outside the cores), all core, growable (less than half of its pixels
+    /// outside the view). One pass over the frame's rows, counts per block.
+    fn classify(
+        &self,
+        f: &[u8],
+        c: &[u32],
+        v: &[bool],
+        threshold: Option<u8>,
+    ) -> (Array2<bool>, Vec<bool>, Array2<bool>) {
+        let Blocks { w, k, hb, wb } = *self;
+        let kk = k * k;
+        let half = ((0.5 * kk as f64) - 1e-9).ceil() as usize;
+        let (by_feature, t) = match threshold {
+            Some(t) => (true, t),
+            None => (false, 0),
+        };
+        let mut bg = Vec::with_capacity(hb * wb);
+        let mut full = Vec::with_capacity(hb * wb);
+        let mut growable = Vec::with_capacity(hb * wb);
+        // background pixels in the view, core pixels, pixels outside the view
+        let mut counts = vec![[0usize; 3]; wb];
+        for bi in 0..hb {
+            counts.fill([0; 3]);
+            for r in bi * k..bi * k + k {
+                let span = r * w..r * w + wb * k;
+                let pixels = f[span.clone()]
+                    .chunks_exact(k)
+                    .zip(c[span.clone()].chunks_exact(k))
+                    .zip(v[span].chunks_exact(k));
+                for (n, ((fb, cb), vb)) in counts.iter_mut().zip(pixels) {
+                    let (mut nb, mut nc, mut no) = (0, 0, 0);
+                    for ((&fv, &cv), &inside) in fb.iter().zip(cb).zip(vb) {
+                        let is_bg = if by_feature { fv > t } else { cv == 0 };
+                        nb += usize::from(is_bg & inside);
+                        nc += usize::from(cv > 0);
+                        no += usize::from(!inside);
+                    }
+                    n[0] += nb;
+                    n[1] += nc;
+                    n[2] += no;
+                }
             }
-            if k > 1 && c[i] > 0 {
-                o[i] = c[i];
-                continue;
+            for n in &counts {
+                bg.push(n[0] == kk);
+                full.push(n[1] == kk);
+                growable.push(n[2] < half);
             }
-            let lab = g[br * wb + (col / k).min(wb - 1)];
-            o[i] = if lab <= n { lab } else { 0 };
         }
+        let grid = |v| Array2::from_shape_vec((hb, wb), v).expect("hb × wb");
+        (grid(bg), full, grid(growable))
     }
-    Ok(out)
+
+    /// The candidate labels (`<= n`) of the grown blocks `g` expanded back
+    /// to the `h × w` frame (rows and columns past the last full block
+    /// repeat it), the cores kept when `k > 1`, nothing outside the view.
+    fn expand(&self, g: &[u32], c: &[u32], v: &[bool], h: usize, n: u32) -> Array2<u32> {
+        let Blocks { w, k, hb, wb } = *self;
+        let mut out = vec![0u32; h * w];
+        // one block row's labels, expanded to a frame row
+        let mut row = vec![0u32; w];
+        for bi in 0..hb {
+            for (e, &lab) in row.chunks_exact_mut(k).zip(&g[bi * wb..(bi + 1) * wb]) {
+                e.fill(if lab <= n { lab } else { 0 });
+            }
+            let last = row[wb * k - 1];
+            row[wb * k..].fill(last);
+            let end = if bi + 1 == hb { h } else { (bi + 1) * k };
+            for r in bi * k..end {
+                let span = r * w..(r + 1) * w;
+                let pixels = out[span.clone()].iter_mut().zip(&c[span.clone()]).zip(&v[span]);
+                if k > 1 {
+                    for (((o, &cv), &inside), &lab) in pixels.zip(&row) {
+                        *o = if !inside {
+                            0
+                        } else if cv > 0 {
+                            cv
+                        } else {
+                            lab
+                        };
+                    }
+                } else {
+                    for (((o, _), &inside), &lab) in pixels.zip(&row) {
+                        *o = if inside { lab } else { 0 };
+                    }
+                }
+            }
+        }
+        Array2::from_shape_vec((h, w), out).expect("h × w")
+    }
 }
 
 /// Fill the holes of at most `max` pixels of the labelled mask (inside the
