@@ -184,33 +184,38 @@ impl Blocks {
         let mut bg = Vec::with_capacity(hb * wb);
         let mut full = Vec::with_capacity(hb * wb);
         let mut growable = Vec::with_capacity(hb * wb);
-        // background pixels in the view, core pixels, pixels outside the view
-        let mut counts = vec![[0usize; 3]; wb];
+        // per column of a block row: background pixels in the view, core
+        // pixels, pixels outside the view
+        let ww = wb * k;
+        let (mut nb, mut nc, mut no) = (vec![0u32; ww], vec![0u32; ww], vec![0u32; ww]);
         for bi in 0..hb {
-            counts.fill([0; 3]);
+            nb.fill(0);
+            nc.fill(0);
+            no.fill(0);
             for r in bi * k..bi * k + k {
-                let span = r * w..r * w + wb * k;
-                let pixels = f[span.clone()]
-                    .chunks_exact(k)
-                    .zip(c[span.clone()].chunks_exact(k))
-                    .zip(v[span].chunks_exact(k));
-                for (n, ((fb, cb), vb)) in counts.iter_mut().zip(pixels) {
-                    let (mut nb, mut nc, mut no) = (0, 0, 0);
-                    for ((&fv, &cv), &inside) in fb.iter().zip(cb).zip(vb) {
-                        let is_bg = if by_feature { fv > t } else { cv == 0 };
-                        nb += usize::from(is_bg & inside);
-                        nc += usize::from(cv > 0);
-                        no += usize::from(!inside);
+                let span = r * w..r * w + ww;
+                let (fr, cr, vr) = (&f[span.clone()], &c[span.clone()], &v[span]);
+                if by_feature {
+                    for ((n, &fv), &inside) in nb.iter_mut().zip(fr).zip(vr) {
+                        *n += u32::from((fv > t) & inside);
                     }
-                    n[0] += nb;
-                    n[1] += nc;
-                    n[2] += no;
+                } else {
+                    for ((n, &cv), &inside) in nb.iter_mut().zip(cr).zip(vr) {
+                        *n += u32::from((cv == 0) & inside);
+                    }
+                }
+                for (n, &cv) in nc.iter_mut().zip(cr) {
+                    *n += u32::from(cv > 0);
+                }
+                for (n, &inside) in no.iter_mut().zip(vr) {
+                    *n += u32::from(!inside);
                 }
             }
-            for n in &counts {
-                bg.push(n[0] == kk);
-                full.push(n[1] == kk);
-                growable.push(n[2] < half);
+            let sum = |col: &[u32]| col.iter().map(|&n| n as usize).sum::<usize>();
+            for ((b, c), o) in nb.chunks_exact(k).zip(nc.chunks_exact(k)).zip(no.chunks_exact(k)) {
+                bg.push(sum(b) == kk);
+                full.push(sum(c) == kk);
+                growable.push(sum(o) < half);
             }
         }
         let grid = |v| Array2::from_shape_vec((hb, wb), v).expect("hb × wb");
@@ -237,17 +242,13 @@ impl Blocks {
                 let pixels = out[span.clone()].iter_mut().zip(&c[span.clone()]).zip(&v[span]);
                 if k > 1 {
                     for (((o, &cv), &inside), &lab) in pixels.zip(&row) {
-                        *o = if !inside {
-                            0
-                        } else if cv > 0 {
-                            cv
-                        } else {
-                            lab
-                        };
+                        // all ones inside the view, 0 outside (branch free)
+                        let keep = u32::from(inside).wrapping_neg();
+                        *o = keep & if cv > 0 { cv } else { lab };
                     }
                 } else {
                     for (((o, _), &inside), &lab) in pixels.zip(&row) {
-                        *o = if inside { lab } else { 0 };
+                        *o = u32::from(inside).wrapping_neg() & lab;
                     }
                 }
             }
@@ -266,6 +267,18 @@ fn fill(out: &mut Array2<u32>, v: &[bool], max: u64) -> Result<()> {
     let o = out.as_slice_mut().expect("standard layout");
     let top = o.iter().copied().max().unwrap_or(0);
     for r in 0..h {
+        let span = r * w..(r + 1) * w;
+        // most rows have no hole to fill: one branch-free test of the row
+        let holes = o[span.clone()]
+            .iter()
+            .zip(&fl[span.clone()])
+            .zip(&v[span])
+            .fold(false, |any, ((&lab, &f), &inside)| {
+                any | ((lab == 0) & f & inside)
+            });
+        if !holes {
+            continue;
+        }
         let mut last = 0u32;
         for col in 0..w {
             let i = r * w + col;
