@@ -211,11 +211,21 @@ impl Blocks {
                     *n += u32::from(!inside);
                 }
             }
-            let sum = |col: &[u32]| col.iter().map(|&n| n as usize).sum::<usize>();
-            for ((b, c), o) in nb.chunks_exact(k).zip(nc.chunks_exact(k)).zip(no.chunks_exact(k)) {
-                bg.push(sum(b) == kk);
-                full.push(sum(c) == kk);
-                growable.push(sum(o) < half);
+            if k == 2 {
+                // the pipeline's default block: two columns, no inner loop
+                let sum = |col: &[u32]| col[0] as usize + col[1] as usize;
+                for ((b, c), o) in nb.chunks_exact(2).zip(nc.chunks_exact(2)).zip(no.chunks_exact(2)) {
+                    bg.push(sum(b) == kk);
+                    full.push(sum(c) == kk);
+                    growable.push(sum(o) < half);
+                }
+            } else {
+                let sum = |col: &[u32]| col.iter().map(|&n| n as usize).sum::<usize>();
+                for ((b, c), o) in nb.chunks_exact(k).zip(nc.chunks_exact(k)).zip(no.chunks_exact(k)) {
+                    bg.push(sum(b) == kk);
+                    full.push(sum(c) == kk);
+                    growable.push(sum(o) < half);
+                }
             }
         }
         let grid = |v| Array2::from_shape_vec((hb, wb), v).expect("hb × wb");

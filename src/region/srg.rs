@@ -180,9 +180,14 @@ impl Occupancy {
 }
 
 /// Bucket index of δ (monotone in δ), clamped to the last bucket.
+///
+/// `⌊δ · scale⌋` through the signed conversion (one instruction on x86-64
+/// where the unsigned one takes two): for every `x` it gives the value of
+/// `(x as usize).min(n − 1)` — the same floor below 2⁶³, 0 for negative
+/// values and NaN, the last bucket above.
 #[inline(always)]
 fn bucket_of(delta: f64, scale: f64, n: usize) -> usize {
-    ((delta * scale) as usize).min(n - 1)
+    (((delta * scale) as i64).max(0) as usize).min(n - 1)
 }
 
 /// Mantissa bits of δ in the heap queue's bucket index (2^HEAP_BITS
