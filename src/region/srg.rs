@@ -890,6 +890,41 @@ mod tests {
     }
 
     #[test]
+    fn bucket_index_equals_the_unsigned_conversion() {
+        // the former formula, `(x as usize).min(n − 1)`, on every kind of value
+        let n = 1770;
+        let old = |d: f64, s: f64| ((d * s) as usize).min(n - 1);
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            -1.0,
+            0.999_999_999,
+            1.0,
+            1768.999,
+            1769.0,
+            1769.5,
+            1e300,
+            2f64.powi(63),
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+        ];
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..10_000 {
+            s = s
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            xs.push((s >> 11) as f64 / (1u64 << 53) as f64 * 2.0);
+        }
+        for scale in [1020.0, 588.9, 1.0] {
+            for &x in &xs {
+                assert_eq!(bucket_of(x, scale, n), old(x, scale), "{x} · {scale}");
+            }
+        }
+    }
+
+    #[test]
     fn mask_blocks_growth_and_no_seed_gives_zeros() {
         let img = Array3::<u8>::zeros((3, 5, 1));
         let mut seeds = Array2::<u32>::zeros((3, 5));
