@@ -180,9 +180,14 @@ impl Occupancy {
 }
 
 /// Bucket index of δ (monotone in δ), clamped to the last bucket.
+///
+/// `⌊δ · scale⌋` through the signed conversion (one instruction on x86-64
+/// where the unsigned one takes two): for every `x` it gives the value of
+/// `(x as usize).min(n − 1)` — the same floor below 2⁶³, 0 for negative
+/// values and NaN, the last bucket above.
 #[inline(always)]
 fn bucket_of(delta: f64, scale: f64, n: usize) -> usize {
-    ((delta * scale) as usize).min(n - 1)
+    (((delta * scale) as i64).max(0) as usize).min(n - 1)
 }
 
 /// Mantissa bits of δ in the heap queue's bucket index (2^HEAP_BITS
@@ -880,6 +885,41 @@ mod tests {
                 };
                 let out = seeded_region_growing(img.view(), seeds.view(), None, &p).unwrap();
                 assert_eq!(out, want, "{queue:?} {connectivity:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn bucket_index_equals_the_unsigned_conversion() {
+        // the former formula, `(x as usize).min(n − 1)`, on every kind of value
+        let n = 1770;
+        let old = |d: f64, s: f64| ((d * s) as usize).min(n - 1);
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            -1.0,
+            0.999_999_999,
+            1.0,
+            1768.999,
+            1769.0,
+            1769.5,
+            1e300,
+            2f64.powi(63),
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+        ];
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..10_000 {
+            s = s
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            xs.push((s >> 11) as f64 / (1u64 << 53) as f64 * 2.0);
+        }
+        for scale in [1020.0, 588.9, 1.0] {
+            for &x in &xs {
+                assert_eq!(bucket_of(x, scale, n), old(x, scale), "{x} · {scale}");
             }
         }
     }
