@@ -43,7 +43,7 @@ from .activity import activity
 from .alignment import intensity_mapping, phase_correlation
 from .control import EV_LIMIT, exposure_ratio, exposure_time, exposure_value, next_exposure_value, secondary_exposure_value
 from .fusion import FusionResult, fuse
-from .params import _RULES, DEFAULT, PAPER, FusionParams
+from .params import _RULES, DEFAULT, PAPER, FusionParams  # noqa: F401 (_RULES: the field rules, read by tests)
 from .saturation import SaturationMask, fusion_weights, saturation_mask
 from .stream import ExposureFuser
 
@@ -67,4 +67,3 @@ __all__ = [
     "exposure_time",
 ]
 
-_ = (_RULES, EV_LIMIT)
