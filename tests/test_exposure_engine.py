@@ -298,3 +298,17 @@ def test_one_fuser_shared_by_threads_takes_turns() -> None:
     expected = [composed(p, s, fuser.params).image for p, s in pairs]
     errors = in_threads(lambda: check_many(fuser.process, pairs, expected, 4), 3)
     assert not errors, errors
+
+
+def test_the_engine_allocates_by_the_frame_and_blends_only_after_a_detection() -> None:
+    # a declared shape alone allocates nothing; an impossible one is refused
+    big = _engine.new_engine((1 << 20, 1 << 20, 3), ex.DEFAULT)
+    assert big.shape == (1 << 20, 1 << 20, 3)
+    with pytest.raises(ValueError, match="does not match the workspace"):
+        big.detect(np.zeros((4, 4, 3), np.uint8))
+    with pytest.raises(ValueError, match="too large"):
+        _engine.new_engine((1 << 40, 1 << 40, 3), ex.DEFAULT)
+    prim, sec = bright_pair(20, 24)
+    eng = _engine.new_engine(prim.shape, ex.DEFAULT)
+    with pytest.raises(ValueError, match="detect"):
+        eng.blend(prim, sec, "none")

@@ -7,6 +7,7 @@ module turns anything the public API accepts into that, or raises a
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -234,6 +235,15 @@ def instance_param(name: str, value: Any, cls: type, allow_none: bool = True) ->
 #: hi)``, ``("choice", options)`` or ``("bool",)``; a trailing ``"?"`` on the
 #: kind also accepts None.
 FieldRule = tuple[Any, ...]
+
+
+def replace_fields(obj: Any, what: str, changes: dict[str, Any]) -> Any:
+    """``dataclasses.replace`` of a parameter set, refusing unknown names
+    (``what``: "fusion", "instrument", ... for the message)."""
+    unknown = set(changes) - {f.name for f in dataclasses.fields(obj)}
+    if unknown:
+        raise InvalidInputError(f"unknown {what} parameter(s): {', '.join(sorted(unknown))}")
+    return dataclasses.replace(obj, **changes)
 
 
 def check_fields(obj: Any, rules: dict[str, FieldRule]) -> None:

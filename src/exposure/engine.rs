@@ -118,6 +118,7 @@ pub struct FusionWorkspace {
     hist_s: Vec<u64>,
     times: [f64; PASSES.len()],
     amax_p: f32,
+    detected: bool,
 }
 
 /// The names of the engine's passes, in the order of
@@ -182,19 +183,27 @@ impl FusionWorkspace {
         if c != 1 && c != 3 {
             return Err(Error::param("channels", format!("must be 1 or 3, got {c}")));
         }
+        if h.checked_mul(w)
+            .and_then(|n| n.checked_mul(c))
+            .is_none_or(|n| n > isize::MAX as usize / 8)
+        {
+            return Err(Error::param("shape", format!("({h}, {w}, {c}) is too large")));
+        }
         check_params(&params)?;
         let kernel = gaussian_kernel((2.0 * params.n).sqrt(), params.truncate)?;
+        // The planes are allocated by the first detection, sized by the frame
+        // it is given (which must match), never by the declared shape alone.
         Ok(FusionWorkspace {
             g: Geom { h, w, c },
             params,
             kernel,
-            luma_p: vec![0.0; h * w],
-            luma_s: vec![0.0; h * w],
-            act_p: vec![0.0; h * w],
-            act_s: vec![0.0; h * w],
-            tmp: vec![0.0; h * w],
-            over: vec![false; h * w],
-            under: vec![false; h * w],
+            luma_p: Vec::new(),
+            luma_s: Vec::new(),
+            act_p: Vec::new(),
+            act_s: Vec::new(),
+            tmp: Vec::new(),
+            over: Vec::new(),
+            under: Vec::new(),
             low: Vec::new(),
             low_pyr: Vec::new(),
             scratch: BlendScratch::default(),
@@ -202,6 +211,7 @@ impl FusionWorkspace {
             hist_s: Vec::new(),
             times: [0.0; PASSES.len()],
             amax_p: 0.0,
+            detected: false,
         })
     }
 
@@ -332,6 +342,18 @@ impl FusionWorkspace {
         let g = self.g;
         let (h, w) = (g.h, g.w);
         let p = self.params;
+        self.detected = false;
+        for v in [
+            &mut self.luma_p,
+            &mut self.luma_s,
+            &mut self.act_p,
+            &mut self.act_s,
+            &mut self.tmp,
+        ] {
+            v.resize(h * w, 0.0);
+        }
+        self.over.resize(h * w, false);
+        self.under.resize(h * w, false);
         self.times = [0.0; PASSES.len()];
         let (ta, tm) = Self::luma_activity(
             g,
@@ -382,6 +404,7 @@ impl FusionWorkspace {
             None => Vec::new(),
         };
         self.times[4] = lap(&mut t);
+        self.detected = true;
         Ok(Detection {
             over: n_over,
             under: n_under,
@@ -434,6 +457,12 @@ impl FusionWorkspace {
         weights: &mut [f32],
         out: &mut [u8],
     ) -> Result<()> {
+        if !self.detected {
+            return Err(Error::param(
+                "primary",
+                "blend needs a detect of the same primary first",
+            ));
+        }
         self.check_frame("primary", prim)?;
         self.check_frame("secondary", sec)?;
         self.check_frame("output", out)?;
@@ -535,76 +564,43 @@ impl FusionWorkspace {
         let levels = p.levels;
         let wts: &[f32] = weights;
         let pr = protect.as_ref();
-        match alignment {
-            Alignment::None => blend_map(
-                g,
-                levels,
-                wts,
-                #[inline(always)]
-                |y: usize, buf: &mut [f32]| {
-                    let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
-                    for ((o, &x), &v) in buf.iter_mut().zip(ra).zip(rb) {
-                        *o = x as f32 - v as f32;
+        if let Alignment::Base(t) = alignment {
+            let mut tl = std::time::Instant::now();
+            lowpass_table(g, sec, t, p.alignment_level, &mut self.low_pyr, &mut self.low);
+            self.times[7] = lap(&mut tl);
+        }
+        let low = &self.low;
+        blend_map(
+            g,
+            levels,
+            wts,
+            // D = A − B per row, A the secondary through the alignment
+            #[inline(always)]
+            |y: usize, buf: &mut [f32]| {
+                let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
+                match alignment {
+                    Alignment::None => {
+                        for ((o, &x), &v) in buf.iter_mut().zip(ra).zip(rb) {
+                            *o = x as f32 - v as f32;
+                        }
                     }
-                },
-                #[inline(always)]
-                |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
-                &mut self.scratch,
-                out,
-                row,
-                #[inline(always)]
-                |y: usize, r: &mut [f32], o: &mut [u8]| {
-                    finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o)
-                },
-            ),
-            Alignment::Full(t) => blend_map(
-                g,
-                levels,
-                wts,
-                #[inline(always)]
-                |y: usize, buf: &mut [f32]| {
-                    let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
-                    table_diff(t, c, ra, rb, buf);
-                },
-                #[inline(always)]
-                |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
-                &mut self.scratch,
-                out,
-                row,
-                #[inline(always)]
-                |y: usize, r: &mut [f32], o: &mut [u8]| {
-                    finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o)
-                },
-            ),
-            Alignment::Base(t) => {
-                let mut tl = std::time::Instant::now();
-                lowpass_table(g, sec, t, p.alignment_level, &mut self.low_pyr, &mut self.low);
-                self.times[7] = lap(&mut tl);
-                let low = &self.low;
-                blend_map(
-                    g,
-                    levels,
-                    wts,
-                    #[inline(always)]
-                    |y: usize, buf: &mut [f32]| {
-                        let (ra, rb) = (&sec[y * row..(y + 1) * row], &prim[y * row..(y + 1) * row]);
+                    Alignment::Full(t) => table_diff(t, c, ra, rb, buf),
+                    Alignment::Base(_) => {
                         let lr = &low[y * row..(y + 1) * row];
                         for (((o, &x), &l), &v) in buf.iter_mut().zip(ra).zip(lr).zip(rb) {
                             *o = (x as f32 + l) - v as f32;
                         }
-                    },
-                    #[inline(always)]
-                    |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
-                    &mut self.scratch,
-                    out,
-                    row,
-                    #[inline(always)]
-                    |y: usize, r: &mut [f32], o: &mut [u8]| {
-                        finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o)
-                    },
-                )
-            }
-        }
+                    }
+                }
+            },
+            #[inline(always)]
+            |y: usize, buf: &mut [f32]| u8_row(&prim[y * row..(y + 1) * row], buf),
+            &mut self.scratch,
+            out,
+            row,
+            #[inline(always)]
+            |y: usize, r: &mut [f32], o: &mut [u8]| finish_rows(r, Some(&wts[y * w..(y + 1) * w]), c, pr, o),
+        );
         self.times[8] = lap(&mut t) - self.times[7];
         Ok(())
     }

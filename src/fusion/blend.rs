@@ -200,71 +200,21 @@ pub(crate) fn blend_into<DR, BR>(
     DR: Fn(usize, &mut [f32]) + Sync,
     BR: Fn(usize, &mut [f32]) + Sync,
 {
-    let (row, c, w) = (g.row(), g.c, g.w);
-    let levels = levels.clamp(1, max_levels(g.h, g.w));
-    if levels == 1 {
-        fill_vec(out, g.len(), |dst| {
-            for_each_dst_chunk(dst, row, w, |rows, o| {
-                wide(
-                    #[inline(always)]
-                    || {
-                        let mut dr = DROW.with(|cell| cell.take());
-                        let mut br = BROW.with(|cell| cell.take());
-                        let mut mbuf = MEXP.with(|cell| cell.take());
-                        dr.resize(row, 0.0);
-                        br.resize(row, 0.0);
-                        for (j, y) in rows.enumerate() {
-                            d_row(y, &mut dr);
-                            b_row(y, &mut br);
-                            let me = expand_mask(&m[y * w..(y + 1) * w], c, &mut mbuf);
-                            let o = &mut o[j * row..(j + 1) * row];
-                            for (((o, &dv), &mv), &bv) in o.iter_mut().zip(dr.iter()).zip(me).zip(br.iter()) {
-                                o.write(mv * dv + bv);
-                            }
-                        }
-                        DROW.with(|cell| cell.replace(dr));
-                        BROW.with(|cell| cell.replace(br));
-                        MEXP.with(|cell| cell.replace(mbuf));
-                    },
-                )
-            })
-        });
-        return;
-    }
-    let geoms = collapse_to_one(g, levels, m, &d_row, sc);
-    let BlendScratch { gd, s, .. } = sc;
-    let (gn, gng) = (&gd[1], geoms[1]);
-    let src: &[f32] = s;
-    // The last pass: EXPAND of G_1 (u) and of S_1 (o), the full-resolution
-    // Laplacian level and B added.
-    fill_vec(out, g.len(), |dst| {
-        pyr_up2_into(
-            gn,
-            src,
-            gng,
-            g.h,
-            g.w,
-            #[inline(always)]
-            |y, u, o| {
-                let mut mbuf = MEXP.with(|cell| cell.take());
-                let me = expand_mask(&m[y * w..(y + 1) * w], c, &mut mbuf);
-                let mut dr = DROW.with(|cell| cell.take());
-                let mut br = BROW.with(|cell| cell.take());
-                dr.resize(row, 0.0);
-                br.resize(row, 0.0);
-                d_row(y, &mut dr);
-                b_row(y, &mut br);
-                for ((((o, &u), &dv), &mv), &bv) in o.iter_mut().zip(u).zip(dr.iter()).zip(me).zip(br.iter())
-                {
-                    *o += mv * (dv - u) + bv;
-                }
-                DROW.with(|cell| cell.replace(dr));
-                BROW.with(|cell| cell.replace(br));
-                MEXP.with(|cell| cell.replace(mbuf));
-            },
-            dst,
-        )
-    });
+    // the rows blend_map finishes are stored as they are
+    out.clear();
+    out.resize(g.len(), 0.0);
+    blend_map(
+        g,
+        levels,
+        m,
+        d_row,
+        b_row,
+        sc,
+        out,
+        g.row(),
+        #[inline(always)]
+        |_: usize, r: &mut [f32], o: &mut [f32]| o.copy_from_slice(r),
+    );
 }
 
 /// [`blend_into`] with the last pass handing each finished row to

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from .._validate import check_fields, float_param
+from .._validate import check_fields, replace_fields, float_param
 from ..errors import InvalidInputError
 
 
@@ -148,10 +147,8 @@ class FusionParams:
 
     def replace(self, **changes: Any) -> FusionParams:
         """A copy with some parameters changed (unknown names raise)."""
-        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
-        if unknown:
-            raise InvalidInputError(f"unknown fusion parameter(s): {', '.join(sorted(unknown))}")
-        return dataclasses.replace(self, **changes)
+        result: FusionParams = replace_fields(self, "fusion", changes)
+        return result
 
     def __post_init__(self) -> None:
         self.validate()

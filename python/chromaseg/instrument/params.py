@@ -3,11 +3,10 @@ its validation rules and the :data:`PAPER` / :data:`DEFAULT` configurations."""
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from .._validate import check_fields
+from .._validate import check_fields, replace_fields
 from ..errors import InvalidInputError
 
 Feature = Literal["purity", "scene_chroma"]
@@ -183,10 +182,8 @@ class InstrumentParams:
 
     def replace(self, **changes: Any) -> InstrumentParams:
         """A copy with some parameters changed (unknown names raise)."""
-        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
-        if unknown:
-            raise InvalidInputError(f"unknown instrument parameter(s): {', '.join(sorted(unknown))}")
-        return dataclasses.replace(self, **changes)
+        result: InstrumentParams = replace_fields(self, "instrument", changes)
+        return result
 
     def __post_init__(self) -> None:
         self.validate()
